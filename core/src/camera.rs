@@ -1,0 +1,821 @@
+//! Camera models: pinhole intrinsics, Brown-Conrady (`plumb_bob`) distortion, resolution and the
+//! mount on the rover's body; the `swarmie` and `gazebo` presets; ROS `camera_info` YAML files.
+//!
+//! Pixel coordinates: the calibration's K follows OpenCV (pixel centres at integers). Every pixel
+//! coordinate this module returns follows the C AprilTag library instead: the image's top-left
+//! corner is (0, 0) and the centre of pixel (i, j) is (i + 0.5, j + 0.5). The two differ by
+//! [`PIXEL_CENTRE_OFFSET`].
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Added to an OpenCV pixel coordinate (centres at integers) to get the AprilTag convention
+/// (centres at +0.5) that every pixel coordinate in swarmcam uses.
+pub const PIXEL_CENTRE_OFFSET: f64 = 0.5;
+
+/// Real Swarmie calibration, K: BCLab-UNM/SwarmBaseCode-ROS `camera_info/head_camera.yaml`.
+pub const SWARMIE_K: [f64; 4] = [376.711141, 376.065748, 159.282944, 119.710353];
+/// Real Swarmie calibration, D (k1, k2, p1, p2, k3): the same file.
+pub const SWARMIE_D: [f64; 5] = [0.128368, -0.726078, 0.006426, -0.002841, 0.0];
+/// Real Swarmie calibration, P (fx', fy', cx', cy'): the same file.
+pub const SWARMIE_P: [f64; 4] = [375.376709, 376.681763, 158.129592, 119.967005];
+/// Swarmie image size: the same file.
+pub const SWARMIE_RESOLUTION: [u32; 2] = [320, 240];
+/// Lens height above the ground: the UH report, section II-A (`z_c = 0.195 m`).
+pub const SWARMIE_HEIGHT_M: f64 = 0.195;
+/// Camera position ahead of the base link: the base code's static transform (0.12 m forward).
+pub const SWARMIE_FORWARD_M: f64 = 0.12;
+/// Camera position left of the base link: the base code's static transform (-0.03 m lateral).
+pub const SWARMIE_LEFT_M: f64 = -0.03;
+/// Nearest visible ground on the centre line: the UH report's tape measure (Fig. 4).
+pub const REPORT_NEAR_M: f64 = 0.205;
+/// Farthest visible ground on the centre line: the UH report's tape measure (Fig. 4).
+pub const REPORT_FAR_M: f64 = 1.40;
+/// Half-width of the view at the near edge: the UH report (Fig. 4).
+pub const REPORT_HALF_WIDTH_NEAR_M: f64 = 0.115;
+/// Distance of the second half-width measurement, the farthest legible distance: the UH report.
+pub const REPORT_LEGIBLE_M: f64 = 1.27;
+/// Half-width of the view at 1.27 m: the UH report (Fig. 4).
+pub const REPORT_HALF_WIDTH_LEGIBLE_M: f64 = 0.56;
+
+/// Official simulator's horizontal field of view: `simulation/models/swarmie/model.sdf.erb`.
+pub const GAZEBO_HFOV_RAD: f64 = 1.0123;
+/// Official simulator's camera pitch below horizontal: the same file (0.628 rad).
+pub const GAZEBO_PITCH_RAD: f64 = 0.628;
+/// Official simulator's camera position ahead of the base link: the same file.
+pub const GAZEBO_FORWARD_M: f64 = 0.145;
+/// Official simulator's camera position left of the base link: the same file.
+pub const GAZEBO_LEFT_M: f64 = -0.0162;
+/// Official simulator's camera height above its base link: the same file.
+pub const GAZEBO_ABOVE_BASE_LINK_M: f64 = 0.088;
+/// Height of the simulated rover's base link above the ground. Not in the SDF; chosen so that
+/// the camera, like the real one, sits 0.195 m up, which gives the 0.12 to 0.82 m of ground
+/// that `shared/REFERENCE.md` reports for this camera.
+pub const GAZEBO_BASE_LINK_HEIGHT_M: f64 = 0.107;
+
+/// Image size in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Resolution {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+/// Pinhole intrinsics in pixels, OpenCV convention (pixel centres at integers), as in K.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    /// Focal length along x.
+    pub fx_px: f64,
+    /// Focal length along y.
+    pub fy_px: f64,
+    /// Principal point, x.
+    pub cx_px: f64,
+    /// Principal point, y.
+    pub cy_px: f64,
+}
+
+/// Brown-Conrady distortion, ROS `plumb_bob` order (k1, k2, p1, p2, k3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Distortion {
+    /// Radial r^2 term.
+    pub k1: f64,
+    /// Radial r^4 term.
+    pub k2: f64,
+    /// Tangential term p1.
+    pub p1: f64,
+    /// Tangential term p2.
+    pub p2: f64,
+    /// Radial r^6 term.
+    pub k3: f64,
+}
+
+impl Distortion {
+    /// True when every coefficient is zero.
+    pub fn is_zero(&self) -> bool {
+        *self == Distortion::default()
+    }
+
+    /// Distorts a normalised undistorted point (x/z, y/z).
+    pub fn apply(&self, p: DVec2) -> DVec2 {
+        let (x, y) = (p.x, p.y);
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        DVec2::new(
+            x * radial + 2.0 * self.p1 * x * y + self.p2 * (r2 + 2.0 * x * x),
+            y * radial + self.p1 * (r2 + 2.0 * y * y) + 2.0 * self.p2 * x * y,
+        )
+    }
+
+    /// Jacobian of [`Distortion::apply`] at `p`, as columns (d/dx, d/dy).
+    fn jacobian(&self, p: DVec2) -> [DVec2; 2] {
+        let (x, y) = (p.x, p.y);
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        // d radial / d r2
+        let dradial = self.k1 + r2 * (2.0 * self.k2 + 3.0 * r2 * self.k3);
+        let dxdx = radial + x * dradial * 2.0 * x + 2.0 * self.p1 * y + self.p2 * 6.0 * x;
+        let dxdy = x * dradial * 2.0 * y + 2.0 * self.p1 * x + self.p2 * 2.0 * y;
+        let dydx = y * dradial * 2.0 * x + self.p1 * 2.0 * x + 2.0 * self.p2 * y;
+        let dydy = radial + y * dradial * 2.0 * y + self.p1 * 6.0 * y + 2.0 * self.p2 * x;
+        [DVec2::new(dxdx, dydx), DVec2::new(dxdy, dydy)]
+    }
+
+    /// The largest undistorted radius up to which the radial part grows monotonically. Past it
+    /// the polynomial folds back and would map far-off-axis points into the image, so
+    /// projection refuses them ([`ProjectionError::BeyondDistortion`]).
+    pub fn max_radius(&self) -> f64 {
+        // d/dr [r (1 + k1 r^2 + k2 r^4 + k3 r^6)] = 1 + 3 k1 r^2 + 5 k2 r^4 + 7 k3 r^6
+        let slope = |r: f64| {
+            let r2 = r * r;
+            1.0 + r2 * (3.0 * self.k1 + r2 * (5.0 * self.k2 + r2 * 7.0 * self.k3))
+        };
+        const LIMIT: f64 = 10.0;
+        const STEP: f64 = 1e-3;
+        let mut r = 0.0;
+        while r < LIMIT {
+            if slope(r + STEP) <= 0.0 {
+                // Bisect the sign change.
+                let (mut lo, mut hi) = (r, r + STEP);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if slope(mid) > 0.0 {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                return lo;
+            }
+            r += STEP;
+        }
+        LIMIT
+    }
+}
+
+/// Where the camera sits on the rover and where it points. The base link is on the ground
+/// under the rover's centre, x forward, y left, z up (ROS `base_link`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Mount {
+    /// Lens position ahead of the base link.
+    pub forward_m: f64,
+    /// Lens position left of the base link.
+    pub left_m: f64,
+    /// Lens height above the ground.
+    pub height_m: f64,
+    /// Tilt of the optical axis below horizontal.
+    pub pitch_rad: f64,
+}
+
+/// Why a point could not be projected into the image.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum ProjectionError {
+    /// The point is at or behind the camera's image plane.
+    #[error("the point is behind the camera")]
+    BehindCamera,
+    /// The point is so far off axis that the distortion polynomial folds back.
+    #[error("the point is outside the lens's distortion domain")]
+    BeyondDistortion,
+    /// The point projects outside the image.
+    #[error("the point projects outside the image")]
+    OutsideImage,
+    /// Undistortion did not converge (a pixel far outside the image).
+    #[error("the pixel could not be undistorted")]
+    NoConvergence,
+    /// A pixel's ray does not reach the requested plane (above the horizon).
+    #[error("the pixel's ray does not meet the ground")]
+    AboveHorizon,
+}
+
+/// One camera: calibration, image size and mount.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraModel {
+    /// Preset name, or the `camera_name` of a file.
+    pub name: String,
+    /// Image size.
+    pub resolution: Resolution,
+    /// K.
+    pub intrinsics: Intrinsics,
+    /// D.
+    pub distortion: Distortion,
+    /// P's intrinsics (the rectified camera), kept for writing `camera_info` back out.
+    pub projection: Intrinsics,
+    /// Position and tilt on the rover.
+    pub mount: Mount,
+}
+
+impl CameraModel {
+    /// A named preset: `swarmie` (the real camera, default) or `gazebo` (the official simulator).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "swarmie" => Ok(Self::swarmie()),
+            "gazebo" => Ok(Self::gazebo()),
+            other => Err(Error::UnknownCamera(other.to_string())),
+        }
+    }
+
+    /// The names [`CameraModel::preset`] accepts.
+    pub const PRESETS: [&'static str; 2] = ["swarmie", "gazebo"];
+
+    /// The real Swarmie camera: calibration from the base code, height and offsets from the
+    /// report and the base code's transform, pitch fitted to the report's near and far edges.
+    pub fn swarmie() -> Self {
+        let [fx, fy, cx, cy] = SWARMIE_K;
+        let [k1, k2, p1, p2, k3] = SWARMIE_D;
+        let [pfx, pfy, pcx, pcy] = SWARMIE_P;
+        let mut cam = CameraModel {
+            name: "swarmie".into(),
+            resolution: Resolution {
+                width: SWARMIE_RESOLUTION[0],
+                height: SWARMIE_RESOLUTION[1],
+            },
+            intrinsics: Intrinsics {
+                fx_px: fx,
+                fy_px: fy,
+                cx_px: cx,
+                cy_px: cy,
+            },
+            distortion: Distortion { k1, k2, p1, p2, k3 },
+            projection: Intrinsics {
+                fx_px: pfx,
+                fy_px: pfy,
+                cx_px: pcx,
+                cy_px: pcy,
+            },
+            mount: Mount {
+                forward_m: SWARMIE_FORWARD_M,
+                left_m: SWARMIE_LEFT_M,
+                height_m: SWARMIE_HEIGHT_M,
+                pitch_rad: 0.0,
+            },
+        };
+        cam.mount.pitch_rad = cam.fit_pitch_to_report();
+        cam
+    }
+
+    /// The official Swarmathon simulator's camera (Gazebo): 58 deg horizontal field, square
+    /// pixels, no distortion, 36 deg down.
+    pub fn gazebo() -> Self {
+        let (w, h) = (320u32, 240u32);
+        let f = 0.5 * w as f64 / (0.5 * GAZEBO_HFOV_RAD).tan();
+        // Gazebo renders symmetrically about the image centre: (w-1)/2 with centres at integers.
+        let k = Intrinsics {
+            fx_px: f,
+            fy_px: f,
+            cx_px: 0.5 * (w as f64 - 1.0),
+            cy_px: 0.5 * (h as f64 - 1.0),
+        };
+        CameraModel {
+            name: "gazebo".into(),
+            resolution: Resolution {
+                width: w,
+                height: h,
+            },
+            intrinsics: k,
+            distortion: Distortion::default(),
+            projection: k,
+            mount: Mount {
+                forward_m: GAZEBO_FORWARD_M,
+                left_m: GAZEBO_LEFT_M,
+                height_m: GAZEBO_BASE_LINK_HEIGHT_M + GAZEBO_ABOVE_BASE_LINK_M,
+                pitch_rad: GAZEBO_PITCH_RAD,
+            },
+        }
+    }
+
+    /// A preset name or a ROS `camera_info` YAML path: a value that names an existing file, or
+    /// ends in `.yaml`/`.yml`, is a file.
+    pub fn from_name_or_file(value: &str) -> Result<Self> {
+        let path = Path::new(value);
+        if path.exists() || value.ends_with(".yaml") || value.ends_with(".yml") {
+            Self::from_camera_info_file(path)
+        } else {
+            Self::preset(value)
+        }
+    }
+
+    /// Image size as floats.
+    pub fn size(&self) -> DVec2 {
+        DVec2::new(self.resolution.width as f64, self.resolution.height as f64)
+    }
+
+    /// Projects a point in the camera frame (OpenCV axes: x right, y down, z forward) to a
+    /// pixel (AprilTag convention), through the distortion. It need not land inside the image.
+    pub fn project(&self, p_cam: DVec3) -> Result<DVec2, ProjectionError> {
+        if p_cam.z <= 1e-9 {
+            return Err(ProjectionError::BehindCamera);
+        }
+        let n = DVec2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z);
+        if n.length() > self.distortion.max_radius() {
+            return Err(ProjectionError::BeyondDistortion);
+        }
+        Ok(self.pixel_from_normalized(self.distortion.apply(n)))
+    }
+
+    /// [`CameraModel::project`], refusing points outside the image.
+    pub fn project_in_image(&self, p_cam: DVec3) -> Result<DVec2, ProjectionError> {
+        let px = self.project(p_cam)?;
+        let s = self.size();
+        if px.x < 0.0 || px.y < 0.0 || px.x > s.x || px.y > s.y {
+            return Err(ProjectionError::OutsideImage);
+        }
+        Ok(px)
+    }
+
+    /// Distorted normalised coordinates to a pixel (AprilTag convention).
+    pub fn pixel_from_normalized(&self, d: DVec2) -> DVec2 {
+        let k = &self.intrinsics;
+        DVec2::new(
+            k.fx_px * d.x + k.cx_px + PIXEL_CENTRE_OFFSET,
+            k.fy_px * d.y + k.cy_px + PIXEL_CENTRE_OFFSET,
+        )
+    }
+
+    /// The undistorted normalised coordinates (x/z, y/z) of the ray through a pixel (AprilTag
+    /// convention), by Newton's method on the distortion model.
+    pub fn undistort(&self, px: DVec2) -> Result<DVec2, ProjectionError> {
+        let k = &self.intrinsics;
+        let d = DVec2::new(
+            (px.x - PIXEL_CENTRE_OFFSET - k.cx_px) / k.fx_px,
+            (px.y - PIXEL_CENTRE_OFFSET - k.cy_px) / k.fy_px,
+        );
+        if self.distortion.is_zero() {
+            return Ok(d);
+        }
+        let r_max = self.distortion.max_radius();
+        let mut u = d;
+        for _ in 0..50 {
+            let f = self.distortion.apply(u) - d;
+            if f.length() < 1e-13 {
+                return Ok(u);
+            }
+            let [c0, c1] = self.distortion.jacobian(u);
+            let det = c0.x * c1.y - c1.x * c0.y;
+            if det.abs() < 1e-12 {
+                return Err(ProjectionError::NoConvergence);
+            }
+            let step = DVec2::new(
+                (c1.y * f.x - c1.x * f.y) / det,
+                (-c0.y * f.x + c0.x * f.y) / det,
+            );
+            u -= step;
+            if !u.is_finite() || u.length() > r_max * 1.5 {
+                return Err(ProjectionError::NoConvergence);
+            }
+        }
+        if (self.distortion.apply(u) - d).length() < 1e-9 && u.length() <= r_max {
+            Ok(u)
+        } else {
+            Err(ProjectionError::NoConvergence)
+        }
+    }
+
+    /// The unit ray, in the camera frame, through a pixel (AprilTag convention).
+    pub fn ray(&self, px: DVec2) -> Result<DVec3, ProjectionError> {
+        let u = self.undistort(px)?;
+        Ok(DVec3::new(u.x, u.y, 1.0).normalize())
+    }
+
+    /// Forward ground distance (from the point under the lens) seen through a pixel, for a
+    /// camera at `height_m` pitched down `pitch_rad`, on the principal column.
+    fn ground_distance(&self, px: DVec2, pitch_rad: f64) -> Result<f64, ProjectionError> {
+        let r = self.ray(px)?;
+        // Camera to body rotation for this pitch (x fwd, z up): z_cam = (c, 0, -s),
+        // y_cam = (-s, 0, -c).
+        let (s, c) = pitch_rad.sin_cos();
+        let fwd = r.z * c - r.y * s;
+        let up = -r.z * s - r.y * c;
+        if up >= -1e-12 {
+            return Err(ProjectionError::AboveHorizon);
+        }
+        Ok(self.mount.height_m * fwd / -up)
+    }
+
+    /// The pitch (below horizontal) at which the image's bottom and top edges, on the
+    /// principal column, see the ground at the report's measured 0.205 m and 1.40 m.
+    ///
+    /// Each tape measurement fixes the depression angle of one edge ray, atan(h / d); the fit
+    /// minimises the sum of the two squared angle errors, by golden-section search.
+    pub fn fit_pitch_to_report(&self) -> f64 {
+        let h = self.mount.height_m;
+        let col = self.intrinsics.cx_px + PIXEL_CENTRE_OFFSET;
+        let bottom = DVec2::new(col, self.resolution.height as f64);
+        let top = DVec2::new(col, 0.0);
+        let target_near = (h / REPORT_NEAR_M).atan();
+        let target_far = (h / REPORT_FAR_M).atan();
+        let cost = |pitch: f64| -> f64 {
+            let angle = |px: DVec2| {
+                self.ground_distance(px, pitch)
+                    .map(|d| (h / d).atan())
+                    .unwrap_or(0.0)
+            };
+            (angle(bottom) - target_near).powi(2) + (angle(top) - target_far).powi(2)
+        };
+        let (mut a, mut b) = (0.0_f64, 80f64.to_radians());
+        let g = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..100 {
+            let c = b - g * (b - a);
+            let d = a + g * (b - a);
+            if cost(c) < cost(d) {
+                b = d
+            } else {
+                a = c
+            }
+        }
+        0.5 * (a + b)
+    }
+
+    /// Horizontal and vertical full field of view through the principal point, radians.
+    pub fn field_of_view_rad(&self) -> Result<DVec2, ProjectionError> {
+        let s = self.size();
+        let k = &self.intrinsics;
+        let (cx, cy) = (k.cx_px + PIXEL_CENTRE_OFFSET, k.cy_px + PIXEL_CENTRE_OFFSET);
+        let left = self.undistort(DVec2::new(0.0, cy))?;
+        let right = self.undistort(DVec2::new(s.x, cy))?;
+        let top = self.undistort(DVec2::new(cx, 0.0))?;
+        let bottom = self.undistort(DVec2::new(cx, s.y))?;
+        Ok(DVec2::new(
+            right.x.atan() - left.x.atan(),
+            bottom.y.atan() - top.y.atan(),
+        ))
+    }
+
+    /// Checks every field; `context` names the file or preset in messages.
+    pub fn validate(&self, context: &str) -> Result<()> {
+        let r = self.resolution;
+        for (key, v) in [("image_width", r.width), ("image_height", r.height)] {
+            if v == 0 || v > 8192 {
+                return Err(Error::invalid(context, key, v, "use 1 to 8192 pixels"));
+            }
+        }
+        let k = &self.intrinsics;
+        for (key, v) in [("fx", k.fx_px), ("fy", k.fy_px)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(
+                    context,
+                    format!("camera_matrix {key}"),
+                    v,
+                    "focal lengths must be positive pixels",
+                ));
+            }
+        }
+        for (key, v) in [("cx", k.cx_px), ("cy", k.cy_px)] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    context,
+                    format!("camera_matrix {key}"),
+                    v,
+                    "the principal point must be a finite pixel position",
+                ));
+            }
+        }
+        let d = &self.distortion;
+        for (key, v) in [
+            ("k1", d.k1),
+            ("k2", d.k2),
+            ("p1", d.p1),
+            ("p2", d.p2),
+            ("k3", d.k3),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    context,
+                    format!("distortion_coefficients {key}"),
+                    v,
+                    "coefficients must be finite",
+                ));
+            }
+        }
+        let m = &self.mount;
+        if !(m.height_m.is_finite() && m.height_m > 0.0) {
+            return Err(Error::invalid(
+                context,
+                "height_m",
+                m.height_m,
+                "the lens must be above the ground",
+            ));
+        }
+        if !(m.pitch_rad.is_finite() && m.pitch_rad.abs() < PI / 2.0) {
+            return Err(Error::invalid(
+                context,
+                "pitch_deg",
+                m.pitch_rad.to_degrees(),
+                "use a pitch between -90 and 90 degrees",
+            ));
+        }
+        if !(m.forward_m.is_finite() && m.left_m.is_finite()) {
+            return Err(Error::invalid(
+                context,
+                "forward_m/left_m",
+                format!("{}/{}", m.forward_m, m.left_m),
+                "offsets must be finite",
+            ));
+        }
+        // Every corner of the image must undistort, or the renderer cannot cover it.
+        let s = self.size();
+        for corner in [DVec2::ZERO, DVec2::new(s.x, 0.0), DVec2::new(0.0, s.y), s] {
+            if self.undistort(corner).is_err() {
+                return Err(Error::invalid(
+                    context,
+                    "distortion_coefficients",
+                    format!("{:?}", [d.k1, d.k2, d.p1, d.p2, d.k3]),
+                    format!(
+                        "the image corner ({}, {}) cannot be undistorted: the coefficients fold \
+                         back inside the image",
+                        corner.x, corner.y
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A ROS matrix block: `rows`, `cols`, `data`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RosMatrix {
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+}
+
+/// The camera's mount, an addition of swarmcam's own to the `camera_info` format (ROS readers
+/// ignore keys they do not know).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MountFile {
+    forward_m: f64,
+    left_m: f64,
+    height_m: f64,
+    pitch_deg: f64,
+}
+
+/// `head_camera.yaml` as ROS `camera_calibration_parsers` writes it.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraInfoFile {
+    image_width: u32,
+    image_height: u32,
+    camera_name: String,
+    camera_matrix: RosMatrix,
+    distortion_model: String,
+    distortion_coefficients: RosMatrix,
+    rectification_matrix: RosMatrix,
+    projection_matrix: RosMatrix,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    swarmcam_mount: Option<MountFile>,
+}
+
+fn check_matrix(path: &Path, key: &str, m: &RosMatrix, rows: usize, cols: usize) -> Result<()> {
+    if m.rows != rows || m.cols != cols || m.data.len() != rows * cols {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            key,
+            format!("{}x{} with {} values", m.rows, m.cols, m.data.len()),
+            format!(
+                "expected rows: {rows}, cols: {cols} and {} values",
+                rows * cols
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl CameraModel {
+    /// Reads a ROS `camera_info` YAML file (`plumb_bob`). Without a `swarmcam_mount` block the
+    /// camera sits where the Swarmie's does, pitched to fit the report's edges with this
+    /// calibration.
+    pub fn from_camera_info_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_camera_info_str(&text, path)
+    }
+
+    /// Parses `camera_info` YAML text; `path` names it in messages.
+    pub fn from_camera_info_str(text: &str, path: &Path) -> Result<Self> {
+        let f: CameraInfoFile = serde_yaml::from_str(text).map_err(|e| Error::Yaml {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let ctx = path.display().to_string();
+        check_matrix(path, "camera_matrix", &f.camera_matrix, 3, 3)?;
+        check_matrix(path, "rectification_matrix", &f.rectification_matrix, 3, 3)?;
+        check_matrix(path, "projection_matrix", &f.projection_matrix, 3, 4)?;
+        if f.distortion_model != "plumb_bob" {
+            return Err(Error::invalid(
+                ctx,
+                "distortion_model",
+                &f.distortion_model,
+                "only `plumb_bob` (k1, k2, p1, p2, k3) is supported",
+            ));
+        }
+        let dc = &f.distortion_coefficients;
+        if dc.rows != 1 || !(dc.data.len() == 5 && dc.cols == 5) {
+            return Err(Error::invalid(
+                ctx,
+                "distortion_coefficients",
+                format!("{}x{} with {} values", dc.rows, dc.cols, dc.data.len()),
+                "plumb_bob takes rows: 1, cols: 5 and 5 values",
+            ));
+        }
+        let k = &f.camera_matrix.data;
+        let p = &f.projection_matrix.data;
+        let d = &dc.data;
+        let mut cam = CameraModel {
+            name: f.camera_name.clone(),
+            resolution: Resolution {
+                width: f.image_width,
+                height: f.image_height,
+            },
+            intrinsics: Intrinsics {
+                fx_px: k[0],
+                fy_px: k[4],
+                cx_px: k[2],
+                cy_px: k[5],
+            },
+            distortion: Distortion {
+                k1: d[0],
+                k2: d[1],
+                p1: d[2],
+                p2: d[3],
+                k3: d[4],
+            },
+            projection: Intrinsics {
+                fx_px: p[0],
+                fy_px: p[5],
+                cx_px: p[2],
+                cy_px: p[6],
+            },
+            mount: Mount {
+                forward_m: SWARMIE_FORWARD_M,
+                left_m: SWARMIE_LEFT_M,
+                height_m: SWARMIE_HEIGHT_M,
+                pitch_rad: 0.0,
+            },
+        };
+        // Validate the optics first: the pitch fit undistorts image edges.
+        cam.validate(&ctx)?;
+        match f.swarmcam_mount {
+            Some(m) => {
+                cam.mount = Mount {
+                    forward_m: m.forward_m,
+                    left_m: m.left_m,
+                    height_m: m.height_m,
+                    pitch_rad: m.pitch_deg.to_radians(),
+                };
+                cam.validate(&ctx)?;
+            }
+            None => cam.mount.pitch_rad = cam.fit_pitch_to_report(),
+        }
+        Ok(cam)
+    }
+
+    /// This camera as ROS `camera_info` YAML, with its mount under `swarmcam_mount`.
+    pub fn to_camera_info_yaml(&self) -> String {
+        let k = &self.intrinsics;
+        let p = &self.projection;
+        let d = &self.distortion;
+        let f = CameraInfoFile {
+            image_width: self.resolution.width,
+            image_height: self.resolution.height,
+            camera_name: self.name.clone(),
+            camera_matrix: RosMatrix {
+                rows: 3,
+                cols: 3,
+                data: vec![k.fx_px, 0.0, k.cx_px, 0.0, k.fy_px, k.cy_px, 0.0, 0.0, 1.0],
+            },
+            distortion_model: "plumb_bob".into(),
+            distortion_coefficients: RosMatrix {
+                rows: 1,
+                cols: 5,
+                data: vec![d.k1, d.k2, d.p1, d.p2, d.k3],
+            },
+            rectification_matrix: RosMatrix {
+                rows: 3,
+                cols: 3,
+                data: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            },
+            projection_matrix: RosMatrix {
+                rows: 3,
+                cols: 4,
+                data: vec![
+                    p.fx_px, 0.0, p.cx_px, 0.0, 0.0, p.fy_px, p.cy_px, 0.0, 0.0, 0.0, 1.0, 0.0,
+                ],
+            },
+            swarmcam_mount: Some(MountFile {
+                forward_m: self.mount.forward_m,
+                left_m: self.mount.left_m,
+                height_m: self.mount.height_m,
+                pitch_deg: self.mount.pitch_rad.to_degrees(),
+            }),
+        };
+        // Serialising plain numbers and strings cannot fail.
+        serde_yaml::to_string(&f).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn swarmie_pitch_reproduces_report_edges() {
+        let cam = CameraModel::swarmie();
+        let pitch_deg = cam.mount.pitch_rad.to_degrees();
+        // shared/REFERENCE.md: "a pitch of about 25.7 deg ... reproduces the near and far edges".
+        assert!((pitch_deg - 25.7).abs() < 0.3, "pitch {pitch_deg}");
+        let col = cam.intrinsics.cx_px + 0.5;
+        let near = cam
+            .ground_distance(DVec2::new(col, 240.0), cam.mount.pitch_rad)
+            .unwrap();
+        let far = cam
+            .ground_distance(DVec2::new(col, 0.0), cam.mount.pitch_rad)
+            .unwrap();
+        // The report's tape measure reads to about a centimetre near and 5 cm far.
+        assert!((near - REPORT_NEAR_M).abs() < 0.01, "near {near}");
+        assert!((far - REPORT_FAR_M).abs() < 0.08, "far {far}");
+    }
+
+    #[test]
+    fn field_of_view_matches_reference() {
+        let fov = CameraModel::swarmie().field_of_view_rad().unwrap();
+        // shared/REFERENCE.md: about 46 deg horizontal and 35.4 deg vertical.
+        assert!(
+            (fov.x.to_degrees() - 46.0).abs() < 0.6,
+            "{}",
+            fov.x.to_degrees()
+        );
+        assert!(
+            (fov.y.to_degrees() - 35.4).abs() < 0.6,
+            "{}",
+            fov.y.to_degrees()
+        );
+        let g = CameraModel::gazebo().field_of_view_rad().unwrap();
+        assert!((g.x - GAZEBO_HFOV_RAD).abs() < 1e-9);
+    }
+
+    #[test]
+    fn undistort_inverts_distort_over_the_image() {
+        let cam = CameraModel::swarmie();
+        for y in (0..=240).step_by(20) {
+            for x in (0..=320).step_by(20) {
+                let px = DVec2::new(x as f64, y as f64);
+                let u = cam.undistort(px).unwrap();
+                let back = cam.project(DVec3::new(u.x, u.y, 1.0)).unwrap();
+                assert!((back - px).length() < 1e-8, "{px} -> {back}");
+            }
+        }
+    }
+
+    #[test]
+    fn folded_back_points_are_refused() {
+        let cam = CameraModel::swarmie();
+        let r = cam.distortion.max_radius();
+        assert!(r > 0.6 && r < 1.0, "{r}");
+        // 45 deg off axis would land inside the image with this polynomial: refuse it.
+        assert_eq!(
+            cam.project(DVec3::new(1.0, 0.0, 1.0)),
+            Err(ProjectionError::BeyondDistortion)
+        );
+        assert_eq!(
+            cam.project(DVec3::new(0.0, 0.0, -1.0)),
+            Err(ProjectionError::BehindCamera)
+        );
+    }
+
+    #[test]
+    fn camera_info_round_trips() {
+        for name in CameraModel::PRESETS {
+            let cam = CameraModel::preset(name).unwrap();
+            let yaml = cam.to_camera_info_yaml();
+            let back = CameraModel::from_camera_info_str(&yaml, Path::new("x.yaml")).unwrap();
+            assert_eq!(back.intrinsics, cam.intrinsics);
+            assert_eq!(back.distortion, cam.distortion);
+            assert!((back.mount.pitch_rad - cam.mount.pitch_rad).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn camera_info_errors_name_the_key() {
+        let yaml = CameraModel::swarmie()
+            .to_camera_info_yaml()
+            .replace("plumb_bob", "equidistant");
+        let e = CameraModel::from_camera_info_str(&yaml, Path::new("c.yaml")).unwrap_err();
+        assert!(e.to_string().contains("distortion_model"), "{e}");
+        let e =
+            CameraModel::from_camera_info_str("image_widht: 3\n", Path::new("c.yaml")).unwrap_err();
+        assert!(e.to_string().contains("c.yaml"), "{e}");
+        assert!(matches!(
+            CameraModel::preset("swarmy"),
+            Err(Error::UnknownCamera(_))
+        ));
+    }
+}

@@ -1,0 +1,71 @@
+//! The one error type of `swarmcam-core`.
+
+use std::path::PathBuf;
+
+/// Everything in `swarmcam-core` that a user's input can make fail.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A TOML scene file did not parse or had an unknown key.
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file (or `<text>` for a string).
+        path: PathBuf,
+        /// The parser's message, naming the key and line.
+        message: String,
+    },
+    /// A YAML camera file did not parse or had an unknown key.
+    #[error("{path}: {message}")]
+    Yaml {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value parsed but is not allowed.
+    #[error("{context}: `{key}` = {value}: {hint}")]
+    Invalid {
+        /// The file or object the value came from.
+        context: String,
+        /// The key that holds it.
+        key: String,
+        /// The value as the user wrote it.
+        value: String,
+        /// What would be accepted.
+        hint: String,
+    },
+    /// A camera preset name that does not exist.
+    #[error("unknown camera `{0}`: use `swarmie`, `gazebo`, or a ROS camera_info YAML file")]
+    UnknownCamera(String),
+    /// A tag id outside the tag36h11 family.
+    #[error("tag id {0} is not in tag36h11: ids run from 0 to 586")]
+    TagId(u32),
+}
+
+impl Error {
+    /// Shorthand for [`Error::Invalid`].
+    pub fn invalid(
+        context: impl Into<String>,
+        key: impl Into<String>,
+        value: impl std::fmt::Display,
+        hint: impl Into<String>,
+    ) -> Self {
+        Error::Invalid {
+            context: context.into(),
+            key: key.into(),
+            value: value.to_string(),
+            hint: hint.into(),
+        }
+    }
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

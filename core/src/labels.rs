@@ -1,0 +1,297 @@
+//! Ground-truth labels for a rendered frame: every tag face in view, with its corners in the
+//! C AprilTag library's order and pixel convention, and how much of it the render shows.
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::camera::{CameraModel, Distortion, Intrinsics};
+use crate::frames::{world_from_camera, Pose2};
+use crate::scene::{Scene, TagObject};
+
+/// Samples across each side of a tag's black square for [`TagLabel::visible_fraction`].
+pub const VISIBILITY_SAMPLES: usize = 8;
+/// A sample is hidden when the rendered surface is nearer than it by more than this...
+pub const VISIBILITY_TOLERANCE_M: f64 = 0.003;
+/// ...plus this fraction of its range (depth-buffer and pixel-footprint slack).
+pub const VISIBILITY_TOLERANCE_FRACTION: f64 = 0.005;
+
+/// The range (metres from the lens) of the surface seen at each pixel: the renderer's
+/// depth output. `f32::INFINITY` where nothing was hit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RangeImage {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Row-major ranges.
+    pub range_m: Vec<f32>,
+}
+
+impl RangeImage {
+    /// The range at the pixel containing `px` (AprilTag convention), if inside the image.
+    pub fn at(&self, px: DVec2) -> Option<f32> {
+        if px.x < 0.0 || px.y < 0.0 {
+            return None;
+        }
+        let (x, y) = (px.x as u32, px.y as u32);
+        (x < self.width && y < self.height).then(|| self.range_m[(y * self.width + x) as usize])
+    }
+}
+
+/// One tag face in view.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TagLabel {
+    /// tag36h11 id.
+    pub id: u32,
+    /// What it is on.
+    pub object: TagObject,
+    /// Which face of the object.
+    pub face: String,
+    /// The black square's corners, AprilTag order and pixel convention (centres at +0.5).
+    pub corners_px: [[f64; 2]; 4],
+    /// The tag centre's projection.
+    pub center_px: [f64; 2],
+    /// From the lens to the tag centre.
+    pub distance_m: f64,
+    /// Share of the black square the render shows: sample points that are inside the image
+    /// and not behind a nearer surface in the depth output.
+    pub visible_fraction: f64,
+}
+
+/// The rover pose as labels record it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoseLabel {
+    /// World x of the base link.
+    pub x_m: f64,
+    /// World y of the base link.
+    pub y_m: f64,
+    /// Heading, counter-clockwise from +x.
+    pub heading_deg: f64,
+}
+
+/// The mount as labels record it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MountLabel {
+    /// Ahead of the base link.
+    pub forward_m: f64,
+    /// Left of the base link.
+    pub left_m: f64,
+    /// Above the ground.
+    pub height_m: f64,
+    /// Below horizontal.
+    pub pitch_deg: f64,
+}
+
+/// The camera as labels record it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraLabel {
+    /// Preset or file name.
+    pub name: String,
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// K (OpenCV convention: centres at integers; add 0.5 for label pixels).
+    pub intrinsics: Intrinsics,
+    /// D, plumb_bob.
+    pub distortion: Distortion,
+    /// Mount on the body.
+    pub mount: MountLabel,
+}
+
+impl CameraLabel {
+    /// The label block of a camera.
+    pub fn of(cam: &CameraModel) -> Self {
+        CameraLabel {
+            name: cam.name.clone(),
+            width: cam.resolution.width,
+            height: cam.resolution.height,
+            intrinsics: cam.intrinsics,
+            distortion: cam.distortion,
+            mount: MountLabel {
+                forward_m: cam.mount.forward_m,
+                left_m: cam.mount.left_m,
+                height_m: cam.mount.height_m,
+                pitch_deg: cam.mount.pitch_rad.to_degrees(),
+            },
+        }
+    }
+}
+
+/// A frame's label file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameLabels {
+    /// swarmcam's version.
+    pub swarmcam_version: String,
+    /// The GPU adapter that rendered the frame.
+    pub adapter: String,
+    /// Rover pose.
+    pub pose: PoseLabel,
+    /// Camera.
+    pub camera: CameraLabel,
+    /// Every tag face in view.
+    pub tags: Vec<TagLabel>,
+}
+
+/// Labels every tag face of `scene` that the camera at `pose` shows in `range`.
+pub fn tag_labels(
+    scene: &Scene,
+    cam: &CameraModel,
+    pose: &Pose2,
+    range: &RangeImage,
+) -> Vec<TagLabel> {
+    let world_from_cam = world_from_camera(pose, &cam.mount);
+    let cam_from_world = world_from_cam.inverse();
+    let lens = world_from_cam.translation;
+    let size = cam.size();
+    let mut out = Vec::new();
+    for face in scene.tag_faces() {
+        if (lens - face.center).dot(face.normal()) <= 0.0 {
+            continue; // seen from behind
+        }
+        let p_cam = cam_from_world.transform_point3(face.center);
+        if p_cam.z <= 0.0 {
+            continue;
+        }
+        let Ok(corners) = face
+            .corners()
+            .map(|c| cam.project(cam_from_world.transform_point3(c)))
+            .into_iter()
+            .collect::<Result<Vec<DVec2>, _>>()
+        else {
+            continue; // a corner off the lens: not in view in any useful sense
+        };
+        let min = corners.iter().fold(DVec2::INFINITY, |a, c| a.min(*c));
+        let max = corners.iter().fold(DVec2::NEG_INFINITY, |a, c| a.max(*c));
+        if max.x < 0.0 || max.y < 0.0 || min.x > size.x || min.y > size.y {
+            continue;
+        }
+        let visible_fraction = visible_fraction(cam, &cam_from_world, lens, &face, range);
+        if visible_fraction == 0.0 {
+            continue;
+        }
+        let Ok(center) = cam.project(p_cam) else {
+            continue;
+        };
+        out.push(TagLabel {
+            id: face.id,
+            object: face.object,
+            face: face.face.to_string(),
+            corners_px: [0, 1, 2, 3].map(|i| corners[i].to_array()),
+            center_px: center.to_array(),
+            distance_m: lens.distance(face.center),
+            visible_fraction,
+        });
+    }
+    out
+}
+
+fn visible_fraction(
+    cam: &CameraModel,
+    cam_from_world: &glam::DAffine3,
+    lens: DVec3,
+    face: &crate::scene::TagFace,
+    range: &RangeImage,
+) -> f64 {
+    let n = VISIBILITY_SAMPLES;
+    let mut seen = 0;
+    for j in 0..n {
+        for i in 0..n {
+            let u = -1.0 + (2.0 * i as f64 + 1.0) / n as f64;
+            let v = -1.0 + (2.0 * j as f64 + 1.0) / n as f64;
+            let p = face.point(u, v);
+            let Ok(px) = cam.project_in_image(cam_from_world.transform_point3(p)) else {
+                continue;
+            };
+            let Some(r_img) = range.at(px) else { continue };
+            let r = lens.distance(p);
+            let tol = VISIBILITY_TOLERANCE_M + VISIBILITY_TOLERANCE_FRACTION * r;
+            if r_img as f64 >= r - tol {
+                seen += 1;
+            }
+        }
+    }
+    seen as f64 / (n * n) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{CubeFile, SceneFile};
+
+    fn one_cube(x: f64) -> Scene {
+        SceneFile {
+            cubes: vec![CubeFile {
+                // In line with the lens (0.03 m right of the base link): no side face shows.
+                position_m: [x, -0.03],
+                yaw_deg: 0.0,
+                tag_id: None,
+            }],
+            ..Default::default()
+        }
+        .validate("t")
+        .unwrap()
+    }
+
+    /// An analytic range image of the ground alone (no cube): every tag is then "in front".
+    fn ground_range(cam: &CameraModel, pose: &Pose2) -> RangeImage {
+        let w = world_from_camera(pose, &cam.mount);
+        let (width, height) = (cam.resolution.width, cam.resolution.height);
+        let mut range_m = Vec::new();
+        for y in 0..height {
+            for x in 0..width {
+                let ray = cam
+                    .ray(DVec2::new(x as f64 + 0.5, y as f64 + 0.5))
+                    .map(|r| w.transform_vector3(r));
+                range_m.push(match ray {
+                    Ok(r) if r.z < 0.0 => (w.translation.z / -r.z) as f32,
+                    _ => f32::INFINITY,
+                });
+            }
+        }
+        RangeImage {
+            width,
+            height,
+            range_m,
+        }
+    }
+
+    #[test]
+    fn a_cube_ahead_shows_its_front_and_top() {
+        let cam = CameraModel::swarmie();
+        let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+        let scene = one_cube(0.5);
+        let range = ground_range(&cam, &pose);
+        let labels = tag_labels(&scene, &cam, &pose, &range);
+        let faces: Vec<&str> = labels.iter().map(|l| l.face.as_str()).collect();
+        assert_eq!(faces, ["-x", "+z"], "{labels:?}");
+        let front = &labels[0];
+        // Facing the rover, upright: corner 0 bottom-left, 1 bottom-right, 2 top-right.
+        let c = front.corners_px;
+        assert!(c[1][0] > c[0][0] && c[0][1] > c[3][1] && c[2][1] < c[1][1]);
+        assert!(
+            (front.distance_m - ((0.475f64 - 0.12).powi(2) + 0.17f64.powi(2)).sqrt()).abs() < 1e-9
+        );
+        assert_eq!(front.visible_fraction, 1.0);
+    }
+
+    #[test]
+    fn a_nearer_surface_hides_the_tag() {
+        let cam = CameraModel::swarmie();
+        let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+        let scene = one_cube(0.5);
+        let mut range = ground_range(&cam, &pose);
+        // Something 0.2 m from the lens over the left half of the image.
+        for y in 0..range.height {
+            for x in 0..160 {
+                range.range_m[(y * range.width + x) as usize] = 0.2;
+            }
+        }
+        let labels = tag_labels(&scene, &cam, &pose, &range);
+        let front = labels.iter().find(|l| l.face == "-x").unwrap();
+        assert!(
+            front.visible_fraction > 0.1 && front.visible_fraction < 0.9,
+            "{front:?}"
+        );
+    }
+}

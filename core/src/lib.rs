@@ -1,0 +1,20 @@
+//! `swarmcam-core`: the pure-CPU half of swarmcam.
+//!
+//! It owns the camera models (pinhole intrinsics, `plumb_bob` distortion, mount, the `swarmie`
+//! and `gazebo` presets, ROS `camera_info` files), the coordinate frames, the scene description
+//! and its built-in default arena, the tag36h11 family, and the ground-truth labels of a frame.
+//! It never touches a GPU: the `swarmcam-renderer` crate draws what this crate describes, and
+//! everything here tests in milliseconds.
+#![deny(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod frames;
+pub mod labels;
+pub mod scene;
+pub mod tag36h11;
+
+pub use camera::{CameraModel, ProjectionError};
+pub use error::{Error, Result};
+pub use frames::Pose2;
+pub use scene::{Scene, SceneFile};

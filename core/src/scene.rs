@@ -1,0 +1,798 @@
+//! The scene: arena walls, home plate, resource cubes and the sun, from a TOML file into plain
+//! data, validated once; the built-in default arena; the tag faces every object carries.
+
+use std::path::Path;
+
+use glam::{DVec2, DVec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::tag36h11;
+
+/// Resource cube edge: Swarmathon base code and rules (0.05 m cube).
+pub const CUBE_SIZE_M: f64 = 0.05;
+/// Side of the tag's black square, the detector's `size: 0.038` in the base code.
+pub const TAG_SIZE_M: f64 = 0.038;
+/// Side of the whole tag image with its white ring: 10 cells where the black square is 8.
+pub const TAG_TOTAL_M: f64 =
+    TAG_SIZE_M * tag36h11::TOTAL_WIDTH as f64 / tag36h11::WIDTH_AT_BORDER as f64;
+/// Tag id on every face of a resource cube: base code.
+pub const RESOURCE_TAG_ID: u32 = 0;
+/// Tag id around the home plate ("collection zone"): base code.
+pub const HOME_TAG_ID: u32 = 256;
+/// Home plate side: 1.016 m (40 in), the rules' "1 m x 1 m" collection zone.
+pub const HOME_SIZE_M: f64 = 1.016;
+/// Height of the home plate's top above the ground (a thin printed mat).
+pub const HOME_THICKNESS_M: f64 = 0.002;
+/// Home tags along each side of the plate, centred, one every [`HOME_TAG_SPACING_M`].
+pub const HOME_TAGS_PER_SIDE: usize = 7;
+/// Spacing of the home tags: an eighth of the plate's side.
+pub const HOME_TAG_SPACING_M: f64 = HOME_SIZE_M / 8.0;
+/// Distance from the plate's edge to the home tags' centres: half a tag image plus 1 cm.
+pub const HOME_TAG_INSET_M: f64 = TAG_TOTAL_M / 2.0 + 0.01;
+/// Wall height: competition rules (0.33 m).
+pub const WALL_HEIGHT_M: f64 = 0.33;
+/// Wall thickness: competition rules (0.05 m).
+pub const WALL_THICKNESS_M: f64 = 0.05;
+/// Preliminary round arena side: competition rules (15 m, 3 rovers).
+pub const PRELIMINARY_ARENA_M: f64 = 15.0;
+/// Rovers start this far from the centre, facing it: base code / official simulator.
+pub const ROVER_START_RADIUS_M: f64 = 1.308;
+/// Clustered layouts put cubes on this grid: the official simulator's arena generator.
+pub const CLUSTER_GRID_M: f64 = 0.1;
+/// Clearance between a 64-cube pile and anything else: the official generator.
+pub const PILE64_CLEARANCE_M: f64 = 0.8;
+/// Clearance from the home plate: the official generator.
+pub const HOME_CLEARANCE_M: f64 = 0.5;
+/// Clearance from the walls: the official generator and later rules.
+pub const WALL_CLEARANCE_M: f64 = 0.5;
+/// Clearance from a rover's start: the official generator.
+pub const ROVER_CLEARANCE_M: f64 = 0.4;
+/// Half the rover's body diagonal (0.26 x 0.205 m collision box): `shared/REFERENCE.md`.
+pub const ROVER_RADIUS_M: f64 = 0.166;
+/// Seed of the built-in default arena's cube layout.
+pub const DEFAULT_LAYOUT_SEED: u64 = 2017;
+/// Direct midday sun on the ground, lux: `shared/REFERENCE.md` ("on the order of 100,000").
+pub const SUN_ILLUMINANCE_LUX: f64 = 100_000.0;
+/// Diffuse illuminance from a clear sky beside the sun, lux (CIE clear sky at middle sun
+/// elevations: 10-20 klx).
+pub const SKY_ILLUMINANCE_LUX: f64 = 15_000.0;
+/// Indoor diffuse overhead lighting, lux: `shared/REFERENCE.md` ("a few hundred").
+pub const INDOOR_ILLUMINANCE_LUX: f64 = 300.0;
+
+// ---------------------------------------------------------------------------------------------
+// The file.
+
+/// `[arena]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArenaFile {
+    /// Inside side of the square arena; 0 for no walls.
+    pub size_m: f64,
+    /// Wall height.
+    #[serde(
+        default = "default_wall_height",
+        skip_serializing_if = "is_default_wall_height"
+    )]
+    pub wall_height_m: f64,
+}
+
+fn default_wall_height() -> f64 {
+    WALL_HEIGHT_M
+}
+fn is_default_wall_height(v: &f64) -> bool {
+    *v == WALL_HEIGHT_M
+}
+
+/// `[home]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HomeFile {
+    /// Centre of the plate on the ground.
+    pub center_m: [f64; 2],
+}
+
+/// One `[[cube]]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CubeFile {
+    /// Centre of the cube's footprint.
+    pub position_m: [f64; 2],
+    /// Rotation about the vertical, counter-clockwise.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub yaw_deg: f64,
+    /// The tag on its faces (default 0, the resource tag).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tag_id: Option<u32>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// `[sun]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SunFile {
+    /// Height above the horizon; below 0 is night (no sun).
+    pub elevation_deg: f64,
+    /// Compass-style, from +x towards +y.
+    pub azimuth_deg: f64,
+    /// Illuminance on a surface facing the sun (default 100,000 lux).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub illuminance_lux: Option<f64>,
+}
+
+/// `[ambient]`: the diffuse light from above (the sky outdoors, the ceiling indoors).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AmbientFile {
+    /// Illuminance on a horizontal surface from the diffuse light alone.
+    pub illuminance_lux: f64,
+}
+
+/// A scene file as written: every key optional except where noted.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Walls; omitted means none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arena: Option<ArenaFile>,
+    /// Home plate; omitted means none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub home: Option<HomeFile>,
+    /// Sun; omitted means indoors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sun: Option<SunFile>,
+    /// Diffuse light; omitted means the sky's or the ceiling's default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ambient: Option<AmbientFile>,
+    /// Resource cubes.
+    #[serde(default, rename = "cube", skip_serializing_if = "Vec::is_empty")]
+    pub cubes: Vec<CubeFile>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// The validated scene.
+
+/// Square walls centred on the origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arena {
+    /// Inside side.
+    pub size_m: f64,
+    /// Wall height.
+    pub wall_height_m: f64,
+}
+
+/// A resource cube.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cube {
+    /// Footprint centre.
+    pub position_m: DVec2,
+    /// Rotation about z.
+    pub yaw_rad: f64,
+    /// Tag on all six faces.
+    pub tag_id: u32,
+}
+
+/// The sun as a directional light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sun {
+    /// Above the horizon.
+    pub elevation_rad: f64,
+    /// From +x towards +y.
+    pub azimuth_rad: f64,
+    /// On a surface facing the sun.
+    pub illuminance_lux: f64,
+}
+
+impl Sun {
+    /// Unit vector from the ground towards the sun.
+    pub fn direction(&self) -> DVec3 {
+        let (se, ce) = self.elevation_rad.sin_cos();
+        let (sa, ca) = self.azimuth_rad.sin_cos();
+        DVec3::new(ce * ca, ce * sa, se)
+    }
+}
+
+/// A validated scene, ready to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Walls, if any.
+    pub arena: Option<Arena>,
+    /// Home plate centre, if any.
+    pub home_m: Option<DVec2>,
+    /// Resource cubes.
+    pub cubes: Vec<Cube>,
+    /// The sun, if it is up.
+    pub sun: Option<Sun>,
+    /// Diffuse illuminance from above on a horizontal surface.
+    pub ambient_lux: f64,
+}
+
+fn finite(ctx: &str, key: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::invalid(ctx, key, v, "use a finite number"))
+    }
+}
+
+impl SceneFile {
+    /// Parses TOML text; `path` names it in messages.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        toml::from_str(text).map_err(|e| Error::Toml {
+            path: path.to_path_buf(),
+            message: e.message().to_string()
+                + &e.span()
+                    .map(|s| {
+                        let line = text[..s.start].matches('\n').count() + 1;
+                        format!(" (line {line})")
+                    })
+                    .unwrap_or_default(),
+        })
+    }
+
+    /// As TOML text.
+    pub fn to_toml(&self) -> String {
+        // Plain tables of numbers always serialise.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Validates into a [`Scene`]; `ctx` names the file in messages.
+    pub fn validate(&self, ctx: &str) -> Result<Scene> {
+        let arena = match &self.arena {
+            Some(a) => {
+                let size = finite(ctx, "arena.size_m", a.size_m)?;
+                if size < 0.0 || (size > 0.0 && size < 1.0) || size > 200.0 {
+                    return Err(Error::invalid(
+                        ctx,
+                        "arena.size_m",
+                        size,
+                        "use 0 for no walls, or 1 to 200 metres",
+                    ));
+                }
+                let h = finite(ctx, "arena.wall_height_m", a.wall_height_m)?;
+                if !(h > 0.0 && h <= 5.0) {
+                    return Err(Error::invalid(
+                        ctx,
+                        "arena.wall_height_m",
+                        h,
+                        "use a height above 0 and at most 5 metres",
+                    ));
+                }
+                (size > 0.0).then_some(Arena {
+                    size_m: size,
+                    wall_height_m: h,
+                })
+            }
+            None => None,
+        };
+        let half_inside = arena.map(|a| a.size_m / 2.0);
+        let home_m = match &self.home {
+            Some(h) => {
+                let c = DVec2::new(
+                    finite(ctx, "home.center_m", h.center_m[0])?,
+                    finite(ctx, "home.center_m", h.center_m[1])?,
+                );
+                if let Some(half) = half_inside {
+                    if c.abs().max_element() + HOME_SIZE_M / 2.0 > half {
+                        return Err(Error::invalid(
+                            ctx,
+                            "home.center_m",
+                            format!("{:?}", h.center_m),
+                            format!(
+                                "the 1.016 m plate must lie inside the {} m arena",
+                                2.0 * half
+                            ),
+                        ));
+                    }
+                }
+                Some(c)
+            }
+            None => None,
+        };
+        let mut cubes = Vec::with_capacity(self.cubes.len());
+        for (i, c) in self.cubes.iter().enumerate() {
+            let key = format!("cube[{i}].position_m");
+            let p = DVec2::new(
+                finite(ctx, &key, c.position_m[0])?,
+                finite(ctx, &key, c.position_m[1])?,
+            );
+            if let Some(half) = half_inside {
+                if p.abs().max_element() + CUBE_SIZE_M / 2.0 > half {
+                    return Err(Error::invalid(
+                        ctx,
+                        key,
+                        format!("{:?}", c.position_m),
+                        format!("the cube must lie inside the {} m arena", 2.0 * half),
+                    ));
+                }
+            }
+            let yaw = finite(ctx, &format!("cube[{i}].yaw_deg"), c.yaw_deg)?;
+            let tag_id = c.tag_id.unwrap_or(RESOURCE_TAG_ID);
+            if tag_id >= tag36h11::NCODES {
+                return Err(Error::invalid(
+                    ctx,
+                    format!("cube[{i}].tag_id"),
+                    tag_id,
+                    "tag36h11 ids run from 0 to 586",
+                ));
+            }
+            cubes.push(Cube {
+                position_m: p,
+                yaw_rad: yaw.to_radians(),
+                tag_id,
+            });
+        }
+        check_overlaps(ctx, &cubes)?;
+        let sun = match &self.sun {
+            Some(s) => {
+                let el = finite(ctx, "sun.elevation_deg", s.elevation_deg)?;
+                if !(-90.0..=90.0).contains(&el) {
+                    return Err(Error::invalid(
+                        ctx,
+                        "sun.elevation_deg",
+                        el,
+                        "use -90 to 90 degrees (below 0 is night)",
+                    ));
+                }
+                let az = finite(ctx, "sun.azimuth_deg", s.azimuth_deg)?;
+                let lux = finite(
+                    ctx,
+                    "sun.illuminance_lux",
+                    s.illuminance_lux.unwrap_or(SUN_ILLUMINANCE_LUX),
+                )?;
+                if lux < 0.0 {
+                    return Err(Error::invalid(
+                        ctx,
+                        "sun.illuminance_lux",
+                        lux,
+                        "illuminance cannot be negative",
+                    ));
+                }
+                (el > 0.0).then_some(Sun {
+                    elevation_rad: el.to_radians(),
+                    azimuth_rad: az.to_radians(),
+                    illuminance_lux: lux,
+                })
+            }
+            None => None,
+        };
+        let ambient_lux = match &self.ambient {
+            Some(a) => {
+                let v = finite(ctx, "ambient.illuminance_lux", a.illuminance_lux)?;
+                if v < 0.0 {
+                    return Err(Error::invalid(
+                        ctx,
+                        "ambient.illuminance_lux",
+                        v,
+                        "illuminance cannot be negative",
+                    ));
+                }
+                v
+            }
+            None if self.sun.is_some() => SKY_ILLUMINANCE_LUX,
+            None => INDOOR_ILLUMINANCE_LUX,
+        };
+        Ok(Scene {
+            arena,
+            home_m,
+            cubes,
+            sun,
+            ambient_lux,
+        })
+    }
+}
+
+/// Cubes closer than a cube's width would interpenetrate: refuse them.
+fn check_overlaps(ctx: &str, cubes: &[Cube]) -> Result<()> {
+    // Sort by x and sweep, so that 256 cubes cost nothing.
+    let mut order: Vec<usize> = (0..cubes.len()).collect();
+    order.sort_by(|&a, &b| cubes[a].position_m.x.total_cmp(&cubes[b].position_m.x));
+    // Two cubes of any yaw whose centres are at least a diagonal apart cannot touch; closer
+    // than a side, they always do. In between, they are allowed (a cluster on a 0.1 m grid never
+    // comes near).
+    let min = CUBE_SIZE_M * 0.999;
+    for (n, &i) in order.iter().enumerate() {
+        for &j in &order[n + 1..] {
+            if cubes[j].position_m.x - cubes[i].position_m.x >= min {
+                break;
+            }
+            if cubes[i].position_m.distance(cubes[j].position_m) < min {
+                let (a, b) = (i.min(j), i.max(j));
+                return Err(Error::invalid(
+                    ctx,
+                    format!("cube[{b}].position_m"),
+                    format!("{:?}", cubes[b].position_m.to_array()),
+                    format!("it overlaps cube[{a}]; keep centres at least 0.05 m apart"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        SceneFile::from_toml(&text, path)?.validate(&path.display().to_string())
+    }
+
+    /// The built-in default arena (see [`default_scene_file`]).
+    pub fn default_arena() -> Self {
+        // The built-in file is valid by construction (tested).
+        default_scene_file()
+            .validate("built-in default scene")
+            .unwrap_or_else(|e| unreachable!("{e}"))
+    }
+
+    /// The sky or ceiling light on a horizontal surface plus the sun's, lux.
+    pub fn horizontal_illuminance_lux(&self) -> f64 {
+        self.ambient_lux
+            + self
+                .sun
+                .map(|s| s.illuminance_lux * s.elevation_rad.sin())
+                .unwrap_or(0.0)
+    }
+}
+
+/// The built-in default arena: the preliminary 15 m arena with 0.33 m walls, the home plate at
+/// the centre, 256 cubes in the official four-pile clustered layout (seed
+/// [`DEFAULT_LAYOUT_SEED`]), and the sun at 45 deg elevation from azimuth 135 deg.
+pub fn default_scene_file() -> SceneFile {
+    let mut rng = ChaCha8Rng::seed_from_u64(DEFAULT_LAYOUT_SEED);
+    let cubes = clustered_layout(&mut rng, PRELIMINARY_ARENA_M, 256)
+        .into_iter()
+        .map(|p| CubeFile {
+            // Round to the millimetre so that the printed file reads cleanly.
+            position_m: [
+                (p.x * 1000.0).round() / 1000.0,
+                (p.y * 1000.0).round() / 1000.0,
+            ],
+            yaw_deg: 0.0,
+            tag_id: None,
+        })
+        .collect();
+    SceneFile {
+        arena: Some(ArenaFile {
+            size_m: PRELIMINARY_ARENA_M,
+            wall_height_m: WALL_HEIGHT_M,
+        }),
+        home: Some(HomeFile {
+            center_m: [0.0, 0.0],
+        }),
+        sun: Some(SunFile {
+            elevation_deg: 45.0,
+            azimuth_deg: 135.0,
+            illuminance_lux: None,
+        }),
+        ambient: None,
+        cubes,
+    }
+}
+
+/// Start poses of `n` rovers: evenly round a circle of [`ROVER_START_RADIUS_M`], facing the
+/// centre, the first on +x.
+pub fn rover_start_poses(n: usize) -> Vec<crate::frames::Pose2> {
+    (0..n)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            crate::frames::Pose2 {
+                x_m: ROVER_START_RADIUS_M * a.cos(),
+                y_m: ROVER_START_RADIUS_M * a.sin(),
+                heading_rad: a + std::f64::consts::PI,
+            }
+        })
+        .collect()
+}
+
+/// Pile shape (columns, rows) for a clustered layout of `count` cubes in four piles, as the
+/// official arena generator builds it; `None` for a count it does not offer.
+pub fn cluster_shape(count: usize) -> Option<(usize, usize)> {
+    match count {
+        256 => Some((8, 8)),
+        128 => Some((8, 4)),
+        64 => Some((4, 4)),
+        32 => Some((4, 2)),
+        16 => Some((2, 2)),
+        _ => None,
+    }
+}
+
+/// Cube positions for the official clustered layout: four piles on a 0.1 m grid, each placed
+/// uniformly at random inside the arena where it keeps its clearances from the walls, the
+/// home plate, the rovers' start poses and the other piles.
+pub fn clustered_layout(rng: &mut impl Rng, arena_m: f64, count: usize) -> Vec<DVec2> {
+    let (cols, rows) = cluster_shape(count).unwrap_or((8, 8));
+    let half_extent = DVec2::new(
+        (cols as f64 - 1.0) * CLUSTER_GRID_M + CUBE_SIZE_M,
+        (rows as f64 - 1.0) * CLUSTER_GRID_M + CUBE_SIZE_M,
+    ) / 2.0;
+    let pile_radius = half_extent.length();
+    let home_radius = HOME_SIZE_M / std::f64::consts::SQRT_2;
+    let limit = arena_m / 2.0 - WALL_CLEARANCE_M - half_extent.max_element();
+    let starts = rover_start_poses(3);
+    let mut centres: Vec<DVec2> = Vec::new();
+    let mut tries = 0;
+    while centres.len() < 4 && tries < 100_000 {
+        tries += 1;
+        let c = DVec2::new(
+            rng.random_range(-limit..limit),
+            rng.random_range(-limit..limit),
+        );
+        let clear_home = c.length() >= pile_radius + home_radius + HOME_CLEARANCE_M;
+        let clear_rovers = starts
+            .iter()
+            .all(|s| c.distance(s.position()) >= pile_radius + ROVER_RADIUS_M + ROVER_CLEARANCE_M);
+        let clear_piles = centres
+            .iter()
+            .all(|o| c.distance(*o) >= 2.0 * pile_radius + PILE64_CLEARANCE_M);
+        if clear_home && clear_rovers && clear_piles {
+            // Snap to the grid so that every cube sits on it.
+            centres.push((c / CLUSTER_GRID_M).round() * CLUSTER_GRID_M);
+        }
+    }
+    let mut out = Vec::with_capacity(count);
+    for c in centres {
+        for j in 0..rows {
+            for i in 0..cols {
+                out.push(
+                    c + DVec2::new(
+                        (i as f64 - (cols as f64 - 1.0) / 2.0) * CLUSTER_GRID_M,
+                        (j as f64 - (rows as f64 - 1.0) / 2.0) * CLUSTER_GRID_M,
+                    ),
+                );
+            }
+        }
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tag faces.
+
+/// What a tag face is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum TagObject {
+    /// Resource cube `index` (its position in the scene's cube list).
+    Cube {
+        /// Index into [`Scene::cubes`].
+        index: usize,
+    },
+    /// The `index`-th tag of the home plate's ring.
+    Home {
+        /// Position in the ring, counter-clockwise from the +x side.
+        index: usize,
+    },
+}
+
+/// One printed tag in the world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TagFace {
+    /// Tag id.
+    pub id: u32,
+    /// What it is on.
+    pub object: TagObject,
+    /// Which face of the object: `+x`, `-x`, `+y`, `-y`, `+z`, `-z` in the object's own frame.
+    pub face: &'static str,
+    /// Centre of the tag.
+    pub center: DVec3,
+    /// The tag image's +x (its columns) in the world, unit.
+    pub right: DVec3,
+    /// The tag image's +y (its rows, downwards on the page) in the world, unit.
+    pub down: DVec3,
+}
+
+/// AprilTag's corner order in the tag's own (column, row) coordinates, each in -1..1: the C
+/// library's `homography_project` of (-1, 1), (1, 1), (1, -1), (-1, -1).
+pub const APRILTAG_CORNERS: [[f64; 2]; 4] = [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]];
+
+impl TagFace {
+    /// Outward normal.
+    pub fn normal(&self) -> DVec3 {
+        // right x down = -normal (image axes, looking into the page).
+        -self.right.cross(self.down)
+    }
+
+    /// The point at tag coordinates (u, v) in -1..1 across the black square.
+    pub fn point(&self, u: f64, v: f64) -> DVec3 {
+        self.center + 0.5 * TAG_SIZE_M * (u * self.right + v * self.down)
+    }
+
+    /// The black square's corners, in AprilTag's order.
+    pub fn corners(&self) -> [DVec3; 4] {
+        APRILTAG_CORNERS.map(|[u, v]| self.point(u, v))
+    }
+}
+
+/// A cube face's frame in the cube's own axes: name, outward normal, tag image down.
+/// Side faces read upright; the top face's tag has its top towards the cube's +x.
+pub const CUBE_FACES: [(&str, [f64; 3], [f64; 3]); 6] = [
+    ("+x", [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    ("-x", [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    ("+y", [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]),
+    ("-y", [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]),
+    ("+z", [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]),
+    ("-z", [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]),
+];
+
+/// (right, down) of a face with outward `normal` and tag-image `down`: right = down x -normal.
+pub fn face_axes(normal: DVec3, down: DVec3) -> (DVec3, DVec3) {
+    (down.cross(-normal), down)
+}
+
+impl Scene {
+    /// Every printed tag in the scene: six faces per cube, then the home plate's ring.
+    pub fn tag_faces(&self) -> Vec<TagFace> {
+        let mut out = Vec::with_capacity(self.cubes.len() * 6 + 4 * HOME_TAGS_PER_SIDE);
+        for (index, c) in self.cubes.iter().enumerate() {
+            let rot = glam::DQuat::from_rotation_z(c.yaw_rad);
+            let centre = DVec3::new(c.position_m.x, c.position_m.y, CUBE_SIZE_M / 2.0);
+            for (face, n, d) in CUBE_FACES {
+                let n = rot * DVec3::from_array(n);
+                let d = rot * DVec3::from_array(d);
+                let (right, down) = face_axes(n, d);
+                out.push(TagFace {
+                    id: c.tag_id,
+                    object: TagObject::Cube { index },
+                    face,
+                    center: centre + n * (CUBE_SIZE_M / 2.0),
+                    right,
+                    down,
+                });
+            }
+        }
+        if let Some(home) = self.home_m {
+            for (index, t) in home_tag_layout().into_iter().enumerate() {
+                out.push(TagFace {
+                    id: HOME_TAG_ID,
+                    object: TagObject::Home { index },
+                    face: "+z",
+                    center: DVec3::new(home.x + t.center.x, home.y + t.center.y, t.center.z),
+                    ..t
+                });
+            }
+        }
+        out
+    }
+}
+
+/// The home plate's ring of tags relative to its centre: [`HOME_TAGS_PER_SIDE`] on each side,
+/// flat on the plate, each with its top towards the plate's centre so that a rover driving in
+/// reads it upright.
+pub fn home_tag_layout() -> Vec<TagFace> {
+    let mut out = Vec::new();
+    let r = HOME_SIZE_M / 2.0 - HOME_TAG_INSET_M;
+    // Outward normals of the sides, counter-clockwise from +x.
+    for out_dir in [DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y] {
+        let along = DVec3::Z.cross(out_dir);
+        for k in 0..HOME_TAGS_PER_SIDE {
+            let t = (k as f64 - (HOME_TAGS_PER_SIDE as f64 - 1.0) / 2.0) * HOME_TAG_SPACING_M;
+            let (right, down) = face_axes(DVec3::Z, out_dir);
+            out.push(TagFace {
+                id: HOME_TAG_ID,
+                object: TagObject::Home { index: out.len() },
+                face: "+z",
+                center: out_dir * r + along * t + DVec3::Z * (HOME_THICKNESS_M + 0.0005),
+                right,
+                down,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_is_valid_and_keeps_clearances() {
+        let s = Scene::default_arena();
+        assert_eq!(s.cubes.len(), 256);
+        assert_eq!(s.arena.unwrap().size_m, 15.0);
+        let half = 7.5 - WALL_CLEARANCE_M;
+        for c in &s.cubes {
+            assert!(
+                c.position_m.abs().max_element() <= half,
+                "{:?}",
+                c.position_m
+            );
+            assert!(c.position_m.length() > HOME_SIZE_M / 2.0 + HOME_CLEARANCE_M);
+        }
+        // Round trip through TOML.
+        let text = default_scene_file().to_toml();
+        let back = SceneFile::from_toml(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(back.validate("x").unwrap(), s);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_named() {
+        let e = SceneFile::from_toml("[arena]\nsize = 3\n", Path::new("s.toml")).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("s.toml") && m.contains("size") && m.contains("line 2"),
+            "{m}"
+        );
+        let f = SceneFile::from_toml(
+            "[[cube]]\nposition_m = [9.0, 0.0]\n[arena]\nsize_m = 15.0\n",
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        let m = f.validate("s.toml").unwrap_err().to_string();
+        assert!(m.contains("cube[0].position_m"), "{m}");
+        let f = SceneFile::from_toml(
+            "[[cube]]\nposition_m = [0.0, 0.0]\n[[cube]]\nposition_m = [0.01, 0.0]\n",
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        let m = f.validate("s.toml").unwrap_err().to_string();
+        assert!(
+            m.contains("cube[1]") && m.contains("overlaps cube[0]"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn night_sun_is_no_sun() {
+        let f = SceneFile::from_toml(
+            "[sun]\nelevation_deg = -10.0\nazimuth_deg = 0.0\n",
+            Path::new("s.toml"),
+        )
+        .unwrap();
+        let s = f.validate("s").unwrap();
+        assert!(s.sun.is_none());
+        assert_eq!(s.ambient_lux, SKY_ILLUMINANCE_LUX);
+    }
+
+    #[test]
+    fn tag_faces_are_on_the_cube_surface_and_face_out() {
+        let s = SceneFile {
+            cubes: vec![CubeFile {
+                position_m: [1.0, 2.0],
+                yaw_deg: 30.0,
+                tag_id: None,
+            }],
+            ..Default::default()
+        }
+        .validate("t")
+        .unwrap();
+        let faces = s.tag_faces();
+        assert_eq!(faces.len(), 6);
+        let centre = DVec3::new(1.0, 2.0, 0.025);
+        for f in faces {
+            assert!((f.normal().length() - 1.0).abs() < 1e-12);
+            assert!((f.center - centre).dot(f.normal()) > 0.0249);
+            assert!(f.right.dot(f.down).abs() < 1e-12);
+            // Corners 0 and 1 are the bottom edge (+down), 1 and 2 the right edge.
+            let c = f.corners();
+            assert!((c[1] - c[0]).dot(f.right) > 0.0 && (c[0] - c[3]).dot(f.down) > 0.0);
+            assert!(((c[1] - c[0]).length() - TAG_SIZE_M).abs() < 1e-12);
+        }
+        // The +x side face reads upright: its top edge is higher.
+        let f = s.tag_faces()[0];
+        assert!(f.corners()[3].z > f.corners()[0].z);
+    }
+
+    #[test]
+    fn home_ring_fits_on_the_plate() {
+        let tags = home_tag_layout();
+        assert_eq!(tags.len(), 4 * HOME_TAGS_PER_SIDE);
+        for (i, a) in tags.iter().enumerate() {
+            assert!(
+                a.center.truncate().abs().max_element() + TAG_TOTAL_M / 2.0 < HOME_SIZE_M / 2.0
+            );
+            for b in &tags[i + 1..] {
+                assert!(a.center.distance(b.center) > TAG_TOTAL_M * 1.2);
+            }
+        }
+    }
+}
