@@ -1,1 +1,160 @@
-fn main() {}
+//! `swarmcam`: the command line.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+
+use swarmcam_core::labels::{tag_labels, CameraLabel, FrameLabels, PoseLabel};
+use swarmcam_core::{CameraModel, Pose2, Scene};
+use swarmcam_renderer::{assets, Gpu, Renderer};
+
+mod bench;
+mod output;
+
+/// Headless renderer and camera-sensor simulator for the NASA Swarmathon Swarmie rover.
+#[derive(Parser)]
+#[command(name = "swarmcam", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render what the rover's camera sees from one pose, with ground-truth labels.
+    Render(RenderArgs),
+    /// Print the built-in default scene as a TOML scene file.
+    Scene {
+        /// Print the default scene.
+        #[arg(long, required = true)]
+        print_default: bool,
+    },
+    /// Print a camera as a ROS camera_info YAML file.
+    Camera {
+        /// Preset name (`swarmie`, `gazebo`) or camera_info file.
+        #[arg(long, value_name = "NAME|FILE")]
+        print: String,
+    },
+    /// Measure frame rates (a benchmark, not a test).
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Args)]
+struct GpuArgs {
+    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// Rover base link pose: x and y in metres, heading in degrees counter-clockwise from +x.
+    #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
+    pose: String,
+    /// TOML scene file (default: the built-in arena; see `swarmcam scene --print-default`).
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Camera preset (`swarmie`, `gazebo`) or ROS camera_info YAML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
+    camera: String,
+    /// Output PNG.
+    #[arg(long, value_name = "FILE.png")]
+    out: PathBuf,
+    /// Also write the frame's labels as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    labels: Option<PathBuf>,
+    #[command(flatten)]
+    gpu: GpuArgs,
+}
+
+/// Parses `X,Y,HEADING_DEG`.
+pub fn parse_pose(s: &str) -> Result<Pose2> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--pose `{s}`: expected three numbers X,Y,HEADING_DEG, for example --pose 1.3,0,180");
+    }
+    let mut v = [0.0; 3];
+    for (i, p) in parts.iter().enumerate() {
+        v[i] = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| anyhow!("--pose `{s}`: `{p}` is not a finite number"))?;
+    }
+    Ok(Pose2::new_deg(v[0], v[1], v[2]))
+}
+
+/// Loads `--scene` or the default arena.
+pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    match path {
+        Some(p) => Ok(Scene::from_file(p)?),
+        None => Ok(Scene::default_arena()),
+    }
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    let pose = parse_pose(&args.pose)?;
+    let scene = load_scene(args.scene.as_deref())?;
+    let camera = CameraModel::from_name_or_file(&args.camera)?;
+    output::check_extension(&args.out, "png", "--out")?;
+    if let Some(l) = &args.labels {
+        output::check_extension(l, "json", "--labels")?;
+    }
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
+    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let gpu_scene = renderer.upload_scene(&scene)?;
+    let target = renderer.target(&camera)?;
+    let frame = renderer.render(&gpu_scene, &target, &pose)?;
+    let png = output::encode_png(&frame.to_image())?;
+    let mut files = vec![(args.out.clone(), png)];
+    if let Some(path) = &args.labels {
+        let labels = FrameLabels {
+            swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
+            adapter: renderer.adapter_name().to_string(),
+            pose: PoseLabel {
+                x_m: pose.x_m,
+                y_m: pose.y_m,
+                heading_deg: pose.heading_rad.to_degrees(),
+            },
+            camera: CameraLabel::of(&camera),
+            tags: tag_labels(&scene, &camera, &pose, &frame.range),
+        };
+        let mut json = serde_json::to_vec_pretty(&labels)?;
+        json.push(b'\n');
+        files.push((path.clone(), json));
+    }
+    output::write_all_or_nothing(&files)
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => render(&args),
+        Command::Scene { .. } => {
+            let text = swarmcam_core::scene::default_scene_file().to_toml();
+            std::io::stdout()
+                .write_all(text.as_bytes())
+                .context("writing to standard output")
+        }
+        Command::Camera { print } => {
+            let cam = CameraModel::from_name_or_file(&print)?;
+            std::io::stdout()
+                .write_all(cam.to_camera_info_yaml().as_bytes())
+                .context("writing to standard output")
+        }
+        Command::Bench(args) => bench::run(&args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("swarmcam: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

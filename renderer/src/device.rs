@@ -1,0 +1,97 @@
+//! Headless device creation, kept apart from the rendering so that tests can pass their own.
+
+use crate::error::{RenderError, Result};
+
+/// Environment variable that picks an adapter by name substring, like `--adapter`.
+pub const ADAPTER_ENV: &str = "SWARMCAM_ADAPTER";
+
+/// An open GPU: the device and queue swarmcam renders with, and the adapter's description.
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// The adapter's name and driver, as recorded in label files.
+    pub adapter_name: String,
+}
+
+fn preference(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+fn describe(info: &wgpu::AdapterInfo) -> String {
+    if info.driver_info.is_empty() {
+        info.name.clone()
+    } else {
+        format!("{} ({})", info.name, info.driver_info)
+    }
+}
+
+impl Gpu {
+    /// Opens a Vulkan adapter: the one whose name contains `wanted` (case-insensitive) when
+    /// given, else the one in `SWARMCAM_ADAPTER`, else a hardware GPU, else lavapipe.
+    pub fn new(wanted: Option<&str>) -> Result<Self> {
+        pollster::block_on(Self::new_async(wanted))
+    }
+
+    async fn new_async(wanted: Option<&str>) -> Result<Self> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::VULKAN;
+        let instance = wgpu::Instance::new(desc);
+        let mut adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
+        if adapters.is_empty() {
+            return Err(RenderError::NoAdapter);
+        }
+        let env = std::env::var(ADAPTER_ENV).ok().filter(|s| !s.is_empty());
+        let wanted = wanted.map(str::to_string).or(env);
+        let adapter = match wanted {
+            Some(w) => {
+                let lw = w.to_lowercase();
+                let pos = adapters
+                    .iter()
+                    .position(|a| a.get_info().name.to_lowercase().contains(&lw));
+                match pos {
+                    Some(i) => adapters.swap_remove(i),
+                    None => {
+                        return Err(RenderError::AdapterNotFound {
+                            wanted: w,
+                            available: adapters
+                                .iter()
+                                .map(|a| a.get_info().name)
+                                .collect::<Vec<_>>()
+                                .join(", "),
+                        })
+                    }
+                }
+            }
+            None => {
+                adapters.sort_by_key(|a| preference(a.get_info().device_type));
+                adapters.swap_remove(0)
+            }
+        };
+        let adapter_name = describe(&adapter.get_info());
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("swarmcam device"),
+                required_features: wgpu::Features::empty(),
+                required_limits: wgpu::Limits::default(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|source| RenderError::Device {
+                adapter: adapter_name.clone(),
+                source,
+            })?;
+        Ok(Gpu {
+            device,
+            queue,
+            adapter_name,
+        })
+    }
+}

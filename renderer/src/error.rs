@@ -1,0 +1,54 @@
+//! The one error type of `swarmcam-renderer`.
+
+use std::path::PathBuf;
+
+/// Everything in `swarmcam-renderer` that can fail.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No Vulkan adapter at all.
+    #[error(
+        "no Vulkan adapter found: install the lavapipe software renderer with \
+         `apt-get install -y mesa-vulkan-drivers` (or a GPU driver)"
+    )]
+    NoAdapter,
+    /// `--adapter` / `SWARMCAM_ADAPTER` matched nothing.
+    #[error("no Vulkan adapter name contains `{wanted}`; available: {available}")]
+    AdapterNotFound {
+        /// The substring asked for.
+        wanted: String,
+        /// Every adapter's name.
+        available: String,
+    },
+    /// The device could not be created.
+    #[error("could not open the Vulkan device `{adapter}`: {source}")]
+    Device {
+        /// Adapter name.
+        adapter: String,
+        /// wgpu's reason.
+        #[source]
+        source: wgpu::RequestDeviceError,
+    },
+    /// An asset file is missing.
+    #[error("asset file {path} not found: set SWARMCAM_ASSETS to swarmcam's `assets` folder")]
+    AssetMissing {
+        /// The file looked for.
+        path: PathBuf,
+    },
+    /// An asset file is not the glTF the renderer expects.
+    #[error("asset {path}: {message}")]
+    Asset {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The GPU reported an error while rendering or reading back.
+    #[error("GPU error: {0}")]
+    Gpu(String),
+    /// A core error (camera, tag id).
+    #[error(transparent)]
+    Core(#[from] swarmcam_core::Error),
+}
+
+/// `Result` with [`RenderError`].
+pub type Result<T, E = RenderError> = std::result::Result<T, E>;

@@ -1,0 +1,270 @@
+//! A scene on the GPU: per-model instance buffers and the array of tag images it uses.
+
+use std::collections::BTreeMap;
+
+use glam::{DAffine3, DMat3, DQuat, DVec3};
+use wgpu::util::DeviceExt;
+
+use swarmcam_core::scene::{Scene, TagObject, HOME_THICKNESS_M, WALL_THICKNESS_M};
+use swarmcam_core::tag36h11;
+
+use crate::assets::MODELS;
+use crate::error::Result;
+
+/// Texels per tag cell in the tag texture (a 10-cell tag is 160 texels across).
+pub const TAG_CELL_TEXELS: usize = 16;
+
+/// One instance: model matrix, normal matrix, and (tag layer, object id).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Instance {
+    /// World from model, column-major.
+    pub model: [[f32; 4]; 4],
+    /// Normal matrix (inverse transpose of the model's 3x3), columns padded to vec4.
+    pub normal: [[f32; 4]; 3],
+    /// x: tag texture layer or -1; y: object id; z, w: unused.
+    pub params: [f32; 4],
+}
+
+impl Instance {
+    fn new(world_from_model: DAffine3, tag_layer: f32, object_id: u32) -> Self {
+        let m = glam::Mat4::from(world_from_model.as_affine3a());
+        let n = world_from_model.matrix3.inverse().transpose();
+        let col = |c: DVec3| [c.x as f32, c.y as f32, c.z as f32, 0.0];
+        Instance {
+            model: m.to_cols_array_2d(),
+            normal: [col(n.x_axis), col(n.y_axis), col(n.z_axis)],
+            params: [tag_layer, object_id as f32, 0.0, 0.0],
+        }
+    }
+}
+
+/// Instances for every model in [`MODELS`] order, and the tag ids by texture layer.
+pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
+    let mut ids: Vec<u32> = scene.cubes.iter().map(|c| c.tag_id).collect();
+    if scene.home_m.is_some() {
+        ids.push(swarmcam_core::scene::HOME_TAG_ID);
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    let layer: BTreeMap<u32, f32> = ids
+        .iter()
+        .enumerate()
+        .map(|(i, &id)| (id, i as f32))
+        .collect();
+    let mut out: Vec<Vec<Instance>> = vec![Vec::new(); MODELS.len()];
+    let slot = |name: &str| MODELS.iter().position(|m| *m == name).unwrap_or(0);
+
+    out[slot("ground")].push(Instance::new(DAffine3::IDENTITY, -1.0, 0));
+    if let Some(a) = scene.arena {
+        let (s, t, h) = (a.size_m, WALL_THICKNESS_M, a.wall_height_m);
+        let off = s / 2.0 + t / 2.0;
+        for (i, (scale, centre)) in [
+            (DVec3::new(s + 2.0 * t, t, h), DVec3::new(0.0, off, 0.0)),
+            (DVec3::new(s + 2.0 * t, t, h), DVec3::new(0.0, -off, 0.0)),
+            (DVec3::new(t, s, h), DVec3::new(off, 0.0, 0.0)),
+            (DVec3::new(t, s, h), DVec3::new(-off, 0.0, 0.0)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let m = DAffine3::from_scale_rotation_translation(scale, DQuat::IDENTITY, centre);
+            out[slot("wall")].push(Instance::new(m, -1.0, i as u32));
+        }
+    }
+    if let Some(c) = scene.home_m {
+        let m = DAffine3::from_translation(DVec3::new(c.x, c.y, HOME_THICKNESS_M));
+        out[slot("home_plate")].push(Instance::new(m, -1.0, 0));
+    }
+    for face in scene.tag_faces() {
+        match face.object {
+            TagObject::Home { index } => {
+                // The home tag model has its rows along +x and columns along +y.
+                let m = DAffine3 {
+                    matrix3: DMat3::from_cols(face.down, face.right, face.normal()),
+                    translation: face.center,
+                };
+                out[slot("home_tag")].push(Instance::new(m, layer[&face.id], index as u32));
+            }
+            TagObject::Cube { .. } => {}
+        }
+    }
+    for (i, c) in scene.cubes.iter().enumerate() {
+        let m = DAffine3::from_rotation_translation(
+            DQuat::from_rotation_z(c.yaw_rad),
+            DVec3::new(c.position_m.x, c.position_m.y, 0.0),
+        );
+        out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], i as u32));
+    }
+    (out, ids)
+}
+
+/// Mip chain of a single-channel image by 2x2 box filtering, largest first.
+pub fn mip_chain_r8(base: Vec<u8>, side: usize) -> Vec<(usize, Vec<u8>)> {
+    let mut levels = vec![(side, base)];
+    while levels.last().map(|l| l.0).unwrap_or(1) > 1 {
+        let (s, src) = levels
+            .last()
+            .map(|(s, d)| (*s, d.clone()))
+            .unwrap_or_default();
+        let n = (s / 2).max(1);
+        let mut dst = vec![0u8; n * n];
+        for y in 0..n {
+            for x in 0..n {
+                let mut sum = 0u32;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let sx = (2 * x + dx).min(s - 1);
+                    let sy = (2 * y + dy).min(s - 1);
+                    sum += src[sy * s + sx] as u32;
+                }
+                dst[y * n + x] = ((sum + 2) / 4) as u8;
+            }
+        }
+        levels.push((n, dst));
+    }
+    levels
+}
+
+/// A scene uploaded for drawing.
+pub struct GpuScene {
+    /// The scene it was built from.
+    pub scene: Scene,
+    /// Per model (in [`MODELS`] order): instance buffer and count.
+    pub instances: Vec<(Option<wgpu::Buffer>, u32)>,
+    /// Tag ids by texture layer.
+    pub tag_ids: Vec<u32>,
+    /// Tag texture array and sampler (group 1 of the scene pass).
+    pub tag_bind_group: wgpu::BindGroup,
+}
+
+impl GpuScene {
+    /// Uploads `scene`.
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        tag_layout: &wgpu::BindGroupLayout,
+        scene: &Scene,
+    ) -> Result<Self> {
+        let (per_model, mut tag_ids) = build_instances(scene);
+        let instances = per_model
+            .iter()
+            .zip(MODELS)
+            .map(|(inst, name)| {
+                let buf = (!inst.is_empty()).then(|| {
+                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(&format!("{name} instances")),
+                        contents: bytemuck::cast_slice(inst),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    })
+                });
+                (buf, inst.len() as u32)
+            })
+            .collect();
+        if tag_ids.is_empty() {
+            // A texture array needs a layer; nothing samples it.
+            tag_ids.push(0);
+        }
+        let side = tag36h11::TOTAL_WIDTH * TAG_CELL_TEXELS;
+        let levels = mip_chain_r8(vec![0; side * side], side).len() as u32;
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("tag images"),
+            size: wgpu::Extent3d {
+                width: side as u32,
+                height: side as u32,
+                depth_or_array_layers: tag_ids.len() as u32,
+            },
+            mip_level_count: levels,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (layer, &id) in tag_ids.iter().enumerate() {
+            let img = tag36h11::image(id, TAG_CELL_TEXELS)?;
+            for (level, (s, data)) in mip_chain_r8(img, side).into_iter().enumerate() {
+                queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texture,
+                        mip_level: level as u32,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: 0,
+                            z: layer as u32,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    &data,
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(s as u32),
+                        rows_per_image: Some(s as u32),
+                    },
+                    wgpu::Extent3d {
+                        width: s as u32,
+                        height: s as u32,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
+        }
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("tag images view"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("tag sampler"),
+            address_mode_u: wgpu::AddressMode::ClampToEdge,
+            address_mode_v: wgpu::AddressMode::ClampToEdge,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            anisotropy_clamp: 8,
+            ..Default::default()
+        });
+        let tag_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("tag bind group"),
+            layout: tag_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+            ],
+        });
+        Ok(GpuScene {
+            scene: scene.clone(),
+            instances,
+            tag_ids,
+            tag_bind_group,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_arena_instances() {
+        let (inst, ids) = build_instances(&Scene::default_arena());
+        let count = |n: &str| inst[MODELS.iter().position(|m| *m == n).unwrap()].len();
+        assert_eq!(count("cube"), 256);
+        assert_eq!(count("wall"), 4);
+        assert_eq!(count("home_tag"), 28);
+        assert_eq!(ids, vec![0, 256]);
+    }
+
+    #[test]
+    fn mips_halve_to_one() {
+        let levels = mip_chain_r8(vec![255; 160 * 160], 160);
+        let sides: Vec<usize> = levels.iter().map(|l| l.0).collect();
+        assert_eq!(sides, vec![160, 80, 40, 20, 10, 5, 2, 1]);
+        assert!(levels.iter().all(|(_, d)| d.iter().all(|&v| v == 255)));
+    }
+}

@@ -1,0 +1,55 @@
+//! The WGSL sources, from the workspace's `shaders/` folder, with their shared snippets from
+//! `shaders/common/` prepended. Every module here is parsed and validated by naga in a CPU-only
+//! test.
+
+/// Per-frame uniforms and instance inputs.
+const FRAME: &str = include_str!("../../shaders/common/frame.wgsl");
+/// The full-screen triangle.
+const FULLSCREEN: &str = include_str!("../../shaders/common/fullscreen.wgsl");
+
+/// The sun's shadow map pass.
+pub fn shadow() -> String {
+    [FRAME, include_str!("../../shaders/shadow.wgsl")].concat()
+}
+
+/// The scene pass: linear radiance.
+pub fn scene() -> String {
+    [FRAME, include_str!("../../shaders/scene.wgsl")].concat()
+}
+
+/// From the pinhole render to the distorted lens image, plus the range output.
+pub fn distort() -> String {
+    [FULLSCREEN, include_str!("../../shaders/distort.wgsl")].concat()
+}
+
+/// The first sensor stage: exposure, sRGB, 8-bit.
+pub fn sensor() -> String {
+    [FULLSCREEN, include_str!("../../shaders/sensor.wgsl")].concat()
+}
+
+/// Every module by name, for validation.
+pub fn all() -> Vec<(&'static str, String)> {
+    vec![
+        ("shadow", shadow()),
+        ("scene", scene()),
+        ("distort", distort()),
+        ("sensor", sensor()),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_shader_parses_and_validates_with_naga() {
+        for (name, src) in super::all() {
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+        }
+    }
+}

@@ -1,0 +1,114 @@
+// The scene in linear radiance (cd/m^2): Lambertian plus a glossy GGX lobe with Schlick's
+// Fresnel, lit by the sun (a directional light with a shadow map) and by diffuse light from
+// above (sky or ceiling).
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+
+@group(1) @binding(0) var tag_textures: texture_2d_array<f32>;
+@group(1) @binding(1) var tag_sampler: sampler;
+
+struct Material {
+    base_color: vec4<f32>,
+    // x: GGX roughness; y: specular reflectance at normal incidence (F0); z: 1 for a tag material.
+    params: vec4<f32>,
+}
+@group(2) @binding(0) var<uniform> material: Material;
+@group(2) @binding(1) var base_texture: texture_2d<f32>;
+@group(2) @binding(2) var base_sampler: sampler;
+
+// Laminated printed tag: white paper and black toner albedo.
+const TAG_WHITE: f32 = 0.85;
+const TAG_BLACK: f32 = 0.04;
+const PI: f32 = 3.14159265;
+
+struct VertexInput {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+}
+
+struct VertexOutput {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
+    @location(3) @interpolate(flat) tag_layer: i32,
+}
+
+@vertex
+fn vs_scene(v: VertexInput, inst: InstanceInput) -> VertexOutput {
+    let world = instance_model(inst) * vec4<f32>(v.position, 1.0);
+    var out: VertexOutput;
+    out.clip = frame.clip_from_world * world;
+    out.world = world.xyz;
+    out.normal = instance_normal(inst) * v.normal;
+    out.uv = v.uv;
+    out.tag_layer = i32(inst.params.x);
+    return out;
+}
+
+fn sun_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
+    if frame.background.w < 0.5 {
+        return 1.0;
+    }
+    // Offset along the normal against acne, then compare 2x2 taps (linear comparison).
+    let p = frame.sun_clip_from_world * vec4<f32>(world + n * 0.002, 1.0);
+    let uv = vec2<f32>(p.x * 0.5 + 0.5, 0.5 - p.y * 0.5);
+    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) {
+        return 1.0;
+    }
+    let texel = 1.0 / vec2<f32>(textureDimensions(shadow_map));
+    var sum = 0.0;
+    for (var j = -1; j <= 1; j += 2) {
+        for (var i = -1; i <= 1; i += 2) {
+            let o = vec2<f32>(f32(i), f32(j)) * 0.5 * texel;
+            sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, p.z - 0.0005);
+        }
+    }
+    return sum * 0.25;
+}
+
+fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32) -> f32 {
+    let h = normalize(v + l);
+    let nl = max(dot(n, l), 0.0);
+    let nv = max(dot(n, v), 1e-4);
+    let nh = max(dot(n, h), 0.0);
+    let vh = max(dot(v, h), 0.0);
+    let a = roughness * roughness;
+    let a2 = a * a;
+    let d = a2 / (PI * pow(nh * nh * (a2 - 1.0) + 1.0, 2.0));
+    let k = a / 2.0;
+    let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
+    let f = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+    return d * g * f / max(4.0 * nl * nv, 1e-4);
+}
+
+@fragment
+fn fs_scene(in: VertexOutput) -> @location(0) vec4<f32> {
+    var albedo: vec3<f32>;
+    if material.params.z > 0.5 && in.tag_layer >= 0 {
+        let t = textureSample(tag_textures, tag_sampler, in.uv, in.tag_layer).r;
+        albedo = vec3<f32>(mix(TAG_BLACK, TAG_WHITE, t));
+    } else {
+        albedo = material.base_color.rgb * textureSample(base_texture, base_sampler, in.uv).rgb;
+    }
+    let n = normalize(in.normal);
+    let v = normalize(frame.eye.xyz - in.world);
+    let l = frame.sun.xyz;
+    let roughness = material.params.x;
+    let f0 = material.params.y;
+
+    // Diffuse light from a uniform upper hemisphere: irradiance (1 + n.z) / 2 of the horizontal.
+    let ambient = frame.eye.w * 0.5 * (1.0 + n.z);
+    var radiance = albedo / PI * ambient;
+
+    let nl = dot(n, l);
+    if nl > 0.0 && frame.sun.w > 0.0 {
+        let e = frame.sun.w * nl * sun_visibility(in.world, n);
+        let spec = ggx_specular(n, v, l, roughness, f0);
+        radiance += (albedo / PI + vec3<f32>(spec)) * e;
+    }
+    return vec4<f32>(radiance, 1.0);
+}

@@ -1,0 +1,66 @@
+//! Writing output files: never a half-written file, never one of two files without the other.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+/// Refuses a path without the expected extension.
+pub fn check_extension(path: &Path, ext: &str, flag: &str) -> Result<()> {
+    let ok = path
+        .extension()
+        .map(|e| e.eq_ignore_ascii_case(ext))
+        .unwrap_or(false);
+    if !ok {
+        bail!(
+            "{flag} {}: the file name must end in .{ext}",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// A PNG in memory.
+pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png)
+        .context("encoding PNG")?;
+    Ok(buf.into_inner())
+}
+
+fn temp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Writes every file to a temporary name beside it, then renames them all into place; on any
+/// failure removes what it wrote and names the file that failed.
+pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let mut temps = Vec::new();
+    let result = (|| -> Result<()> {
+        for (path, data) in files {
+            let tmp = temp_name(path);
+            std::fs::write(&tmp, data)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+            temps.push((tmp, path.clone()));
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        for (tmp, _) in &temps {
+            let _ = std::fs::remove_file(tmp);
+        }
+        return Err(e);
+    }
+    for (tmp, path) in &temps {
+        if let Err(e) = std::fs::rename(tmp, path) {
+            for (t, _) in &temps {
+                let _ = std::fs::remove_file(t);
+            }
+            return Err(e).with_context(|| format!("cannot write {}", path.display()));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,194 @@
+//! The rendered image against swarmcam-core's camera model, and against the C AprilTag
+//! detector.
+
+use glam::{DVec2, DVec3};
+
+use swarmcam_core::frames::world_from_camera;
+use swarmcam_core::labels::tag_labels;
+use swarmcam_core::{CameraModel, Pose2};
+
+use crate::common::{data_scene, detect, render, scene};
+
+/// Axis-aligned planes a ray can hit: (normal axis, coordinate, side the camera is on).
+struct Plane {
+    axis: usize,
+    at: f64,
+}
+
+/// Range along `dir` from `o` to the nearest of the arena's surfaces: the ground, and the
+/// inner faces of walls at +-half (up to `wall_h`).
+fn analytic_range(o: DVec3, dir: DVec3, half: f64, wall_h: f64) -> Option<(f64, usize)> {
+    let planes = [
+        Plane { axis: 2, at: 0.0 },
+        Plane { axis: 0, at: half },
+        Plane { axis: 0, at: -half },
+        Plane { axis: 1, at: half },
+        Plane { axis: 1, at: -half },
+    ];
+    let mut best: Option<(f64, usize)> = None;
+    for (i, p) in planes.iter().enumerate() {
+        let d = dir[p.axis];
+        if d.abs() < 1e-12 {
+            continue;
+        }
+        let t = (p.at - o[p.axis]) / d;
+        if t <= 0.0 {
+            continue;
+        }
+        let hit = o + dir * t;
+        let inside = (0..3).all(|k| {
+            k == p.axis
+                || (k < 2 && hit[k].abs() <= half)
+                || (k == 2 && hit.z >= 0.0 && (p.axis == 2 || hit.z <= wall_h))
+        });
+        if inside && best.map(|b| t < b.0).unwrap_or(true) {
+            best = Some((t, i));
+        }
+    }
+    best
+}
+
+/// A world point that the core model projects to pixel p must appear at p in the render:
+/// for the ground and two walls seen obliquely, the rendered range at every pixel is the
+/// analytic range along the core model's ray, and the mismatch, converted into pixels along
+/// the range gradient, stays under 0.25 px.
+fn check_distortion(cam: &CameraModel, pose: Pose2) {
+    let half = 1.0;
+    let s = scene("[arena]\nsize_m = 2.0\n");
+    let frame = render(&s, cam, &pose);
+    let w = world_from_camera(&pose, &cam.mount);
+    let o = w.translation;
+    let r_core = |px: DVec2| {
+        cam.ray(px)
+            .ok()
+            .and_then(|r| analytic_range(o, w.transform_vector3(r), half, 0.33))
+    };
+    let (width, height) = (frame.width, frame.height);
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    let mut surfaces = [0usize; 5];
+    for y in 2..height - 2 {
+        for x in 2..width - 2 {
+            let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+            let Some((r, surf)) = r_core(p) else { continue };
+            // Skip pixels within two pixels of an edge between surfaces.
+            let same = [(-2.0, 0.0), (2.0, 0.0), (0.0, -2.0), (0.0, 2.0)]
+                .iter()
+                .all(|(dx, dy)| r_core(p + DVec2::new(*dx, *dy)).map(|h| h.1) == Some(surf));
+            if !same {
+                continue;
+            }
+            let rendered = frame.range.range_m[(y * width + x) as usize] as f64;
+            assert!(
+                rendered.is_finite(),
+                "pixel {p}: rendered nothing, expected {r:.4} m"
+            );
+            let gx = (r_core(p + DVec2::X).unwrap().0 - r_core(p - DVec2::X).unwrap().0) / 2.0;
+            let gy = (r_core(p + DVec2::Y).unwrap().0 - r_core(p - DVec2::Y).unwrap().0) / 2.0;
+            let grad = (gx * gx + gy * gy).sqrt();
+            if grad < 1e-5 {
+                continue; // range flat here: the check would say nothing
+            }
+            let shift_px = (rendered - r) / grad;
+            worst = worst.max(shift_px.abs());
+            checked += 1;
+            surfaces[surf] += 1;
+            assert!(
+                shift_px.abs() < 0.25,
+                "{}: pixel {p} renders range {rendered:.5} m, the model says {r:.5} m: {shift_px:.3} px off",
+                cam.name
+            );
+        }
+    }
+    assert!(checked > 20_000, "only {checked} pixels checked");
+    // The ground and at least one wall (a range gradient across the image) were both tested.
+    assert!(
+        surfaces[0] > 5_000 && surfaces[1..].iter().sum::<usize>() > 5_000,
+        "{surfaces:?}"
+    );
+    eprintln!("{}: {checked} pixels, worst {worst:.3} px", cam.name);
+}
+
+#[test]
+fn issue_2_swarmie_render_obeys_the_distortion_model() {
+    check_distortion(&CameraModel::swarmie(), Pose2::new_deg(0.15, 0.1, 45.0));
+}
+
+#[test]
+fn issue_2_gazebo_render_obeys_its_pinhole_model() {
+    // The gazebo camera looks steeper and sees less far: stand nearer the corner.
+    check_distortion(&CameraModel::gazebo(), Pose2::new_deg(0.4, 0.35, 45.0));
+}
+
+/// Tags the detector reads must sit where the labels say, corner for corner in the C
+/// library's order and pixel convention.
+#[test]
+fn issue_2_detected_corners_match_labels() {
+    let s = data_scene("cube_cluster.toml");
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let frame = render(&s, &cam, &pose);
+    let labels = tag_labels(&s, &cam, &pose, &frame.range);
+    let found = detect(&frame);
+    assert!(found.len() >= 3, "only {} tags detected", found.len());
+    let mut worst: f64 = 0.0;
+    for d in &found {
+        let l = labels
+            .iter()
+            .filter(|l| l.id == d.id)
+            .min_by(|a, b| {
+                let da = DVec2::from(a.center_px).distance(DVec2::from(d.center));
+                let db = DVec2::from(b.center_px).distance(DVec2::from(d.center));
+                da.total_cmp(&db)
+            })
+            .unwrap_or_else(|| panic!("detection {d:?} has no label"));
+        for k in 0..4 {
+            let e = DVec2::from(l.corners_px[k]).distance(DVec2::from(d.corners[k]));
+            worst = worst.max(e);
+            // Tolerance: the issue's 0.5 px for clean frames.
+            assert!(
+                e < 0.5,
+                "tag {:?} {} corner {k}: label {:?}, detected {:?}",
+                l.object,
+                l.face,
+                l.corners_px[k],
+                d.corners[k]
+            );
+        }
+    }
+    eprintln!(
+        "{} detections, worst corner error {worst:.3} px",
+        found.len()
+    );
+}
+
+#[test]
+fn issue_2_same_inputs_give_the_same_bytes() {
+    let s = swarmcam_core::Scene::default_arena();
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(1.308, 0.0, 180.0);
+    let a = render(&s, &cam, &pose);
+    let b = render(&s, &cam, &pose);
+    assert!(a == b, "two renders of the same view differ");
+}
+
+#[test]
+fn issue_2_a_cube_behind_another_is_partly_hidden() {
+    // The rear cube sits behind the front one, offset sideways by 3 cm.
+    let s = scene("[[cube]]\nposition_m = [0.45, -0.03]\n[[cube]]\nposition_m = [0.53, 0.0]\n");
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let frame = render(&s, &cam, &pose);
+    let labels = tag_labels(&s, &cam, &pose, &frame.range);
+    let front = |i: usize| {
+        labels.iter().find(|l| {
+            l.face == "-x" && l.object == swarmcam_core::scene::TagObject::Cube { index: i }
+        })
+    };
+    assert_eq!(front(0).map(|l| l.visible_fraction), Some(1.0));
+    let rear = front(1).expect("the rear cube's front face peeks out");
+    assert!(
+        rear.visible_fraction > 0.05 && rear.visible_fraction < 0.7,
+        "{rear:?}"
+    );
+}
