@@ -1,11 +1,11 @@
-// From the pinhole render to the real lens: each output pixel averages SUPERSAMPLE x SUPERSAMPLE
-// bilinear taps of the pinhole radiance at the positions the distortion model maps its
-// sub-pixels to (a look-up table computed on the CPU by swarmcam-core). It also writes the
-// range (metres from the lens) of the surface at the pixel centre, from the depth buffer.
+// From the pinhole render to the real lens: each output pixel averages TAPS x TAPS bilinear
+// taps of the pinhole radiance at the positions the distortion model maps its sub-pixels to
+// (look-up tables computed on the CPU by swarmcam-core). It also resamples the range (metres
+// from the lens) at the pixel centre.
 
 @group(0) @binding(0) var pinhole: texture_2d<f32>;
 @group(0) @binding(1) var pinhole_sampler: sampler;
-@group(0) @binding(2) var pinhole_depth: texture_depth_multisampled_2d;
+@group(0) @binding(2) var pinhole_range: texture_2d<f32>;
 // Pinhole pixel position (corner convention) of each output sub-pixel, and of each output
 // pixel's centre.
 @group(0) @binding(3) var subpixel_lut: texture_2d<f32>;
@@ -13,9 +13,7 @@
 @group(0) @binding(5) var<uniform> params: DistortParams;
 
 struct DistortParams {
-    // View position from (ndc.x, ndc.y, depth, 1).
-    view_from_clip: mat4x4<f32>,
-    // x: sub-pixels per side.
+    // x: taps per side.
     config: vec4<u32>,
 }
 
@@ -24,58 +22,23 @@ struct DistortOut {
     @location(1) range: f32,
 }
 
-// Beyond this the pixel saw nothing (sky); the CPU reads it as infinity.
-const NO_HIT: f32 = 3.0e38;
-
-// Mean depth of a texel's four samples: on a plane this is the depth at the texel's centre,
-// since depth is affine in screen space and the standard 4x sample positions average to it.
-fn texel_depth(texel: vec2<i32>) -> f32 {
-    var d = 0.0;
-    for (var k = 0; k < 4; k += 1) {
-        d += textureLoad(pinhole_depth, texel, k);
-    }
-    return d * 0.25;
-}
-
-// Nearest surface among a texel's samples.
-fn texel_min_depth(texel: vec2<i32>) -> f32 {
-    var d = 1.0;
-    for (var k = 0; k < 4; k += 1) {
-        d = min(d, textureLoad(pinhole_depth, texel, k));
-    }
-    return d;
-}
-
-fn view_z(d: f32) -> f32 {
-    let h = params.view_from_clip * vec4<f32>(0.0, 0.0, d, 1.0);
-    return h.z / h.w;
-}
-
+// Bilinear range at pinhole position p; across a silhouette (the four texels disagree by more
+// than 1 %), the nearest surface instead of a blend of two.
 fn range_at(p: vec2<f32>) -> f32 {
-    let size = vec2<f32>(textureDimensions(pinhole_depth));
-    let maxc = vec2<i32>(size) - 1;
+    let maxc = vec2<i32>(textureDimensions(pinhole_range)) - 1;
     let q = p - 0.5;
     let base = vec2<i32>(floor(q));
     let f = q - floor(q);
-    let d00 = texel_depth(clamp(base, vec2<i32>(0), maxc));
-    let d10 = texel_depth(clamp(base + vec2<i32>(1, 0), vec2<i32>(0), maxc));
-    let d01 = texel_depth(clamp(base + vec2<i32>(0, 1), vec2<i32>(0), maxc));
-    let d11 = texel_depth(clamp(base + vec2<i32>(1, 1), vec2<i32>(0), maxc));
-    // Bilinear in depth, exact on a plane.
-    var d = mix(mix(d00, d10, f.x), mix(d01, d11, f.x), f.y);
-    let lo = min(min(d00, d10), min(d01, d11));
-    let hi = max(max(d00, d10), max(d01, d11));
-    // Across a silhouette, take the nearest surface of the texel under the point rather than
-    // a blend of two surfaces.
-    if hi >= 1.0 || view_z(hi) - view_z(lo) > 0.01 * view_z(lo) {
-        d = texel_min_depth(clamp(vec2<i32>(floor(p)), vec2<i32>(0), maxc));
+    let r00 = textureLoad(pinhole_range, clamp(base, vec2<i32>(0), maxc), 0).r;
+    let r10 = textureLoad(pinhole_range, clamp(base + vec2<i32>(1, 0), vec2<i32>(0), maxc), 0).r;
+    let r01 = textureLoad(pinhole_range, clamp(base + vec2<i32>(0, 1), vec2<i32>(0), maxc), 0).r;
+    let r11 = textureLoad(pinhole_range, clamp(base + vec2<i32>(1, 1), vec2<i32>(0), maxc), 0).r;
+    let lo = min(min(r00, r10), min(r01, r11));
+    let hi = max(max(r00, r10), max(r01, r11));
+    if hi - lo > 0.01 * lo {
+        return lo;
     }
-    if d >= 1.0 {
-        return NO_HIT;
-    }
-    let ndc = vec2<f32>(p.x / size.x * 2.0 - 1.0, 1.0 - p.y / size.y * 2.0);
-    let h = params.view_from_clip * vec4<f32>(ndc, d, 1.0);
-    return length(h.xyz / h.w);
+    return mix(mix(r00, r10, f.x), mix(r01, r11, f.x), f.y);
 }
 
 @fragment

@@ -53,21 +53,14 @@ fn sun_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     if frame.background.w < 0.5 {
         return 1.0;
     }
-    // Offset along the normal against acne, then compare 2x2 taps (linear comparison).
+    // Offset along the normal against acne; the comparison sampler's linear filter blends the
+    // 2x2 nearest texels' results (percentage-closer filtering).
     let p = frame.sun_clip_from_world * vec4<f32>(world + n * 0.002, 1.0);
     let uv = vec2<f32>(p.x * 0.5 + 0.5, 0.5 - p.y * 0.5);
     if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) {
         return 1.0;
     }
-    let texel = 1.0 / vec2<f32>(textureDimensions(shadow_map));
-    var sum = 0.0;
-    for (var j = -1; j <= 1; j += 2) {
-        for (var i = -1; i <= 1; i += 2) {
-            let o = vec2<f32>(f32(i), f32(j)) * 0.5 * texel;
-            sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, p.z - 0.0005);
-        }
-    }
-    return sum * 0.25;
+    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, p.z - 0.0005);
 }
 
 fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32) -> f32 {
@@ -85,10 +78,17 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
     return d * g * f / max(4.0 * nl * nv, 1e-4);
 }
 
+struct SceneOut {
+    @location(0) radiance: vec4<f32>,
+    // Metres from the lens.
+    @location(1) range: f32,
+}
+
 @fragment
-fn fs_scene(in: VertexOutput) -> @location(0) vec4<f32> {
+fn fs_scene(in: VertexOutput) -> SceneOut {
     var albedo: vec3<f32>;
-    if material.params.z > 0.5 && in.tag_layer >= 0 {
+    // A uniform branch: every instance drawn with a tag material has a tag layer.
+    if material.params.z > 0.5 {
         let t = textureSample(tag_textures, tag_sampler, in.uv, in.tag_layer).r;
         albedo = vec3<f32>(mix(TAG_BLACK, TAG_WHITE, t));
     } else {
@@ -110,5 +110,8 @@ fn fs_scene(in: VertexOutput) -> @location(0) vec4<f32> {
         let spec = ggx_specular(n, v, l, roughness, f0);
         radiance += (albedo / PI + vec3<f32>(spec)) * e;
     }
-    return vec4<f32>(radiance, 1.0);
+    var out: SceneOut;
+    out.radiance = vec4<f32>(radiance, 1.0);
+    out.range = length(frame.eye.xyz - in.world);
+    return out;
 }

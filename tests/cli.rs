@@ -1,1 +1,201 @@
+//! Bad input on the command line: each case gets one line on stderr naming the value or
+//! file, a non-zero exit, no panic, and no output file.
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn swarmcam() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("swarmcam-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// Runs a bad command; checks the one-line error and that `out` was not written.
+fn fails_cleanly(cmd: &mut Command, out: &Path, must_mention: &str) {
+    let o = cmd.output().expect("run swarmcam");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "succeeded: {err}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "expected one line, got: {err}");
+    assert!(
+        lines[0].contains(must_mention),
+        "`{}` does not mention `{must_mention}`",
+        lines[0]
+    );
+    assert!(!out.exists(), "{} was written", out.display());
+    let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap_or(Path::new(".")))
+        .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(
+        leftovers
+            .iter()
+            .all(|n| !n.to_string_lossy().contains(".tmp")),
+        "temporaries left: {leftovers:?}"
+    );
+}
+
+fn render_cmd(out: &Path, extra: &[&str]) -> Command {
+    let mut c = swarmcam();
+    c.arg("render").arg("--out").arg(out).args(extra);
+    c
+}
+
+#[test]
+fn issue_2_bad_pose() {
+    let d = temp_dir("pose");
+    let out = d.join("a.png");
+    fails_cleanly(&mut render_cmd(&out, &["--pose", "nan,0,0"]), &out, "nan");
+    fails_cleanly(&mut render_cmd(&out, &["--pose", "1,2"]), &out, "1,2");
+    fails_cleanly(&mut render_cmd(&out, &["--pose", "1,x,3"]), &out, "`x`");
+}
+
+#[test]
+fn issue_2_bad_scene_files() {
+    let d = temp_dir("scene");
+    let out = d.join("a.png");
+    let misspelt = d.join("misspelt.toml");
+    std::fs::write(&misspelt, "[arena]\nsize = 15.0\n").unwrap();
+    fails_cleanly(
+        &mut render_cmd(
+            &out,
+            &["--pose", "0,0,0", "--scene", misspelt.to_str().unwrap()],
+        ),
+        &out,
+        "size",
+    );
+    let broken = d.join("broken.toml");
+    std::fs::write(&broken, "[arena\nsize_m = 15.0\n").unwrap();
+    fails_cleanly(
+        &mut render_cmd(
+            &out,
+            &["--pose", "0,0,0", "--scene", broken.to_str().unwrap()],
+        ),
+        &out,
+        "broken.toml",
+    );
+    let bad_value = d.join("bad.toml");
+    std::fs::write(
+        &bad_value,
+        "[sun]\nelevation_deg = 95.0\nazimuth_deg = 0.0\n",
+    )
+    .unwrap();
+    fails_cleanly(
+        &mut render_cmd(
+            &out,
+            &["--pose", "0,0,0", "--scene", bad_value.to_str().unwrap()],
+        ),
+        &out,
+        "sun.elevation_deg",
+    );
+    let missing = d.join("missing.toml");
+    fails_cleanly(
+        &mut render_cmd(
+            &out,
+            &["--pose", "0,0,0", "--scene", missing.to_str().unwrap()],
+        ),
+        &out,
+        "missing.toml",
+    );
+}
+
+#[test]
+fn issue_2_missing_asset() {
+    let d = temp_dir("asset");
+    let out = d.join("a.png");
+    fails_cleanly(
+        render_cmd(&out, &["--pose", "0,0,0"]).env("SWARMCAM_ASSETS", d.join("nowhere")),
+        &out,
+        "ground.gltf",
+    );
+}
+
+#[test]
+fn issue_2_unknown_camera() {
+    let d = temp_dir("camera");
+    let out = d.join("a.png");
+    fails_cleanly(
+        &mut render_cmd(&out, &["--pose", "0,0,0", "--camera", "swarmy"]),
+        &out,
+        "swarmy",
+    );
+    let yaml = d.join("cam.yaml");
+    std::fs::write(&yaml, "image_width: 320\n").unwrap();
+    fails_cleanly(
+        &mut render_cmd(
+            &out,
+            &["--pose", "0,0,0", "--camera", yaml.to_str().unwrap()],
+        ),
+        &out,
+        "cam.yaml",
+    );
+}
+
+#[test]
+fn issue_2_unwritable_out() {
+    let d = temp_dir("out");
+    let out = d.join("no/such/dir/a.png");
+    fails_cleanly(&mut render_cmd(&out, &["--pose", "0,0,0"]), &out, "a.png");
+    let out = d.join("a.jpg");
+    fails_cleanly(&mut render_cmd(&out, &["--pose", "0,0,0"]), &out, "a.jpg");
+}
+
+#[test]
+fn issue_2_render_writes_image_and_labels() {
+    let d = temp_dir("ok");
+    let out = d.join("a.png");
+    let labels = d.join("a.json");
+    let o = render_cmd(
+        &out,
+        &[
+            "--pose",
+            "1.308,0,180",
+            "--labels",
+            labels.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&out).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 240));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&labels).unwrap()).unwrap();
+    let tags = v["tags"].as_array().unwrap();
+    assert!(!tags.is_empty());
+    assert!(tags.iter().all(|t| t["id"] == 256));
+    assert!(v["adapter"].as_str().unwrap().len() > 3);
+    assert_eq!(v["camera"]["intrinsics"]["fx_px"], 376.711141);
+}
+
+#[test]
+fn issue_2_camera_and_scene_print() {
+    let o = swarmcam()
+        .args(["camera", "--print", "swarmie"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let d = temp_dir("print");
+    let yaml = d.join("swarmie.yaml");
+    std::fs::write(&yaml, &o.stdout).unwrap();
+    let back = swarmcam_core::CameraModel::from_camera_info_file(&yaml).unwrap();
+    assert_eq!(
+        back.intrinsics,
+        swarmcam_core::CameraModel::swarmie().intrinsics
+    );
+    let o = swarmcam()
+        .args(["scene", "--print-default"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    let f = swarmcam_core::SceneFile::from_toml(&text, Path::new("default.toml")).unwrap();
+    assert_eq!(
+        f.validate("default").unwrap(),
+        swarmcam_core::Scene::default_arena()
+    );
+}

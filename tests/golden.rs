@@ -1,1 +1,173 @@
+//! Golden images: one PNG per canonical view in `golden-images/`, judged with NVIDIA's FLIP
+//! (mean and 99th percentile of the per-pixel error). A failing case writes
+//! `NAME-actual.png` and `NAME-difference.png` beside its golden; a missing golden fails;
+//! only `SWARMCAM_BLESS=1 cargo test` writes one.
 
+use std::path::{Path, PathBuf};
+
+use swarmcam_core::{CameraModel, Pose2, Scene};
+
+use crate::common::{data_scene, render};
+
+/// FLIP mean error allowed. Set on llvmpipe (LLVM 15.0.6, 256 bits, Mesa 22.3.6), where
+/// renders are byte-identical run to run (FLIP 0); the slack is for other adapters'
+/// rasterisation and filtering. Measured by `issue_2_golden_tolerance_catches_broken_effects`:
+/// `wall_corner` without the sun's shadows scores mean 0.35, `cluster` without the lens
+/// distortion mean 0.061 and p99 0.52.
+const MAX_FLIP_MEAN: f32 = 0.01;
+/// FLIP 99th percentile allowed (same adapter and reasoning as [`MAX_FLIP_MEAN`]).
+const MAX_FLIP_P99: f32 = 0.25;
+
+fn golden_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("golden-images")
+}
+
+struct Case {
+    name: &'static str,
+    scene: Scene,
+    camera: CameraModel,
+    pose: Pose2,
+}
+
+fn cases() -> Vec<Case> {
+    let arena = Scene::default_arena();
+    vec![
+        Case {
+            name: "cube_0_3m",
+            scene: data_scene("cube_0_3m.toml"),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+        },
+        Case {
+            // The default arena's third pile, from 0.3 m south of its near edge.
+            name: "cluster",
+            scene: arena.clone(),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.8, -3.05, 90.0),
+        },
+        Case {
+            // The first rover's start pose, facing the home plate's edge 0.8 m ahead.
+            name: "home_plate_edge",
+            scene: arena.clone(),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(1.308, 0.0, 180.0),
+        },
+        Case {
+            // Facing the arena's north-east corner from 0.65 m, the walls' shadows on the floor.
+            name: "wall_corner",
+            scene: arena.clone(),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(6.9, 6.9, 45.0),
+        },
+        Case {
+            name: "gazebo_cluster",
+            scene: arena,
+            camera: CameraModel::gazebo(),
+            pose: Pose2::new_deg(0.8, -3.05, 90.0),
+        },
+    ]
+}
+
+/// FLIP error map and its (mean, 99th percentile).
+fn flip(
+    reference: &image::RgbImage,
+    test: &image::RgbImage,
+) -> (nv_flip::FlipImageFloat, f32, f32) {
+    let (w, h) = reference.dimensions();
+    let r = nv_flip::FlipImageRgb8::with_data(w, h, reference.as_raw());
+    let t = nv_flip::FlipImageRgb8::with_data(w, h, test.as_raw());
+    let map = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let mut pool = nv_flip::FlipPool::from_image(&map);
+    let mean = pool.mean();
+    let p99 = pool.get_percentile(0.99, false);
+    (map, mean, p99)
+}
+
+#[test]
+fn issue_2_golden_images() {
+    let bless = std::env::var("SWARMCAM_BLESS")
+        .map(|v| v == "1")
+        .unwrap_or(false);
+    let dir = golden_dir();
+    let mut failures = Vec::new();
+    for case in cases() {
+        let frame = render(&case.scene, &case.camera, &case.pose);
+        let actual = frame.to_image();
+        let path = dir.join(format!("{}.png", case.name));
+        if bless {
+            actual.save(&path).expect("write golden");
+            eprintln!("blessed {}", path.display());
+            continue;
+        }
+        let Ok(golden) = image::open(&path) else {
+            failures.push(format!(
+                "{}: no golden image; run `SWARMCAM_BLESS=1 cargo test golden` to write it",
+                path.display()
+            ));
+            continue;
+        };
+        let golden = golden.to_rgb8();
+        if golden.dimensions() != actual.dimensions() {
+            failures.push(format!(
+                "{}: size {:?} != {:?}",
+                case.name,
+                golden.dimensions(),
+                actual.dimensions()
+            ));
+            continue;
+        }
+        let (map, mean, p99) = flip(&golden, &actual);
+        eprintln!("{}: FLIP mean {mean:.5}, p99 {p99:.5}", case.name);
+        if mean > MAX_FLIP_MEAN || p99 > MAX_FLIP_P99 {
+            actual
+                .save(dir.join(format!("{}-actual.png", case.name)))
+                .expect("write actual");
+            let diff = map.apply_color_lut(&nv_flip::magma_lut());
+            image::RgbImage::from_raw(diff.width(), diff.height(), diff.to_vec())
+                .expect("difference image")
+                .save(dir.join(format!("{}-difference.png", case.name)))
+                .expect("write difference");
+            failures.push(format!(
+                "{}: FLIP mean {mean:.4} (max {MAX_FLIP_MEAN}), p99 {p99:.4} (max {MAX_FLIP_P99}); see {}-actual.png and -difference.png",
+                case.name, case.name
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "golden images differ:\n{}",
+        failures.join("\n")
+    );
+}
+
+/// The tolerances still catch a broken effect: the same corner without the sun's shadows, or
+/// with the lens distortion gone, fails them.
+#[test]
+fn issue_2_golden_tolerance_catches_broken_effects() {
+    let arena = Scene::default_arena();
+    let pose = Pose2::new_deg(6.9, 6.9, 45.0);
+    let good = render(&arena, &CameraModel::swarmie(), &pose).to_image();
+    // No shadows: the same light, all of it diffuse from above.
+    let mut shadowless = arena.clone();
+    shadowless.ambient_lux = arena.horizontal_illuminance_lux();
+    shadowless.sun = None;
+    let broken = render(&shadowless, &CameraModel::swarmie(), &pose).to_image();
+    let (_, mean, p99) = flip(&good, &broken);
+    eprintln!("shadowless: {mean} {p99}");
+    assert!(
+        mean > MAX_FLIP_MEAN || p99 > MAX_FLIP_P99,
+        "shadowless: mean {mean}, p99 {p99}"
+    );
+    // No distortion, on the cluster view.
+    let pose = Pose2::new_deg(0.8, -3.05, 90.0);
+    let good = render(&arena, &CameraModel::swarmie(), &pose).to_image();
+    let mut pinhole = CameraModel::swarmie();
+    pinhole.distortion = Default::default();
+    let broken = render(&arena, &pinhole, &pose).to_image();
+    let (_, mean, p99) = flip(&good, &broken);
+    eprintln!("undistorted: {mean} {p99}");
+    assert!(
+        mean > MAX_FLIP_MEAN || p99 > MAX_FLIP_P99,
+        "undistorted: mean {mean}, p99 {p99}"
+    );
+}

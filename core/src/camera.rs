@@ -603,7 +603,7 @@ impl CameraModel {
     pub fn from_camera_info_str(text: &str, path: &Path) -> Result<Self> {
         let f: CameraInfoFile = serde_yaml::from_str(text).map_err(|e| Error::Yaml {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message: crate::error::one_line(&e.to_string()),
         })?;
         let ctx = path.display().to_string();
         check_matrix(path, "camera_matrix", &f.camera_matrix, 3, 3)?;

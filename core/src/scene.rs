@@ -225,7 +225,7 @@ impl SceneFile {
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
         toml::from_str(text).map_err(|e| Error::Toml {
             path: path.to_path_buf(),
-            message: e.message().to_string()
+            message: crate::error::one_line(e.message())
                 + &e.span()
                     .map(|s| {
                         let line = text[..s.start].matches('\n').count() + 1;

@@ -1,12 +1,31 @@
 //! Headless device creation, kept apart from the rendering so that tests can pass their own.
 
+use std::sync::{Arc, Mutex};
+
 use crate::error::{RenderError, Result};
 
 /// Environment variable that picks an adapter by name substring, like `--adapter`.
 pub const ADAPTER_ENV: &str = "SWARMCAM_ADAPTER";
 
+/// GPU errors wgpu reports asynchronously, kept until a caller collects them (instead of
+/// wgpu's default of panicking).
+#[derive(Clone, Default)]
+pub struct ErrorSink(Arc<Mutex<Vec<String>>>);
+
+impl ErrorSink {
+    /// The first error since the last call, if any.
+    pub fn take(&self) -> Option<String> {
+        let mut v = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        let first = v.first().cloned();
+        v.clear();
+        first
+    }
+}
+
 /// An open GPU: the device and queue swarmcam renders with, and the adapter's description.
 pub struct Gpu {
+    /// Errors the device reported.
+    pub errors: ErrorSink,
     /// The device.
     pub device: wgpu::Device,
     /// Its queue.
@@ -88,7 +107,14 @@ impl Gpu {
                 adapter: adapter_name.clone(),
                 source,
             })?;
+        let errors = ErrorSink::default();
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let mut v = sink.0.lock().unwrap_or_else(|p| p.into_inner());
+            v.push(crate::error::one_line(&e.to_string()));
+        }));
         Ok(Gpu {
+            errors,
             device,
             queue,
             adapter_name,

@@ -50,5 +50,10 @@ pub enum RenderError {
     Core(#[from] swarmcam_core::Error),
 }
 
+/// A message on one line.
+pub(crate) fn one_line(message: &str) -> String {
+    swarmcam_core::error::one_line(message)
+}
+
 /// `Result` with [`RenderError`].
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;

@@ -220,7 +220,7 @@ impl GpuScene {
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            anisotropy_clamp: 8,
+            anisotropy_clamp: 1,
             ..Default::default()
         });
         let tag_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {

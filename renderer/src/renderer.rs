@@ -15,14 +15,16 @@ use crate::error::{RenderError, Result};
 use crate::gpu_scene::{GpuScene, Instance};
 use crate::shaders;
 
-/// Multisample count of the scene pass.
-pub const MSAA_SAMPLES: u32 = 4;
-/// Pinhole render's pixels per output pixel at the image centre (supersampling before warping).
-pub const PINHOLE_SCALE: f64 = 1.5;
+/// Pinhole render's pixels per output pixel at the image centre: the supersampling that,
+/// with [`DISTORT_TAPS`], anti-aliases the image. (Supersampling rather than MSAA: on lavapipe
+/// 4x MSAA cost 6 ms a frame more than this whole pipeline without it.)
+pub const PINHOLE_SCALE: f64 = 2.0;
 /// Bilinear taps per side averaged into each output pixel by the distortion pass.
 pub const DISTORT_TAPS: u32 = 2;
 /// Extra pinhole pixels around the warped image's footprint (bilinear support).
 const PINHOLE_MARGIN_PX: f64 = 2.0;
+/// Range written where no surface is hit (the shaders' NO_HIT).
+const NO_HIT_CLEAR: f64 = 3.0e38;
 /// Near and far clip distances of the pinhole view.
 const NEAR_M: f64 = 0.01;
 const FAR_M: f64 = 300.0;
@@ -67,7 +69,6 @@ struct MaterialUniforms {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct DistortUniforms {
-    view_from_clip: [[f32; 4]; 4],
     config: [u32; 4],
 }
 
@@ -221,8 +222,8 @@ pub struct RenderTarget {
     shadow_view: wgpu::TextureView,
     shadow_bind_group: wgpu::BindGroup,
     frame_bind_group: wgpu::BindGroup,
-    msaa_view: wgpu::TextureView,
     pinhole_view: wgpu::TextureView,
+    pinhole_range_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
     radiance_view: wgpu::TextureView,
     range: wgpu::Texture,
@@ -249,6 +250,7 @@ impl RenderTarget {
 
 /// The long-lived renderer: pipelines, layouts and models, built once from a device.
 pub struct Renderer {
+    errors: crate::device::ErrorSink,
     device: wgpu::Device,
     queue: wgpu::Queue,
     adapter_name: String,
@@ -416,7 +418,7 @@ impl Renderer {
             entries: &[
                 texture_entry(0, FLOAT, D2, false),
                 sampler_entry(1, wgpu::SamplerBindingType::Filtering),
-                texture_entry(2, wgpu::TextureSampleType::Depth, D2, true),
+                texture_entry(2, UNFILTERABLE, D2, false),
                 texture_entry(3, UNFILTERABLE, D2, false),
                 texture_entry(4, UNFILTERABLE, D2, false),
                 uniform_entry(5, frag),
@@ -513,15 +515,12 @@ impl Renderer {
                 stencil: Default::default(),
                 bias: Default::default(),
             }),
-            multisample: wgpu::MultisampleState {
-                count: MSAA_SAMPLES,
-                ..Default::default()
-            },
+            multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
                 module: &scene_module,
                 entry_point: Some("fs_scene"),
                 compilation_options: Default::default(),
-                targets: &[Some(RADIANCE_FORMAT.into())],
+                targets: &[Some(RADIANCE_FORMAT.into()), Some(RANGE_FORMAT.into())],
             }),
             multiview_mask: None,
             cache: None,
@@ -647,7 +646,7 @@ impl Renderer {
                     mag_filter: wgpu::FilterMode::Linear,
                     min_filter: wgpu::FilterMode::Linear,
                     mipmap_filter: wgpu::MipmapFilterMode::Linear,
-                    anisotropy_clamp: 8,
+                    anisotropy_clamp: 1,
                     ..Default::default()
                 });
                 let uniforms = MaterialUniforms {
@@ -701,7 +700,11 @@ impl Renderer {
             gpu_models.push(prims);
         }
 
+        if let Some(e) = gpu.errors.take() {
+            return Err(RenderError::Gpu(e));
+        }
         Ok(Renderer {
+            errors: gpu.errors.clone(),
             device,
             queue,
             adapter_name: gpu.adapter_name.clone(),
@@ -718,6 +721,14 @@ impl Renderer {
             shadow_sampler,
             linear_clamp,
         })
+    }
+
+    /// Fails with the first error the device reported since the last check.
+    fn check(&self) -> Result<()> {
+        match self.errors.take() {
+            Some(e) => Err(RenderError::Gpu(e)),
+            None => Ok(()),
+        }
     }
 
     /// The adapter this renderer draws with.
@@ -767,14 +778,6 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
-        let msaa = tex(
-            "pinhole radiance (msaa)",
-            p.width,
-            p.height,
-            RADIANCE_FORMAT,
-            MSAA_SAMPLES,
-            U::RENDER_ATTACHMENT,
-        );
         let pinhole = tex(
             "pinhole radiance",
             p.width,
@@ -783,13 +786,21 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
+        let pinhole_range = tex(
+            "pinhole range",
+            p.width,
+            p.height,
+            RANGE_FORMAT,
+            1,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+        );
         let depth = tex(
-            "pinhole depth (msaa)",
+            "pinhole depth",
             p.width,
             p.height,
             DEPTH_FORMAT,
-            MSAA_SAMPLES,
-            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            1,
+            U::RENDER_ATTACHMENT,
         );
         let radiance = tex(
             "radiance",
@@ -861,11 +872,9 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let view_from_clip = p.clip_from_camera().inverse().as_mat4();
         let distort_uniforms = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("distort uniforms"),
             contents: bytemuck::bytes_of(&DistortUniforms {
-                view_from_clip: view_from_clip.to_cols_array_2d(),
                 config: [DISTORT_TAPS, 0, 0, 0],
             }),
             usage: wgpu::BufferUsages::UNIFORM,
@@ -875,6 +884,7 @@ impl Renderer {
         let shadow_view = view(&shadow);
         let pinhole_view = view(&pinhole);
         let depth_view = view(&depth);
+        let pinhole_range_view = view(&pinhole_range);
         let radiance_view = view(&radiance);
         let sub_view = view(&sub_lut);
         let centre_view = view(&centre_lut);
@@ -899,7 +909,7 @@ impl Renderer {
             entries: &[
                 entry(0, R::TextureView(&pinhole_view)),
                 entry(1, R::Sampler(&self.linear_clamp)),
-                entry(2, R::TextureView(&depth_view)),
+                entry(2, R::TextureView(&pinhole_range_view)),
                 entry(3, R::TextureView(&sub_view)),
                 entry(4, R::TextureView(&centre_view)),
                 entry(5, distort_uniforms.as_entire_binding()),
@@ -922,6 +932,7 @@ impl Renderer {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        self.check()?;
         Ok(RenderTarget {
             camera: camera.clone(),
             pinhole: p,
@@ -930,8 +941,8 @@ impl Renderer {
             shadow_view,
             shadow_bind_group,
             frame_bind_group,
-            msaa_view: view(&msaa),
             pinhole_view,
+            pinhole_range_view,
             depth_view,
             range_view: view(&range),
             output_view: view(&output),
@@ -1037,25 +1048,41 @@ impl Renderer {
             let bg = uniforms.background;
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.msaa_view,
-                    depth_slice: None,
-                    resolve_target: Some(&target.pinhole_view),
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: bg[0] as f64,
-                            g: bg[1] as f64,
-                            b: bg[2] as f64,
-                            a: 1.0,
-                        }),
-                        store: wgpu::StoreOp::Discard,
-                    },
-                })],
+                color_attachments: &[
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &target.pinhole_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: bg[0] as f64,
+                                g: bg[1] as f64,
+                                b: bg[2] as f64,
+                                a: 1.0,
+                            }),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &target.pinhole_range_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: NO_HIT_CLEAR,
+                                g: 0.0,
+                                b: 0.0,
+                                a: 0.0,
+                            }),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                ],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &target.depth_view,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
+                        store: wgpu::StoreOp::Discard,
                     }),
                     stencil_ops: None,
                 }),
@@ -1152,6 +1179,7 @@ impl Renderer {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        self.check()?;
         rx.recv()
             .map_err(|e| RenderError::Gpu(e.to_string()))?
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
