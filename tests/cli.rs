@@ -199,3 +199,22 @@ fn issue_2_camera_and_scene_print() {
         swarmcam_core::Scene::default_arena()
     );
 }
+
+#[test]
+fn issue_2_no_adapter_says_what_to_install() {
+    let d = temp_dir("noadapter");
+    let out = d.join("a.png");
+    // Point the Vulkan loader at a driver list that does not exist: no adapter at all.
+    fails_cleanly(
+        render_cmd(&out, &["--pose", "0,0,0"])
+            .env("VK_DRIVER_FILES", d.join("none.json"))
+            .env("VK_ICD_FILENAMES", d.join("none.json")),
+        &out,
+        "mesa-vulkan-drivers",
+    );
+    fails_cleanly(
+        &mut render_cmd(&out, &["--pose", "0,0,0", "--adapter", "no-such-gpu"]),
+        &out,
+        "no-such-gpu",
+    );
+}
