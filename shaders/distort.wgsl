@@ -1,21 +1,15 @@
 // From the pinhole render to the real lens: each output pixel averages TAPS x TAPS bilinear
-// taps of the pinhole radiance at the positions the distortion model maps its sub-pixels to
-// (look-up tables computed on the CPU by swarmcam-core). It also resamples the range (metres
-// from the lens) at the pixel centre.
+// taps of the supersampled pinhole radiance at the places the distortion model maps its
+// sub-pixels to (look-up tables computed on the CPU by swarmcam-core), and takes the range
+// (metres from the lens) where it maps the pixel's centre. TAPS is prepended by the renderer.
 
 @group(0) @binding(0) var pinhole: texture_2d<f32>;
 @group(0) @binding(1) var pinhole_sampler: sampler;
 @group(0) @binding(2) var pinhole_range: texture_2d<f32>;
-// Pinhole pixel position (corner convention) of each output sub-pixel, and of each output
-// pixel's centre.
-@group(0) @binding(3) var subpixel_lut: texture_2d<f32>;
-@group(0) @binding(4) var centre_lut: texture_2d<f32>;
-@group(0) @binding(5) var<uniform> params: DistortParams;
-
-struct DistortParams {
-    // x: taps per side.
-    config: vec4<u32>,
-}
+// Pinhole pixel position (corner convention) of each output pixel's centre, and of each of its
+// sub-pixels (a TAPS x TAPS block a pixel).
+@group(0) @binding(3) var centre_lut: texture_2d<f32>;
+@group(0) @binding(4) var subpixel_lut: texture_2d<f32>;
 
 struct DistortOut {
     @location(0) radiance: vec4<f32>,
@@ -44,18 +38,16 @@ fn range_at(p: vec2<f32>) -> f32 {
 @fragment
 fn fs_distort(in: FullscreenOut) -> DistortOut {
     let px = vec2<i32>(floor(in.position.xy));
-    let s = i32(params.config.x);
     let size = vec2<f32>(textureDimensions(pinhole));
     var sum = vec3<f32>(0.0);
-    for (var j = 0; j < s; j += 1) {
-        for (var i = 0; i < s; i += 1) {
-            let p = textureLoad(subpixel_lut, px * s + vec2<i32>(i, j), 0).xy;
+    for (var j = 0; j < TAPS; j += 1) {
+        for (var i = 0; i < TAPS; i += 1) {
+            let p = textureLoad(subpixel_lut, px * TAPS + vec2<i32>(i, j), 0).xy;
             sum += textureSampleLevel(pinhole, pinhole_sampler, p / size, 0.0).rgb;
         }
     }
     var out: DistortOut;
-    out.radiance = vec4<f32>(sum / f32(s * s), 1.0);
-    let centre = textureLoad(centre_lut, px, 0).xy;
-    out.range = range_at(centre);
+    out.radiance = vec4<f32>(sum / f32(TAPS * TAPS), 1.0);
+    out.range = range_at(textureLoad(centre_lut, px, 0).xy);
     return out;
 }

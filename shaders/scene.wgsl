@@ -71,10 +71,13 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
     let vh = max(dot(v, h), 0.0);
     let a = roughness * roughness;
     let a2 = a * a;
-    let d = a2 / (PI * pow(nh * nh * (a2 - 1.0) + 1.0, 2.0));
+    let q = nh * nh * (a2 - 1.0) + 1.0;
+    let d = a2 / (PI * q * q);
     let k = a / 2.0;
     let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
-    let f = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+    let m = 1.0 - vh;
+    let m2 = m * m;
+    let f = f0 + (1.0 - f0) * (m2 * m2 * m);
     return d * g * f / max(4.0 * nl * nv, 1e-4);
 }
 

@@ -192,3 +192,23 @@ fn issue_2_a_cube_behind_another_is_partly_hidden() {
         "{rear:?}"
     );
 }
+
+/// The shadow map is reused while the view stays in one shadow cell: a frame must come out the
+/// same whether its target last drew another cell or nothing at all.
+#[test]
+fn issue_2_shadow_reuse_does_not_change_the_image() {
+    let r = crate::common::renderer();
+    let s = r
+        .upload_scene(&swarmcam_core::Scene::default_arena())
+        .unwrap();
+    let cam = CameraModel::swarmie();
+    let a = Pose2::new_deg(6.9, 6.9, 45.0);
+    let b = Pose2::new_deg(0.8, -3.05, 90.0);
+    let fresh = r.target(&cam).unwrap();
+    let b_fresh = r.render(&s, &fresh, &b).unwrap();
+    let reused = r.target(&cam).unwrap();
+    r.render(&s, &reused, &a).unwrap();
+    let b_after_a = r.render(&s, &reused, &b).unwrap();
+    let b_again = r.render(&s, &reused, &b).unwrap();
+    assert!(b_fresh == b_after_a && b_after_a == b_again);
+}

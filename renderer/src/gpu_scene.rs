@@ -127,6 +127,8 @@ pub fn mip_chain_r8(base: Vec<u8>, side: usize) -> Vec<(usize, Vec<u8>)> {
 
 /// A scene uploaded for drawing.
 pub struct GpuScene {
+    /// Unique in this process: what cached per-scene GPU state (shadow maps) is keyed by.
+    pub id: u64,
     /// The scene it was built from.
     pub scene: Scene,
     /// Per model (in [`MODELS`] order): instance buffer and count.
@@ -237,7 +239,9 @@ impl GpuScene {
                 },
             ],
         });
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         Ok(GpuScene {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             scene: scene.clone(),
             instances,
             tag_ids,

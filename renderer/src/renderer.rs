@@ -15,12 +15,13 @@ use crate::error::{RenderError, Result};
 use crate::gpu_scene::{GpuScene, Instance};
 use crate::shaders;
 
-/// Pinhole render's pixels per output pixel at the image centre: the supersampling that,
-/// with [`DISTORT_TAPS`], anti-aliases the image. (Supersampling rather than MSAA: on lavapipe
-/// 4x MSAA cost 6 ms a frame more than this whole pipeline without it.)
+/// Pinhole render's pixels per output pixel at the image centre: with the lens pass's 2 x 2
+/// taps a pixel, the supersampling that anti-aliases the image. (Supersampling rather than
+/// MSAA: on lavapipe 4x MSAA cost 6 ms a frame more than this whole pipeline without it. A box
+/// filter to half size and one tap was 1.5 ms faster but blurred tag edges enough to move the
+/// detector's corners 0.6 px.)
 pub const PINHOLE_SCALE: f64 = 2.0;
-/// Bilinear taps per side averaged into each output pixel by the distortion pass.
-pub const DISTORT_TAPS: u32 = 2;
+pub use crate::shaders::DISTORT_TAPS;
 /// Extra pinhole pixels around the warped image's footprint (bilinear support).
 const PINHOLE_MARGIN_PX: f64 = 2.0;
 /// Range written where no surface is hit (the shaders' NO_HIT).
@@ -34,6 +35,9 @@ pub const SHADOW_MAP_TEXELS: u32 = 1024;
 pub const SHADOW_HALF_M: f64 = 2.5;
 /// How far ahead of the lens the shadow map's square is centred.
 const SHADOW_AHEAD_M: f64 = 1.0;
+/// The shadow map's centre snaps to a grid this fine, so that it is redrawn only when the
+/// rover's view moves to another cell.
+const SHADOW_SNAP_M: f64 = 0.5;
 /// Depth range of the sun's orthographic view either side of its centre.
 const SHADOW_DEPTH_M: f64 = 30.0;
 /// Specular reflectance at normal incidence of a dielectric with n = 1.5 (laminate, paint).
@@ -64,12 +68,6 @@ struct FrameUniforms {
 struct MaterialUniforms {
     base_color: [f32; 4],
     params: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct DistortUniforms {
-    config: [u32; 4],
 }
 
 #[repr(C)]
@@ -119,16 +117,16 @@ impl Pinhole {
     }
 }
 
-/// Pinhole pixel positions, for one camera, of each output sub-pixel and pixel centre.
+/// Pinhole pixel positions, for one camera, of each output pixel centre and of each of its
+/// [`DISTORT_TAPS`] x [`DISTORT_TAPS`] sub-pixels.
 struct Luts {
     pinhole: Pinhole,
-    subpixel: Vec<[f32; 2]>,
     centre: Vec<[f32; 2]>,
+    subpixel: Vec<[f32; 2]>,
 }
 
 fn build_luts(cam: &CameraModel) -> Result<Luts> {
     let (w, h) = (cam.resolution.width, cam.resolution.height);
-    let s = DISTORT_TAPS;
     let undist = |px: DVec2| {
         cam.undistort(px).map_err(|e| {
             RenderError::Gpu(format!(
@@ -137,17 +135,18 @@ fn build_luts(cam: &CameraModel) -> Result<Luts> {
             ))
         })
     };
-    let mut sub = Vec::with_capacity((w * s * h * s) as usize);
-    for y in 0..h * s {
-        for x in 0..w * s {
-            let px = DVec2::new((x as f64 + 0.5) / s as f64, (y as f64 + 0.5) / s as f64);
-            sub.push(undist(px)?);
-        }
-    }
     let mut centre = Vec::with_capacity((w * h) as usize);
     for y in 0..h {
         for x in 0..w {
             centre.push(undist(DVec2::new(x as f64 + 0.5, y as f64 + 0.5))?);
+        }
+    }
+    let s = DISTORT_TAPS;
+    let mut subpixel = Vec::with_capacity((w * s * h * s) as usize);
+    for y in 0..h * s {
+        for x in 0..w * s {
+            let px = DVec2::new((x as f64 + 0.5) / s as f64, (y as f64 + 0.5) / s as f64);
+            subpixel.push(undist(px)?);
         }
     }
     // The image's outer edge bounds the footprint.
@@ -168,7 +167,7 @@ fn build_luts(cam: &CameraModel) -> Result<Luts> {
             hi = hi.max(n);
         }
     }
-    for n in sub.iter().chain(&centre) {
+    for n in centre.iter().chain(&subpixel) {
         lo = lo.min(*n);
         hi = hi.max(*n);
     }
@@ -180,14 +179,14 @@ fn build_luts(cam: &CameraModel) -> Result<Luts> {
         focal_px,
         centre_px: DVec2::new(m - lo.x * focal_px, m - lo.y * focal_px),
     };
-    let map = |v: &Vec<DVec2>| {
+    let map = |v: &[DVec2]| -> Vec<[f32; 2]> {
         v.iter()
             .map(|n| pinhole.pixel(*n).as_vec2().to_array())
-            .collect::<Vec<_>>()
+            .collect()
     };
     Ok(Luts {
-        subpixel: map(&sub),
         centre: map(&centre),
+        subpixel: map(&subpixel),
         pinhole,
     })
 }
@@ -222,6 +221,8 @@ pub struct RenderTarget {
     shadow_view: wgpu::TextureView,
     shadow_bind_group: wgpu::BindGroup,
     frame_bind_group: wgpu::BindGroup,
+    /// (scene id, shadow cell) the shadow map holds, so that a rover that stays put reuses it.
+    shadow_key: std::cell::Cell<Option<(u64, i64, i64)>>,
     pinhole_view: wgpu::TextureView,
     pinhole_range_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
@@ -421,7 +422,6 @@ impl Renderer {
                 texture_entry(2, UNFILTERABLE, D2, false),
                 texture_entry(3, UNFILTERABLE, D2, false),
                 texture_entry(4, UNFILTERABLE, D2, false),
-                uniform_entry(5, frag),
             ],
         });
         let sensor_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -857,7 +857,7 @@ impl Renderer {
             t
         };
         let s = DISTORT_TAPS;
-        let sub_lut = upload_lut("subpixel lut", w * s, h * s, &luts.subpixel);
+        let subpixel_lut = upload_lut("subpixel lut", w * s, h * s, &luts.subpixel);
         let centre_lut = upload_lut("centre lut", w, h, &luts.centre);
 
         let frame_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
@@ -872,21 +872,13 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let distort_uniforms = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("distort uniforms"),
-            contents: bytemuck::bytes_of(&DistortUniforms {
-                config: [DISTORT_TAPS, 0, 0, 0],
-            }),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
-
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let shadow_view = view(&shadow);
         let pinhole_view = view(&pinhole);
         let depth_view = view(&depth);
         let pinhole_range_view = view(&pinhole_range);
         let radiance_view = view(&radiance);
-        let sub_view = view(&sub_lut);
+        let subpixel_view = view(&subpixel_lut);
         let centre_view = view(&centre_lut);
         use wgpu::BindingResource as R;
         let shadow_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -910,9 +902,8 @@ impl Renderer {
                 entry(0, R::TextureView(&pinhole_view)),
                 entry(1, R::Sampler(&self.linear_clamp)),
                 entry(2, R::TextureView(&pinhole_range_view)),
-                entry(3, R::TextureView(&sub_view)),
-                entry(4, R::TextureView(&centre_view)),
-                entry(5, distort_uniforms.as_entire_binding()),
+                entry(3, R::TextureView(&centre_view)),
+                entry(4, R::TextureView(&subpixel_view)),
             ],
         });
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -941,6 +932,7 @@ impl Renderer {
             shadow_view,
             shadow_bind_group,
             frame_bind_group,
+            shadow_key: std::cell::Cell::new(None),
             pinhole_view,
             pinhole_range_view,
             depth_view,
@@ -956,34 +948,45 @@ impl Renderer {
         })
     }
 
+    /// The frame's uniforms, and the shadow cell (if the sun is up).
     fn frame_uniforms(
         &self,
         scene: &GpuScene,
         target: &RenderTarget,
         pose: &Pose2,
-    ) -> FrameUniforms {
+    ) -> (FrameUniforms, Option<(i64, i64)>) {
         let cam = &target.camera;
         let world_from_cam = world_from_camera(pose, &cam.mount);
         let cam_from_world = DMat4::from(world_from_cam.inverse());
         let clip_from_world = target.pinhole.clip_from_camera() * cam_from_world;
         let s = &scene.scene;
-        let (sun_dir, sun_lux, sun_clip) = match s.sun {
+        let (sun_dir, sun_lux, sun_clip, cell) = match s.sun {
             Some(sun) => {
                 let l = sun.direction();
-                // Centre the shadow square on the ground ahead of the lens.
+                // Centre the shadow square on the ground ahead of the lens, snapped.
                 let fwd = world_from_cam.transform_vector3(DVec3::Z);
                 let flat = DVec3::new(fwd.x, fwd.y, 0.0).normalize_or_zero();
                 let lens = world_from_cam.translation;
-                let focus = DVec3::new(lens.x, lens.y, 0.0) + flat * SHADOW_AHEAD_M;
-                (l, sun.illuminance_lux, sun_clip_from_world(l, focus))
+                let ahead = DVec3::new(lens.x, lens.y, 0.0) + flat * SHADOW_AHEAD_M;
+                let cell = (
+                    (ahead.x / SHADOW_SNAP_M).round() as i64,
+                    (ahead.y / SHADOW_SNAP_M).round() as i64,
+                );
+                let focus = DVec3::new(cell.0 as f64, cell.1 as f64, 0.0) * SHADOW_SNAP_M;
+                (
+                    l,
+                    sun.illuminance_lux,
+                    sun_clip_from_world(l, focus),
+                    Some(cell),
+                )
             }
-            None => (DVec3::Z, 0.0, DMat4::IDENTITY),
+            None => (DVec3::Z, 0.0, DMat4::IDENTITY, None),
         };
         let amb = s.ambient_lux;
         let tint = if s.sun.is_some() { SKY_TINT } else { [1.0; 3] };
         let bg = |k: usize| (amb / std::f64::consts::PI * tint[k]) as f32;
         let lens = world_from_cam.translation;
-        FrameUniforms {
+        let u = FrameUniforms {
             clip_from_world: clip_from_world.as_mat4().to_cols_array_2d(),
             sun_clip_from_world: sun_clip.as_mat4().to_cols_array_2d(),
             sun: [
@@ -994,13 +997,14 @@ impl Renderer {
             ],
             eye: [lens.x as f32, lens.y as f32, lens.z as f32, amb as f32],
             background: [bg(0), bg(1), bg(2), if s.sun.is_some() { 1.0 } else { 0.0 }],
-        }
+        };
+        (u, cell)
     }
 
     /// Renders one frame of `scene` from the rover at `pose` and reads it back: the 8-bit
     /// image and the range image. One submission.
     pub fn render(&self, scene: &GpuScene, target: &RenderTarget, pose: &Pose2) -> Result<Frame> {
-        let uniforms = self.frame_uniforms(scene, target, pose);
+        let (uniforms, shadow_cell) = self.frame_uniforms(scene, target, pose);
         self.queue
             .write_buffer(&target.frame_uniforms, 0, bytemuck::bytes_of(&uniforms));
         // Incident-light metering: a horizontal surface of albedo a images at signal a.
@@ -1017,8 +1021,10 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
-        let has_sun = scene.scene.sun.is_some();
-        {
+        // The shadow map depends only on the scene and the shadow cell: redraw it when either
+        // changes.
+        let shadow_key = shadow_cell.map(|(x, y)| (scene.id, x, y));
+        if shadow_key.is_some() && target.shadow_key.get() != shadow_key {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("shadow pass"),
                 color_attachments: &[],
@@ -1032,17 +1038,17 @@ impl Renderer {
                 }),
                 ..Default::default()
             });
-            if has_sun {
-                pass.set_pipeline(&self.shadow_pipeline);
-                pass.set_bind_group(0, &target.shadow_bind_group, &[]);
-                for (m, name) in MODELS.iter().enumerate() {
-                    // Flat things on the ground cast no shadow worth a pass.
-                    if matches!(*name, "ground" | "home_plate" | "home_tag") {
-                        continue;
-                    }
-                    self.draw_model(&mut pass, scene, m, false);
+            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_bind_group(0, &target.shadow_bind_group, &[]);
+            for (m, name) in MODELS.iter().enumerate() {
+                // Flat things on the ground cast no shadow worth a pass.
+                if matches!(*name, "ground" | "home_plate" | "home_tag") {
+                    continue;
                 }
+                self.draw_model(&mut pass, scene, m, false);
             }
+            drop(pass);
+            target.shadow_key.set(shadow_key);
         }
         {
             let bg = uniforms.background;
@@ -1091,7 +1097,9 @@ impl Renderer {
             pass.set_pipeline(&self.scene_pipeline);
             pass.set_bind_group(0, &target.frame_bind_group, &[]);
             pass.set_bind_group(1, &scene.tag_bind_group, &[]);
-            for m in 0..MODELS.len() {
+            // Near things first (cubes and tags before the plate, the walls and the ground), so
+            // that the depth test rejects the hidden fragments before they are shaded.
+            for m in (0..MODELS.len()).rev() {
                 self.draw_model(&mut pass, scene, m, true);
             }
         }

@@ -17,9 +17,18 @@ pub fn scene() -> String {
     [FRAME, include_str!("../../shaders/scene.wgsl")].concat()
 }
 
+/// Bilinear taps a side that the lens pass averages into each output pixel.
+pub const DISTORT_TAPS: u32 = 2;
+
 /// From the pinhole render to the distorted lens image, plus the range output.
 pub fn distort() -> String {
-    [FULLSCREEN, include_str!("../../shaders/distort.wgsl")].concat()
+    let taps = format!("const TAPS: i32 = {DISTORT_TAPS};\n");
+    [
+        FULLSCREEN,
+        &taps,
+        include_str!("../../shaders/distort.wgsl"),
+    ]
+    .concat()
 }
 
 /// The first sensor stage: exposure, sRGB, 8-bit.
