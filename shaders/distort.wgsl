@@ -1,11 +1,11 @@
 // From the pinhole render to the real lens: each output pixel averages TAPS x TAPS bilinear
 // taps of the supersampled pinhole radiance at the places the distortion model maps its
-// sub-pixels to (look-up tables computed on the CPU by swarmcam-core), and takes the range
-// (metres from the lens) where it maps the pixel's centre. TAPS is prepended by the renderer.
+// sub-pixels to (look-up tables computed on the CPU by swarmcam-core), and takes the surface
+// (world position and range from the lens) where it maps the pixel's centre. TAPS is prepended by the renderer.
 
 @group(0) @binding(0) var pinhole: texture_2d<f32>;
 @group(0) @binding(1) var pinhole_sampler: sampler;
-@group(0) @binding(2) var pinhole_range: texture_2d<f32>;
+@group(0) @binding(2) var pinhole_surface: texture_2d<f32>;
 // Pinhole pixel position (corner convention) of each output pixel's centre, and of each of its
 // sub-pixels (a TAPS x TAPS block a pixel).
 @group(0) @binding(3) var centre_lut: texture_2d<f32>;
@@ -13,26 +13,30 @@
 
 struct DistortOut {
     @location(0) radiance: vec4<f32>,
-    @location(1) range: f32,
+    @location(1) surface: vec4<f32>,
 }
 
-// Bilinear range at pinhole position p; across a silhouette (the four texels disagree by more
-// than 1 %), the nearest surface instead of a blend of two.
-fn range_at(p: vec2<f32>) -> f32 {
-    let maxc = vec2<i32>(textureDimensions(pinhole_range)) - 1;
+// Bilinear surface (world position and range) at pinhole position p; across a silhouette (the
+// four texels' ranges disagree by more than 1 %), the nearest surface instead of a blend of two.
+fn surface_at(p: vec2<f32>) -> vec4<f32> {
+    let maxc = vec2<i32>(textureDimensions(pinhole_surface)) - 1;
     let q = p - 0.5;
     let base = vec2<i32>(floor(q));
     let f = q - floor(q);
-    let r00 = textureLoad(pinhole_range, clamp(base, vec2<i32>(0), maxc), 0).r;
-    let r10 = textureLoad(pinhole_range, clamp(base + vec2<i32>(1, 0), vec2<i32>(0), maxc), 0).r;
-    let r01 = textureLoad(pinhole_range, clamp(base + vec2<i32>(0, 1), vec2<i32>(0), maxc), 0).r;
-    let r11 = textureLoad(pinhole_range, clamp(base + vec2<i32>(1, 1), vec2<i32>(0), maxc), 0).r;
-    let lo = min(min(r00, r10), min(r01, r11));
-    let hi = max(max(r00, r10), max(r01, r11));
+    let s00 = textureLoad(pinhole_surface, clamp(base, vec2<i32>(0), maxc), 0);
+    let s10 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(1, 0), vec2<i32>(0), maxc), 0);
+    let s01 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(0, 1), vec2<i32>(0), maxc), 0);
+    let s11 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(1, 1), vec2<i32>(0), maxc), 0);
+    let lo = min(min(s00.w, s10.w), min(s01.w, s11.w));
+    let hi = max(max(s00.w, s10.w), max(s01.w, s11.w));
     if hi - lo > 0.01 * lo {
-        return lo;
+        var nearest = s00;
+        if s10.w < nearest.w { nearest = s10; }
+        if s01.w < nearest.w { nearest = s01; }
+        if s11.w < nearest.w { nearest = s11; }
+        return nearest;
     }
-    return mix(mix(r00, r10, f.x), mix(r01, r11, f.x), f.y);
+    return mix(mix(s00, s10, f.x), mix(s01, s11, f.x), f.y);
 }
 
 @fragment
@@ -48,6 +52,6 @@ fn fs_distort(in: FullscreenOut) -> DistortOut {
     }
     var out: DistortOut;
     out.radiance = vec4<f32>(sum / f32(TAPS * TAPS), 1.0);
-    out.range = range_at(textureLoad(centre_lut, px, 0).xy);
+    out.surface = surface_at(textureLoad(centre_lut, px, 0).xy);
     return out;
 }

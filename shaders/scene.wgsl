@@ -83,8 +83,8 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
 
 struct SceneOut {
     @location(0) radiance: vec4<f32>,
-    // Metres from the lens.
-    @location(1) range: f32,
+    // xyz: world position, metres; w: range from the lens, metres.
+    @location(1) surface: vec4<f32>,
 }
 
 @fragment
@@ -115,6 +115,6 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     }
     var out: SceneOut;
     out.radiance = vec4<f32>(radiance, 1.0);
-    out.range = length(frame.eye.xyz - in.world);
+    out.surface = vec4<f32>(in.world, length(frame.eye.xyz - in.world));
     return out;
 }

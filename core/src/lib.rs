@@ -8,9 +8,13 @@
 #![deny(missing_docs)]
 
 pub mod camera;
+#[cfg(feature = "detect")]
+pub mod detect;
 pub mod error;
 pub mod frames;
+pub mod gray;
 pub mod labels;
+pub mod map;
 pub mod scene;
 pub mod tag36h11;
 

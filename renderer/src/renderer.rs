@@ -48,7 +48,8 @@ const SKY_TINT: [f64; 3] = [0.75, 0.9, 1.2];
 const RADIANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OUTPUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-const RANGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+/// World position (xyz, metres) and range from the lens (w) of the surface at each pixel.
+const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
 /// Ranges above this in the range output mean "no surface".
 const NO_HIT_M: f32 = 1.0e30;
@@ -202,6 +203,9 @@ pub struct Frame {
     pub rgb: Vec<u8>,
     /// Range from the lens of the surface at each pixel centre.
     pub range: RangeImage,
+    /// World position of that surface point, metres, row-major; NaN where nothing was hit.
+    /// Measured by the rasteriser, independently of the core camera model.
+    pub world_m: Vec<[f32; 3]>,
 }
 
 impl Frame {
@@ -234,7 +238,8 @@ pub struct RenderTarget {
     distort_bind_group: wgpu::BindGroup,
     sensor_bind_group: wgpu::BindGroup,
     readback: wgpu::Buffer,
-    row_bytes: u32,
+    /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
+    row_bytes: [u32; 2],
 }
 
 impl RenderTarget {
@@ -520,7 +525,7 @@ impl Renderer {
                 module: &scene_module,
                 entry_point: Some("fs_scene"),
                 compilation_options: Default::default(),
-                targets: &[Some(RADIANCE_FORMAT.into()), Some(RANGE_FORMAT.into())],
+                targets: &[Some(RADIANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
             }),
             multiview_mask: None,
             cache: None,
@@ -557,7 +562,7 @@ impl Renderer {
             &distort_module,
             "fs_distort",
             &distort_layout,
-            &[Some(RADIANCE_FORMAT.into()), Some(RANGE_FORMAT.into())],
+            &[Some(RADIANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
         );
         let sensor_pipeline = fullscreen(
             "sensor pipeline",
@@ -790,7 +795,7 @@ impl Renderer {
             "pinhole range",
             p.width,
             p.height,
-            RANGE_FORMAT,
+            SURFACE_FORMAT,
             1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
@@ -814,7 +819,7 @@ impl Renderer {
             "range",
             w,
             h,
-            RANGE_FORMAT,
+            SURFACE_FORMAT,
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
@@ -915,11 +920,13 @@ impl Renderer {
             ],
         });
         // Both read-backs (RGBA8 and R32F) have 4 bytes a pixel: one buffer, two halves.
-        let row_bytes = (w * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let align = |b: u32| {
+            b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+        };
+        let row_bytes = [align(w * 4), align(w * 16)];
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
-            size: 2 * (row_bytes * h) as u64,
+            size: ((row_bytes[0] + row_bytes[1]) * h) as u64,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -1075,10 +1082,10 @@ impl Renderer {
                         resolve_target: None,
                         ops: wgpu::Operations {
                             load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: NO_HIT_CLEAR,
+                                r: 0.0,
                                 g: 0.0,
                                 b: 0.0,
-                                a: 0.0,
+                                a: NO_HIT_CLEAR,
                             }),
                             store: wgpu::StoreOp::Store,
                         },
@@ -1154,7 +1161,7 @@ impl Renderer {
             target.camera.resolution.width,
             target.camera.resolution.height,
         );
-        let half = (target.row_bytes * h) as u64;
+        let offsets = [0, (target.row_bytes[0] * h) as u64];
         for (i, texture) in [&target.output, &target.range].into_iter().enumerate() {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
@@ -1166,8 +1173,8 @@ impl Renderer {
                 wgpu::TexelCopyBufferInfo {
                     buffer: &target.readback,
                     layout: wgpu::TexelCopyBufferLayout {
-                        offset: i as u64 * half,
-                        bytes_per_row: Some(target.row_bytes),
+                        offset: offsets[i],
+                        bytes_per_row: Some(target.row_bytes[i]),
                         rows_per_image: Some(h),
                     },
                 },
@@ -1193,21 +1200,28 @@ impl Renderer {
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
         let mut rgb = Vec::with_capacity((w * h * 3) as usize);
         let mut range_m = Vec::with_capacity((w * h) as usize);
+        let mut world_m = Vec::with_capacity((w * h) as usize);
         {
             let data = slice
                 .get_mapped_range()
                 .map_err(|e| RenderError::Gpu(e.to_string()))?;
-            let rb = target.row_bytes as usize;
+            let [rb0, rb1] = target.row_bytes.map(|b| b as usize);
+            let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             for y in 0..h as usize {
-                let row = &data[y * rb..y * rb + w as usize * 4];
+                let row = &data[y * rb0..y * rb0 + w as usize * 4];
                 for px in row.chunks_exact(4) {
                     rgb.extend_from_slice(&px[..3]);
                 }
-                let off = half as usize + y * rb;
-                let row = &data[off..off + w as usize * 4];
-                for v in row.chunks_exact(4) {
-                    let r = f32::from_le_bytes([v[0], v[1], v[2], v[3]]);
-                    range_m.push(if r > NO_HIT_M { f32::INFINITY } else { r });
+                let off = offsets[1] as usize + y * rb1;
+                for v in data[off..off + w as usize * 16].chunks_exact(16) {
+                    let r = f(&v[12..]);
+                    if r > NO_HIT_M {
+                        range_m.push(f32::INFINITY);
+                        world_m.push([f32::NAN; 3]);
+                    } else {
+                        range_m.push(r);
+                        world_m.push([f(&v[0..]), f(&v[4..]), f(&v[8..])]);
+                    }
                 }
             }
         }
@@ -1221,6 +1235,7 @@ impl Renderer {
                 height: h,
                 range_m,
             },
+            world_m,
         })
     }
 

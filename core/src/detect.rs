@@ -1,0 +1,151 @@
+//! The `detect` stage: every tag36h11 tag in a frame, by the C AprilTag 3 library (the
+//! `apriltag` crate). Corners come in the library's order and pixel convention, the same as
+//! [`crate::labels::TagLabel::corners_px`], so a detection and its label compare corner by
+//! corner.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::gray::GrayImage;
+
+/// No decimation: at 320 x 240 a tag 1.4 m away has cells of 1.3 px, which halving would lose.
+pub const DEFAULT_QUAD_DECIMATE: f32 = 1.0;
+/// Gaussian blur of the segmented image: the base code's segment sigma of 0.8 (AprilTags v1).
+pub const DEFAULT_QUAD_SIGMA: f32 = 0.8;
+/// Snap edges to strong gradients: AprilTag 3's default.
+pub const DEFAULT_REFINE_EDGES: bool = true;
+/// Sharpening of the decoded bit samples: AprilTag 3's default (0.25).
+pub const DEFAULT_DECODE_SHARPENING: f64 = 0.25;
+/// Bit errors corrected: AprilTag 3's default for tag36h11 (2).
+pub const DEFAULT_MAX_HAMMING: u32 = 2;
+/// One thread: swarmcam parallelises over frames, and one thread keeps results identical.
+pub const DEFAULT_THREADS: u8 = 1;
+
+/// The detector's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorConfig {
+    /// Decimation of the image for quad detection (1 = none).
+    pub quad_decimate: f32,
+    /// Gaussian sigma for quad detection, pixels (0 = none).
+    pub quad_sigma: f32,
+    /// Refine edges before decoding.
+    pub refine_edges: bool,
+    /// Sharpening of decoded samples.
+    pub decode_sharpening: f64,
+    /// Bits corrected at most (0 to 3).
+    pub max_hamming: u32,
+    /// Worker threads.
+    pub threads: u8,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            quad_decimate: DEFAULT_QUAD_DECIMATE,
+            quad_sigma: DEFAULT_QUAD_SIGMA,
+            refine_edges: DEFAULT_REFINE_EDGES,
+            decode_sharpening: DEFAULT_DECODE_SHARPENING,
+            max_hamming: DEFAULT_MAX_HAMMING,
+            threads: DEFAULT_THREADS,
+        }
+    }
+}
+
+/// One tag found in a frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// tag36h11 id.
+    pub id: u32,
+    /// Bits corrected.
+    pub hamming: u32,
+    /// Mean contrast of the decoded bits: the library's confidence.
+    pub decision_margin: f32,
+    /// Centre (the homography's image of the tag's origin).
+    pub center_px: [f64; 2],
+    /// Corners, the library's order and pixel convention.
+    pub corners_px: [[f64; 2]; 4],
+    /// Homography from tag coordinates (-1..1 across the black square) to pixels, row-major.
+    pub homography: [[f64; 3]; 3],
+}
+
+/// The C AprilTag 3 detector for tag36h11.
+pub struct Detector {
+    inner: apriltag::Detector,
+}
+
+impl Detector {
+    /// A detector with `config`.
+    pub fn new(config: &DetectorConfig) -> Result<Self> {
+        let bad = |key: &str, v: &dyn std::fmt::Display, hint: &str| {
+            Err(Error::invalid("detector", key, v, hint))
+        };
+        if !(config.quad_decimate >= 1.0 && config.quad_decimate <= 8.0) {
+            return bad("quad_decimate", &config.quad_decimate, "use 1 to 8");
+        }
+        if !(config.quad_sigma >= 0.0 && config.quad_sigma <= 10.0) {
+            return bad("quad_sigma", &config.quad_sigma, "use 0 to 10 pixels");
+        }
+        if config.max_hamming > 3 {
+            return bad("max_hamming", &config.max_hamming, "use 0 to 3 bits");
+        }
+        if !(config.decode_sharpening >= 0.0 && config.decode_sharpening.is_finite()) {
+            return bad(
+                "decode_sharpening",
+                &config.decode_sharpening,
+                "use a number >= 0",
+            );
+        }
+        if config.threads == 0 {
+            return bad("threads", &config.threads, "use at least 1");
+        }
+        let mut inner = apriltag::DetectorBuilder::new()
+            .add_family_bits(apriltag::Family::tag_36h11(), config.max_hamming as usize)
+            .build()
+            .map_err(|e| Error::invalid("detector", "family", "tag36h11", e.to_string()))?;
+        inner.set_decimation(config.quad_decimate);
+        inner.set_sigma(config.quad_sigma);
+        inner.set_refine_edges(config.refine_edges);
+        inner.set_shapening(config.decode_sharpening);
+        inner.set_thread_number(config.threads);
+        Ok(Detector { inner })
+    }
+
+    /// Every tag in `image`, in the library's order.
+    pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        // The library wants 96-byte aligned rows; allocation fails only on exhausted memory.
+        let Ok(mut buf) = apriltag::Image::zeros_with_alignment(w, h, 96) else {
+            return Vec::new();
+        };
+        let stride = buf.stride();
+        {
+            let dst = buf.as_slice_mut();
+            for (y, row) in image.data().chunks_exact(w).enumerate() {
+                dst[y * stride..y * stride + w].copy_from_slice(row);
+            }
+        }
+        self.inner
+            .detect(&buf)
+            .into_iter()
+            .map(|d| {
+                let m = d.homography();
+                let v = m.data();
+                let mut homography = [[0.0; 3]; 3];
+                for (r, row) in homography.iter_mut().enumerate() {
+                    for (c, x) in row.iter_mut().enumerate() {
+                        *x = v.get(r * 3 + c).copied().unwrap_or(0.0);
+                    }
+                }
+                Detection {
+                    id: d.id() as u32,
+                    hamming: d.hamming() as u32,
+                    decision_margin: d.decision_margin(),
+                    center_px: d.center(),
+                    corners_px: d.corners(),
+                    homography,
+                }
+            })
+            .collect()
+    }
+}
