@@ -16,7 +16,8 @@ struct DistortOut {
     @location(1) surface: vec4<f32>,
 }
 
-// Bilinear surface (world position and range) at pinhole position p; across a silhouette (the
+// Bilinear surface (range in x, then the world position where the target keeps it) at pinhole
+// position p; across a silhouette (the
 // four texels' ranges disagree by more than 1 %), the nearest surface instead of a blend of two.
 fn surface_at(p: vec2<f32>) -> vec4<f32> {
     let maxc = vec2<i32>(textureDimensions(pinhole_surface)) - 1;
@@ -27,13 +28,13 @@ fn surface_at(p: vec2<f32>) -> vec4<f32> {
     let s10 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(1, 0), vec2<i32>(0), maxc), 0);
     let s01 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(0, 1), vec2<i32>(0), maxc), 0);
     let s11 = textureLoad(pinhole_surface, clamp(base + vec2<i32>(1, 1), vec2<i32>(0), maxc), 0);
-    let lo = min(min(s00.w, s10.w), min(s01.w, s11.w));
-    let hi = max(max(s00.w, s10.w), max(s01.w, s11.w));
+    let lo = min(min(s00.x, s10.x), min(s01.x, s11.x));
+    let hi = max(max(s00.x, s10.x), max(s01.x, s11.x));
     if hi - lo > 0.01 * lo {
         var nearest = s00;
-        if s10.w < nearest.w { nearest = s10; }
-        if s01.w < nearest.w { nearest = s01; }
-        if s11.w < nearest.w { nearest = s11; }
+        if s10.x < nearest.x { nearest = s10; }
+        if s01.x < nearest.x { nearest = s01; }
+        if s11.x < nearest.x { nearest = s11; }
         return nearest;
     }
     return mix(mix(s00, s10, f.x), mix(s01, s11, f.x), f.y);

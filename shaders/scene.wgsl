@@ -83,7 +83,8 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
 
 struct SceneOut {
     @location(0) radiance: vec4<f32>,
-    // xyz: world position, metres; w: range from the lens, metres.
+    // x: range from the lens, metres; yzw: world position, metres. A one-channel target keeps
+    // the range alone.
     @location(1) surface: vec4<f32>,
 }
 
@@ -115,6 +116,6 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     }
     var out: SceneOut;
     out.radiance = vec4<f32>(radiance, 1.0);
-    out.surface = vec4<f32>(in.world, length(frame.eye.xyz - in.world));
+    out.surface = vec4<f32>(length(frame.eye.xyz - in.world), in.world);
     return out;
 }

@@ -48,8 +48,28 @@ const SKY_TINT: [f64; 3] = [0.75, 0.9, 1.2];
 const RADIANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OUTPUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
-/// World position (xyz, metres) and range from the lens (w) of the surface at each pixel.
-const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// What the renderer reports of the surface seen at each pixel, beside its radiance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SurfaceOutput {
+    /// The range from the lens (enough for labels): one float a pixel.
+    Range,
+    /// The range and the world position, as the rasteriser found them: four floats a pixel.
+    World,
+}
+
+impl SurfaceOutput {
+    /// The texture format: range in the first channel, then the world position.
+    fn format(self) -> wgpu::TextureFormat {
+        match self {
+            SurfaceOutput::Range => wgpu::TextureFormat::R32Float,
+            SurfaceOutput::World => wgpu::TextureFormat::Rgba32Float,
+        }
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
 
 /// Ranges above this in the range output mean "no surface".
 const NO_HIT_M: f32 = 1.0e30;
@@ -204,8 +224,9 @@ pub struct Frame {
     /// Range from the lens of the surface at each pixel centre.
     pub range: RangeImage,
     /// World position of that surface point, metres, row-major; NaN where nothing was hit.
-    /// Measured by the rasteriser, independently of the core camera model.
-    pub world_m: Vec<[f32; 3]>,
+    /// Measured by the rasteriser, independently of the core camera model. Only from targets
+    /// made with [`SurfaceOutput::World`].
+    pub world_m: Option<Vec<[f32; 3]>>,
 }
 
 impl Frame {
@@ -218,6 +239,7 @@ impl Frame {
 
 /// Everything that belongs to one camera: its targets, look-up tables and readback buffers.
 pub struct RenderTarget {
+    surface: SurfaceOutput,
     camera: CameraModel,
     pinhole: Pinhole,
     frame_uniforms: wgpu::Buffer,
@@ -267,8 +289,10 @@ pub struct Renderer {
     distort_layout: wgpu::BindGroupLayout,
     sensor_layout: wgpu::BindGroupLayout,
     shadow_pipeline: wgpu::RenderPipeline,
-    scene_pipeline: wgpu::RenderPipeline,
-    distort_pipeline: wgpu::RenderPipeline,
+    /// By [`SurfaceOutput`].
+    scene_pipelines: [wgpu::RenderPipeline; 2],
+    /// By [`SurfaceOutput`].
+    distort_pipelines: [wgpu::RenderPipeline; 2],
     sensor_pipeline: wgpu::RenderPipeline,
     shadow_sampler: wgpu::Sampler,
     linear_clamp: wgpu::Sampler,
@@ -496,40 +520,46 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        let scene_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("scene pipeline"),
-            layout: Some(&layout(
-                "scene pipeline layout",
-                &[
-                    Some(&frame_layout),
-                    Some(&tag_layout),
-                    Some(&material_layout),
-                ],
-            )),
-            vertex: wgpu::VertexState {
-                module: &scene_module,
-                entry_point: Some("vs_scene"),
-                compilation_options: Default::default(),
-                buffers: &vertex_layouts,
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &scene_module,
-                entry_point: Some("fs_scene"),
-                compilation_options: Default::default(),
-                targets: &[Some(RADIANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let scene_pipeline = |surface: SurfaceOutput| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("scene pipeline"),
+                layout: Some(&layout(
+                    "scene pipeline layout",
+                    &[
+                        Some(&frame_layout),
+                        Some(&tag_layout),
+                        Some(&material_layout),
+                    ],
+                )),
+                vertex: wgpu::VertexState {
+                    module: &scene_module,
+                    entry_point: Some("vs_scene"),
+                    compilation_options: Default::default(),
+                    buffers: &vertex_layouts,
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &scene_module,
+                    entry_point: Some("fs_scene"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(RADIANCE_FORMAT.into()), Some(surface.format().into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let scene_pipelines = [
+            scene_pipeline(SurfaceOutput::Range),
+            scene_pipeline(SurfaceOutput::World),
+        ];
         let fullscreen = |label: &str,
                           module: &wgpu::ShaderModule,
                           entry: &str,
@@ -557,13 +587,19 @@ impl Renderer {
                 cache: None,
             })
         };
-        let distort_pipeline = fullscreen(
-            "distort pipeline",
-            &distort_module,
-            "fs_distort",
-            &distort_layout,
-            &[Some(RADIANCE_FORMAT.into()), Some(SURFACE_FORMAT.into())],
-        );
+        let distort_pipeline = |surface: SurfaceOutput| {
+            fullscreen(
+                "distort pipeline",
+                &distort_module,
+                "fs_distort",
+                &distort_layout,
+                &[Some(RADIANCE_FORMAT.into()), Some(surface.format().into())],
+            )
+        };
+        let distort_pipelines = [
+            distort_pipeline(SurfaceOutput::Range),
+            distort_pipeline(SurfaceOutput::World),
+        ];
         let sensor_pipeline = fullscreen(
             "sensor pipeline",
             &sensor_module,
@@ -720,8 +756,8 @@ impl Renderer {
             distort_layout,
             sensor_layout,
             shadow_pipeline,
-            scene_pipeline,
-            distort_pipeline,
+            scene_pipelines,
+            distort_pipelines,
             sensor_pipeline,
             shadow_sampler,
             linear_clamp,
@@ -748,6 +784,15 @@ impl Renderer {
 
     /// Creates the targets, look-up tables and readback buffers for one camera.
     pub fn target(&self, camera: &CameraModel) -> Result<RenderTarget> {
+        self.target_with(camera, SurfaceOutput::Range)
+    }
+
+    /// [`Renderer::target`], choosing what the frames report of the surface at each pixel.
+    pub fn target_with(
+        &self,
+        camera: &CameraModel,
+        surface: SurfaceOutput,
+    ) -> Result<RenderTarget> {
         camera.validate(&camera.name)?;
         let luts = build_luts(camera)?;
         let d = &self.device;
@@ -795,7 +840,7 @@ impl Renderer {
             "pinhole range",
             p.width,
             p.height,
-            SURFACE_FORMAT,
+            surface.format(),
             1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
@@ -819,7 +864,7 @@ impl Renderer {
             "range",
             w,
             h,
-            SURFACE_FORMAT,
+            surface.format(),
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
@@ -923,7 +968,8 @@ impl Renderer {
         let align = |b: u32| {
             b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
         };
-        let row_bytes = [align(w * 4), align(w * 16)];
+        let texel = surface.format().block_copy_size(None).unwrap_or(16);
+        let row_bytes = [align(w * 4), align(w * texel)];
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: ((row_bytes[0] + row_bytes[1]) * h) as u64,
@@ -932,6 +978,7 @@ impl Renderer {
         });
         self.check()?;
         Ok(RenderTarget {
+            surface,
             camera: camera.clone(),
             pinhole: p,
             frame_uniforms,
@@ -1082,10 +1129,10 @@ impl Renderer {
                         resolve_target: None,
                         ops: wgpu::Operations {
                             load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: 0.0,
+                                r: NO_HIT_CLEAR,
                                 g: 0.0,
                                 b: 0.0,
-                                a: NO_HIT_CLEAR,
+                                a: 0.0,
                             }),
                             store: wgpu::StoreOp::Store,
                         },
@@ -1101,7 +1148,7 @@ impl Renderer {
                 }),
                 ..Default::default()
             });
-            pass.set_pipeline(&self.scene_pipeline);
+            pass.set_pipeline(&self.scene_pipelines[target.surface.index()]);
             pass.set_bind_group(0, &target.frame_bind_group, &[]);
             pass.set_bind_group(1, &scene.tag_bind_group, &[]);
             // Near things first (cubes and tags before the plate, the walls and the ground), so
@@ -1135,7 +1182,7 @@ impl Renderer {
                 ],
                 ..Default::default()
             });
-            pass.set_pipeline(&self.distort_pipeline);
+            pass.set_pipeline(&self.distort_pipelines[target.surface.index()]);
             pass.set_bind_group(0, &target.distort_bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
@@ -1200,7 +1247,8 @@ impl Renderer {
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
         let mut rgb = Vec::with_capacity((w * h * 3) as usize);
         let mut range_m = Vec::with_capacity((w * h) as usize);
-        let mut world_m = Vec::with_capacity((w * h) as usize);
+        let world = target.surface == SurfaceOutput::World;
+        let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
         {
             let data = slice
                 .get_mapped_range()
@@ -1213,14 +1261,17 @@ impl Renderer {
                     rgb.extend_from_slice(&px[..3]);
                 }
                 let off = offsets[1] as usize + y * rb1;
-                for v in data[off..off + w as usize * 16].chunks_exact(16) {
-                    let r = f(&v[12..]);
-                    if r > NO_HIT_M {
-                        range_m.push(f32::INFINITY);
-                        world_m.push([f32::NAN; 3]);
-                    } else {
-                        range_m.push(r);
-                        world_m.push([f(&v[0..]), f(&v[4..]), f(&v[8..])]);
+                let texel = if world { 16 } else { 4 };
+                for v in data[off..off + w as usize * texel].chunks_exact(texel) {
+                    let r = f(v);
+                    let hit = r <= NO_HIT_M;
+                    range_m.push(if hit { r } else { f32::INFINITY });
+                    if world {
+                        world_m.push(if hit {
+                            [f(&v[4..]), f(&v[8..]), f(&v[12..])]
+                        } else {
+                            [f32::NAN; 3]
+                        });
                     }
                 }
             }
@@ -1235,7 +1286,7 @@ impl Renderer {
                 height: h,
                 range_m,
             },
-            world_m,
+            world_m: world.then_some(world_m),
         })
     }
 
