@@ -104,8 +104,9 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     let roughness = material.params.x;
     let f0 = material.params.y;
 
-    // Diffuse light from a uniform upper hemisphere: irradiance (1 + n.z) / 2 of the horizontal.
-    let ambient = frame.eye.w * 0.5 * (1.0 + n.z);
+    // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
+    // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
+    let ambient = frame.eye.w * 0.5 * (1.0 + n.z) + frame.bounce.x * 0.5 * (1.0 - n.z);
     var radiance = albedo / PI * ambient;
 
     let nl = dot(n, l);

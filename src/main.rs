@@ -13,6 +13,7 @@ use swarmcam_renderer::{assets, Gpu, Renderer};
 
 mod bench;
 mod output;
+mod vision;
 
 /// Headless renderer and camera-sensor simulator for the NASA Swarmathon Swarmie rover.
 #[derive(Parser)]
@@ -38,6 +39,12 @@ enum Command {
         #[arg(long, value_name = "NAME|FILE")]
         print: String,
     },
+    /// Detect every tag36h11 tag in an image.
+    Detect(vision::DetectArgs),
+    /// Map a pixel to the ground in the robot frame and the world.
+    Map(vision::MapArgs),
+    /// The visible ground trapezoid, measured from a render, beside the report's values.
+    Fov(vision::FovArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -144,12 +151,30 @@ fn run(cli: Cli) -> Result<()> {
                 .write_all(cam.to_camera_info_yaml().as_bytes())
                 .context("writing to standard output")
         }
+        Command::Detect(args) => vision::detect(&args),
+        Command::Map(args) => vision::map_pixel(&args),
+        Command::Fov(args) => vision::fov_cmd(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // One line: clap's first, without its "error: " prefix, and the way to more help.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad arguments");
+            let first = first.trim_start_matches("error: ");
+            eprintln!("swarmcam: error: {first} (see `swarmcam --help`)");
+            return ExitCode::from(2);
+        }
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

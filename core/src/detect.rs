@@ -10,8 +10,9 @@ use crate::gray::GrayImage;
 
 /// No decimation: at 320 x 240 a tag 1.4 m away has cells of 1.3 px, which halving would lose.
 pub const DEFAULT_QUAD_DECIMATE: f32 = 1.0;
-/// Gaussian blur of the segmented image: the base code's segment sigma of 0.8 (AprilTags v1).
-pub const DEFAULT_QUAD_SIGMA: f32 = 0.8;
+/// Gaussian blur for quad detection: AprilTag 3's default, none. (The base code's AprilTags v1
+/// used a segment sigma of 0.8; with AprilTag 3 at 320 x 240, 0.8 loses half the small tags.)
+pub const DEFAULT_QUAD_SIGMA: f32 = 0.0;
 /// Snap edges to strong gradients: AprilTag 3's default.
 pub const DEFAULT_REFINE_EDGES: bool = true;
 /// Sharpening of the decoded bit samples: AprilTag 3's default (0.25).

@@ -11,6 +11,7 @@ pub mod camera;
 #[cfg(feature = "detect")]
 pub mod detect;
 pub mod error;
+pub mod fov;
 pub mod frames;
 pub mod gray;
 pub mod labels;

@@ -42,6 +42,9 @@ const SHADOW_SNAP_M: f64 = 0.5;
 const SHADOW_DEPTH_M: f64 = 30.0;
 /// Specular reflectance at normal incidence of a dielectric with n = 1.5 (laminate, paint).
 const DIELECTRIC_F0: f32 = 0.04;
+/// Mean albedo of the ground for the light it reflects onto other surfaces: the mean of
+/// `assets/ground.png` (the generator's 0.30).
+const GROUND_ALBEDO: f64 = 0.30;
 /// Sky tint (relative, luminance-preserving) of the background outdoors.
 const SKY_TINT: [f64; 3] = [0.75, 0.9, 1.2];
 
@@ -82,6 +85,7 @@ struct FrameUniforms {
     sun: [f32; 4],
     eye: [f32; 4],
     background: [f32; 4],
+    bounce: [f32; 4],
 }
 
 #[repr(C)]
@@ -1051,6 +1055,12 @@ impl Renderer {
             ],
             eye: [lens.x as f32, lens.y as f32, lens.z as f32, amb as f32],
             background: [bg(0), bg(1), bg(2), if s.sun.is_some() { 1.0 } else { 0.0 }],
+            bounce: [
+                (GROUND_ALBEDO * s.horizontal_illuminance_lux()) as f32,
+                0.0,
+                0.0,
+                0.0,
+            ],
         };
         (u, cell)
     }

@@ -11,6 +11,8 @@ struct FrameUniforms {
     eye: vec4<f32>,
     // rgb: radiance where no surface is hit (sky or ceiling), cd/m^2; w: 1 when the sun casts shadows.
     background: vec4<f32>,
+    // x: illuminance the ground reflects up onto a downward-facing surface, lux.
+    bounce: vec4<f32>,
 }
 
 struct InstanceInput {
