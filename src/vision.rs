@@ -25,9 +25,18 @@ pub fn read_gray(path: &Path) -> Result<GrayImage> {
         .with_guessed_format()
         .with_context(|| format!("{}: cannot read", path.display()))?
         .decode()
-        .map_err(|e| anyhow!("{}: not a readable image ({e}); give a PNG or JPEG file", path.display()))?;
+        .map_err(|e| {
+            anyhow!(
+                "{}: not a readable image ({e}); give a PNG or JPEG file",
+                path.display()
+            )
+        })?;
     let rgb = img.to_rgb8();
-    Ok(GrayImage::from_rgb(rgb.width(), rgb.height(), rgb.as_raw())?)
+    Ok(GrayImage::from_rgb(
+        rgb.width(),
+        rgb.height(),
+        rgb.as_raw(),
+    )?)
 }
 
 /// Arguments of `swarmcam detect`.
@@ -46,7 +55,10 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
     let mut det = Detector::new(&DetectorConfig::default())?;
     let found: Vec<Detection> = det.detect(&gray);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json!({ "detections": found }))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({ "detections": found }))?
+        );
     } else {
         println!("{} tags in {}", found.len(), args.image.display());
         for d in &found {
@@ -120,14 +132,19 @@ pub fn map_pixel(args: &MapArgs) -> Result<()> {
         None => Pose2::new_deg(0.0, 0.0, 0.0),
     };
     if !args.height_m.is_finite() || args.height_m < 0.0 {
-        bail!("--height-m {}: use a height of 0 or more metres", args.height_m);
+        bail!(
+            "--height-m {}: use a height of 0 or more metres",
+            args.height_m
+        );
     }
     let obs = Observation {
         pixel: DVec2::new(col, row),
         height_m: args.height_m,
         corners_px: None,
     };
-    let r = m.robot_point(&obs).map_err(|e| anyhow!("--pixel {}: {e}", args.pixel))?;
+    let r = m
+        .robot_point(&obs)
+        .map_err(|e| anyhow!("--pixel {}: {e}", args.pixel))?;
     let w = map::world_point(&pose, &cam, r);
     if args.json {
         let v = json!({
@@ -246,13 +263,21 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
     } else {
         let r = fov::REPORT;
         println!("camera {} on {adapter}", cam.name);
-        println!("{:<22} {:>9} {:>9} {:>9}", "", "render", "report", "analytic");
+        println!(
+            "{:<22} {:>9} {:>9} {:>9}",
+            "", "render", "report", "analytic"
+        );
         let row = |name: &str, a: f64, b: f64, c: f64| {
             println!("{name:<22} {a:>9.4} {b:>9.4} {c:>9.4}");
         };
         row("near_m", measured.near_m, r.near_m, analytic.near_m);
         row("far_m", measured.far_m, r.far_m, analytic.far_m);
-        row("half_width_near_m", measured.half_width_near_m, r.half_width_near_m, analytic.half_width_near_m);
+        row(
+            "half_width_near_m",
+            measured.half_width_near_m,
+            r.half_width_near_m,
+            analytic.half_width_near_m,
+        );
         if let (Some(a), Some(c)) = (measured.half_width_at_1_27_m, analytic.half_width_at_1_27_m) {
             row("half_width_at_1_27_m", a, 0.56, c);
         }
@@ -278,11 +303,21 @@ fn plot(pts: &[Option<DVec2>], w: u32, h: u32, t: &Trapezoid) -> Result<Vec<u8>>
     let grey = Rgb([220, 220, 220]);
     for i in -8..=8 {
         let x = i as f64 * 0.1;
-        draw_line_segment_mut(&mut img, to_px(DVec2::new(x, 0.0)), to_px(DVec2::new(x, 1.6)), grey);
+        draw_line_segment_mut(
+            &mut img,
+            to_px(DVec2::new(x, 0.0)),
+            to_px(DVec2::new(x, 1.6)),
+            grey,
+        );
     }
     for i in 0..=16 {
         let y = i as f64 * 0.1;
-        draw_line_segment_mut(&mut img, to_px(DVec2::new(-0.8, y)), to_px(DVec2::new(0.8, y)), grey);
+        draw_line_segment_mut(
+            &mut img,
+            to_px(DVec2::new(-0.8, y)),
+            to_px(DVec2::new(0.8, y)),
+            grey,
+        );
     }
     // Footprint: the pixel-centre ground points along the image border.
     let idx = |x: u32, y: u32| pts[(y * w + x) as usize];
@@ -305,7 +340,12 @@ fn plot(pts: &[Option<DVec2>], w: u32, h: u32, t: &Trapezoid) -> Result<Vec<u8>>
         DVec2::new(-hw, 1.27),
     ];
     for i in 0..4 {
-        draw_line_segment_mut(&mut img, to_px(report_pts[i]), to_px(report_pts[(i + 1) % 4]), red);
+        draw_line_segment_mut(
+            &mut img,
+            to_px(report_pts[i]),
+            to_px(report_pts[(i + 1) % 4]),
+            red,
+        );
         let (x, y) = to_px(report_pts[i]);
         draw_filled_circle_mut(&mut img, (x as i32, y as i32), 4, red);
     }

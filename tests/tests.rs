@@ -4,6 +4,8 @@ mod common;
 
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
+/// Detection and mapping on rendered frames (issue 3).
+mod detect_map;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
 /// The rendered image against the core camera model and the detector.

@@ -79,22 +79,15 @@ pub fn measure(
     let (w, h) = (width as f64, height as f64);
     let n = (w / EDGE_STEP_PX) as usize;
     let row = |y: f64| (0..=n).map(move |i| DVec2::new(i as f64 * EDGE_STEP_PX, y));
-    let near_m = crossing(row(h), robot_at, |p| p.x, |p| p.y)
-        .ok_or(FovError::NoGround("bottom edge"))?;
+    let near_m =
+        crossing(row(h), robot_at, |p| p.x, |p| p.y).ok_or(FovError::NoGround("bottom edge"))?;
     let far_m =
         crossing(row(0.0), robot_at, |p| p.x, |p| p.y).ok_or(FovError::NoGround("top edge"))?;
     let bl = robot_at(DVec2::new(0.0, h)).ok_or(FovError::NoGround("bottom-left corner"))?;
     let br = robot_at(DVec2::new(w, h)).ok_or(FovError::NoGround("bottom-right corner"))?;
     let m = (h / EDGE_STEP_PX) as usize;
     let column = |x: f64| (0..=m).map(move |i| DVec2::new(x, h - i as f64 * EDGE_STEP_PX));
-    let at = |x: f64| {
-        crossing(
-            column(x),
-            robot_at,
-            |p| p.y - REPORT_LEGIBLE_M,
-            |p| p.x,
-        )
-    };
+    let at = |x: f64| crossing(column(x), robot_at, |p| p.y - REPORT_LEGIBLE_M, |p| p.x);
     let half_width_at_1_27_m = match (at(0.0), at(w)) {
         (Some(l), Some(r)) => Some((r - l) / 2.0),
         _ => None,
@@ -149,7 +142,10 @@ mod tests {
         assert!((t.near_m - 0.205).abs() < 0.01, "{t:?}");
         assert!((t.far_m - 1.40).abs() < 0.08, "{t:?}");
         assert!((t.half_width_near_m - 0.115).abs() < 0.015, "{t:?}");
-        assert!((t.half_width_at_1_27_m.unwrap() - 0.56).abs() < 0.03, "{t:?}");
+        assert!(
+            (t.half_width_at_1_27_m.unwrap() - 0.56).abs() < 0.03,
+            "{t:?}"
+        );
     }
 
     #[test]
