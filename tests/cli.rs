@@ -218,3 +218,106 @@ fn issue_2_no_adapter_says_what_to_install() {
         "no-such-gpu",
     );
 }
+
+#[test]
+fn issue_3_detect_and_map_on_the_command_line() {
+    let d = temp_dir("detect");
+    let png = d.join("a.png");
+    let o = render_cmd(
+        &png,
+        &[
+            "--pose",
+            "0,0,0",
+            "--scene",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/cube_cluster.toml"),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success());
+    let o = swarmcam()
+        .args(["detect", png.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let dets = v["detections"].as_array().unwrap();
+    assert!(dets.len() >= 3);
+    for key in [
+        "id",
+        "hamming",
+        "decision_margin",
+        "center_px",
+        "corners_px",
+        "homography",
+    ] {
+        assert!(dets[0].get(key).is_some(), "no {key}");
+    }
+    let o = swarmcam()
+        .args([
+            "map", "--pixel", "240,160", "--model", "paper", "--pose", "1,2,90", "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // Eq. 11 at r = 240: y = 0.195 tan 46 deg; heading 90 deg puts it along +y of the world.
+    let y = v["robot"]["y_m"].as_f64().unwrap();
+    assert!((y - 0.195 * 46f64.to_radians().tan()).abs() < 1e-9);
+    assert!((v["world"]["y_m"].as_f64().unwrap() - (2.0 + 0.12 + y)).abs() < 1e-9);
+    assert!((v["world"]["x_m"].as_f64().unwrap() - 1.03).abs() < 1e-9);
+}
+
+#[test]
+fn issue_3_bad_input() {
+    let d = temp_dir("badmap");
+    let not_image = d.join("notes.png");
+    std::fs::write(&not_image, "not a png").unwrap();
+    let none = d.join("none");
+    fails_cleanly(
+        swarmcam().args(["detect", not_image.to_str().unwrap()]),
+        &none,
+        "notes.png",
+    );
+    fails_cleanly(
+        swarmcam().args(["detect", d.join("missing.png").to_str().unwrap()]),
+        &none,
+        "missing.png",
+    );
+    fails_cleanly(
+        swarmcam().args(["map", "--pixel", "300,10"]),
+        &none,
+        "outside",
+    );
+    fails_cleanly(
+        swarmcam().args(["map", "--pixel", "10,10", "--model", "pinhole"]),
+        &none,
+        "pinhole",
+    );
+    fails_cleanly(
+        swarmcam().args(["map", "--pixel", "10,10", "--camera", "nikon"]),
+        &none,
+        "nikon",
+    );
+    fails_cleanly(swarmcam().args(["map", "--pixel", "ten,10"]), &none, "ten");
+    // A camera pitched up sees sky in its top row: no ground point there.
+    let yaml = d.join("up.yaml");
+    let text = swarmcam_core::CameraModel::swarmie()
+        .to_camera_info_yaml()
+        .replace("pitch_deg: 25.878621815661326", "pitch_deg: -20.0");
+    std::fs::write(&yaml, text).unwrap();
+    fails_cleanly(
+        swarmcam().args([
+            "map",
+            "--pixel",
+            "1,160",
+            "--model",
+            "camera",
+            "--camera",
+            yaml.to_str().unwrap(),
+        ]),
+        &none,
+        "horizon",
+    );
+    fails_cleanly(swarmcam().args(["rendr"]), &none, "rendr");
+}

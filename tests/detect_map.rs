@@ -147,3 +147,64 @@ fn issue_3_parity_with_kornia_apriltag() {
     }
     assert!(compared >= 4, "only {compared} tags found by both");
 }
+
+/// The visible-ground trapezoid measured from a render of bare ground: within 1 cm of the
+/// camera model's own, and within the report's tape-measure precision (1 cm near, where a pixel
+/// spans 1 mm; 5 cm far, where the top rows graze the ground and a pixel spans 4 cm).
+#[test]
+fn issue_3_rendered_trapezoid_matches_model_and_report() {
+    use swarmcam_core::fov;
+    use swarmcam_core::frames::world_from_robot;
+    use swarmcam_renderer::SurfaceOutput;
+    let r = crate::common::renderer();
+    for cam in [CameraModel::swarmie(), CameraModel::gazebo()] {
+        let scene = r
+            .upload_scene(
+                &swarmcam_core::SceneFile::default()
+                    .validate("bare")
+                    .unwrap(),
+            )
+            .unwrap();
+        let target = r.target_with(&cam, SurfaceOutput::World).unwrap();
+        let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+        let frame = r.render(&scene, &target, &pose).unwrap();
+        let robot_from_world = world_from_robot(&pose, &cam.mount).inverse();
+        let pts: Vec<Option<DVec2>> = frame
+            .world_m
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let v = glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                v.is_finite()
+                    .then(|| robot_from_world.transform_point3(v).truncate())
+            })
+            .collect();
+        let (w, h) = (cam.resolution.width, cam.resolution.height);
+        let measured = fov::measure(w, h, &fov::grid_sampler(w, h, &pts)).unwrap();
+        let model = fov::analytic(&cam).unwrap();
+        let pairs = [
+            (measured.near_m, model.near_m),
+            (measured.far_m, model.far_m),
+            (measured.half_width_near_m, model.half_width_near_m),
+        ];
+        for (a, b) in pairs {
+            assert!(
+                (a - b).abs() < 0.01,
+                "{}: render {measured:?} vs model {model:?}",
+                cam.name
+            );
+        }
+        if cam.name == "swarmie" {
+            let rep = fov::REPORT;
+            assert!((measured.near_m - rep.near_m).abs() < 0.01, "{measured:?}");
+            assert!(
+                (measured.half_width_near_m - rep.half_width_near_m).abs() < 0.01,
+                "{measured:?}"
+            );
+            assert!((measured.far_m - rep.far_m).abs() < 0.05, "{measured:?}");
+            let hw = measured.half_width_at_1_27_m.unwrap();
+            assert!((hw - 0.56).abs() < 0.05, "{measured:?}");
+            assert!((hw - model.half_width_at_1_27_m.unwrap()).abs() < 0.01);
+        }
+    }
+}
