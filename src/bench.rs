@@ -27,8 +27,11 @@ pub struct BenchArgs {
 #[derive(Serialize)]
 struct Case {
     name: &'static str,
+    /// Repetitions timed.
     frames: u32,
+    /// Frames (or, for `map_*`, pixels) a second.
     frames_per_s: f64,
+    /// Milliseconds a frame (mean; median for `detect`).
     ms_per_frame: f64,
 }
 
@@ -70,14 +73,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         std::hint::black_box(&frame);
     }
     let s = t0.elapsed().as_secs_f64();
+    let mut cases = vec![Case {
+        name: "still",
+        frames: args.frames,
+        frames_per_s: args.frames as f64 / s,
+        ms_per_frame: 1e3 * s / args.frames as f64,
+    }];
+    cases.extend(detect_and_map_cases(
+        &renderer,
+        &gpu_scene,
+        &target,
+        args.frames,
+    )?);
     let report = Report {
         adapter: renderer.adapter_name().to_string(),
-        cases: vec![Case {
-            name: "still",
-            frames: args.frames,
-            frames_per_s: args.frames as f64 / s,
-            ms_per_frame: 1e3 * s / args.frames as f64,
-        }],
+        cases,
         peak_rss_mb: peak_rss_mb(),
     };
     if args.json {
@@ -99,4 +109,85 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `detect`: the median time to detect the tags of one rendered frame (a view of a pile, 6
+/// tags); `map_paper`, `map_camera`: pixels a second through each ground model;
+/// `map_tag_pose`: tags a second through the homography decomposition.
+fn detect_and_map_cases(
+    renderer: &Renderer,
+    scene: &swarmcam_renderer::gpu_scene::GpuScene,
+    target: &swarmcam_renderer::RenderTarget,
+    n: u32,
+) -> Result<Vec<Case>> {
+    use swarmcam_core::detect::{Detector, DetectorConfig};
+    use swarmcam_core::gray::GrayImage;
+    use swarmcam_core::map::{CameraMapper, GroundMapper, Observation, PaperModel, TagPoseMapper};
+    let cam = CameraModel::swarmie();
+    let frame = renderer.render(scene, target, &Pose2::new_deg(0.8, -3.05, 90.0))?;
+    let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+    let mut det = Detector::new(&DetectorConfig::default())?;
+    let found = det.detect(&gray);
+    let mut times: Vec<f64> = (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(det.detect(&gray));
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let mut cases = vec![Case {
+        name: "detect",
+        frames: n,
+        frames_per_s: 1.0 / median,
+        ms_per_frame: 1e3 * median,
+    }];
+    let pixels: Vec<Observation> = (0..frame.height)
+        .flat_map(|y| (0..frame.width).map(move |x| (x, y)))
+        .map(|(x, y)| Observation::ground(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5)))
+        .collect();
+    let models: [(&'static str, Box<dyn GroundMapper>); 2] = [
+        ("map_paper", Box::new(PaperModel::default())),
+        (
+            "map_camera",
+            Box::new(CameraMapper {
+                camera: cam.clone(),
+            }),
+        ),
+    ];
+    for (name, m) in models {
+        let t = Instant::now();
+        for p in &pixels {
+            let _ = std::hint::black_box(m.robot_point(p));
+        }
+        let s = t.elapsed().as_secs_f64();
+        cases.push(Case {
+            name,
+            frames: pixels.len() as u32,
+            frames_per_s: pixels.len() as f64 / s,
+            ms_per_frame: 1e3 * s / pixels.len() as f64,
+        });
+    }
+    if let Some(d) = found.first() {
+        let m = TagPoseMapper::new(cam);
+        let obs = Observation {
+            pixel: glam::DVec2::from(d.center_px),
+            height_m: 0.0,
+            corners_px: Some(d.corners_px),
+        };
+        let reps = 100_000u32;
+        let t = Instant::now();
+        for _ in 0..reps {
+            let _ = std::hint::black_box(m.robot_point(std::hint::black_box(&obs)));
+        }
+        let s = t.elapsed().as_secs_f64();
+        cases.push(Case {
+            name: "map_tag_pose",
+            frames: reps,
+            frames_per_s: reps as f64 / s,
+            ms_per_frame: 1e3 * s / reps as f64,
+        });
+    }
+    Ok(cases)
 }

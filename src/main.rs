@@ -13,6 +13,7 @@ use swarmcam_renderer::{assets, Gpu, Renderer};
 
 mod bench;
 mod output;
+mod validate_cmd;
 mod vision;
 
 /// Headless renderer and camera-sensor simulator for the NASA Swarmathon Swarmie rover.
@@ -45,6 +46,9 @@ enum Command {
     Map(vision::MapArgs),
     /// The visible ground trapezoid, measured from a render, beside the report's values.
     Fov(vision::FovArgs),
+    /// The report's camera equations against rendered ground truth, and the mapping models
+    /// end to end.
+    ValidateProjection(validate_cmd::ValidateArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -154,6 +158,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Detect(args) => vision::detect(&args),
         Command::Map(args) => vision::map_pixel(&args),
         Command::Fov(args) => vision::fov_cmd(&args),
+        Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

@@ -321,3 +321,56 @@ fn issue_3_bad_input() {
     );
     fails_cleanly(swarmcam().args(["rendr"]), &none, "rendr");
 }
+
+#[test]
+fn issue_3_validate_projection_and_fov() {
+    let d = temp_dir("validate");
+    let out = d.join("vp");
+    let o = swarmcam()
+        .args([
+            "validate-projection",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let paper = &v["paper_vs_render"];
+    for key in [
+        "mean_m",
+        "p95_m",
+        "max_m",
+        "mean_fraction",
+        "p95_fraction",
+        "max_fraction",
+    ] {
+        assert!(paper[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    // The fitted constants in the report's form do better than the printed ones.
+    assert!(v["fitted"]["error"]["mean_m"].as_f64().unwrap() < paper["mean_m"].as_f64().unwrap());
+    assert_eq!(v["inconsistencies"].as_array().unwrap().len(), 7);
+    assert_eq!(v["end_to_end"]["camera_within_target_up_to_1_m"], true);
+    for b in v["end_to_end"]["bands"].as_array().unwrap() {
+        assert!(b["camera"]["n"].as_u64().unwrap() > 0, "{b}");
+    }
+    for f in ["paper_error.png", "fitted_error.png"] {
+        let img = image::open(out.join(f)).unwrap();
+        assert_eq!((img.width(), img.height()), (320, 240));
+    }
+    let back: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("validate.json")).unwrap()).unwrap();
+    assert_eq!(back["fitted"], v["fitted"]);
+
+    let plot = d.join("fov.png");
+    let o = swarmcam()
+        .args(["fov", "--json", "--plot", plot.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["report"]["near_m"], 0.205);
+    assert!(v["render_minus_analytic"]["near_m"].as_f64().unwrap().abs() < 0.01);
+    assert!(image::open(&plot).is_ok());
+}

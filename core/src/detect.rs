@@ -112,8 +112,19 @@ impl Detector {
         Ok(Detector { inner })
     }
 
-    /// Every tag in `image`, in the library's order.
+    /// Every tag in `image`, ordered by id, then row, then column of the centre (so that the
+    /// order never depends on the library's worker threads).
     pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
+        let mut found = self.detect_unordered(image);
+        found.sort_by(|a, b| {
+            a.id.cmp(&b.id)
+                .then(a.center_px[1].total_cmp(&b.center_px[1]))
+                .then(a.center_px[0].total_cmp(&b.center_px[0]))
+        });
+        found
+    }
+
+    fn detect_unordered(&mut self, image: &GrayImage) -> Vec<Detection> {
         let (w, h) = (image.width() as usize, image.height() as usize);
         // The library wants 96-byte aligned rows; allocation fails only on exhausted memory.
         let Ok(mut buf) = apriltag::Image::zeros_with_alignment(w, h, 96) else {

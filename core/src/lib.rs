@@ -18,6 +18,7 @@ pub mod labels;
 pub mod map;
 pub mod scene;
 pub mod tag36h11;
+pub mod validate;
 
 pub use camera::{CameraModel, ProjectionError};
 pub use error::{Error, Result};
