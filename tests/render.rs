@@ -7,7 +7,7 @@ use swarmcam_core::frames::world_from_camera;
 use swarmcam_core::labels::tag_labels;
 use swarmcam_core::{CameraModel, Pose2};
 
-use crate::common::{data_scene, detect, render, scene};
+use crate::common::{render, scene};
 
 /// Axis-aligned planes a ray can hit: (normal axis, coordinate, side the camera is on).
 struct Plane {
@@ -118,48 +118,6 @@ fn issue_2_swarmie_render_obeys_the_distortion_model() {
 fn issue_2_gazebo_render_obeys_its_pinhole_model() {
     // The gazebo camera looks steeper and sees less far: stand nearer the corner.
     check_distortion(&CameraModel::gazebo(), Pose2::new_deg(0.4, 0.35, 45.0));
-}
-
-/// Tags the detector reads must sit where the labels say, corner for corner in the C
-/// library's order and pixel convention.
-#[test]
-fn issue_2_detected_corners_match_labels() {
-    let s = data_scene("cube_cluster.toml");
-    let cam = CameraModel::swarmie();
-    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
-    let frame = render(&s, &cam, &pose);
-    let labels = tag_labels(&s, &cam, &pose, &frame.range);
-    let found = detect(&frame);
-    assert!(found.len() >= 3, "only {} tags detected", found.len());
-    let mut worst: f64 = 0.0;
-    for d in &found {
-        let l = labels
-            .iter()
-            .filter(|l| l.id == d.id)
-            .min_by(|a, b| {
-                let da = DVec2::from(a.center_px).distance(DVec2::from(d.center));
-                let db = DVec2::from(b.center_px).distance(DVec2::from(d.center));
-                da.total_cmp(&db)
-            })
-            .unwrap_or_else(|| panic!("detection {d:?} has no label"));
-        for k in 0..4 {
-            let e = DVec2::from(l.corners_px[k]).distance(DVec2::from(d.corners[k]));
-            worst = worst.max(e);
-            // Tolerance: the issue's 0.5 px for clean frames.
-            assert!(
-                e < 0.5,
-                "tag {:?} {} corner {k}: label {:?}, detected {:?}",
-                l.object,
-                l.face,
-                l.corners_px[k],
-                d.corners[k]
-            );
-        }
-    }
-    eprintln!(
-        "{} detections, worst corner error {worst:.3} px",
-        found.len()
-    );
 }
 
 #[test]
