@@ -1,12 +1,24 @@
-// The first sensor stage: exposure (radiance to relative exposure), the sRGB transfer curve,
-// and 8-bit quantisation (the Rgba8Unorm target rounds to the nearest code).
+// The sensor: radiance (cd/m^2, averaged over the shutter's sub-frames) to photo-electrons
+// (with natural vignetting and photon shot noise), the full-well clip, read noise, gain, the
+// ADC's full scale, the sRGB transfer curve, additive output noise (the official simulator's,
+// on the finished image), and 8-bit quantisation
+// (the Rgba8Unorm target rounds to the nearest code). A zero parameter turns its stage off.
+// Randomness comes from a counter-based hash of (seed, pixel, channel): the same seed gives the
+// same image.
 
 @group(0) @binding(0) var radiance: texture_2d<f32>;
 @group(0) @binding(1) var<uniform> sensor: SensorParams;
+// cos^4 of each pixel's off-axis angle.
+@group(0) @binding(2) var vignette: texture_2d<f32>;
 
 struct SensorParams {
-    // x: exposure, relative signal per cd/m^2 (1.0 is full scale).
-    exposure: vec4<f32>,
+    // x: electrons per cd/m^2 on axis for this exposure; y: full well, electrons (the ADC's
+    // full scale at unit gain); z: read noise, electrons RMS; w: analogue gain.
+    chain: vec4<f32>,
+    // x: output noise, fraction of the code range; y: 1 for shot noise; z: 1 for vignetting.
+    noise: vec4<f32>,
+    // The frame's seed (two words).
+    seed: vec4<u32>,
 }
 
 fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
@@ -15,9 +27,56 @@ fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
     return select(hi, lo, c <= vec3<f32>(0.0031308));
 }
 
+// PCG hash (Jarzynski and Olano, "Hash Functions for GPU Rendering", 2020).
+fn pcg(v: u32) -> u32 {
+    let state = v * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+// Uniform in (0, 1].
+fn uniform01(state: ptr<function, u32>) -> f32 {
+    *state = pcg(*state);
+    return (f32(*state >> 8u) + 1.0) / 16777216.0;
+}
+
+// Standard normal, Box-Muller.
+fn gaussian(state: ptr<function, u32>) -> f32 {
+    let u1 = uniform01(state);
+    let u2 = uniform01(state);
+    return sqrt(-2.0 * log(u1)) * cos(6.28318531 * u2);
+}
+
 @fragment
 fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
-    let l = textureLoad(radiance, vec2<i32>(floor(in.position.xy)), 0).rgb;
-    let signal = clamp(l * sensor.exposure.x, vec3<f32>(0.0), vec3<f32>(1.0));
-    return vec4<f32>(srgb_encode(signal), 1.0);
+    let px = vec2<i32>(floor(in.position.xy));
+    let width = textureDimensions(radiance).x;
+    var l = textureLoad(radiance, px, 0).rgb;
+    if sensor.noise.z > 0.5 {
+        l *= textureLoad(vignette, px, 0).r;
+    }
+    let full_well = sensor.chain.y;
+    var state = pcg(sensor.seed.x ^ pcg(sensor.seed.y ^ pcg(u32(px.y) * width + u32(px.x))));
+    var signal: vec3<f32>;
+    for (var c = 0; c < 3; c += 1) {
+        var e = max(l[c], 0.0) * sensor.chain.x;
+        if sensor.noise.y > 0.5 {
+            // Poisson by its normal approximation (exact enough above a few electrons, and
+            // read noise dominates below).
+            e = max(e + sqrt(e) * gaussian(&state), 0.0);
+        }
+        e = min(e, full_well);
+        if sensor.chain.z > 0.0 {
+            e += sensor.chain.z * gaussian(&state);
+        }
+        signal[c] = e * sensor.chain.w / full_well;
+    }
+    var code = srgb_encode(clamp(signal, vec3<f32>(0.0), vec3<f32>(1.0)));
+    // The official simulator adds its Gaussian noise to the finished image.
+    if sensor.noise.x > 0.0 {
+        for (var c = 0; c < 3; c += 1) {
+            code[c] += sensor.noise.x * gaussian(&state);
+        }
+    }
+    return vec4<f32>(clamp(code, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
 }

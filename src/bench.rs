@@ -91,21 +91,27 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         peak_rss_mb: peak_rss_mb(),
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        crate::say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("adapter: {}", report.adapter);
-        println!(
+        crate::say!("adapter: {}", report.adapter);
+        crate::say!(
             "{:<10} {:>8} {:>12} {:>12}",
-            "case", "frames", "frames/s", "ms/frame"
+            "case",
+            "frames",
+            "frames/s",
+            "ms/frame"
         );
         for c in &report.cases {
-            println!(
+            crate::say!(
                 "{:<10} {:>8} {:>12.1} {:>12.3}",
-                c.name, c.frames, c.frames_per_s, c.ms_per_frame
+                c.name,
+                c.frames,
+                c.frames_per_s,
+                c.ms_per_frame
             );
         }
         if let Some(m) = report.peak_rss_mb {
-            println!("peak memory: {m:.0} MB");
+            crate::say!("peak memory: {m:.0} MB");
         }
     }
     Ok(())

@@ -7,9 +7,10 @@ use std::process::ExitCode;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use swarmcam_core::labels::{tag_labels, CameraLabel, FrameLabels, PoseLabel};
+use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
+use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 mod bench;
 mod output;
@@ -78,7 +79,51 @@ struct RenderArgs {
     #[arg(long, value_name = "FILE.json")]
     labels: Option<PathBuf>,
     #[command(flatten)]
+    shutter: ShutterArgs,
+    #[command(flatten)]
     gpu: GpuArgs,
+}
+
+/// The rover's motion, the exposure and the noise seed.
+#[derive(Args)]
+pub struct ShutterArgs {
+    /// Forward speed during the exposure, m/s (motion blur).
+    #[arg(
+        long,
+        value_name = "MPS",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    speed: f64,
+    /// Turn rate during the exposure, degrees a second counter-clockwise (motion blur).
+    #[arg(
+        long,
+        value_name = "DEG_PER_S",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    turn: f64,
+    /// Exposure time in milliseconds (default: the sensor's auto-exposure for the scene).
+    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
+    exposure_ms: Option<f64>,
+    /// Seed of the sensor noise: the same seed gives the same image.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
+}
+
+impl ShutterArgs {
+    /// The shot these arguments describe.
+    pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
+        let mut shot = Shot::still(scene, camera, pose);
+        shot.motion = Motion::new(self.speed, self.turn)?;
+        if let Some(ms) = self.exposure_ms {
+            shot.exposure = shot
+                .sensor
+                .manual_exposure(scene.horizontal_illuminance_lux(), ms / 1e3)?;
+        }
+        shot.seed = self.seed;
+        Ok(shot)
+    }
 }
 
 /// Parses `X,Y,HEADING_DEG`.
@@ -118,7 +163,8 @@ fn render(args: &RenderArgs) -> Result<()> {
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let gpu_scene = renderer.upload_scene(&scene)?;
     let target = renderer.target(&camera)?;
-    let frame = renderer.render(&gpu_scene, &target, &pose)?;
+    let shot = args.shutter.shot(&scene, &camera, pose)?;
+    let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
     let png = output::encode_png(&frame.to_image())?;
     let mut files = vec![(args.out.clone(), png)];
     if let Some(path) = &args.labels {
@@ -131,7 +177,27 @@ fn render(args: &RenderArgs) -> Result<()> {
                 heading_deg: pose.heading_rad.to_degrees(),
             },
             camera: CameraLabel::of(&camera),
-            tags: tag_labels(&scene, &camera, &pose, &frame.range),
+            shot: ShotLabel {
+                sensor: shot.sensor.name.clone(),
+                exposure_s: shot.exposure.exposure_s,
+                gain: shot.exposure.gain,
+                subframes: shot.subframes(&camera),
+                speed_mps: shot.motion.speed_mps,
+                turn_degps: shot.motion.turn_radps.to_degrees(),
+                seed: shot.seed,
+            },
+            tags: {
+                let mut tags = tag_labels(&scene, &camera, &pose, &frame.range);
+                set_blur(
+                    &mut tags,
+                    &scene,
+                    &camera,
+                    &pose,
+                    &shot.motion,
+                    shot.exposure.exposure_s,
+                );
+                tags
+            },
         };
         let mut json = serde_json::to_vec_pretty(&labels)?;
         json.push(b'\n');

@@ -4,6 +4,18 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+/// Writes a line to standard output; a closed pipe (`swarmcam ... | head`) is not an error.
+pub fn say(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{args}");
+}
+
+/// `println!` that never panics on a closed standard output.
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => { $crate::output::say(format_args!($($t)*)) };
+}
+
 /// Refuses a path without the expected extension.
 pub fn check_extension(path: &Path, ext: &str, flag: &str) -> Result<()> {
     let ok = path

@@ -19,7 +19,7 @@ use swarmcam_core::map::{
 use swarmcam_core::scene::{CubeFile, SceneFile, TagObject};
 use swarmcam_core::validate::{self, Sample};
 use swarmcam_core::{CameraModel, Pose2};
-use swarmcam_renderer::{assets, Gpu, Renderer, SurfaceOutput};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot, SurfaceOutput};
 
 use crate::output;
 
@@ -222,11 +222,11 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         ])?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        crate::say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("camera {} on {}", cam.name, renderer.adapter_name());
+        crate::say!("camera {} on {}", cam.name, renderer.adapter_name());
         let line = |name: &str, s: &validate::ErrorStats| {
-            println!(
+            crate::say!(
                 "{name:<28} mean {:.4} m  p95 {:.4} m  max {:.4} m  ({:.1} % of range at p95)",
                 s.mean_m,
                 s.p95_m,
@@ -244,18 +244,22 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
         );
         line("camera model", &camera_stats);
         for i in validate::report_inconsistencies() {
-            println!(
+            crate::say!(
                 "eq. {}: printed formula gives {:.3}, report says {}, intended {:.3}: {}",
-                i.equation, i.printed_formula_gives, i.report_states, i.intended_gives, i.note
+                i.equation,
+                i.printed_formula_gives,
+                i.report_states,
+                i.intended_gives,
+                i.note
             );
         }
-        println!("end to end (world error of detected tags, by distance):");
+        crate::say!("end to end (world error of detected tags, by distance):");
         for b in report["end_to_end"]["bands"]
             .as_array()
             .into_iter()
             .flatten()
         {
-            println!(
+            crate::say!(
                 "  {}-{} m: {} tags; max error: paper {:.4} m, camera {:.4} m, tag-pose {:.4} m",
                 b["band_m"][0],
                 b["band_m"][1],
@@ -265,9 +269,11 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
                 b["tag_pose"]["max_m"].as_f64().unwrap_or(f64::NAN)
             );
         }
-        println!(
+        crate::say!(
             "camera model within {} m up to {} m: {}",
-            CAMERA_TARGET_M, CAMERA_TARGET_RANGE_M, camera_ok
+            CAMERA_TARGET_M,
+            CAMERA_TARGET_RANGE_M,
+            camera_ok
         );
     }
     Ok(())
@@ -315,7 +321,10 @@ fn end_to_end(renderer: &Renderer, cam: &CameraModel) -> Result<Vec<E2eRow>> {
         }
         .validate("end-to-end frame")?;
         let gpu_scene = renderer.upload_scene(&scene)?;
-        let frame = renderer.render(&gpu_scene, &target, &pose)?;
+        // Clean frames: the camera's exposure without its sensor noise.
+        let mut shot = Shot::still(&scene, cam, pose);
+        shot.sensor = shot.sensor.noise_free();
+        let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
         let labels = tag_labels(&scene, cam, &pose, &frame.range);
         let faces = scene.tag_faces();
         let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;

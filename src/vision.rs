@@ -55,16 +55,20 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
     let mut det = Detector::new(&DetectorConfig::default())?;
     let found: Vec<Detection> = det.detect(&gray);
     if args.json {
-        println!(
+        crate::say!(
             "{}",
             serde_json::to_string_pretty(&json!({ "detections": found }))?
         );
     } else {
-        println!("{} tags in {}", found.len(), args.image.display());
+        crate::say!("{} tags in {}", found.len(), args.image.display());
         for d in &found {
-            println!(
+            crate::say!(
                 "id {:>3}  centre ({:7.2}, {:7.2})  hamming {}  margin {:6.1}",
-                d.id, d.center_px[0], d.center_px[1], d.hamming, d.decision_margin
+                d.id,
+                d.center_px[0],
+                d.center_px[1],
+                d.hamming,
+                d.decision_margin
             );
         }
     }
@@ -153,9 +157,9 @@ pub fn map_pixel(args: &MapArgs) -> Result<()> {
             "robot": {"x_m": r.x, "y_m": r.y},
             "world": {"x_m": w.x, "y_m": w.y},
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        crate::say!(
             "{}: robot x {:.4} m, y {:.4} m; world x {:.4} m, y {:.4} m",
             m.name(),
             r.x,
@@ -259,16 +263,19 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
         output::write_all_or_nothing(&[(p.clone(), png)])?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let r = fov::REPORT;
-        println!("camera {} on {adapter}", cam.name);
-        println!(
+        crate::say!("camera {} on {adapter}", cam.name);
+        crate::say!(
             "{:<22} {:>9} {:>9} {:>9}",
-            "", "render", "report", "analytic"
+            "",
+            "render",
+            "report",
+            "analytic"
         );
         let row = |name: &str, a: f64, b: f64, c: f64| {
-            println!("{name:<22} {a:>9.4} {b:>9.4} {c:>9.4}");
+            crate::say!("{name:<22} {a:>9.4} {b:>9.4} {c:>9.4}");
         };
         row("near_m", measured.near_m, r.near_m, analytic.near_m);
         row("far_m", measured.far_m, r.far_m, analytic.far_m);

@@ -37,3 +37,13 @@ pub fn data_scene(name: &str) -> Scene {
         .join(name);
     Scene::from_file(&p).expect("data scene")
 }
+
+/// Renders one clean frame: the camera's exposure without its sensor noise.
+pub fn render_clean(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
+    let r = renderer();
+    let s = r.upload_scene(scene).expect("upload scene");
+    let t = r.target(cam).expect("target");
+    let mut shot = swarmcam_renderer::Shot::still(scene, cam, *pose);
+    shot.sensor = shot.sensor.noise_free();
+    r.render_shot(&s, &t, &shot).expect("render")
+}

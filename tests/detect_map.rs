@@ -9,7 +9,7 @@ use swarmcam_core::labels::{tag_labels, TagLabel};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::Frame;
 
-use crate::common::{data_scene, render};
+use crate::common::{data_scene, render_clean as render};
 
 /// Corner agreement between swarmcam's detector (C AprilTag 3) and kornia-apriltag on the same
 /// rendered frames. kornia fits its own quads (its edge refinement differs from the C

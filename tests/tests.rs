@@ -8,5 +8,7 @@ mod cli;
 mod detect_map;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
+/// Motion blur and sensor noise (issue 4).
+mod realism;
 /// The rendered image against the core camera model and the detector.
 mod render;

@@ -56,6 +56,10 @@ pub struct TagLabel {
     /// Share of the black square the render shows: sample points that are inside the image
     /// and not behind a nearer surface in the depth output.
     pub visible_fraction: f64,
+    /// How far the tag's centre moved in the image while the shutter was open (its image path
+    /// length), pixels; 0 for a still rover.
+    #[serde(default)]
+    pub blur_px: f64,
 }
 
 /// The rover pose as labels record it.
@@ -118,6 +122,25 @@ impl CameraLabel {
     }
 }
 
+/// The exposure as labels record it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShotLabel {
+    /// Sensor name.
+    pub sensor: String,
+    /// Shutter open time.
+    pub exposure_s: f64,
+    /// Analogue gain.
+    pub gain: f64,
+    /// Sub-frames rendered inside the shutter interval.
+    pub subframes: usize,
+    /// Forward speed.
+    pub speed_mps: f64,
+    /// Turn rate, counter-clockwise.
+    pub turn_degps: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+}
+
 /// A frame's label file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameLabels {
@@ -129,6 +152,8 @@ pub struct FrameLabels {
     pub pose: PoseLabel,
     /// Camera.
     pub camera: CameraLabel,
+    /// Exposure, motion and noise seed.
+    pub shot: ShotLabel,
     /// Every tag face in view.
     pub tags: Vec<TagLabel>,
 }
@@ -181,9 +206,43 @@ pub fn tag_labels(
             center_px: center.to_array(),
             distance_m: lens.distance(face.center),
             visible_fraction,
+            blur_px: 0.0,
         });
     }
     out
+}
+
+/// Fills in [`TagLabel::blur_px`]: the image path of each tag's centre while the shutter, of
+/// `exposure_s` centred on the frame's time, was open on a rover moving with `motion`.
+pub fn set_blur(
+    labels: &mut [TagLabel],
+    scene: &Scene,
+    cam: &CameraModel,
+    pose: &Pose2,
+    motion: &crate::motion::Motion,
+    exposure_s: f64,
+) {
+    if motion.is_still() {
+        return;
+    }
+    const STEPS: usize = 16;
+    let faces = scene.tag_faces();
+    for l in labels.iter_mut() {
+        let Some(face) = faces
+            .iter()
+            .find(|f| f.object == l.object && f.face == l.face)
+        else {
+            continue;
+        };
+        let at = |i: usize| {
+            let t = (i as f64 / STEPS as f64 - 0.5) * exposure_s;
+            let p = world_from_camera(&motion.pose_at(pose, t), &cam.mount).inverse();
+            cam.project(p.transform_point3(face.center)).ok()
+        };
+        l.blur_px = (0..STEPS)
+            .filter_map(|i| Some(at(i)?.distance(at(i + 1)?)))
+            .sum();
+    }
 }
 
 fn visible_fraction(

@@ -16,7 +16,9 @@ pub mod frames;
 pub mod gray;
 pub mod labels;
 pub mod map;
+pub mod motion;
 pub mod scene;
+pub mod sensor;
 pub mod tag36h11;
 pub mod validate;
 

@@ -7,6 +7,8 @@ use wgpu::util::DeviceExt;
 
 use swarmcam_core::frames::{world_from_camera, Pose2};
 use swarmcam_core::labels::RangeImage;
+use swarmcam_core::motion::{subframe_count, subframe_times, Motion, MAX_SUBFRAMES};
+use swarmcam_core::sensor::{Exposure, Sensor};
 use swarmcam_core::CameraModel;
 
 use crate::assets::{self, Model, TextureData, Vertex, MODELS};
@@ -98,8 +100,14 @@ struct MaterialUniforms {
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct SensorUniforms {
-    exposure: [f32; 4],
+    chain: [f32; 4],
+    noise: [f32; 4],
+    seed: [u32; 4],
 }
+
+/// Bytes between sub-frames' uniforms in the frame uniform buffer (the dynamic-offset
+/// alignment).
+const FRAME_UNIFORM_STRIDE: u32 = 256;
 
 struct GpuPrimitive {
     vertices: wgpu::Buffer,
@@ -147,6 +155,8 @@ impl Pinhole {
 struct Luts {
     pinhole: Pinhole,
     centre: Vec<[f32; 2]>,
+    /// cos^4 of each pixel centre's off-axis angle (natural vignetting).
+    vignette: Vec<f32>,
     subpixel: Vec<[f32; 2]>,
 }
 
@@ -209,11 +219,67 @@ fn build_luts(cam: &CameraModel) -> Result<Luts> {
             .map(|n| pinhole.pixel(*n).as_vec2().to_array())
             .collect()
     };
+    let vignette = centre
+        .iter()
+        .map(|n| {
+            let c2 = 1.0 / (1.0 + n.length_squared());
+            (c2 * c2) as f32
+        })
+        .collect();
     Ok(Luts {
+        vignette,
         centre: map(&centre),
         subpixel: map(&subpixel),
         pinhole,
     })
+}
+
+/// One exposure: where the rover is at the frame's time (the shutter's middle), how it moves,
+/// the sensor and its exposure, and the seed of the sensor's noise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shot {
+    /// Rover pose at the middle of the exposure.
+    pub pose: Pose2,
+    /// Forward speed and turn rate during the exposure.
+    pub motion: Motion,
+    /// The sensor.
+    pub sensor: Sensor,
+    /// Exposure time and gain.
+    pub exposure: Exposure,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Sub-frames; `None` for as many as the image motion needs.
+    pub subframes: Option<usize>,
+}
+
+impl Shot {
+    /// A still frame: the camera's sensor at its auto-exposure for the scene, seed 0.
+    pub fn still(scene: &swarmcam_core::Scene, camera: &CameraModel, pose: Pose2) -> Self {
+        let sensor = Sensor::for_camera(&camera.name);
+        let exposure = sensor.auto_exposure(scene.horizontal_illuminance_lux());
+        Shot {
+            pose,
+            motion: Motion::default(),
+            sensor,
+            exposure,
+            seed: 0,
+            subframes: None,
+        }
+    }
+
+    /// Sub-frames to render: as given, else as the image motion needs; odd, so that the middle
+    /// one falls on the frame's time; at most [`MAX_SUBFRAMES`].
+    pub fn subframes(&self, camera: &CameraModel) -> usize {
+        let n = self
+            .subframes
+            .unwrap_or_else(|| subframe_count(camera, &self.motion, self.exposure.exposure_s));
+        let n = n.clamp(1, MAX_SUBFRAMES);
+        if n % 2 == 0 {
+            (n + 1).min(MAX_SUBFRAMES - 1 + MAX_SUBFRAMES % 2)
+        } else {
+            n
+        }
+    }
 }
 
 /// A rendered frame, on the host.
@@ -295,8 +361,8 @@ pub struct Renderer {
     shadow_pipeline: wgpu::RenderPipeline,
     /// By [`SurfaceOutput`].
     scene_pipelines: [wgpu::RenderPipeline; 2],
-    /// By [`SurfaceOutput`].
-    distort_pipelines: [wgpu::RenderPipeline; 2],
+    /// By [`SurfaceOutput`], then by whether the sub-frame writes the surface output.
+    distort_pipelines: [[wgpu::RenderPipeline; 2]; 2],
     sensor_pipeline: wgpu::RenderPipeline,
     shadow_sampler: wgpu::Sampler,
     linear_clamp: wgpu::Sampler,
@@ -310,6 +376,20 @@ fn uniform_entry(binding: u32, vis: wgpu::ShaderStages) -> wgpu::BindGroupLayout
             ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: false,
             min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// The per-sub-frame uniforms: one slot a sub-frame, picked by a dynamic offset.
+fn subframe_uniform_entry(vis: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: vis,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: true,
+            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniforms>() as u64),
         },
         count: None,
     }
@@ -331,6 +411,14 @@ fn texture_entry(
         },
         count: None,
     }
+}
+
+fn subframe_binding(buffer: &wgpu::Buffer) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: 0,
+        size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniforms>() as u64),
+    })
 }
 
 fn entry(binding: u32, resource: wgpu::BindingResource<'_>) -> wgpu::BindGroupEntry<'_> {
@@ -422,12 +510,12 @@ impl Renderer {
 
         let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow layout"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
+            entries: &[subframe_uniform_entry(wgpu::ShaderStages::VERTEX)],
         });
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame layout"),
             entries: &[
-                uniform_entry(0, vert_frag),
+                subframe_uniform_entry(vert_frag),
                 texture_entry(1, wgpu::TextureSampleType::Depth, D2, false),
                 sampler_entry(2, wgpu::SamplerBindingType::Comparison),
             ],
@@ -462,6 +550,7 @@ impl Renderer {
             entries: &[
                 texture_entry(0, UNFILTERABLE, D2, false),
                 uniform_entry(1, frag),
+                texture_entry(2, UNFILTERABLE, D2, false),
             ],
         });
 
@@ -591,18 +680,49 @@ impl Renderer {
                 cache: None,
             })
         };
-        let distort_pipeline = |surface: SurfaceOutput| {
+        // Sub-frames add their share of radiance (the blend constant, 1/n); the surface output
+        // is written by one sub-frame only.
+        let add_share = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Constant,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent::REPLACE,
+        };
+        let distort_pipeline = |surface: SurfaceOutput, writes_surface: bool| {
             fullscreen(
                 "distort pipeline",
                 &distort_module,
                 "fs_distort",
                 &distort_layout,
-                &[Some(RADIANCE_FORMAT.into()), Some(surface.format().into())],
+                &[
+                    Some(wgpu::ColorTargetState {
+                        format: RADIANCE_FORMAT,
+                        blend: Some(add_share),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: surface.format(),
+                        blend: None,
+                        write_mask: if writes_surface {
+                            wgpu::ColorWrites::ALL
+                        } else {
+                            wgpu::ColorWrites::empty()
+                        },
+                    }),
+                ],
             )
         };
         let distort_pipelines = [
-            distort_pipeline(SurfaceOutput::Range),
-            distort_pipeline(SurfaceOutput::World),
+            [
+                distort_pipeline(SurfaceOutput::Range, false),
+                distort_pipeline(SurfaceOutput::Range, true),
+            ],
+            [
+                distort_pipeline(SurfaceOutput::World, false),
+                distort_pipeline(SurfaceOutput::World, true),
+            ],
         ];
         let sensor_pipeline = fullscreen(
             "sensor pipeline",
@@ -912,11 +1032,39 @@ impl Renderer {
         };
         let s = DISTORT_TAPS;
         let subpixel_lut = upload_lut("subpixel lut", w * s, h * s, &luts.subpixel);
+        let vignette = tex(
+            "vignetting",
+            w,
+            h,
+            wgpu::TextureFormat::R32Float,
+            1,
+            U::TEXTURE_BINDING | U::COPY_DST,
+        );
+        self.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &vignette,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(&luts.vignette),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(w * 4),
+                rows_per_image: Some(h),
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        let vignette_view = vignette.create_view(&Default::default());
         let centre_lut = upload_lut("centre lut", w, h, &luts.centre);
 
         let frame_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame uniforms"),
-            size: std::mem::size_of::<FrameUniforms>() as u64,
+            label: Some("frame uniforms, one slot a sub-frame"),
+            size: (MAX_SUBFRAMES as u32 * FRAME_UNIFORM_STRIDE) as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -938,13 +1086,13 @@ impl Renderer {
         let shadow_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("shadow bind group"),
             layout: &self.shadow_layout,
-            entries: &[entry(0, frame_uniforms.as_entire_binding())],
+            entries: &[entry(0, subframe_binding(&frame_uniforms))],
         });
         let frame_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("frame bind group"),
             layout: &self.frame_layout,
             entries: &[
-                entry(0, frame_uniforms.as_entire_binding()),
+                entry(0, subframe_binding(&frame_uniforms)),
                 entry(1, R::TextureView(&shadow_view)),
                 entry(2, R::Sampler(&self.shadow_sampler)),
             ],
@@ -966,6 +1114,7 @@ impl Renderer {
             entries: &[
                 entry(0, R::TextureView(&radiance_view)),
                 entry(1, sensor_uniforms.as_entire_binding()),
+                entry(2, R::TextureView(&vignette_view)),
             ],
         });
         // Both read-backs (RGBA8 and R32F) have 4 bytes a pixel: one buffer, two halves.
@@ -1006,45 +1155,52 @@ impl Renderer {
         })
     }
 
-    /// The frame's uniforms, and the shadow cell (if the sun is up).
+    /// The shadow map's cell for a rover at `pose` (if the sun is up): the ground ahead of the
+    /// lens, snapped.
+    fn shadow_cell(
+        &self,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        pose: &Pose2,
+    ) -> Option<(i64, i64)> {
+        scene.scene.sun?;
+        let world_from_cam = world_from_camera(pose, &target.camera.mount);
+        let fwd = world_from_cam.transform_vector3(DVec3::Z);
+        let flat = DVec3::new(fwd.x, fwd.y, 0.0).normalize_or_zero();
+        let lens = world_from_cam.translation;
+        let ahead = DVec3::new(lens.x, lens.y, 0.0) + flat * SHADOW_AHEAD_M;
+        Some((
+            (ahead.x / SHADOW_SNAP_M).round() as i64,
+            (ahead.y / SHADOW_SNAP_M).round() as i64,
+        ))
+    }
+
+    /// A sub-frame's uniforms, its shadow map centred on `cell`.
     fn frame_uniforms(
         &self,
         scene: &GpuScene,
         target: &RenderTarget,
         pose: &Pose2,
-    ) -> (FrameUniforms, Option<(i64, i64)>) {
+        cell: Option<(i64, i64)>,
+    ) -> FrameUniforms {
         let cam = &target.camera;
         let world_from_cam = world_from_camera(pose, &cam.mount);
         let cam_from_world = DMat4::from(world_from_cam.inverse());
         let clip_from_world = target.pinhole.clip_from_camera() * cam_from_world;
         let s = &scene.scene;
-        let (sun_dir, sun_lux, sun_clip, cell) = match s.sun {
-            Some(sun) => {
+        let (sun_dir, sun_lux, sun_clip) = match (s.sun, cell) {
+            (Some(sun), Some(cell)) => {
                 let l = sun.direction();
-                // Centre the shadow square on the ground ahead of the lens, snapped.
-                let fwd = world_from_cam.transform_vector3(DVec3::Z);
-                let flat = DVec3::new(fwd.x, fwd.y, 0.0).normalize_or_zero();
-                let lens = world_from_cam.translation;
-                let ahead = DVec3::new(lens.x, lens.y, 0.0) + flat * SHADOW_AHEAD_M;
-                let cell = (
-                    (ahead.x / SHADOW_SNAP_M).round() as i64,
-                    (ahead.y / SHADOW_SNAP_M).round() as i64,
-                );
                 let focus = DVec3::new(cell.0 as f64, cell.1 as f64, 0.0) * SHADOW_SNAP_M;
-                (
-                    l,
-                    sun.illuminance_lux,
-                    sun_clip_from_world(l, focus),
-                    Some(cell),
-                )
+                (l, sun.illuminance_lux, sun_clip_from_world(l, focus))
             }
-            None => (DVec3::Z, 0.0, DMat4::IDENTITY, None),
+            _ => (DVec3::Z, 0.0, DMat4::IDENTITY),
         };
         let amb = s.ambient_lux;
         let tint = if s.sun.is_some() { SKY_TINT } else { [1.0; 3] };
         let bg = |k: usize| (amb / std::f64::consts::PI * tint[k]) as f32;
         let lens = world_from_cam.translation;
-        let u = FrameUniforms {
+        FrameUniforms {
             clip_from_world: clip_from_world.as_mat4().to_cols_array_2d(),
             sun_clip_from_world: sun_clip.as_mat4().to_cols_array_2d(),
             sun: [
@@ -1061,23 +1217,58 @@ impl Renderer {
                 0.0,
                 0.0,
             ],
-        };
-        (u, cell)
+        }
     }
 
-    /// Renders one frame of `scene` from the rover at `pose` and reads it back: the 8-bit
-    /// image and the range image. One submission.
+    /// Renders a still frame of `scene` from the rover at `pose` with the camera's sensor at
+    /// its auto-exposure, seed 0, and reads it back. One submission.
     pub fn render(&self, scene: &GpuScene, target: &RenderTarget, pose: &Pose2) -> Result<Frame> {
-        let (uniforms, shadow_cell) = self.frame_uniforms(scene, target, pose);
-        self.queue
-            .write_buffer(&target.frame_uniforms, 0, bytemuck::bytes_of(&uniforms));
-        // Incident-light metering: a horizontal surface of albedo a images at signal a.
-        let exposure = std::f64::consts::PI / scene.scene.horizontal_illuminance_lux().max(1e-6);
+        let shot = Shot::still(&scene.scene, &target.camera, *pose);
+        self.render_shot(scene, target, &shot)
+    }
+
+    /// Renders one exposure: the sub-frames along the rover's motion, averaged in linear
+    /// radiance, then the sensor; reads back the 8-bit image and the surface output (of the
+    /// sub-frame at the frame's time, the exposure's middle). One submission.
+    pub fn render_shot(
+        &self,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        shot: &Shot,
+    ) -> Result<Frame> {
+        let n = shot.subframes(&target.camera);
+        let times = subframe_times(shot.exposure.exposure_s, n);
+        // The middle sub-frame (n is odd) is the frame's own time: it writes the surface output
+        // and sets the shadow map's cell for all.
+        let reference = n / 2;
+        let shadow_cell = self.shadow_cell(scene, target, &shot.pose);
+        let mut data = vec![0u8; n * FRAME_UNIFORM_STRIDE as usize];
+        for (k, t) in times.iter().enumerate() {
+            let pose = shot.motion.pose_at(&shot.pose, *t);
+            let u = self.frame_uniforms(scene, target, &pose, shadow_cell);
+            let at = k * FRAME_UNIFORM_STRIDE as usize;
+            data[at..at + std::mem::size_of::<FrameUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        self.queue.write_buffer(&target.frame_uniforms, 0, &data);
+        let sensor = &shot.sensor;
         self.queue.write_buffer(
             &target.sensor_uniforms,
             0,
             bytemuck::bytes_of(&SensorUniforms {
-                exposure: [exposure as f32, 0.0, 0.0, 0.0],
+                chain: [
+                    sensor.electrons_per_nit(&shot.exposure) as f32,
+                    sensor.full_well_e as f32,
+                    sensor.read_noise_e as f32,
+                    shot.exposure.gain as f32,
+                ],
+                noise: [
+                    sensor.output_noise_stddev as f32,
+                    if sensor.shot_noise { 1.0 } else { 0.0 },
+                    if sensor.vignetting { 1.0 } else { 0.0 },
+                    0.0,
+                ],
+                seed: [shot.seed as u32, (shot.seed >> 32) as u32, 0, 0],
             }),
         );
         let mut enc = self
@@ -1085,6 +1276,7 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
+        let offset = |k: usize| (k as u32) * FRAME_UNIFORM_STRIDE;
         // The shadow map depends only on the scene and the shadow cell: redraw it when either
         // changes.
         let shadow_key = shadow_cell.map(|(x, y)| (scene.id, x, y));
@@ -1103,7 +1295,7 @@ impl Renderer {
                 ..Default::default()
             });
             pass.set_pipeline(&self.shadow_pipeline);
-            pass.set_bind_group(0, &target.shadow_bind_group, &[]);
+            pass.set_bind_group(0, &target.shadow_bind_group, &[offset(reference)]);
             for (m, name) in MODELS.iter().enumerate() {
                 // Flat things on the ground cast no shadow worth a pass.
                 if matches!(*name, "ground" | "home_plate" | "home_tag") {
@@ -1114,60 +1306,70 @@ impl Renderer {
             drop(pass);
             target.shadow_key.set(shadow_key);
         }
-        {
-            let bg = uniforms.background;
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("scene pass"),
-                color_attachments: &[
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &target.pinhole_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: bg[0] as f64,
-                                g: bg[1] as f64,
-                                b: bg[2] as f64,
-                                a: 1.0,
-                            }),
-                            store: wgpu::StoreOp::Store,
-                        },
+        let bg = self
+            .frame_uniforms(scene, target, &shot.pose, shadow_cell)
+            .background;
+        for k in 0..n {
+            {
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("scene pass"),
+                    color_attachments: &[
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: &target.pinhole_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color {
+                                    r: bg[0] as f64,
+                                    g: bg[1] as f64,
+                                    b: bg[2] as f64,
+                                    a: 1.0,
+                                }),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: &target.pinhole_range_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color {
+                                    r: NO_HIT_CLEAR,
+                                    g: 0.0,
+                                    b: 0.0,
+                                    a: 0.0,
+                                }),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                    ],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &target.depth_view,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(1.0),
+                            store: wgpu::StoreOp::Discard,
+                        }),
+                        stencil_ops: None,
                     }),
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &target.pinhole_range_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: NO_HIT_CLEAR,
-                                g: 0.0,
-                                b: 0.0,
-                                a: 0.0,
-                            }),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                ],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &target.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                ..Default::default()
-            });
-            pass.set_pipeline(&self.scene_pipelines[target.surface.index()]);
-            pass.set_bind_group(0, &target.frame_bind_group, &[]);
-            pass.set_bind_group(1, &scene.tag_bind_group, &[]);
-            // Near things first (cubes and tags before the plate, the walls and the ground), so
-            // that the depth test rejects the hidden fragments before they are shaded.
-            for m in (0..MODELS.len()).rev() {
-                self.draw_model(&mut pass, scene, m, true);
+                    ..Default::default()
+                });
+                pass.set_pipeline(&self.scene_pipelines[target.surface.index()]);
+                pass.set_bind_group(0, &target.frame_bind_group, &[offset(k)]);
+                pass.set_bind_group(1, &scene.tag_bind_group, &[]);
+                // Near things first (cubes and tags before the plate, the walls and the
+                // ground), so that the depth test rejects hidden fragments before shading.
+                for m in (0..MODELS.len()).rev() {
+                    self.draw_model(&mut pass, scene, m, true);
+                }
             }
-        }
-        {
+            // Each sub-frame adds 1/n of its radiance; only the reference writes the surface.
+            let load = |clear: bool| {
+                if clear {
+                    wgpu::LoadOp::Clear(wgpu::Color::BLACK)
+                } else {
+                    wgpu::LoadOp::Load
+                }
+            };
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("distort pass"),
                 color_attachments: &[
@@ -1176,7 +1378,7 @@ impl Renderer {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            load: load(k == 0),
                             store: wgpu::StoreOp::Store,
                         },
                     }),
@@ -1185,14 +1387,22 @@ impl Renderer {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            load: load(k == 0),
                             store: wgpu::StoreOp::Store,
                         },
                     }),
                 ],
                 ..Default::default()
             });
-            pass.set_pipeline(&self.distort_pipelines[target.surface.index()]);
+            let writes_surface = usize::from(k == reference);
+            pass.set_pipeline(&self.distort_pipelines[target.surface.index()][writes_surface]);
+            let w = 1.0 / n as f64;
+            pass.set_blend_constant(wgpu::Color {
+                r: w,
+                g: w,
+                b: w,
+                a: w,
+            });
             pass.set_bind_group(0, &target.distort_bind_group, &[]);
             pass.draw(0..3, 0..1);
         }

@@ -1,0 +1,227 @@
+//! The sensor: what turns the lens's image (radiance, cd/m^2) into 8-bit codes. Exposure time
+//! and gain from a bounded auto-exposure, photo-electrons with shot noise, the full-well clip,
+//! read noise, gain, vignetting, the sRGB transfer curve and 8-bit quantisation.
+//!
+//! The default is a cheap VGA webcam sensor of the OmniVision OV7725 class, which is what the
+//! Swarmie's webcam is built around in kind (its exact part is not documented): 6 um pixels,
+//! 60 dB dynamic range, a rolling shutter whose shortest exposure is one row. The values are
+//! typical of that class, each named below with where it comes from. A parameter of zero turns
+//! its stage off; the `gazebo` sensor is noise-free except for the official simulator's additive
+//! Gaussian noise.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Lens f-number: typical fixed-focus webcam lens, f/2.0.
+pub const WEBCAM_F_NUMBER: f64 = 2.0;
+/// Lens transmission: a coated plastic webcam lens, about 90 %.
+pub const WEBCAM_TRANSMISSION: f64 = 0.9;
+/// Pixel pitch of an OV7725-class VGA sensor: 6.0 um.
+pub const WEBCAM_PIXEL_UM: f64 = 6.0;
+/// Quantum efficiency at 555 nm of a front-side-illuminated CMOS pixel of that era: about 0.4.
+pub const WEBCAM_QE: f64 = 0.4;
+/// Photons a second per lux per square micrometre at 555 nm: 1 lx = 1/683 W/m^2, one photon
+/// 3.58e-19 J, so 4.09e15 photons/(s m^2 lx) = 4.09e3 per um^2.
+pub const PHOTONS_PER_LUX_S_UM2: f64 = 4.09e3;
+/// Full-well capacity of a 6 um pixel: 10,000 electrons (with the read noise, the class's 60 dB
+/// dynamic range).
+pub const WEBCAM_FULL_WELL_E: f64 = 10_000.0;
+/// Read noise: 10 electrons (60 dB below the full well).
+pub const WEBCAM_READ_NOISE_E: f64 = 10.0;
+/// Shortest exposure: one row period of a VGA rolling shutter at 30 frames/s (510 rows a frame
+/// with blanking): 65 us.
+pub const WEBCAM_MIN_EXPOSURE_S: f64 = 1.0 / (30.0 * 510.0);
+/// Longest exposure: one frame at 30 frames/s.
+pub const WEBCAM_MAX_EXPOSURE_S: f64 = 1.0 / 30.0;
+/// Analogue gain range of the class's automatic gain control: 1x to 16x.
+pub const WEBCAM_MAX_GAIN: f64 = 16.0;
+/// The official simulator's camera noise: Gaussian, mean 0, stddev 0.007 of full scale
+/// (`simulation/models/swarmie/model.sdf.erb`).
+pub const GAZEBO_NOISE_STDDEV: f64 = 0.007;
+
+/// A sensor's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sensor {
+    /// Name (`webcam`, `gazebo`).
+    pub name: String,
+    /// Lens f-number.
+    pub f_number: f64,
+    /// Lens transmission.
+    pub transmission: f64,
+    /// Photo-electrons a pixel collects per lux-second of sensor-plane illuminance.
+    pub electrons_per_lux_s: f64,
+    /// Electrons at which a pixel clips; 0 for an ideal pixel that never clips before the ADC.
+    pub full_well_e: f64,
+    /// Read noise, electrons RMS; 0 for none.
+    pub read_noise_e: f64,
+    /// Photon shot noise on or off.
+    pub shot_noise: bool,
+    /// Natural cos^4 vignetting on or off.
+    pub vignetting: bool,
+    /// Shortest and longest exposure the auto-exposure may choose; 0 and infinity for no bounds.
+    pub exposure_range_s: [f64; 2],
+    /// Largest analogue gain.
+    pub max_gain: f64,
+    /// Additive Gaussian noise on the output, fraction of full scale; 0 for none.
+    pub output_noise_stddev: f64,
+}
+
+/// Exposure time and gain of one frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Exposure {
+    /// Shutter open time.
+    pub exposure_s: f64,
+    /// Analogue gain.
+    pub gain: f64,
+}
+
+impl Sensor {
+    /// The sensor of a camera preset: `gazebo` for the official simulator, the webcam else.
+    pub fn for_camera(camera_name: &str) -> Self {
+        if camera_name == "gazebo" {
+            Self::gazebo()
+        } else {
+            Self::webcam()
+        }
+    }
+
+    /// The Swarmie's webcam.
+    pub fn webcam() -> Self {
+        Sensor {
+            name: "webcam".into(),
+            f_number: WEBCAM_F_NUMBER,
+            transmission: WEBCAM_TRANSMISSION,
+            electrons_per_lux_s: PHOTONS_PER_LUX_S_UM2
+                * WEBCAM_PIXEL_UM
+                * WEBCAM_PIXEL_UM
+                * WEBCAM_QE,
+            full_well_e: WEBCAM_FULL_WELL_E,
+            read_noise_e: WEBCAM_READ_NOISE_E,
+            shot_noise: true,
+            vignetting: true,
+            exposure_range_s: [WEBCAM_MIN_EXPOSURE_S, WEBCAM_MAX_EXPOSURE_S],
+            max_gain: WEBCAM_MAX_GAIN,
+            output_noise_stddev: 0.0,
+        }
+    }
+
+    /// The official simulator's camera: a renderer's image with additive Gaussian noise.
+    pub fn gazebo() -> Self {
+        Sensor {
+            name: "gazebo".into(),
+            f_number: WEBCAM_F_NUMBER,
+            transmission: 1.0,
+            electrons_per_lux_s: PHOTONS_PER_LUX_S_UM2
+                * WEBCAM_PIXEL_UM
+                * WEBCAM_PIXEL_UM
+                * WEBCAM_QE,
+            full_well_e: WEBCAM_FULL_WELL_E,
+            read_noise_e: 0.0,
+            shot_noise: false,
+            vignetting: false,
+            exposure_range_s: [0.0, f64::INFINITY],
+            max_gain: 1.0,
+            output_noise_stddev: GAZEBO_NOISE_STDDEV,
+        }
+    }
+
+    /// The same sensor without its random noise (shot, read and output noise): clean frames.
+    pub fn noise_free(&self) -> Self {
+        Sensor {
+            shot_noise: false,
+            read_noise_e: 0.0,
+            output_noise_stddev: 0.0,
+            ..self.clone()
+        }
+    }
+
+    /// Sensor-plane illuminance per unit scene radiance on the optical axis: pi / (4 N^2) T.
+    pub fn lux_per_nit(&self) -> f64 {
+        std::f64::consts::PI / (4.0 * self.f_number * self.f_number) * self.transmission
+    }
+
+    /// Electrons per cd/m^2 of scene radiance on axis, for an exposure.
+    pub fn electrons_per_nit(&self, e: &Exposure) -> f64 {
+        self.lux_per_nit() * self.electrons_per_lux_s * e.exposure_s
+    }
+
+    /// Auto-exposure for a scene lit with `horizontal_lux` on the ground: a horizontal surface
+    /// of albedo a images at a of full scale (incident-light metering, what a settled
+    /// auto-exposure loop does on an average scene), with the exposure time clamped to the
+    /// sensor's range and the rest made up by gain, up to its maximum. A scene too bright for
+    /// the shortest exposure comes out over-exposed, as the real one did in midday sun.
+    pub fn auto_exposure(&self, horizontal_lux: f64) -> Exposure {
+        // a E / pi radiance -> a E / pi * lux_per_nit * k * t * g electrons = a * full well.
+        let per_lux = self.lux_per_nit() * self.electrons_per_lux_s / std::f64::consts::PI;
+        let tg = self.full_well_e / (per_lux * horizontal_lux.max(1e-9));
+        let [lo, hi] = self.exposure_range_s;
+        let t = tg.clamp(lo, hi);
+        let gain = (tg / t).clamp(1.0, self.max_gain.max(1.0));
+        Exposure {
+            exposure_s: t,
+            gain,
+        }
+    }
+
+    /// A fixed exposure time (`--exposure-ms`), with the gain the auto-exposure would add.
+    pub fn manual_exposure(&self, horizontal_lux: f64, exposure_s: f64) -> Result<Exposure> {
+        let [lo, hi] = self.exposure_range_s;
+        if !(exposure_s.is_finite() && exposure_s > 0.0) {
+            return Err(Error::invalid(
+                "sensor",
+                "--exposure-ms",
+                exposure_s * 1e3,
+                "use an exposure above 0 ms",
+            ));
+        }
+        if exposure_s < lo * (1.0 - 1e-9) || exposure_s > hi {
+            return Err(Error::invalid(
+                "sensor",
+                "--exposure-ms",
+                exposure_s * 1e3,
+                format!(
+                    "the {} sensor exposes from {:.3} to {:.1} ms",
+                    self.name,
+                    lo * 1e3,
+                    hi * 1e3
+                ),
+            ));
+        }
+        let per_lux = self.lux_per_nit() * self.electrons_per_lux_s / std::f64::consts::PI;
+        let tg = self.full_well_e / (per_lux * horizontal_lux.max(1e-9));
+        Ok(Exposure {
+            exposure_s,
+            gain: (tg / exposure_s).clamp(1.0, self.max_gain.max(1.0)),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_exposure_indoors_and_in_the_sun() {
+        let s = Sensor::webcam();
+        // Indoors, 300 lux: about 10 ms at unit gain.
+        let e = s.auto_exposure(300.0);
+        assert!(
+            (e.exposure_s - 0.0102).abs() < 0.001 && e.gain == 1.0,
+            "{e:?}"
+        );
+        // A dim room, 20 lux: the longest exposure and some gain.
+        let e = s.auto_exposure(20.0);
+        assert_eq!(e.exposure_s, WEBCAM_MAX_EXPOSURE_S);
+        assert!(e.gain > 4.0 && e.gain < 5.0, "{e:?}");
+        // Midday, 110,000 lux: the shortest exposure, and still over-exposed by about 2.4x.
+        let e = s.auto_exposure(110_000.0);
+        assert_eq!((e.exposure_s, e.gain), (WEBCAM_MIN_EXPOSURE_S, 1.0));
+        let white =
+            0.85 * 110_000.0 / std::f64::consts::PI * s.electrons_per_nit(&e) / s.full_well_e;
+        assert!(white > 1.8 && white < 2.2, "{white}");
+        assert!(s.manual_exposure(300.0, 0.0).is_err());
+        assert!(s.manual_exposure(300.0, 1.0).is_err());
+        assert!(s.manual_exposure(300.0, 0.005).unwrap().gain > 1.9);
+    }
+}
