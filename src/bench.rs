@@ -79,6 +79,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         frames_per_s: args.frames as f64 / s,
         ms_per_frame: 1e3 * s / args.frames as f64,
     }];
+    cases.push(blur16_case(
+        &renderer,
+        &gpu_scene,
+        &target,
+        &scene,
+        args.frames / 10,
+    )?);
     cases.extend(detect_and_map_cases(
         &renderer,
         &gpu_scene,
@@ -117,8 +124,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// `detect`: the median time to detect the tags of one rendered frame (a view of a pile, 6
-/// tags); `map_paper`, `map_camera`: pixels a second through each ground model;
+/// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view
+/// of a pile in the sun); `map_paper`, `map_camera`: pixels a second through each ground model;
 /// `map_tag_pose`: tags a second through the homography decomposition.
 fn detect_and_map_cases(
     renderer: &Renderer,
@@ -130,25 +137,37 @@ fn detect_and_map_cases(
     use swarmcam_core::gray::GrayImage;
     use swarmcam_core::map::{CameraMapper, GroundMapper, Observation, PaperModel, TagPoseMapper};
     let cam = CameraModel::swarmie();
-    let frame = renderer.render(scene, target, &Pose2::new_deg(0.8, -3.05, 90.0))?;
-    let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+    let pose = Pose2::new_deg(0.8, -3.05, 90.0);
+    let mut shot = swarmcam_renderer::Shot::still(&scene.scene, &cam, pose);
+    let noisy = renderer.render_shot(scene, target, &shot)?;
+    shot.sensor = shot.sensor.noise_free();
+    let frame = renderer.render_shot(scene, target, &shot)?;
     let mut det = Detector::new(&DetectorConfig::default())?;
-    let found = det.detect(&gray);
-    let mut times: Vec<f64> = (0..n)
-        .map(|_| {
-            let t = Instant::now();
-            std::hint::black_box(det.detect(&gray));
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    let median = times[times.len() / 2];
-    let mut cases = vec![Case {
-        name: "detect",
-        frames: n,
-        frames_per_s: 1.0 / median,
-        ms_per_frame: 1e3 * median,
-    }];
+    let mut cases = Vec::new();
+    let mut found = Vec::new();
+    // `detect` on the clean frame (the case), `detect_noisy` with the webcam's noise,
+    // whose grain gives the quad search many more candidates.
+    for (name, f) in [("detect", &frame), ("detect_noisy", &noisy)] {
+        let gray = GrayImage::from_rgb(f.width, f.height, &f.rgb)?;
+        let mut times: Vec<f64> = (0..n)
+            .map(|_| {
+                let t = Instant::now();
+                std::hint::black_box(det.detect(&gray));
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        let median = times[times.len() / 2];
+        if found.is_empty() {
+            found = det.detect(&gray);
+        }
+        cases.push(Case {
+            name,
+            frames: n,
+            frames_per_s: 1.0 / median,
+            ms_per_frame: 1e3 * median,
+        });
+    }
     let pixels: Vec<Observation> = (0..frame.height)
         .flat_map(|y| (0..frame.width).map(move |x| (x, y)))
         .map(|(x, y)| Observation::ground(glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5)))
@@ -196,4 +215,38 @@ fn detect_and_map_cases(
         });
     }
     Ok(cases)
+}
+
+/// `blur16`: the still case's views while turning, with 16 sub-frames (17: the count is made odd
+/// so that one falls on the frame's time) and the full sensor chain, noise included.
+fn blur16_case(
+    renderer: &Renderer,
+    scene: &swarmcam_renderer::gpu_scene::GpuScene,
+    target: &swarmcam_renderer::RenderTarget,
+    plain: &Scene,
+    frames: u32,
+) -> Result<Case> {
+    let frames = frames.max(5);
+    let cam = CameraModel::swarmie();
+    let start = rover_start_poses(3)[0];
+    let mut shot = swarmcam_renderer::Shot::still(plain, &cam, start);
+    shot.motion = swarmcam_core::motion::Motion::new(0.2, 60.0)?;
+    shot.subframes = Some(16);
+    for i in 0..3 {
+        shot.seed = i;
+        renderer.render_shot(scene, target, &shot)?;
+    }
+    let t0 = Instant::now();
+    for i in 0..frames {
+        shot.seed = i as u64;
+        shot.pose.heading_rad = start.heading_rad + i as f64 * 0.01;
+        std::hint::black_box(renderer.render_shot(scene, target, &shot)?);
+    }
+    let s = t0.elapsed().as_secs_f64();
+    Ok(Case {
+        name: "blur16",
+        frames,
+        frames_per_s: frames as f64 / s,
+        ms_per_frame: 1e3 * s / frames as f64,
+    })
 }
