@@ -1,11 +1,13 @@
-//! Golden images: one PNG per canonical view in `golden-images/`, judged with NVIDIA's FLIP
+//! Golden images: one PNG per canonical view in `golden-images/` (sensor noise seeded), judged with NVIDIA's FLIP
 //! (mean and 99th percentile of the per-pixel error). A failing case writes
 //! `NAME-actual.png` and `NAME-difference.png` beside its golden; a missing golden fails;
 //! only `SWARMCAM_BLESS=1 cargo test` writes one.
 
 use std::path::{Path, PathBuf};
 
+use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2, Scene};
+use swarmcam_renderer::Shot;
 
 use crate::common::{data_scene, render};
 
@@ -27,6 +29,7 @@ struct Case {
     scene: Scene,
     camera: CameraModel,
     pose: Pose2,
+    motion: Motion,
 }
 
 fn cases() -> Vec<Case> {
@@ -37,6 +40,7 @@ fn cases() -> Vec<Case> {
             scene: data_scene("cube_0_3m.toml"),
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::default(),
         },
         Case {
             // The default arena's third pile, from 0.3 m south of its near edge.
@@ -44,6 +48,7 @@ fn cases() -> Vec<Case> {
             scene: arena.clone(),
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
+            motion: Motion::default(),
         },
         Case {
             // The first rover's start pose, facing the home plate's edge 0.8 m ahead.
@@ -51,6 +56,7 @@ fn cases() -> Vec<Case> {
             scene: arena.clone(),
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(1.308, 0.0, 180.0),
+            motion: Motion::default(),
         },
         Case {
             // Facing the arena's north-east corner from 0.65 m, the walls' shadows on the floor.
@@ -58,12 +64,22 @@ fn cases() -> Vec<Case> {
             scene: arena.clone(),
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(6.9, 6.9, 45.0),
+            motion: Motion::default(),
+        },
+        Case {
+            // Turning left at 90 deg/s indoors: the sub-frames smear the cubes sideways.
+            name: "blurred_turn",
+            scene: data_scene("cube_cluster.toml"),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::new(0.1, 90.0).unwrap(),
         },
         Case {
             name: "gazebo_cluster",
             scene: arena,
             camera: CameraModel::gazebo(),
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
+            motion: Motion::default(),
         },
     ]
 }
@@ -91,7 +107,14 @@ fn issue_2_golden_images() {
     let dir = golden_dir();
     let mut failures = Vec::new();
     for case in cases() {
-        let frame = render(&case.scene, &case.camera, &case.pose);
+        // Every case with the sensor's noise, seed 0 (the gazebo case: the official
+        // simulator's Gaussian noise).
+        let r = crate::common::renderer();
+        let g = r.upload_scene(&case.scene).unwrap();
+        let t = r.target(&case.camera).unwrap();
+        let mut shot = Shot::still(&case.scene, &case.camera, case.pose);
+        shot.motion = case.motion;
+        let frame = r.render_shot(&g, &t, &shot).unwrap();
         let actual = frame.to_image();
         let path = dir.join(format!("{}.png", case.name));
         if bless {

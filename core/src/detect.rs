@@ -19,8 +19,10 @@ pub const DEFAULT_REFINE_EDGES: bool = true;
 pub const DEFAULT_DECODE_SHARPENING: f64 = 0.25;
 /// Bit errors corrected: AprilTag 3's default for tag36h11 (2).
 pub const DEFAULT_MAX_HAMMING: u32 = 2;
-/// One thread: swarmcam parallelises over frames, and one thread keeps results identical.
-pub const DEFAULT_THREADS: u8 = 1;
+/// Two worker threads, the development machine's cores: the median frame takes 2.6 ms instead
+/// of 3.7 ms (BENCHMARKS.md). [`Detector::detect`] sorts its output, so the thread count never
+/// changes the result; a caller running frames in parallel may set 1.
+pub const DEFAULT_THREADS: u8 = 2;
 
 /// The detector's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
