@@ -14,6 +14,7 @@ use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 mod bench;
 mod output;
+mod sweep;
 mod validate_cmd;
 mod vision;
 
@@ -50,6 +51,8 @@ enum Command {
     /// The report's camera equations against rendered ground truth, and the mapping models
     /// end to end.
     ValidateProjection(validate_cmd::ValidateArgs),
+    /// How detection degrades as one condition changes, over many rendered frames.
+    Sweep(sweep::SweepArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -225,6 +228,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Map(args) => vision::map_pixel(&args),
         Command::Fov(args) => vision::fov_cmd(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

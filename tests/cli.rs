@@ -374,3 +374,120 @@ fn issue_3_validate_projection_and_fov() {
     assert!(v["render_minus_analytic"]["near_m"].as_f64().unwrap().abs() < 0.01);
     assert!(image::open(&plot).is_ok());
 }
+
+#[test]
+fn issue_4_sweep_shows_turning_blur_defeats_detection() {
+    let d = temp_dir("sweep");
+    let plot = d.join("turn.png");
+    let o = swarmcam()
+        .args([
+            "sweep",
+            "--param",
+            "turn",
+            "--values",
+            "0,120",
+            "--frames",
+            "4",
+            "--json",
+            "--plot",
+            plot.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let p = v["points"].as_array().unwrap();
+    let still = p[0]["fraction_read"].as_f64().unwrap();
+    let turning = p[1]["fraction_read"].as_f64().unwrap();
+    assert!(
+        still > 0.5 && turning < 0.1,
+        "still {still}, turning at 120 deg/s {turning}"
+    );
+    assert!(p[1]["mean_blur_px"].as_f64().unwrap() > 5.0);
+    assert!(image::open(&plot).is_ok());
+    let none = d.join("none");
+    fails_cleanly(
+        swarmcam().args(["sweep", "--param", "wind", "--values", "1"]),
+        &none,
+        "wind",
+    );
+    fails_cleanly(
+        swarmcam().args(["sweep", "--param", "turn", "--values", "1,x"]),
+        &none,
+        "`x`",
+    );
+    fails_cleanly(
+        swarmcam().args(["sweep", "--param", "turn", "--values", "nan"]),
+        &none,
+        "nan",
+    );
+    fails_cleanly(
+        swarmcam().args(["sweep", "--param", "exposure", "--values", "0"]),
+        &none,
+        "exposure",
+    );
+    fails_cleanly(
+        swarmcam().args(["sweep", "--param", "exposure", "--values", "-3"]),
+        &none,
+        "exposure",
+    );
+}
+
+#[test]
+fn issue_4_render_shutter_flags() {
+    let d = temp_dir("shutter");
+    let out = d.join("a.png");
+    let labels = d.join("a.json");
+    let o = render_cmd(
+        &out,
+        &[
+            "--pose",
+            "0,0,0",
+            "--scene",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/cube_cluster.toml"),
+            "--turn",
+            "60",
+            "--seed",
+            "3",
+            "--labels",
+            labels.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&labels).unwrap()).unwrap();
+    assert!(v["shot"]["subframes"].as_u64().unwrap() > 1);
+    assert_eq!(v["shot"]["seed"], 3);
+    assert!(v["tags"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|t| t["blur_px"].as_f64().unwrap() > 2.0));
+    let out2 = d.join("b.png");
+    fails_cleanly(
+        &mut render_cmd(&out2, &["--pose", "0,0,0", "--speed", "nan"]),
+        &out2,
+        "--speed",
+    );
+    fails_cleanly(
+        &mut render_cmd(&out2, &["--pose", "0,0,0", "--exposure-ms", "0"]),
+        &out2,
+        "--exposure-ms",
+    );
+    fails_cleanly(
+        &mut render_cmd(&out2, &["--pose", "0,0,0", "--exposure-ms", "-5"]),
+        &out2,
+        "--exposure-ms",
+    );
+    fails_cleanly(
+        &mut render_cmd(&out2, &["--pose", "0,0,0", "--exposure-ms", "500"]),
+        &out2,
+        "--exposure-ms",
+    );
+    fails_cleanly(
+        &mut render_cmd(&out2, &["--pose", "0,0,0", "--turn", "1e9"]),
+        &out2,
+        "--turn",
+    );
+}

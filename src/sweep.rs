@@ -1,0 +1,338 @@
+//! `swarmcam sweep`: how detection and mapping degrade as one condition changes, over many
+//! rendered frames with seeded poses and layouts.
+
+use std::path::PathBuf;
+
+use anyhow::{anyhow, bail, Result};
+use clap::Args;
+use glam::DVec2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::gray::GrayImage;
+use swarmcam_core::labels::{set_blur, tag_labels, TagLabel};
+use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
+use swarmcam_core::motion::Motion;
+use swarmcam_core::scene::{CubeFile, SceneFile, SunFile};
+use swarmcam_core::{CameraModel, Pose2, Scene};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+
+use crate::output;
+
+/// Cubes a sweep frame.
+const CUBES_A_FRAME: usize = 6;
+/// A tag counts as labelled (readable in principle) when it is wholly in view and its image is
+/// at least this many pixels on its shorter side.
+const MIN_LABELLED_SIDE_PX: f64 = 10.0;
+
+/// Arguments of `swarmcam sweep`.
+#[derive(Args)]
+pub struct SweepArgs {
+    /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms) or `sun-elevation`
+    /// (deg; a sun of 100,000 lux from azimuth 135 deg).
+    #[arg(long)]
+    param: String,
+    /// Comma-separated values of the parameter.
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
+    values: String,
+    /// Frames a value.
+    #[arg(long, default_value_t = 20)]
+    frames: u32,
+    /// Seed of the poses, layouts and noise (each value sees the same frames).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Forward speed where it is not the swept parameter, m/s.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    speed: f64,
+    /// Turn rate where it is not the swept parameter, deg/s.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    turn: f64,
+    /// Exposure where it is not the swept parameter, ms (default: auto-exposure).
+    #[arg(long)]
+    exposure_ms: Option<f64>,
+    /// Camera preset or ROS camera_info file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
+    camera: String,
+    /// A linear polariser in front of the lens (not modelled yet: refused).
+    #[arg(long)]
+    polarizer: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Plot the fraction of labelled tags read against the value.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
+}
+
+#[derive(Serialize)]
+struct Point {
+    value: f64,
+    frames: u32,
+    labelled: usize,
+    detected: usize,
+    fraction_read: f64,
+    mean_blur_px: f64,
+    mean_world_error_m: Option<f64>,
+    mean_exposure_ms: f64,
+}
+
+/// One frame's scenario: a rover pose and cubes scattered in its view.
+fn scenario(rng: &mut ChaCha8Rng, cam: &CameraModel) -> (Pose2, Vec<CubeFile>) {
+    let pose = Pose2 {
+        x_m: rng.random_range(-3.0..3.0),
+        y_m: rng.random_range(-3.0..3.0),
+        heading_rad: rng.random_range(0.0..std::f64::consts::TAU),
+    };
+    let mut cubes: Vec<CubeFile> = Vec::new();
+    let mut placed: Vec<DVec2> = Vec::new();
+    let mut tries = 0;
+    while cubes.len() < CUBES_A_FRAME && tries < 200 {
+        tries += 1;
+        let ahead = rng.random_range(0.3..1.2);
+        let side = rng.random_range(-0.35..0.35) * ahead;
+        let (s, c) = pose.heading_rad.sin_cos();
+        let fwd = cam.mount.forward_m + ahead;
+        let left = cam.mount.left_m + side;
+        let p = DVec2::new(pose.x_m + fwd * c - left * s, pose.y_m + fwd * s + left * c);
+        if placed.iter().any(|q| q.distance(p) < 0.12) {
+            continue;
+        }
+        placed.push(p);
+        cubes.push(CubeFile {
+            position_m: [p.x, p.y],
+            yaw_deg: rng.random_range(0.0..90.0),
+            tag_id: None,
+        });
+    }
+    (pose, cubes)
+}
+
+fn labelled(l: &TagLabel) -> bool {
+    let c = l.corners_px.map(DVec2::from);
+    let short = (c[1] - c[0]).length().min((c[0] - c[3]).length());
+    l.visible_fraction == 1.0 && short >= MIN_LABELLED_SIDE_PX
+}
+
+/// Runs a sweep.
+pub fn run(args: &SweepArgs) -> Result<()> {
+    if args.polarizer {
+        bail!("--polarizer: the polariser is not modelled yet (issue 4); run without it");
+    }
+    let values: Vec<f64> = args
+        .values
+        .split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| anyhow!("--values `{}`: `{v}` is not a finite number", args.values))
+        })
+        .collect::<Result<_>>()?;
+    if values.is_empty() {
+        bail!("--values: give at least one value");
+    }
+    if !matches!(
+        args.param.as_str(),
+        "speed" | "turn" | "exposure" | "sun-elevation"
+    ) {
+        bail!(
+            "--param `{}`: use speed, turn, exposure or sun-elevation",
+            args.param
+        );
+    }
+    if args.frames == 0 || args.frames > 10_000 {
+        bail!("--frames {}: use 1 to 10000", args.frames);
+    }
+    if let Some(p) = &args.plot {
+        output::check_extension(p, "png", "--plot")?;
+    }
+    let cam = CameraModel::from_name_or_file(&args.camera)?;
+    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let target = renderer.target(&cam)?;
+    let mut detector = Detector::new(&DetectorConfig::default())?;
+    let mapper = CameraMapper {
+        camera: cam.clone(),
+    };
+    let mut points = Vec::new();
+    for &value in &values {
+        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+        let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
+        for frame_index in 0..args.frames {
+            let (pose, cubes) = scenario(&mut rng, &cam);
+            let sun = (args.param == "sun-elevation").then(|| SunFile {
+                elevation_deg: value,
+                azimuth_deg: 135.0,
+                illuminance_lux: None,
+            });
+            let scene: Scene = SceneFile {
+                cubes,
+                sun,
+                ..Default::default()
+            }
+            .validate("sweep frame")?;
+            let mut shot = Shot::still(&scene, &cam, pose);
+            let (mut speed, mut turn, mut exposure_ms) = (args.speed, args.turn, args.exposure_ms);
+            match args.param.as_str() {
+                "speed" => speed = value,
+                "turn" => turn = value,
+                "exposure" => exposure_ms = Some(value),
+                _ => {}
+            }
+            shot.motion = Motion::new(speed, turn)?;
+            if let Some(ms) = exposure_ms {
+                shot.exposure = shot
+                    .sensor
+                    .manual_exposure(scene.horizontal_illuminance_lux(), ms / 1e3)?;
+            }
+            shot.seed = args
+                .seed
+                .wrapping_mul(1_000_003)
+                .wrapping_add(frame_index as u64);
+            exp += shot.exposure.exposure_s * 1e3;
+            let gpu_scene = renderer.upload_scene(&scene)?;
+            let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
+            let mut labels = tag_labels(&scene, &cam, &pose, &frame.range);
+            set_blur(
+                &mut labels,
+                &scene,
+                &cam,
+                &pose,
+                &shot.motion,
+                shot.exposure.exposure_s,
+            );
+            let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+            let found = detector.detect(&gray);
+            let faces = scene.tag_faces();
+            for l in labels.iter().filter(|l| labelled(l)) {
+                lab += 1;
+                blur += l.blur_px;
+                let radius = 3.0 + l.blur_px / 2.0;
+                let Some(d) = found
+                    .iter()
+                    .find(|d| DVec2::from(d.center_px).distance(DVec2::from(l.center_px)) < radius)
+                else {
+                    continue;
+                };
+                det += 1;
+                if l.face == "+z" {
+                    continue;
+                }
+                let truth = faces
+                    .iter()
+                    .find(|f| f.object == l.object && f.face == l.face)
+                    .map(|f| f.center.truncate());
+                let obs = Observation {
+                    pixel: DVec2::from(d.center_px),
+                    height_m: CUBE_TAG_CENTRE_HEIGHT_M,
+                    corners_px: None,
+                };
+                if let (Some(t), Ok(r)) = (truth, mapper.robot_point(&obs)) {
+                    err += map::world_point(&pose, &cam, r).distance(t);
+                    n_err += 1;
+                }
+            }
+        }
+        points.push(Point {
+            value,
+            frames: args.frames,
+            labelled: lab,
+            detected: det,
+            fraction_read: if lab > 0 {
+                det as f64 / lab as f64
+            } else {
+                0.0
+            },
+            mean_blur_px: if lab > 0 { blur / lab as f64 } else { 0.0 },
+            mean_world_error_m: (n_err > 0).then(|| err / n_err as f64),
+            mean_exposure_ms: exp / args.frames as f64,
+        });
+    }
+    if let Some(p) = &args.plot {
+        output::write_all_or_nothing(&[(p.clone(), plot(&points)?)])?;
+    }
+    if args.json {
+        let v = serde_json::json!({
+            "param": args.param,
+            "camera": cam.name,
+            "adapter": renderer.adapter_name(),
+            "seed": args.seed,
+            "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms},
+            "points": points,
+        });
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        crate::say!(
+            "{:>10} {:>9} {:>9} {:>9} {:>9} {:>12} {:>12}",
+            args.param,
+            "labelled",
+            "read",
+            "fraction",
+            "blur_px",
+            "error_m",
+            "exposure_ms"
+        );
+        for p in &points {
+            crate::say!(
+                "{:>10} {:>9} {:>9} {:>9.3} {:>9.2} {:>12} {:>12.3}",
+                p.value,
+                p.labelled,
+                p.detected,
+                p.fraction_read,
+                p.mean_blur_px,
+                p.mean_world_error_m
+                    .map(|e| format!("{e:.4}"))
+                    .unwrap_or_else(|| "-".into()),
+                p.mean_exposure_ms
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Fraction read (0 to 1, up) against the value (left to right), a point a value, on a grid of
+/// tenths.
+fn plot(points: &[Point]) -> Result<Vec<u8>> {
+    use image::{Rgb, RgbImage};
+    use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
+    let (w, h, m) = (480u32, 320u32, 30.0f32);
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let lo = points.iter().map(|p| p.value).fold(f64::INFINITY, f64::min);
+    let hi = points
+        .iter()
+        .map(|p| p.value)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let to = |v: f64, f: f64| {
+        (
+            m + ((v - lo) / span) as f32 * (w as f32 - 2.0 * m),
+            h as f32 - m - f as f32 * (h as f32 - 2.0 * m),
+        )
+    };
+    for i in 0..=10 {
+        let f = i as f64 / 10.0;
+        draw_line_segment_mut(&mut img, to(lo, f), to(hi, f), Rgb([225, 225, 225]));
+    }
+    draw_line_segment_mut(&mut img, to(lo, 0.0), to(lo, 1.0), Rgb([0, 0, 0]));
+    draw_line_segment_mut(&mut img, to(lo, 0.0), to(hi, 0.0), Rgb([0, 0, 0]));
+    let blue = Rgb([30, 90, 220]);
+    for pair in points.windows(2) {
+        draw_line_segment_mut(
+            &mut img,
+            to(pair[0].value, pair[0].fraction_read),
+            to(pair[1].value, pair[1].fraction_read),
+            blue,
+        );
+    }
+    for p in points {
+        let (x, y) = to(p.value, p.fraction_read);
+        draw_filled_circle_mut(&mut img, (x as i32, y as i32), 4, blue);
+    }
+    output::encode_png(&img)
+}
