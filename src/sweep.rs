@@ -166,7 +166,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
         for frame_index in 0..args.frames {
             let (pose, cubes) = scenario(&mut rng, &cam);
-            let sun = (args.param == "sun-elevation").then(|| SunFile {
+            let sun = (args.param == "sun-elevation").then_some(SunFile {
                 elevation_deg: value,
                 azimuth_deg: 135.0,
                 illuminance_lux: None,
