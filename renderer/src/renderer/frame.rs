@@ -1,0 +1,458 @@
+//! One exposure: its sub-frames, the passes that draw them in one submission, and the
+//! readback.
+
+use super::*;
+
+/// One exposure: where the rover is at the frame's time (the shutter's middle), how it moves,
+/// the sensor and its exposure, and the seed of the sensor's noise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shot {
+    /// Rover pose at the middle of the exposure.
+    pub pose: Pose2,
+    /// Forward speed and turn rate during the exposure.
+    pub motion: Motion,
+    /// The sensor.
+    pub sensor: Sensor,
+    /// Exposure time and gain.
+    pub exposure: Exposure,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Sub-frames; `None` for as many as the image motion needs.
+    pub subframes: Option<usize>,
+}
+
+impl Shot {
+    /// A still frame: the camera's sensor at its auto-exposure for the scene, seed 0.
+    pub fn still(scene: &swarmcam_core::Scene, camera: &CameraModel, pose: Pose2) -> Self {
+        let sensor = Sensor::for_camera(&camera.name);
+        let exposure = sensor.auto_exposure(scene.horizontal_illuminance_lux());
+        Shot {
+            pose,
+            motion: Motion::default(),
+            sensor,
+            exposure,
+            seed: 0,
+            subframes: None,
+        }
+    }
+
+    /// Sub-frames to render: as given, else as the image motion needs; odd, so that the middle
+    /// one falls on the frame's time; at most [`MAX_SUBFRAMES`].
+    pub fn subframes(&self, camera: &CameraModel) -> usize {
+        let n = self
+            .subframes
+            .unwrap_or_else(|| subframe_count(camera, &self.motion, self.exposure.exposure_s));
+        let n = n.clamp(1, MAX_SUBFRAMES);
+        if n % 2 == 0 {
+            (n + 1).min(MAX_SUBFRAMES - 1 + MAX_SUBFRAMES % 2)
+        } else {
+            n
+        }
+    }
+}
+
+/// A rendered frame, on the host.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// 8-bit sRGB, RGB, row-major.
+    pub rgb: Vec<u8>,
+    /// Range from the lens of the surface at each pixel centre.
+    pub range: RangeImage,
+    /// World position of that surface point, metres, row-major; NaN where nothing was hit.
+    /// Measured by the rasteriser, independently of the core camera model. Only from targets
+    /// made with [`SurfaceOutput::World`].
+    pub world_m: Option<Vec<[f32; 3]>>,
+}
+
+impl Frame {
+    /// As an `image` RGB buffer.
+    pub fn to_image(&self) -> image::RgbImage {
+        image::RgbImage::from_raw(self.width, self.height, self.rgb.clone())
+            .unwrap_or_else(|| image::RgbImage::new(self.width, self.height))
+    }
+}
+
+impl Renderer {
+    /// The shadow map's cell for a rover at `pose` (if the sun is up): the ground ahead of the
+    /// lens, snapped.
+    fn shadow_cell(
+        &self,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        pose: &Pose2,
+    ) -> Option<(i64, i64)> {
+        scene.scene.sun?;
+        let world_from_cam = world_from_camera(pose, &target.camera.mount);
+        let fwd = world_from_cam.transform_vector3(DVec3::Z);
+        let flat = DVec3::new(fwd.x, fwd.y, 0.0).normalize_or_zero();
+        let lens = world_from_cam.translation;
+        let ahead = DVec3::new(lens.x, lens.y, 0.0) + flat * SHADOW_AHEAD_M;
+        Some((
+            (ahead.x / SHADOW_SNAP_M).round() as i64,
+            (ahead.y / SHADOW_SNAP_M).round() as i64,
+        ))
+    }
+
+    /// A sub-frame's uniforms, its shadow map centred on `cell`.
+    fn frame_uniforms(
+        &self,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        pose: &Pose2,
+        cell: Option<(i64, i64)>,
+    ) -> FrameUniforms {
+        let cam = &target.camera;
+        let world_from_cam = world_from_camera(pose, &cam.mount);
+        let cam_from_world = DMat4::from(world_from_cam.inverse());
+        let clip_from_world = target.pinhole.clip_from_camera() * cam_from_world;
+        let s = &scene.scene;
+        let (sun_dir, sun_lux, sun_clip) = match (s.sun, cell) {
+            (Some(sun), Some(cell)) => {
+                let l = sun.direction();
+                let focus = DVec3::new(cell.0 as f64, cell.1 as f64, 0.0) * SHADOW_SNAP_M;
+                (l, sun.illuminance_lux, sun_clip_from_world(l, focus))
+            }
+            _ => (DVec3::Z, 0.0, DMat4::IDENTITY),
+        };
+        let amb = s.ambient_lux;
+        let tint = if s.sun.is_some() { SKY_TINT } else { [1.0; 3] };
+        let bg = |k: usize| (amb / std::f64::consts::PI * tint[k]) as f32;
+        let lens = world_from_cam.translation;
+        FrameUniforms {
+            clip_from_world: clip_from_world.as_mat4().to_cols_array_2d(),
+            sun_clip_from_world: sun_clip.as_mat4().to_cols_array_2d(),
+            sun: [
+                sun_dir.x as f32,
+                sun_dir.y as f32,
+                sun_dir.z as f32,
+                sun_lux as f32,
+            ],
+            eye: [lens.x as f32, lens.y as f32, lens.z as f32, amb as f32],
+            background: [bg(0), bg(1), bg(2), if s.sun.is_some() { 1.0 } else { 0.0 }],
+            bounce: [
+                (GROUND_ALBEDO * s.horizontal_illuminance_lux()) as f32,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        }
+    }
+
+    /// Renders a still frame of `scene` from the rover at `pose` with the camera's sensor at
+    /// its auto-exposure, seed 0, and reads it back. One submission.
+    pub fn render(&self, scene: &GpuScene, target: &RenderTarget, pose: &Pose2) -> Result<Frame> {
+        let shot = Shot::still(&scene.scene, &target.camera, *pose);
+        self.render_shot(scene, target, &shot)
+    }
+
+    /// Renders one exposure: the sub-frames along the rover's motion, averaged in linear
+    /// radiance, then the sensor; reads back the 8-bit image and the surface output (of the
+    /// sub-frame at the frame's time, the exposure's middle). One submission.
+    pub fn render_shot(
+        &self,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        shot: &Shot,
+    ) -> Result<Frame> {
+        let n = shot.subframes(&target.camera);
+        let times = subframe_times(shot.exposure.exposure_s, n);
+        // The middle sub-frame (n is odd) is the frame's own time: it writes the surface output
+        // and sets the shadow map's cell for all.
+        let reference = n / 2;
+        let shadow_cell = self.shadow_cell(scene, target, &shot.pose);
+        let mut data = vec![0u8; n * FRAME_UNIFORM_STRIDE as usize];
+        for (k, t) in times.iter().enumerate() {
+            let pose = shot.motion.pose_at(&shot.pose, *t);
+            let u = self.frame_uniforms(scene, target, &pose, shadow_cell);
+            let at = k * FRAME_UNIFORM_STRIDE as usize;
+            data[at..at + std::mem::size_of::<FrameUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        self.queue.write_buffer(&target.frame_uniforms, 0, &data);
+        let sensor = &shot.sensor;
+        self.queue.write_buffer(
+            &target.sensor_uniforms,
+            0,
+            bytemuck::bytes_of(&SensorUniforms {
+                chain: [
+                    sensor.electrons_per_nit(&shot.exposure) as f32,
+                    sensor.full_well_e as f32,
+                    sensor.read_noise_e as f32,
+                    shot.exposure.gain as f32,
+                ],
+                noise: [
+                    sensor.output_noise_stddev as f32,
+                    if sensor.shot_noise { 1.0 } else { 0.0 },
+                    if sensor.vignetting { 1.0 } else { 0.0 },
+                    0.0,
+                ],
+                seed: [shot.seed as u32, (shot.seed >> 32) as u32, 0, 0],
+            }),
+        );
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        let offset = |k: usize| (k as u32) * FRAME_UNIFORM_STRIDE;
+        // The shadow map depends only on the scene and the shadow cell: redraw it when either
+        // changes.
+        let shadow_key = shadow_cell.map(|(x, y)| (scene.id, x, y));
+        if shadow_key.is_some() && target.shadow_key.get() != shadow_key {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow pass"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &target.shadow_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.shadow_pipeline);
+            pass.set_bind_group(0, &target.shadow_bind_group, &[offset(reference)]);
+            for (m, name) in MODELS.iter().enumerate() {
+                // Flat things on the ground cast no shadow worth a pass.
+                if matches!(*name, "ground" | "home_plate" | "home_tag") {
+                    continue;
+                }
+                self.draw_model(&mut pass, scene, m, false);
+            }
+            drop(pass);
+            target.shadow_key.set(shadow_key);
+        }
+        let bg = self
+            .frame_uniforms(scene, target, &shot.pose, shadow_cell)
+            .background;
+        for k in 0..n {
+            {
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("scene pass"),
+                    color_attachments: &[
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: &target.pinhole_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color {
+                                    r: bg[0] as f64,
+                                    g: bg[1] as f64,
+                                    b: bg[2] as f64,
+                                    a: 1.0,
+                                }),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: &target.pinhole_range_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color {
+                                    r: NO_HIT_CLEAR,
+                                    g: 0.0,
+                                    b: 0.0,
+                                    a: 0.0,
+                                }),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
+                    ],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &target.depth_view,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(1.0),
+                            store: wgpu::StoreOp::Discard,
+                        }),
+                        stencil_ops: None,
+                    }),
+                    ..Default::default()
+                });
+                pass.set_pipeline(&self.scene_pipelines[target.surface.index()]);
+                pass.set_bind_group(0, &target.frame_bind_group, &[offset(k)]);
+                pass.set_bind_group(1, &scene.tag_bind_group, &[]);
+                // Near things first (cubes and tags before the plate, the walls and the
+                // ground), so that the depth test rejects hidden fragments before shading.
+                for m in (0..MODELS.len()).rev() {
+                    self.draw_model(&mut pass, scene, m, true);
+                }
+            }
+            // Each sub-frame adds 1/n of its radiance; only the reference writes the surface.
+            let load = |clear: bool| {
+                if clear {
+                    wgpu::LoadOp::Clear(wgpu::Color::BLACK)
+                } else {
+                    wgpu::LoadOp::Load
+                }
+            };
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("distort pass"),
+                color_attachments: &[
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &target.radiance_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: load(k == 0),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &target.range_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: load(k == 0),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
+                ],
+                ..Default::default()
+            });
+            let writes_surface = usize::from(k == reference);
+            pass.set_pipeline(&self.distort_pipelines[target.surface.index()][writes_surface]);
+            let w = 1.0 / n as f64;
+            pass.set_blend_constant(wgpu::Color {
+                r: w,
+                g: w,
+                b: w,
+                a: w,
+            });
+            pass.set_bind_group(0, &target.distort_bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("sensor pass"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &target.output_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.sensor_pipeline);
+            pass.set_bind_group(0, &target.sensor_bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        let (w, h) = (
+            target.camera.resolution.width,
+            target.camera.resolution.height,
+        );
+        let offsets = [0, (target.row_bytes[0] * h) as u64];
+        for (i, texture) in [&target.output, &target.range].into_iter().enumerate() {
+            enc.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &target.readback,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: offsets[i],
+                        bytes_per_row: Some(target.row_bytes[i]),
+                        rows_per_image: Some(h),
+                    },
+                },
+                wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        self.queue.submit([enc.finish()]);
+        let slice = target.readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        self.check()?;
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(e.to_string()))?;
+        let mut rgb = Vec::with_capacity((w * h * 3) as usize);
+        let mut range_m = Vec::with_capacity((w * h) as usize);
+        let world = target.surface == SurfaceOutput::World;
+        let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Gpu(e.to_string()))?;
+            let [rb0, rb1] = target.row_bytes.map(|b| b as usize);
+            let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            for y in 0..h as usize {
+                let row = &data[y * rb0..y * rb0 + w as usize * 4];
+                for px in row.chunks_exact(4) {
+                    rgb.extend_from_slice(&px[..3]);
+                }
+                let off = offsets[1] as usize + y * rb1;
+                let texel = if world { 16 } else { 4 };
+                for v in data[off..off + w as usize * texel].chunks_exact(texel) {
+                    let r = f(v);
+                    let hit = r <= NO_HIT_M;
+                    range_m.push(if hit { r } else { f32::INFINITY });
+                    if world {
+                        world_m.push(if hit {
+                            [f(&v[4..]), f(&v[8..]), f(&v[12..])]
+                        } else {
+                            [f32::NAN; 3]
+                        });
+                    }
+                }
+            }
+        }
+        target.readback.unmap();
+        Ok(Frame {
+            width: w,
+            height: h,
+            rgb,
+            range: RangeImage {
+                width: w,
+                height: h,
+                range_m,
+            },
+            world_m: world.then_some(world_m),
+        })
+    }
+}
+
+/// Orthographic clip from world for the sun `l` (unit, towards the sun), centred on `focus`.
+fn sun_clip_from_world(l: DVec3, focus: DVec3) -> DMat4 {
+    let forward = -l;
+    let hint = if forward.z.abs() > 0.99 {
+        DVec3::X
+    } else {
+        DVec3::Z
+    };
+    let right = forward.cross(hint).normalize();
+    let up = right.cross(forward);
+    let r = SHADOW_HALF_M;
+    let dz = SHADOW_DEPTH_M;
+    // Rows: x = right.(p - focus) / r, y = up.(p - focus) / r, z = (forward.(p - focus) + dz) / 2dz.
+    let row =
+        |v: DVec3, s: f64, o: f64| DVec4::new(v.x * s, v.y * s, v.z * s, o - v.dot(focus) * s);
+    DMat4::from_cols_array_2d(&[
+        row(right, 1.0 / r, 0.0).to_array(),
+        row(up, 1.0 / r, 0.0).to_array(),
+        row(forward, 0.5 / dz, 0.5).to_array(),
+        [0.0, 0.0, 0.0, 1.0],
+    ])
+    .transpose()
+}
