@@ -1,6 +1,6 @@
 //! The long-lived renderer: pipelines, layouts and models, built once from a device. Its
-//! per-camera state is in [`target`] (the pinhole camera, lens look-up tables, textures), and an
-//! exposure's passes in [`frame`]: shadow map, the sub-frames' scene and lens passes, sensor,
+//! per-camera state is in `target` (the pinhole camera, lens look-up tables, textures), and an
+//! exposure's passes in `frame`: shadow map, the sub-frames' scene and lens passes, sensor,
 //! readback, all in one submission.
 
 use glam::{DMat4, DVec2, DVec3, DVec4};
