@@ -10,10 +10,13 @@
 // sub-pixels (a TAPS x TAPS block a pixel).
 @group(0) @binding(3) var centre_lut: texture_2d<f32>;
 @group(0) @binding(4) var subpixel_lut: texture_2d<f32>;
+// The instance id at each pinhole pixel (0: nothing).
+@group(0) @binding(5) var pinhole_instance: texture_2d<u32>;
 
 struct DistortOut {
     @location(0) radiance: vec4<f32>,
     @location(1) surface: vec4<f32>,
+    @location(2) instance: u32,
 }
 
 // Bilinear surface (range in x, then the world position where the target keeps it) at pinhole
@@ -53,6 +56,9 @@ fn fs_distort(in: FullscreenOut) -> DistortOut {
     }
     var out: DistortOut;
     out.radiance = vec4<f32>(sum / f32(TAPS * TAPS), 1.0);
-    out.surface = surface_at(textureLoad(centre_lut, px, 0).xy);
+    let centre = textureLoad(centre_lut, px, 0).xy;
+    out.surface = surface_at(centre);
+    let maxc = vec2<i32>(textureDimensions(pinhole_instance)) - 1;
+    out.instance = textureLoad(pinhole_instance, clamp(vec2<i32>(floor(centre)), vec2<i32>(0), maxc), 0).r;
     return out;
 }

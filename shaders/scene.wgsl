@@ -35,6 +35,8 @@ struct VertexOutput {
     @location(1) normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
     @location(3) @interpolate(flat) tag_layer: i32,
+    // (model + 1) << 24 | object index.
+    @location(4) @interpolate(flat) instance: u32,
 }
 
 @vertex
@@ -46,6 +48,7 @@ fn vs_scene(v: VertexInput, inst: InstanceInput) -> VertexOutput {
     out.normal = instance_normal(inst) * v.normal;
     out.uv = v.uv;
     out.tag_layer = i32(inst.params.x);
+    out.instance = ((u32(inst.params.z) + 1u) << 24u) | u32(inst.params.y);
     return out;
 }
 
@@ -86,6 +89,7 @@ struct SceneOut {
     // x: range from the lens, metres; yzw: world position, metres. A one-channel target keeps
     // the range alone.
     @location(1) surface: vec4<f32>,
+    @location(2) instance: u32,
 }
 
 @fragment
@@ -118,5 +122,6 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     var out: SceneOut;
     out.radiance = vec4<f32>(radiance, 1.0);
     out.surface = vec4<f32>(length(frame.eye.xyz - in.world), in.world);
+    out.instance = in.instance;
     return out;
 }

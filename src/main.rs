@@ -81,6 +81,9 @@ struct RenderArgs {
     /// Also write the frame's labels as JSON.
     #[arg(long, value_name = "FILE.json")]
     labels: Option<PathBuf>,
+    /// Also write linear radiance (R, G, B), depth (Z) and instance ids (id) as OpenEXR.
+    #[arg(long, value_name = "FILE.exr")]
+    exr: Option<PathBuf>,
     #[command(flatten)]
     shutter: ShutterArgs,
     #[command(flatten)]
@@ -162,14 +165,38 @@ fn render(args: &RenderArgs) -> Result<()> {
     if let Some(l) = &args.labels {
         output::check_extension(l, "json", "--labels")?;
     }
+    if let Some(e) = &args.exr {
+        output::check_extension(e, "exr", "--exr")?;
+    }
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let gpu_scene = renderer.upload_scene(&scene)?;
     let target = renderer.target(&camera)?;
-    let shot = args.shutter.shot(&scene, &camera, pose)?;
+    let mut shot = args.shutter.shot(&scene, &camera, pose)?;
+    shot.hdr = args.exr.is_some();
     let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
     let png = output::encode_png(&frame.to_image())?;
     let mut files = vec![(args.out.clone(), png)];
+    if let (Some(path), Some(hdr)) = (&args.exr, &frame.hdr) {
+        // Depth along the optical axis: the range times the cosine of each pixel's ray.
+        let z_m = (0..frame.width * frame.height)
+            .map(|i| {
+                let px = glam::DVec2::new(
+                    (i % frame.width) as f64 + 0.5,
+                    (i / frame.width) as f64 + 0.5,
+                );
+                let r = frame.range.range_m[i as usize];
+                match camera.ray(px) {
+                    Ok(ray) if r.is_finite() => (r as f64 * ray.z) as f32,
+                    _ => f32::INFINITY,
+                }
+            })
+            .collect();
+        files.push((
+            path.clone(),
+            output::encode_exr(frame.width, frame.height, &hdr.radiance, z_m, &hdr.instance)?,
+        ));
+    }
     if let Some(path) = &args.labels {
         let labels = FrameLabels {
             swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),

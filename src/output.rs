@@ -76,3 +76,36 @@ pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
     }
     Ok(())
 }
+
+/// The HDR channels of a frame as an OpenEXR file in memory: `R`, `G`, `B` linear radiance
+/// (cd/m^2, before the sensor), `Z` depth along the optical axis (metres; infinity where nothing
+/// was hit) and `id`, the instance id (model + 1) << 24 | object index (0 for nothing).
+pub fn encode_exr(
+    width: u32,
+    height: u32,
+    radiance: &[[f32; 3]],
+    z_m: Vec<f32>,
+    instance: &[u32],
+) -> Result<Vec<u8>> {
+    use exr::prelude::*;
+    let plane = |k: usize| FlatSamples::F32(radiance.iter().map(|p| p[k]).collect());
+    let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+        AnyChannel::new("R", plane(0)),
+        AnyChannel::new("G", plane(1)),
+        AnyChannel::new("B", plane(2)),
+        AnyChannel::new("Z", FlatSamples::F32(z_m)),
+        AnyChannel::new("id", FlatSamples::U32(instance.to_vec())),
+    ]));
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::named("swarmcam"),
+        Encoding::FAST_LOSSLESS,
+        channels,
+    );
+    let mut buf = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut buf)
+        .context("encoding EXR")?;
+    Ok(buf.into_inner())
+}

@@ -491,3 +491,101 @@ fn issue_4_render_shutter_flags() {
         "--turn",
     );
 }
+
+/// `--exr` writes linear radiance, depth and instance ids that a real OpenEXR reader reads:
+/// the `exr` crate here, and OpenEXR's own `exrheader` where it is installed (CI installs it).
+#[test]
+fn issue_4_exr_output() {
+    use swarmcam_renderer::gpu_scene::decode_instance_id;
+    let d = temp_dir("exr");
+    let out = d.join("a.png");
+    let exr_path = d.join("a.exr");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/cube_0_3m.toml");
+    let o = render_cmd(
+        &out,
+        &[
+            "--pose",
+            "0,0,0",
+            "--scene",
+            scene,
+            "--exr",
+            exr_path.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = exr::prelude::read_all_flat_layers_from_file(&exr_path).unwrap();
+    let layer = &img.layer_data[0];
+    let (w, h) = (layer.size.0, layer.size.1);
+    assert_eq!((w, h), (320, 240));
+    let chan = |name: &str| {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name == name)
+            .unwrap_or_else(|| panic!("no channel {name}"))
+    };
+    let f32s = |name: &str| match &chan(name).sample_data {
+        exr::prelude::FlatSamples::F32(v) => v.clone(),
+        other => panic!("{name} is {other:?}"),
+    };
+    let ids = match &chan("id").sample_data {
+        exr::prelude::FlatSamples::U32(v) => v.clone(),
+        other => panic!("id is {other:?}"),
+    };
+    let (r, z) = (f32s("R"), f32s("Z"));
+    assert!(r.iter().all(|v| v.is_finite() && *v >= 0.0));
+    // The bottom-centre pixel sees the ground: Z there is the camera model's depth of the ground
+    // point along the optical axis.
+    let cam = swarmcam_core::CameraModel::swarmie();
+    let px = glam::DVec2::new(160.5, 235.5);
+    let ray = cam.ray(px).unwrap();
+    let b = swarmcam_core::frames::base_from_camera(&cam.mount);
+    let d_base = b.transform_vector3(ray);
+    let t = b.translation.z / -d_base.z;
+    let expected_z = t * ray.z;
+    let got = z[235 * w + 160] as f64;
+    assert!((got - expected_z).abs() < 0.002, "Z {got} vs {expected_z}");
+    assert_eq!(
+        decode_instance_id(ids[235 * w + 160]).map(|d| d.0),
+        Some("ground")
+    );
+    // The cube fills the image centre.
+    assert_eq!(decode_instance_id(ids[150 * w + 165]), Some(("cube", 0)));
+    if std::process::Command::new("exrheader")
+        .arg("--help")
+        .output()
+        .is_ok()
+        || std::env::var("CI").is_ok()
+    {
+        let o = std::process::Command::new("exrheader")
+            .arg(&exr_path)
+            .output()
+            .expect("exrheader (apt-get install openexr)");
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        for c in [
+            "R, 32-bit floating-point",
+            "Z, 32-bit floating-point",
+            "id, 32-bit unsigned integer",
+        ] {
+            assert!(text.contains(c), "exrheader: {text}");
+        }
+    }
+    let bad = d.join("b.png");
+    fails_cleanly(
+        &mut render_cmd(
+            &bad,
+            &[
+                "--pose",
+                "0,0,0",
+                "--exr",
+                d.join("x.tiff").to_str().unwrap(),
+            ],
+        ),
+        &bad,
+        "--exr",
+    );
+}

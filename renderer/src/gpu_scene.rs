@@ -22,21 +22,33 @@ pub struct Instance {
     pub model: [[f32; 4]; 4],
     /// Normal matrix (inverse transpose of the model's 3x3), columns padded to vec4.
     pub normal: [[f32; 4]; 3],
-    /// x: tag texture layer or -1; y: object id; z, w: unused.
+    /// x: tag texture layer or -1; y: object index; z: model (index into [`MODELS`]); w: unused.
     pub params: [f32; 4],
 }
 
 impl Instance {
-    fn new(world_from_model: DAffine3, tag_layer: f32, object_id: u32) -> Self {
+    fn new(world_from_model: DAffine3, tag_layer: f32, model: usize, object_id: u32) -> Self {
         let m = glam::Mat4::from(world_from_model.as_affine3a());
         let n = world_from_model.matrix3.inverse().transpose();
         let col = |c: DVec3| [c.x as f32, c.y as f32, c.z as f32, 0.0];
         Instance {
             model: m.to_cols_array_2d(),
             normal: [col(n.x_axis), col(n.y_axis), col(n.z_axis)],
-            params: [tag_layer, object_id as f32, 0.0, 0.0],
+            params: [tag_layer, object_id as f32, model as f32, 0.0],
         }
     }
+}
+
+/// The instance id the renderer writes for an object: (model index + 1) << 24 | object index;
+/// 0 where nothing was hit.
+pub fn instance_id(model: usize, object: u32) -> u32 {
+    ((model as u32 + 1) << 24) | object
+}
+
+/// The model name and object index of an instance id, `None` for 0 (nothing hit).
+pub fn decode_instance_id(id: u32) -> Option<(&'static str, u32)> {
+    let model = (id >> 24) as usize;
+    (model >= 1 && model <= MODELS.len()).then(|| (MODELS[model - 1], id & 0xff_ffff))
 }
 
 /// Instances for every model in [`MODELS`] order, and the tag ids by texture layer.
@@ -55,7 +67,7 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
     let mut out: Vec<Vec<Instance>> = vec![Vec::new(); MODELS.len()];
     let slot = |name: &str| MODELS.iter().position(|m| *m == name).unwrap_or(0);
 
-    out[slot("ground")].push(Instance::new(DAffine3::IDENTITY, -1.0, 0));
+    out[slot("ground")].push(Instance::new(DAffine3::IDENTITY, -1.0, slot("ground"), 0));
     if let Some(a) = scene.arena {
         let (s, t, h) = (a.size_m, WALL_THICKNESS_M, a.wall_height_m);
         let off = s / 2.0 + t / 2.0;
@@ -69,12 +81,12 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
         .enumerate()
         {
             let m = DAffine3::from_scale_rotation_translation(scale, DQuat::IDENTITY, centre);
-            out[slot("wall")].push(Instance::new(m, -1.0, i as u32));
+            out[slot("wall")].push(Instance::new(m, -1.0, slot("wall"), i as u32));
         }
     }
     if let Some(c) = scene.home_m {
         let m = DAffine3::from_translation(DVec3::new(c.x, c.y, HOME_THICKNESS_M));
-        out[slot("home_plate")].push(Instance::new(m, -1.0, 0));
+        out[slot("home_plate")].push(Instance::new(m, -1.0, slot("home_plate"), 0));
     }
     for face in scene.tag_faces() {
         match face.object {
@@ -84,7 +96,12 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
                     matrix3: DMat3::from_cols(face.down, face.right, face.normal()),
                     translation: face.center,
                 };
-                out[slot("home_tag")].push(Instance::new(m, layer[&face.id], index as u32));
+                out[slot("home_tag")].push(Instance::new(
+                    m,
+                    layer[&face.id],
+                    slot("home_tag"),
+                    index as u32,
+                ));
             }
             TagObject::Cube { .. } => {}
         }
@@ -94,7 +111,7 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
             DQuat::from_rotation_z(c.yaw_rad),
             DVec3::new(c.position_m.x, c.position_m.y, 0.0),
         );
-        out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], i as u32));
+        out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], slot("cube"), i as u32));
     }
     (out, ids)
 }

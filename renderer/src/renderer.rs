@@ -54,6 +54,8 @@ const SKY_TINT: [f64; 3] = [0.75, 0.9, 1.2];
 const RADIANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const OUTPUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Instance ids: (model + 1) << 24 | object index, 0 for nothing.
+const INSTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 /// What the renderer reports of the surface seen at each pixel, beside its radiance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SurfaceOutput {
@@ -314,6 +316,7 @@ impl Renderer {
                 texture_entry(2, UNFILTERABLE, D2, false),
                 texture_entry(3, UNFILTERABLE, D2, false),
                 texture_entry(4, UNFILTERABLE, D2, false),
+                texture_entry(5, wgpu::TextureSampleType::Uint, D2, false),
             ],
         });
         let sensor_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -414,7 +417,11 @@ impl Renderer {
                     module: &scene_module,
                     entry_point: Some("fs_scene"),
                     compilation_options: Default::default(),
-                    targets: &[Some(RADIANCE_FORMAT.into()), Some(surface.format().into())],
+                    targets: &[
+                        Some(RADIANCE_FORMAT.into()),
+                        Some(surface.format().into()),
+                        Some(INSTANCE_FORMAT.into()),
+                    ],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -475,6 +482,15 @@ impl Renderer {
                     }),
                     Some(wgpu::ColorTargetState {
                         format: surface.format(),
+                        blend: None,
+                        write_mask: if writes_surface {
+                            wgpu::ColorWrites::ALL
+                        } else {
+                            wgpu::ColorWrites::empty()
+                        },
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: INSTANCE_FORMAT,
                         blend: None,
                         write_mask: if writes_surface {
                             wgpu::ColorWrites::ALL
@@ -702,5 +718,5 @@ impl Renderer {
 mod frame;
 mod target;
 
-pub use frame::{Frame, Shot};
+pub use frame::{Frame, Hdr, Shot};
 pub use target::{Pinhole, RenderTarget};

@@ -19,6 +19,8 @@ pub struct Shot {
     pub seed: u64,
     /// Sub-frames; `None` for as many as the image motion needs.
     pub subframes: Option<usize>,
+    /// Also read back the linear radiance and the instance ids ([`Frame::hdr`]).
+    pub hdr: bool,
 }
 
 impl Shot {
@@ -33,6 +35,7 @@ impl Shot {
             exposure,
             seed: 0,
             subframes: None,
+            hdr: false,
         }
     }
 
@@ -66,6 +69,18 @@ pub struct Frame {
     /// Measured by the rasteriser, independently of the core camera model. Only from targets
     /// made with [`SurfaceOutput::World`].
     pub world_m: Option<Vec<[f32; 3]>>,
+    /// Linear radiance and instance ids, when the shot asked for them.
+    pub hdr: Option<Hdr>,
+}
+
+/// The frame before the sensor, for HDR output.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hdr {
+    /// Linear radiance (cd/m^2) averaged over the exposure, RGB, row-major.
+    pub radiance: Vec<[f32; 3]>,
+    /// Instance id of the surface at each pixel centre (see `gpu_scene::instance_id`); 0 for
+    /// nothing.
+    pub instance: Vec<u32>,
 }
 
 impl Frame {
@@ -264,6 +279,15 @@ impl Renderer {
                                 store: wgpu::StoreOp::Store,
                             },
                         }),
+                        Some(wgpu::RenderPassColorAttachment {
+                            view: &target.pinhole_instance_view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        }),
                     ],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: &target.depth_view,
@@ -313,6 +337,15 @@ impl Renderer {
                             store: wgpu::StoreOp::Store,
                         },
                     }),
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &target.instance_view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: load(k == 0),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    }),
                 ],
                 ..Default::default()
             });
@@ -350,8 +383,21 @@ impl Renderer {
             target.camera.resolution.width,
             target.camera.resolution.height,
         );
-        let offsets = [0, (target.row_bytes[0] * h) as u64];
-        for (i, texture) in [&target.output, &target.range].into_iter().enumerate() {
+        let mut offsets = [0u64; 4];
+        for i in 1..4 {
+            offsets[i] = offsets[i - 1] + (target.row_bytes[i - 1] * h) as u64;
+        }
+        let copies: &[&wgpu::Texture] = if shot.hdr {
+            &[
+                &target.output,
+                &target.range,
+                &target.instance,
+                &target.radiance,
+            ]
+        } else {
+            &[&target.output, &target.range]
+        };
+        for (i, texture) in copies.iter().enumerate() {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture,
@@ -391,11 +437,28 @@ impl Renderer {
         let mut range_m = Vec::with_capacity((w * h) as usize);
         let world = target.surface == SurfaceOutput::World;
         let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
+        let mut hdr = None;
         {
             let data = slice
                 .get_mapped_range()
                 .map_err(|e| RenderError::Gpu(e.to_string()))?;
-            let [rb0, rb1] = target.row_bytes.map(|b| b as usize);
+            let [rb0, rb1, rb2, rb3] = target.row_bytes.map(|b| b as usize);
+            if shot.hdr {
+                let mut radiance = Vec::with_capacity((w * h) as usize);
+                let mut instance = Vec::with_capacity((w * h) as usize);
+                let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
+                for y in 0..h as usize {
+                    let off = offsets[2] as usize + y * rb2;
+                    for v in data[off..off + w as usize * 4].chunks_exact(4) {
+                        instance.push(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+                    }
+                    let off = offsets[3] as usize + y * rb3;
+                    for v in data[off..off + w as usize * 8].chunks_exact(8) {
+                        radiance.push([half(&v[0..]), half(&v[2..]), half(&v[4..])]);
+                    }
+                }
+                hdr = Some(Hdr { radiance, instance });
+            }
             let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
             for y in 0..h as usize {
                 let row = &data[y * rb0..y * rb0 + w as usize * 4];
@@ -429,6 +492,7 @@ impl Renderer {
                 range_m,
             },
             world_m: world.then_some(world_m),
+            hdr,
         })
     }
 }

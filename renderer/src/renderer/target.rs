@@ -145,7 +145,13 @@ pub struct RenderTarget {
     pub(super) sensor_bind_group: wgpu::BindGroup,
     pub(super) readback: wgpu::Buffer,
     /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
-    pub(super) row_bytes: [u32; 2],
+    /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
+    /// instance ids, the radiance.
+    pub(super) row_bytes: [u32; 4],
+    pub(super) instance: wgpu::Texture,
+    pub(super) instance_view: wgpu::TextureView,
+    pub(super) pinhole_instance_view: wgpu::TextureView,
+    pub(super) radiance: wgpu::Texture,
 }
 
 impl RenderTarget {
@@ -247,6 +253,22 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
+        let instance = tex(
+            "instance ids",
+            w,
+            h,
+            INSTANCE_FORMAT,
+            1,
+            U::RENDER_ATTACHMENT | U::COPY_SRC,
+        );
+        let pinhole_instance = tex(
+            "pinhole instance ids",
+            p.width,
+            p.height,
+            INSTANCE_FORMAT,
+            1,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+        );
         let output = tex(
             "sensor output",
             w,
@@ -333,6 +355,7 @@ impl Renderer {
         let shadow_view = view(&shadow);
         let pinhole_view = view(&pinhole);
         let depth_view = view(&depth);
+        let pinhole_instance_view = view(&pinhole_instance);
         let pinhole_range_view = view(&pinhole_range);
         let radiance_view = view(&radiance);
         let subpixel_view = view(&subpixel_lut);
@@ -361,6 +384,7 @@ impl Renderer {
                 entry(2, R::TextureView(&pinhole_range_view)),
                 entry(3, R::TextureView(&centre_view)),
                 entry(4, R::TextureView(&subpixel_view)),
+                entry(5, R::TextureView(&pinhole_instance_view)),
             ],
         });
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -377,10 +401,10 @@ impl Renderer {
             b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
         };
         let texel = surface.format().block_copy_size(None).unwrap_or(16);
-        let row_bytes = [align(w * 4), align(w * texel)];
+        let row_bytes = [align(w * 4), align(w * texel), align(w * 4), align(w * 8)];
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
-            size: ((row_bytes[0] + row_bytes[1]) * h) as u64,
+            size: (row_bytes.iter().sum::<u32>() * h) as u64,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -399,6 +423,10 @@ impl Renderer {
             pinhole_range_view,
             depth_view,
             range_view: view(&range),
+            instance_view: view(&instance),
+            pinhole_instance_view,
+            instance,
+            radiance,
             output_view: view(&output),
             radiance_view,
             range,
