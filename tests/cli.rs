@@ -524,7 +524,7 @@ fn issue_4_exr_output() {
             .channel_data
             .list
             .iter()
-            .find(|c| c.name == name)
+            .find(|c| c.name.to_string() == name)
             .unwrap_or_else(|| panic!("no channel {name}"))
     };
     let f32s = |name: &str| match &chan(name).sample_data {
