@@ -5,11 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, Result};
 use clap::Args;
-use glam::{DVec2, DVec3};
+use glam::DVec2;
 use serde_json::json;
 
 use swarmcam_core::detect::{Detector, DetectorConfig};
-use swarmcam_core::frames::world_from_robot;
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::tag_labels;
 use swarmcam_core::map::{
@@ -19,7 +18,7 @@ use swarmcam_core::map::{
 use swarmcam_core::scene::{CubeFile, SceneFile, TagObject};
 use swarmcam_core::validate::{self, Sample};
 use swarmcam_core::{CameraModel, Pose2};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot, SurfaceOutput};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 use crate::output;
 
@@ -85,21 +84,7 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     let (w, h) = (cam.resolution.width, cam.resolution.height);
 
     // Ground truth: the rasteriser's ground point at every pixel of a bare-ground render.
-    let bare = renderer.upload_scene(&SceneFile::default().validate("bare ground")?)?;
-    let target = renderer.target_with(&cam, SurfaceOutput::World)?;
-    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
-    let frame = renderer.render(&bare, &target, &pose)?;
-    let robot_from_world = world_from_robot(&pose, &cam.mount).inverse();
-    let truth: Vec<Option<DVec2>> = frame
-        .world_m
-        .ok_or_else(|| anyhow!("the renderer returned no world positions"))?
-        .iter()
-        .map(|p| {
-            let v = DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            v.is_finite()
-                .then(|| robot_from_world.transform_point3(v).truncate())
-        })
-        .collect();
+    let truth = crate::vision::render_ground_points(&renderer, &cam)?;
     let all: Vec<Sample> = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))
         .filter_map(|(x, y)| {

@@ -188,14 +188,9 @@ pub struct FovArgs {
     adapter: Option<String>,
 }
 
-/// The ground seen at each pixel centre of a render of bare ground (robot frame), and the
-/// adapter's name.
-pub fn render_ground_points(
-    cam: &CameraModel,
-    adapter: Option<&str>,
-) -> Result<(Vec<Option<DVec2>>, String)> {
-    let gpu = Gpu::new(adapter)?;
-    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+/// The ground seen at each pixel centre of a render of bare ground (robot frame, as the
+/// rasteriser found it; `None` where no ground is seen).
+pub fn render_ground_points(renderer: &Renderer, cam: &CameraModel) -> Result<Vec<Option<DVec2>>> {
     let scene: Scene = SceneFile::default().validate("bare ground")?;
     let gpu_scene = renderer.upload_scene(&scene)?;
     let target = renderer.target_with(cam, SurfaceOutput::World)?;
@@ -205,7 +200,7 @@ pub fn render_ground_points(
     let world = frame
         .world_m
         .ok_or_else(|| anyhow!("the renderer returned no world positions"))?;
-    let pts = world
+    Ok(world
         .iter()
         .map(|p| {
             let v = glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
@@ -213,8 +208,7 @@ pub fn render_ground_points(
             (v.is_finite() && v.z.abs() < 1e-3)
                 .then(|| robot_from_world.transform_point3(v).truncate())
         })
-        .collect();
-    Ok((pts, renderer.adapter_name().to_string()))
+        .collect())
 }
 
 fn trapezoid_json(t: &Trapezoid) -> serde_json::Value {
@@ -241,7 +235,10 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         output::check_extension(p, "png", "--plot")?;
     }
-    let (pts, adapter) = render_ground_points(&cam, args.adapter.as_deref())?;
+    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let adapter = renderer.adapter_name().to_string();
+    let pts = render_ground_points(&renderer, &cam)?;
     let (w, h) = (cam.resolution.width, cam.resolution.height);
     let sampler = fov::grid_sampler(w, h, &pts);
     let measured = fov::measure(w, h, &sampler)?;
