@@ -469,6 +469,11 @@ impl Renderer {
             alpha: wgpu::BlendComponent::REPLACE,
         };
         let distort_pipeline = |surface: SurfaceOutput, writes_surface: bool| {
+            let surface_writes = if writes_surface {
+                wgpu::ColorWrites::ALL
+            } else {
+                wgpu::ColorWrites::empty()
+            };
             fullscreen(
                 "distort pipeline",
                 &distort_module,
@@ -483,20 +488,12 @@ impl Renderer {
                     Some(wgpu::ColorTargetState {
                         format: surface.format(),
                         blend: None,
-                        write_mask: if writes_surface {
-                            wgpu::ColorWrites::ALL
-                        } else {
-                            wgpu::ColorWrites::empty()
-                        },
+                        write_mask: surface_writes,
                     }),
                     Some(wgpu::ColorTargetState {
                         format: INSTANCE_FORMAT,
                         blend: None,
-                        write_mask: if writes_surface {
-                            wgpu::ColorWrites::ALL
-                        } else {
-                            wgpu::ColorWrites::empty()
-                        },
+                        write_mask: surface_writes,
                     }),
                 ],
             )

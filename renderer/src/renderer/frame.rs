@@ -251,43 +251,28 @@ impl Renderer {
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("scene pass"),
                     color_attachments: &[
-                        Some(wgpu::RenderPassColorAttachment {
-                            view: &target.pinhole_view,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: wgpu::Operations {
-                                load: wgpu::LoadOp::Clear(wgpu::Color {
-                                    r: bg[0] as f64,
-                                    g: bg[1] as f64,
-                                    b: bg[2] as f64,
-                                    a: 1.0,
-                                }),
-                                store: wgpu::StoreOp::Store,
-                            },
-                        }),
-                        Some(wgpu::RenderPassColorAttachment {
-                            view: &target.pinhole_range_view,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: wgpu::Operations {
-                                load: wgpu::LoadOp::Clear(wgpu::Color {
-                                    r: NO_HIT_CLEAR,
-                                    g: 0.0,
-                                    b: 0.0,
-                                    a: 0.0,
-                                }),
-                                store: wgpu::StoreOp::Store,
-                            },
-                        }),
-                        Some(wgpu::RenderPassColorAttachment {
-                            view: &target.pinhole_instance_view,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: wgpu::Operations {
-                                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                                store: wgpu::StoreOp::Store,
-                            },
-                        }),
+                        attachment(
+                            &target.pinhole_view,
+                            wgpu::LoadOp::Clear(wgpu::Color {
+                                r: bg[0] as f64,
+                                g: bg[1] as f64,
+                                b: bg[2] as f64,
+                                a: 1.0,
+                            }),
+                        ),
+                        attachment(
+                            &target.pinhole_range_view,
+                            wgpu::LoadOp::Clear(wgpu::Color {
+                                r: NO_HIT_CLEAR,
+                                g: 0.0,
+                                b: 0.0,
+                                a: 0.0,
+                            }),
+                        ),
+                        attachment(
+                            &target.pinhole_instance_view,
+                            wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        ),
                     ],
                     depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                         view: &target.depth_view,
@@ -319,33 +304,9 @@ impl Renderer {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("distort pass"),
                 color_attachments: &[
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &target.radiance_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: load(k == 0),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &target.range_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: load(k == 0),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &target.instance_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: load(k == 0),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    }),
+                    attachment(&target.radiance_view, load(k == 0)),
+                    attachment(&target.range_view, load(k == 0)),
+                    attachment(&target.instance_view, load(k == 0)),
                 ],
                 ..Default::default()
             });
@@ -364,15 +325,10 @@ impl Renderer {
         {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("sensor pass"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.output_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
+                color_attachments: &[attachment(
+                    &target.output_view,
+                    wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                )],
                 ..Default::default()
             });
             pass.set_pipeline(&self.sensor_pipeline);
@@ -519,4 +475,20 @@ fn sun_clip_from_world(l: DVec3, focus: DVec3) -> DMat4 {
         [0.0, 0.0, 0.0, 1.0],
     ])
     .transpose()
+}
+
+/// A colour attachment that is stored, loaded as `load`.
+fn attachment(
+    view: &wgpu::TextureView,
+    load: wgpu::LoadOp<wgpu::Color>,
+) -> Option<wgpu::RenderPassColorAttachment<'_>> {
+    Some(wgpu::RenderPassColorAttachment {
+        view,
+        depth_slice: None,
+        resolve_target: None,
+        ops: wgpu::Operations {
+            load,
+            store: wgpu::StoreOp::Store,
+        },
+    })
 }
