@@ -9,6 +9,7 @@ use clap::{Args, Parser, Subcommand};
 
 use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
 use swarmcam_core::motion::Motion;
+use swarmcam_core::scene::Lighting;
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
@@ -85,9 +86,40 @@ struct RenderArgs {
     #[arg(long, value_name = "FILE.exr")]
     exr: Option<PathBuf>,
     #[command(flatten)]
+    light: LightArgs,
+    #[command(flatten)]
     shutter: ShutterArgs,
     #[command(flatten)]
     gpu: GpuArgs,
+}
+
+/// The scene's light, from the command line.
+#[derive(Args)]
+pub struct LightArgs {
+    /// A lighting preset replacing the scene's: `indoor` (300 lux), `overcast` (10,000 lux of
+    /// sky), `midday-sun` (100,000 lux of sun at 71 deg plus 15,000 lux of sky).
+    #[arg(long, value_name = "PRESET")]
+    lighting: Option<String>,
+    /// Sun elevation, degrees (below 0: night).
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    sun_elevation: Option<f64>,
+    /// Sun azimuth, degrees compass-style from +x towards +y.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    sun_azimuth: Option<f64>,
+    /// Sun illuminance on a surface facing it, lux.
+    #[arg(long, value_name = "LUX", allow_hyphen_values = true)]
+    sun_lux: Option<f64>,
+}
+
+impl LightArgs {
+    /// Applies the preset, then the explicit sun values, to `scene`.
+    pub fn apply(&self, scene: &mut Scene) -> Result<()> {
+        if let Some(name) = &self.lighting {
+            scene.set_lighting(Lighting::from_name(name)?);
+        }
+        scene.set_sun(self.sun_elevation, self.sun_azimuth, self.sun_lux)?;
+        Ok(())
+    }
 }
 
 /// The rover's motion, the exposure and the noise seed.
@@ -159,7 +191,8 @@ pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
 
 fn render(args: &RenderArgs) -> Result<()> {
     let pose = parse_pose(&args.pose)?;
-    let scene = load_scene(args.scene.as_deref())?;
+    let mut scene = load_scene(args.scene.as_deref())?;
+    args.light.apply(&mut scene)?;
     let camera = CameraModel::from_name_or_file(&args.camera)?;
     output::check_extension(&args.out, "png", "--out")?;
     if let Some(l) = &args.labels {

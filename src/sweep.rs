@@ -15,7 +15,7 @@ use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
 use swarmcam_core::motion::Motion;
-use swarmcam_core::scene::{CubeFile, SceneFile, SunFile};
+use swarmcam_core::scene::{CubeFile, Lighting, SceneFile};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
@@ -31,7 +31,7 @@ const MIN_LABELLED_SIDE_PX: f64 = 10.0;
 #[derive(Args)]
 pub struct SweepArgs {
     /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms) or `sun-elevation`
-    /// (deg; a sun of 100,000 lux from azimuth 135 deg).
+    /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg).
     #[arg(long)]
     param: String,
     /// Comma-separated values of the parameter.
@@ -52,6 +52,9 @@ pub struct SweepArgs {
     /// Exposure where it is not the swept parameter, ms (default: auto-exposure).
     #[arg(long)]
     exposure_ms: Option<f64>,
+    /// Lighting of every frame: `indoor` (default), `overcast` or `midday-sun`.
+    #[arg(long, value_name = "PRESET", default_value = "indoor")]
+    lighting: String,
     /// Camera preset or ROS camera_info file.
     #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
     camera: String,
@@ -152,6 +155,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         output::check_extension(p, "png", "--plot")?;
     }
+    let lighting = Lighting::from_name(&args.lighting)?;
     let cam = CameraModel::from_name_or_file(&args.camera)?;
     let gpu = Gpu::new(args.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
@@ -166,17 +170,15 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
         for frame_index in 0..args.frames {
             let (pose, cubes) = scenario(&mut rng, &cam);
-            let sun = (args.param == "sun-elevation").then_some(SunFile {
-                elevation_deg: value,
-                azimuth_deg: 135.0,
-                illuminance_lux: None,
-            });
-            let scene: Scene = SceneFile {
+            let mut scene: Scene = SceneFile {
                 cubes,
-                sun,
                 ..Default::default()
             }
             .validate("sweep frame")?;
+            scene.set_lighting(lighting);
+            if args.param == "sun-elevation" {
+                scene.set_sun(Some(value), None, None)?;
+            }
             let mut shot = Shot::still(&scene, &cam, pose);
             let (mut speed, mut turn, mut exposure_ms) = (args.speed, args.turn, args.exposure_ms);
             match args.param.as_str() {

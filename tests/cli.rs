@@ -589,3 +589,56 @@ fn issue_4_exr_output() {
         "--exr",
     );
 }
+
+#[test]
+fn issue_4_lighting_presets() {
+    let d = temp_dir("lighting");
+    let out = d.join("a.png");
+    let labels = d.join("a.json");
+    let exposure = |preset: &str| {
+        let o = render_cmd(
+            &out,
+            &[
+                "--pose",
+                "0,0,0",
+                "--lighting",
+                preset,
+                "--labels",
+                labels.to_str().unwrap(),
+            ],
+        )
+        .output()
+        .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&labels).unwrap()).unwrap();
+        v["shot"]["exposure_s"].as_f64().unwrap()
+    };
+    // The auto-exposure follows the light, down to the sensor's shortest exposure in the sun.
+    let (indoor, overcast, sun) = (
+        exposure("indoor"),
+        exposure("overcast"),
+        exposure("midday-sun"),
+    );
+    assert!(
+        indoor > 0.005 && overcast < indoor / 20.0,
+        "{indoor} {overcast}"
+    );
+    assert_eq!(sun, swarmcam_core::sensor::WEBCAM_MIN_EXPOSURE_S);
+    let bad = d.join("b.png");
+    fails_cleanly(
+        &mut render_cmd(&bad, &["--pose", "0,0,0", "--lighting", "dusk"]),
+        &bad,
+        "dusk",
+    );
+    fails_cleanly(
+        &mut render_cmd(&bad, &["--pose", "0,0,0", "--sun-elevation", "100"]),
+        &bad,
+        "100",
+    );
+    fails_cleanly(
+        &mut render_cmd(&bad, &["--pose", "0,0,0", "--sun-lux", "-1"]),
+        &bad,
+        "-1",
+    );
+}

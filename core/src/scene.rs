@@ -61,6 +61,102 @@ pub const SUN_ILLUMINANCE_LUX: f64 = 100_000.0;
 pub const SKY_ILLUMINANCE_LUX: f64 = 15_000.0;
 /// Indoor diffuse overhead lighting, lux: `shared/REFERENCE.md` ("a few hundred").
 pub const INDOOR_ILLUMINANCE_LUX: f64 = 300.0;
+/// A dull overcast day's diffuse illuminance, lux (CIE overcast sky: about 1,000 to 10,000;
+/// the bright end, a thin overcast).
+pub const OVERCAST_ILLUMINANCE_LUX: f64 = 10_000.0;
+/// The midday sun's elevation for the `midday-sun` preset: Kennedy Space Center (28.5 deg N)
+/// at noon in April, when the Swarmathon finals ran, 90 - 28.5 + about 10 deg of declination.
+pub const MIDDAY_SUN_ELEVATION_DEG: f64 = 71.0;
+/// The `midday-sun` preset's azimuth: due south, compass-style from +x towards +y with +x east
+/// and +y north.
+pub const MIDDAY_SUN_AZIMUTH_DEG: f64 = 270.0;
+
+/// A lighting preset (`--lighting`), replacing a scene's `[sun]` and `[ambient]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lighting {
+    /// Diffuse overhead light, 300 lux, no sun.
+    Indoor,
+    /// Diffuse sky light, 10,000 lux, no sun.
+    Overcast,
+    /// The sun at 71 deg, 100,000 lux, and 15,000 lux of clear sky.
+    MiddaySun,
+}
+
+impl Lighting {
+    /// The preset a name gives: `indoor`, `overcast`, `midday-sun`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "indoor" => Ok(Lighting::Indoor),
+            "overcast" => Ok(Lighting::Overcast),
+            "midday-sun" => Ok(Lighting::MiddaySun),
+            other => Err(Error::invalid(
+                "lighting",
+                "--lighting",
+                other,
+                "use indoor, overcast or midday-sun",
+            )),
+        }
+    }
+}
+
+impl Scene {
+    /// Replaces the scene's light with a preset.
+    pub fn set_lighting(&mut self, preset: Lighting) {
+        match preset {
+            Lighting::Indoor => {
+                self.sun = None;
+                self.ambient_lux = INDOOR_ILLUMINANCE_LUX;
+            }
+            Lighting::Overcast => {
+                self.sun = None;
+                self.ambient_lux = OVERCAST_ILLUMINANCE_LUX;
+            }
+            Lighting::MiddaySun => {
+                self.sun = Some(Sun {
+                    elevation_rad: MIDDAY_SUN_ELEVATION_DEG.to_radians(),
+                    azimuth_rad: MIDDAY_SUN_AZIMUTH_DEG.to_radians(),
+                    illuminance_lux: SUN_ILLUMINANCE_LUX,
+                });
+                self.ambient_lux = SKY_ILLUMINANCE_LUX;
+            }
+        }
+    }
+
+    /// Sets the sun's angles and illuminance, each where given (`--sun-elevation`,
+    /// `--sun-azimuth`, `--sun-lux`); a sun below the horizon is night (no sun).
+    pub fn set_sun(
+        &mut self,
+        elevation_deg: Option<f64>,
+        azimuth_deg: Option<f64>,
+        lux: Option<f64>,
+    ) -> Result<()> {
+        if elevation_deg.is_none() && azimuth_deg.is_none() && lux.is_none() {
+            return Ok(());
+        }
+        let current = self.sun.unwrap_or(Sun {
+            elevation_rad: 45f64.to_radians(),
+            azimuth_rad: 135f64.to_radians(),
+            illuminance_lux: SUN_ILLUMINANCE_LUX,
+        });
+        let file = SunFile {
+            elevation_deg: elevation_deg.unwrap_or(current.elevation_rad.to_degrees()),
+            azimuth_deg: azimuth_deg.unwrap_or(current.azimuth_rad.to_degrees()),
+            illuminance_lux: Some(lux.unwrap_or(current.illuminance_lux)),
+        };
+        let had_sun = self.sun.is_some();
+        let with_sun = SceneFile {
+            sun: Some(file),
+            ..Default::default()
+        }
+        .validate("command line")?;
+        self.sun = with_sun.sun;
+        if !had_sun && self.ambient_lux == INDOOR_ILLUMINANCE_LUX {
+            // Outdoors now: the clear sky's light instead of the ceiling's.
+            self.ambient_lux = SKY_ILLUMINANCE_LUX;
+        }
+        Ok(())
+    }
+}
 
 // ---------------------------------------------------------------------------------------------
 // The file.
@@ -739,6 +835,32 @@ mod tests {
             m.contains("cube[1]") && m.contains("overlaps cube[0]"),
             "{m}"
         );
+    }
+
+    #[test]
+    fn lighting_presets_and_sun_overrides() {
+        let mut s = Scene::default_arena();
+        s.set_lighting(Lighting::MiddaySun);
+        let e = s.horizontal_illuminance_lux();
+        assert!((e - (100_000.0 * 71f64.to_radians().sin() + 15_000.0)).abs() < 1e-6);
+        s.set_sun(Some(20.0), None, Some(50_000.0)).unwrap();
+        let sun = s.sun.unwrap();
+        assert!(
+            (sun.elevation_rad.to_degrees() - 20.0).abs() < 1e-9 && sun.illuminance_lux == 50_000.0
+        );
+        s.set_sun(Some(-5.0), None, None).unwrap();
+        assert!(s.sun.is_none(), "below the horizon is night");
+        assert!(s
+            .set_sun(Some(95.0), None, None)
+            .unwrap_err()
+            .to_string()
+            .contains("sun.elevation_deg"));
+        s.set_lighting(Lighting::Indoor);
+        assert_eq!(s.horizontal_illuminance_lux(), 300.0);
+        assert!(Lighting::from_name("dusk")
+            .unwrap_err()
+            .to_string()
+            .contains("dusk"));
     }
 
     #[test]
