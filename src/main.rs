@@ -147,6 +147,9 @@ pub struct ShutterArgs {
     /// Seed of the sensor noise: the same seed gives the same image.
     #[arg(long, value_name = "N", default_value_t = 0)]
     seed: u64,
+    /// Compress the image as the webcam's MJPEG stream does, at this JPEG quality (1 to 100).
+    #[arg(long, value_name = "Q")]
+    jpeg_quality: Option<u8>,
 }
 
 impl ShutterArgs {
@@ -160,6 +163,12 @@ impl ShutterArgs {
                 .manual_exposure(scene.horizontal_illuminance_lux(), ms / 1e3)?;
         }
         shot.seed = self.seed;
+        if let Some(q) = self.jpeg_quality {
+            if !(1..=100).contains(&q) {
+                bail!("--jpeg-quality {q}: use 1 to 100");
+            }
+            shot.jpeg_quality = Some(q);
+        }
         Ok(shot)
     }
 }

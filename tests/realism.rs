@@ -254,3 +254,40 @@ fn issue_4_same_seed_same_bytes() {
     let c = shoot(&s, &cam, &shot);
     assert!(a.rgb != c.rgb);
 }
+
+/// MJPEG compression at a quality: it changes the image the detector sees, by about as much as
+/// JPEG does (PSNR above 25 dB at quality 50), the same way every time, and tags still read at a
+/// webcam's usual quality.
+#[test]
+fn issue_4_jpeg_compression() {
+    use swarmcam_core::detect::{Detector, DetectorConfig};
+    use swarmcam_core::gray::GrayImage;
+    let cam = CameraModel::swarmie();
+    let s = crate::common::data_scene("cube_cluster.toml");
+    let raw = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));
+    let mut q50 = raw.clone();
+    q50.jpeg_quality = Some(50);
+    let (a, b) = (shoot(&s, &cam, &raw), shoot(&s, &cam, &q50));
+    assert!(a.rgb != b.rgb);
+    assert!(b == shoot(&s, &cam, &q50), "JPEG is deterministic");
+    let mse = a
+        .rgb
+        .iter()
+        .zip(&b.rgb)
+        .map(|(x, y)| (*x as f64 - *y as f64).powi(2))
+        .sum::<f64>()
+        / a.rgb.len() as f64;
+    let psnr = 10.0 * (255.0f64 * 255.0 / mse).log10();
+    assert!(psnr > 25.0 && psnr < 50.0, "PSNR {psnr} dB");
+    let mut q90 = raw.clone();
+    q90.jpeg_quality = Some(90);
+    let f = shoot(&s, &cam, &q90);
+    let g = GrayImage::from_rgb(f.width, f.height, &f.rgb).unwrap();
+    assert!(
+        Detector::new(&DetectorConfig::default())
+            .unwrap()
+            .detect(&g)
+            .len()
+            >= 3
+    );
+}

@@ -21,6 +21,9 @@ pub struct Shot {
     pub subframes: Option<usize>,
     /// Also read back the linear radiance and the instance ids ([`Frame::hdr`]).
     pub hdr: bool,
+    /// Compress the 8-bit image as the webcam's MJPEG stream does, at this JPEG quality (1 to
+    /// 100), and decode it again; `None` for the raw image.
+    pub jpeg_quality: Option<u8>,
 }
 
 impl Shot {
@@ -36,6 +39,7 @@ impl Shot {
             seed: 0,
             subframes: None,
             hdr: false,
+            jpeg_quality: None,
         }
     }
 
@@ -438,6 +442,9 @@ impl Renderer {
             }
         }
         target.readback.unmap();
+        if let Some(q) = shot.jpeg_quality {
+            rgb = jpeg_round_trip(&rgb, w, h, q)?;
+        }
         Ok(Frame {
             width: w,
             height: h,
@@ -491,4 +498,15 @@ fn attachment(
             store: wgpu::StoreOp::Store,
         },
     })
+}
+
+/// The image through a JPEG encoder at `quality` and back (what an MJPEG webcam delivers).
+fn jpeg_round_trip(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
+    let mut buf = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, quality.clamp(1, 100))
+        .encode(rgb, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(|e| RenderError::Gpu(format!("JPEG encoding: {e}")))?;
+    let img = image::load_from_memory_with_format(&buf, image::ImageFormat::Jpeg)
+        .map_err(|e| RenderError::Gpu(format!("JPEG decoding: {e}")))?;
+    Ok(img.to_rgb8().into_raw())
 }
