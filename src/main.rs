@@ -187,8 +187,14 @@ pub fn parse_pose(s: &str) -> Result<Pose2> {
             .filter(|x| x.is_finite())
             .ok_or_else(|| anyhow!("--pose `{s}`: `{p}` is not a finite number"))?;
     }
+    if v[0].abs() > MAX_POSITION_M || v[1].abs() > MAX_POSITION_M {
+        bail!("--pose `{s}`: keep x and y within {MAX_POSITION_M} m of the origin");
+    }
     Ok(Pose2::new_deg(v[0], v[1], v[2]))
 }
+
+/// Poses farther out than this lose millimetres to single-precision GPU arithmetic.
+const MAX_POSITION_M: f64 = 10_000.0;
 
 /// Loads `--scene` or the default arena.
 pub fn load_scene(path: Option<&Path>) -> Result<Scene> {

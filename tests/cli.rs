@@ -320,6 +320,16 @@ fn issue_3_bad_input() {
         "horizon",
     );
     fails_cleanly(swarmcam().args(["rendr"]), &none, "rendr");
+    // A valid but tiny image holds no tag (the C library crashes on such images: guarded).
+    let tiny = d.join("tiny.png");
+    image::RgbImage::new(4, 3).save(&tiny).unwrap();
+    let o = swarmcam()
+        .args(["detect", tiny.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let far = d.join("far.png");
+    fails_cleanly(&mut render_cmd(&far, &["--pose", "1e9,0,0"]), &far, "1e9");
 }
 
 #[test]

@@ -24,6 +24,10 @@ pub const DEFAULT_MAX_HAMMING: u32 = 2;
 /// changes the result; a caller running frames in parallel may set 1.
 pub const DEFAULT_THREADS: u8 = 2;
 
+/// Images smaller than this on either side hold no readable tag (a tag is 10 cells across); the
+/// detector returns nothing for them.
+pub const MIN_IMAGE_SIDE_PX: usize = 16;
+
 /// The detector's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -128,6 +132,11 @@ impl Detector {
 
     fn detect_unordered(&mut self, image: &GrayImage) -> Vec<Detection> {
         let (w, h) = (image.width() as usize, image.height() as usize);
+        // No tag fits in fewer pixels than its 10 cells, and the C library crashes on images
+        // of a few pixels.
+        if w < MIN_IMAGE_SIDE_PX || h < MIN_IMAGE_SIDE_PX {
+            return Vec::new();
+        }
         // The library wants 96-byte aligned rows; allocation fails only on exhausted memory.
         let Ok(mut buf) = apriltag::Image::zeros_with_alignment(w, h, 96) else {
             return Vec::new();
@@ -161,5 +170,19 @@ impl Detector {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiny_and_blank_images_give_no_tags() {
+        let mut d = Detector::new(&DetectorConfig::default()).unwrap();
+        for (w, h) in [(3, 2), (1, 1), (15, 200), (64, 48)] {
+            let img = GrayImage::new(w, h, vec![128; (w * h) as usize]).unwrap();
+            assert!(d.detect(&img).is_empty());
+        }
     }
 }
