@@ -66,7 +66,28 @@ fn sun_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, p.z - 0.0005);
 }
 
-fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32) -> f32 {
+// A linear polariser's transmission along its axis (a real film, not an ideal one): it passes
+// half of that, 0.45, of unpolarised light.
+const POLARIZER_T: f32 = 0.9;
+
+// Fresnel reflectance of a dielectric with reflectance f0 at normal incidence, for light
+// arriving at cos_i: unpolarised (s and p averaged), or what a polariser passes with its axis in
+// the plane of incidence (p only: it blocks the s-polarised glare).
+fn fresnel(cos_i: f32, f0: f32, polarized: bool) -> f32 {
+    let s0 = sqrt(clamp(f0, 0.0, 0.99));
+    let eta = (1.0 + s0) / (1.0 - s0);
+    let c = clamp(cos_i, 1e-4, 1.0);
+    let sin_t2 = (1.0 - c * c) / (eta * eta);
+    let cos_t = sqrt(max(1.0 - sin_t2, 0.0));
+    let rs = pow((c - eta * cos_t) / (c + eta * cos_t), 2.0);
+    let rp = pow((cos_t - eta * c) / (cos_t + eta * c), 2.0);
+    if polarized {
+        return 0.5 * POLARIZER_T * rp;
+    }
+    return 0.5 * (rs + rp);
+}
+
+fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32, polarized: bool) -> f32 {
     let h = normalize(v + l);
     let nl = max(dot(n, l), 0.0);
     let nv = max(dot(n, v), 1e-4);
@@ -78,9 +99,7 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
     let d = a2 / (PI * q * q);
     let k = a / 2.0;
     let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
-    let m = 1.0 - vh;
-    let m2 = m * m;
-    let f = f0 + (1.0 - f0) * (m2 * m2 * m);
+    let f = fresnel(vh, f0, polarized);
     return d * g * f / max(4.0 * nl * nv, 1e-4);
 }
 
@@ -111,13 +130,16 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
     // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
     let ambient = frame.eye.w * 0.5 * (1.0 + n.z) + frame.bounce.x * 0.5 * (1.0 - n.z);
-    var radiance = albedo / PI * ambient;
+    let polarized = frame.bounce.y > 0.5;
+    // Diffuse light is unpolarised: a polariser passes half of what its axis passes.
+    let diffuse_t = select(1.0, 0.5 * POLARIZER_T, polarized);
+    var radiance = albedo / PI * ambient * diffuse_t;
 
     let nl = dot(n, l);
     if nl > 0.0 && frame.sun.w > 0.0 {
         let e = frame.sun.w * nl * sun_visibility(in.world, n);
-        let spec = ggx_specular(n, v, l, roughness, f0);
-        radiance += (albedo / PI + vec3<f32>(spec)) * e;
+        let spec = ggx_specular(n, v, l, roughness, f0, polarized);
+        radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
     }
     var out: SceneOut;
     out.radiance = vec4<f32>(radiance, 1.0);

@@ -150,17 +150,24 @@ pub struct ShutterArgs {
     /// Compress the image as the webcam's MJPEG stream does, at this JPEG quality (1 to 100).
     #[arg(long, value_name = "Q")]
     jpeg_quality: Option<u8>,
+    /// A linear polariser in front of the lens (sunglasses): passes 45 % of unpolarised light
+    /// and little of the s-polarised glare.
+    #[arg(long)]
+    polarizer: bool,
 }
 
 impl ShutterArgs {
     /// The shot these arguments describe.
     pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
         let mut shot = Shot::still(scene, camera, pose);
+        let mut metered_lux = scene.horizontal_illuminance_lux();
+        if self.polarizer {
+            shot = shot.with_polarizer(scene);
+            metered_lux *= swarmcam_renderer::POLARIZER_UNPOLARISED_T;
+        }
         shot.motion = Motion::new(self.speed, self.turn)?;
         if let Some(ms) = self.exposure_ms {
-            shot.exposure = shot
-                .sensor
-                .manual_exposure(scene.horizontal_illuminance_lux(), ms / 1e3)?;
+            shot.exposure = shot.sensor.manual_exposure(metered_lux, ms / 1e3)?;
         }
         shot.seed = self.seed;
         if let Some(q) = self.jpeg_quality {

@@ -58,7 +58,7 @@ pub struct SweepArgs {
     /// Camera preset or ROS camera_info file.
     #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
     camera: String,
-    /// A linear polariser in front of the lens (not modelled yet: refused).
+    /// A linear polariser in front of the lens.
     #[arg(long)]
     polarizer: bool,
     /// Print JSON.
@@ -123,9 +123,6 @@ fn labelled(l: &TagLabel) -> bool {
 
 /// Runs a sweep.
 pub fn run(args: &SweepArgs) -> Result<()> {
-    if args.polarizer {
-        bail!("--polarizer: the polariser is not modelled yet (issue 4); run without it");
-    }
     let values: Vec<f64> = args
         .values
         .split(',')
@@ -180,6 +177,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 scene.set_sun(Some(value), None, None)?;
             }
             let mut shot = Shot::still(&scene, &cam, pose);
+            let mut metered_lux = scene.horizontal_illuminance_lux();
+            if args.polarizer {
+                shot = shot.with_polarizer(&scene);
+                metered_lux *= swarmcam_renderer::POLARIZER_UNPOLARISED_T;
+            }
             let (mut speed, mut turn, mut exposure_ms) = (args.speed, args.turn, args.exposure_ms);
             match args.param.as_str() {
                 "speed" => speed = value,
@@ -189,9 +191,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             }
             shot.motion = Motion::new(speed, turn)?;
             if let Some(ms) = exposure_ms {
-                shot.exposure = shot
-                    .sensor
-                    .manual_exposure(scene.horizontal_illuminance_lux(), ms / 1e3)?;
+                shot.exposure = shot.sensor.manual_exposure(metered_lux, ms / 1e3)?;
             }
             shot.seed = args
                 .seed

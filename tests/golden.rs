@@ -30,10 +30,13 @@ struct Case {
     camera: CameraModel,
     pose: Pose2,
     motion: Motion,
+    polarizer: bool,
 }
 
 fn cases() -> Vec<Case> {
     let arena = Scene::default_arena();
+    let mut midday = data_scene("cube_cluster.toml");
+    midday.set_lighting(swarmcam_core::scene::Lighting::MiddaySun);
     vec![
         Case {
             name: "cube_0_3m",
@@ -41,6 +44,7 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::default(),
+            polarizer: false,
         },
         Case {
             // The default arena's third pile, from 0.3 m south of its near edge.
@@ -49,6 +53,7 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
             motion: Motion::default(),
+            polarizer: false,
         },
         Case {
             // The first rover's start pose, facing the home plate's edge 0.8 m ahead.
@@ -57,6 +62,7 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(1.308, 0.0, 180.0),
             motion: Motion::default(),
+            polarizer: false,
         },
         Case {
             // Facing the arena's north-east corner from 0.65 m, the walls' shadows on the floor.
@@ -65,6 +71,7 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(6.9, 6.9, 45.0),
             motion: Motion::default(),
+            polarizer: false,
         },
         Case {
             // Turning left at 90 deg/s indoors: the sub-frames smear the cubes sideways.
@@ -73,6 +80,24 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::new(0.1, 90.0).unwrap(),
+            polarizer: false,
+        },
+        Case {
+            // Midday sun on the five cubes, and the same through a polariser.
+            name: "midday_sun",
+            scene: midday.clone(),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::default(),
+            polarizer: false,
+        },
+        Case {
+            name: "midday_sun_polarizer",
+            scene: midday,
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::default(),
+            polarizer: true,
         },
         Case {
             name: "gazebo_cluster",
@@ -80,6 +105,7 @@ fn cases() -> Vec<Case> {
             camera: CameraModel::gazebo(),
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
             motion: Motion::default(),
+            polarizer: false,
         },
     ]
 }
@@ -114,6 +140,9 @@ fn issue_2_golden_images() {
         let t = r.target(&case.camera).unwrap();
         let mut shot = Shot::still(&case.scene, &case.camera, case.pose);
         shot.motion = case.motion;
+        if case.polarizer {
+            shot = shot.with_polarizer(&case.scene);
+        }
         let frame = r.render_shot(&g, &t, &shot).unwrap();
         let actual = frame.to_image();
         let path = dir.join(format!("{}.png", case.name));

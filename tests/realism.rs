@@ -291,3 +291,23 @@ fn issue_4_jpeg_compression() {
             >= 3
     );
 }
+
+/// The polariser passes 45 % of unpolarised (diffuse) light and less of the specular glare: the
+/// mean radiance behind it is just under 45 % of the mean without it.
+#[test]
+fn issue_4_polarizer_transmission() {
+    let cam = CameraModel::swarmie();
+    let mut s = crate::common::data_scene("cube_cluster.toml");
+    s.set_lighting(swarmcam_core::scene::Lighting::MiddaySun);
+    let mut plain = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));
+    plain.hdr = true;
+    let polarised = plain.clone().with_polarizer(&s);
+    let mean = |f: &Frame| {
+        let r = &f.hdr.as_ref().unwrap().radiance;
+        r.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / r.len() as f64
+    };
+    let ratio = mean(&shoot(&s, &cam, &polarised)) / mean(&shoot(&s, &cam, &plain));
+    assert!(ratio > 0.40 && ratio < 0.45, "polariser passes {ratio}");
+    // Its auto-exposure meters the darker scene: never shorter than without it.
+    assert!(polarised.exposure.exposure_s >= plain.exposure.exposure_s);
+}

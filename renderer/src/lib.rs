@@ -16,4 +16,4 @@ pub mod shaders;
 
 pub use device::Gpu;
 pub use error::{RenderError, Result};
-pub use renderer::{Frame, RenderTarget, Renderer, Shot, SurfaceOutput};
+pub use renderer::{Frame, RenderTarget, Renderer, Shot, SurfaceOutput, POLARIZER_UNPOLARISED_T};

@@ -715,5 +715,5 @@ impl Renderer {
 mod frame;
 mod target;
 
-pub use frame::{Frame, Hdr, Shot};
+pub use frame::{Frame, Hdr, Shot, POLARIZER_UNPOLARISED_T};
 pub use target::{Pinhole, RenderTarget};

@@ -11,7 +11,8 @@ struct FrameUniforms {
     eye: vec4<f32>,
     // rgb: radiance where no surface is hit (sky or ceiling), cd/m^2; w: 1 when the sun casts shadows.
     background: vec4<f32>,
-    // x: illuminance the ground reflects up onto a downward-facing surface, lux.
+    // x: illuminance the ground reflects up onto a downward-facing surface, lux; y: 1 with a
+    // linear polariser in front of the lens.
     bounce: vec4<f32>,
 }
 

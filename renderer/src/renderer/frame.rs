@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// The share of unpolarised light a linear polariser passes (0.9 along its axis, halved); the
+/// shader's POLARIZER_T / 2.
+pub const POLARIZER_UNPOLARISED_T: f64 = 0.45;
+
 /// One exposure: where the rover is at the frame's time (the shutter's middle), how it moves,
 /// the sensor and its exposure, and the seed of the sensor's noise.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,6 +28,8 @@ pub struct Shot {
     /// Compress the 8-bit image as the webcam's MJPEG stream does, at this JPEG quality (1 to
     /// 100), and decode it again; `None` for the raw image.
     pub jpeg_quality: Option<u8>,
+    /// A linear polariser in front of the lens (see [`Shot::with_polarizer`]).
+    pub polarizer: bool,
 }
 
 impl Shot {
@@ -40,7 +46,20 @@ impl Shot {
             subframes: None,
             hdr: false,
             jpeg_quality: None,
+            polarizer: false,
         }
+    }
+
+    /// Puts a linear polariser in front of the lens: 45 % of unpolarised light passes (0.9 along
+    /// its axis), and of specular reflections only the p-polarised part (the glare is mostly
+    /// s-polarised; fully so at Brewster's angle). The auto-exposure, metering through the lens,
+    /// sees the darker scene and lengthens the exposure where the sensor's range allows.
+    pub fn with_polarizer(mut self, scene: &swarmcam_core::Scene) -> Self {
+        self.polarizer = true;
+        self.exposure = self
+            .sensor
+            .auto_exposure(scene.horizontal_illuminance_lux() * POLARIZER_UNPOLARISED_T);
+        self
     }
 
     /// Sub-frames to render: as given, else as the image motion needs; odd, so that the middle
@@ -186,7 +205,8 @@ impl Renderer {
         let mut data = vec![0u8; n * FRAME_UNIFORM_STRIDE as usize];
         for (k, t) in times.iter().enumerate() {
             let pose = shot.motion.pose_at(&shot.pose, *t);
-            let u = self.frame_uniforms(scene, target, &pose, shadow_cell);
+            let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell);
+            u.bounce[1] = if shot.polarizer { 1.0 } else { 0.0 };
             let at = k * FRAME_UNIFORM_STRIDE as usize;
             data[at..at + std::mem::size_of::<FrameUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&u));
