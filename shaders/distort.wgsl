@@ -12,6 +12,18 @@
 @group(0) @binding(4) var subpixel_lut: texture_2d<f32>;
 // The instance id at each pinhole pixel (0: nothing).
 @group(0) @binding(5) var pinhole_instance: texture_2d<u32>;
+// The sub-frame's uniforms (its slice of time and the shutter).
+@group(0) @binding(6) var<uniform> frame: FrameUniforms;
+
+// The share of a row's exposure that falls in this sub-frame's slice of time: each row's
+// exposure is centred on its read-out time (rows read top to bottom over shutter.w, the middle
+// row at the frame's time). The shares of all sub-frames sum to 1 for every row.
+fn row_weight(row: f32, rows: f32) -> f32 {
+    let t = (row / rows - 0.5) * frame.shutter.w;
+    let lo = max(frame.shutter.x, t - 0.5 * frame.shutter.z);
+    let hi = min(frame.shutter.y, t + 0.5 * frame.shutter.z);
+    return max(hi - lo, 0.0) / frame.shutter.z;
+}
 
 struct DistortOut {
     @location(0) radiance: vec4<f32>,
@@ -55,7 +67,8 @@ fn fs_distort(in: FullscreenOut) -> DistortOut {
         }
     }
     var out: DistortOut;
-    out.radiance = vec4<f32>(sum / f32(TAPS * TAPS), 1.0);
+    let weight = row_weight(in.position.y, f32(textureDimensions(centre_lut).y));
+    out.radiance = vec4<f32>(sum / f32(TAPS * TAPS) * weight, 1.0);
     let centre = textureLoad(centre_lut, px, 0).xy;
     out.surface = surface_at(centre);
     let maxc = vec2<i32>(textureDimensions(pinhole_instance)) - 1;

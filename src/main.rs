@@ -154,6 +154,15 @@ pub struct ShutterArgs {
     /// and little of the s-polarised glare.
     #[arg(long)]
     polarizer: bool,
+    /// Rolling shutter: milliseconds from reading the top row to reading the bottom row (0, the
+    /// default, is a global shutter; a VGA webcam at 30 frames/s reads out over about 31 ms).
+    #[arg(
+        long,
+        value_name = "MS",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    rolling_shutter_ms: f64,
 }
 
 impl ShutterArgs {
@@ -170,6 +179,15 @@ impl ShutterArgs {
             shot.exposure = shot.sensor.manual_exposure(metered_lux, ms / 1e3)?;
         }
         shot.seed = self.seed;
+        if !(self.rolling_shutter_ms.is_finite()
+            && (0.0..=1000.0).contains(&self.rolling_shutter_ms))
+        {
+            bail!(
+                "--rolling-shutter-ms {}: use 0 (global shutter) to 1000 ms",
+                self.rolling_shutter_ms
+            );
+        }
+        shot.rolling_shutter_s = self.rolling_shutter_ms / 1e3;
         if let Some(q) = self.jpeg_quality {
             if !(1..=100).contains(&q) {
                 bail!("--jpeg-quality {q}: use 1 to 100");

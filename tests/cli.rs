@@ -500,6 +500,13 @@ fn issue_4_render_shutter_flags() {
         &out2,
         "--turn",
     );
+    for bad in ["-1", "nan"] {
+        fails_cleanly(
+            &mut render_cmd(&out2, &["--pose", "0,0,0", "--rolling-shutter-ms", bad]),
+            &out2,
+            "--rolling-shutter-ms",
+        );
+    }
 }
 
 /// `--exr` writes linear radiance, depth and instance ids that a real OpenEXR reader reads:

@@ -311,3 +311,62 @@ fn issue_4_polarizer_transmission() {
     // Its auto-exposure meters the darker scene: never shorter than without it.
     assert!(polarised.exposure.exposure_s >= plain.exposure.exposure_s);
 }
+
+/// A rolling shutter reads the rows one after another: while the rover turns, each row sees the
+/// scene a little later than the one above, so the image shears. The horizontal offset of a band
+/// of rows against the global-shutter frame matches the image motion at that row's read-out
+/// time within 0.75 px.
+#[test]
+fn issue_4_rolling_shutter_shears_a_turn() {
+    let cam = CameraModel::swarmie();
+    let s = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let mut global = clean_shot(&s, &cam, pose);
+    global.motion = Motion::new(0.0, 90.0).unwrap();
+    global.exposure = global
+        .sensor
+        .manual_exposure(s.horizontal_illuminance_lux(), 0.001)
+        .unwrap();
+    let mut rolling = global.clone();
+    rolling.rolling_shutter_s = 0.03;
+    let (a, b) = (shoot(&s, &cam, &global), shoot(&s, &cam, &rolling));
+    let h = a.height as f64;
+    for band in [(40u32, 60u32), (180, 200)] {
+        let yc = (band.0 + band.1) as f64 / 2.0;
+        let t = (yc / h - 0.5) * rolling.rolling_shutter_s;
+        // Analytic: where the surface point seen at the band's centre at time 0 is at its
+        // read-out time (the lens sits ahead of the turning axis: the shift depends on depth).
+        let ray = cam.ray(DVec2::new(160.0, yc)).unwrap();
+        let range = a.range.at(DVec2::new(160.0, yc)).unwrap() as f64;
+        let p = world_from_camera(&pose, &cam.mount).transform_point3(ray * range);
+        let at = |t: f64| {
+            let c = world_from_camera(&global.motion.pose_at(&pose, t), &cam.mount).inverse();
+            cam.project(c.transform_point3(p)).unwrap()
+        };
+        let expected = at(t).x - at(0.0).x;
+        let rows: Vec<(Vec<f64>, Vec<f64>)> =
+            (band.0..band.1).map(|y| (row(&a, y), row(&b, y))).collect();
+        let cost = |shift: f64| {
+            rows.iter()
+                .map(|(sa, sb)| {
+                    (100..220)
+                        .map(|x| {
+                            let p = x as f64 - shift;
+                            let i = p.floor() as usize;
+                            let f = p - p.floor();
+                            (sb[x] - (sa[i] * (1.0 - f) + sa[i + 1] * f)).powi(2)
+                        })
+                        .sum::<f64>()
+                })
+                .sum::<f64>()
+        };
+        let best = (-120..=120)
+            .map(|i| i as f64 * 0.125)
+            .min_by(|x, y| cost(*x).total_cmp(&cost(*y)))
+            .unwrap();
+        assert!(
+            (best - expected).abs() < 0.75,
+            "rows {band:?}: shift {best} px, expected {expected:.2}"
+        );
+    }
+}

@@ -91,6 +91,7 @@ struct FrameUniforms {
     eye: [f32; 4],
     background: [f32; 4],
     bounce: [f32; 4],
+    shutter: [f32; 4],
 }
 
 #[repr(C)]
@@ -317,6 +318,10 @@ impl Renderer {
                 texture_entry(3, UNFILTERABLE, D2, false),
                 texture_entry(4, UNFILTERABLE, D2, false),
                 texture_entry(5, wgpu::TextureSampleType::Uint, D2, false),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 6,
+                    ..subframe_uniform_entry(frag)
+                },
             ],
         });
         let sensor_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -458,11 +463,12 @@ impl Renderer {
                 cache: None,
             })
         };
-        // Sub-frames add their share of radiance (the blend constant, 1/n); the surface output
-        // is written by one sub-frame only.
+        // Sub-frames add their share of radiance (weighted in the shader by the overlap of their
+        // slice of time with each row's exposure); the surface output is written by one
+        // sub-frame only.
         let add_share = wgpu::BlendState {
             color: wgpu::BlendComponent {
-                src_factor: wgpu::BlendFactor::Constant,
+                src_factor: wgpu::BlendFactor::One,
                 dst_factor: wgpu::BlendFactor::One,
                 operation: wgpu::BlendOperation::Add,
             },

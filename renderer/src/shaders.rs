@@ -2,7 +2,7 @@
 //! `shaders/common/` prepended. Every module here is parsed and validated by naga in a CPU-only
 //! test.
 
-/// Per-frame uniforms and instance inputs.
+/// Per-frame (per-sub-frame) uniforms and instance inputs.
 const FRAME: &str = include_str!("../../shaders/common/frame.wgsl");
 /// The full-screen triangle.
 const FULLSCREEN: &str = include_str!("../../shaders/common/fullscreen.wgsl");
@@ -24,6 +24,7 @@ pub const DISTORT_TAPS: u32 = 2;
 pub fn distort() -> String {
     let taps = format!("const TAPS: i32 = {DISTORT_TAPS};\n");
     [
+        FRAME,
         FULLSCREEN,
         &taps,
         include_str!("../../shaders/distort.wgsl"),

@@ -14,6 +14,10 @@ struct FrameUniforms {
     // x: illuminance the ground reflects up onto a downward-facing surface, lux; y: 1 with a
     // linear polariser in front of the lens.
     bounce: vec4<f32>,
+    // This sub-frame's slice of time (x: start, y: end, seconds from the frame's time), z: the
+    // exposure, w: the rolling shutter's read-out time from the top row to the bottom, 0 for a
+    // global shutter.
+    shutter: vec4<f32>,
 }
 
 struct InstanceInput {

@@ -30,6 +30,10 @@ pub struct Shot {
     pub jpeg_quality: Option<u8>,
     /// A linear polariser in front of the lens (see [`Shot::with_polarizer`]).
     pub polarizer: bool,
+    /// Rolling shutter: the time from reading the top row to reading the bottom row; each row's
+    /// exposure is centred on its read-out, the middle row's on the frame's time. 0 for a
+    /// global shutter.
+    pub rolling_shutter_s: f64,
 }
 
 impl Shot {
@@ -47,6 +51,7 @@ impl Shot {
             hdr: false,
             jpeg_quality: None,
             polarizer: false,
+            rolling_shutter_s: 0.0,
         }
     }
 
@@ -65,9 +70,10 @@ impl Shot {
     /// Sub-frames to render: as given, else as the image motion needs; odd, so that the middle
     /// one falls on the frame's time; at most [`MAX_SUBFRAMES`].
     pub fn subframes(&self, camera: &CameraModel) -> usize {
+        let span = self.exposure.exposure_s + self.rolling_shutter_s;
         let n = self
             .subframes
-            .unwrap_or_else(|| subframe_count(camera, &self.motion, self.exposure.exposure_s));
+            .unwrap_or_else(|| subframe_count(camera, &self.motion, span));
         let n = n.clamp(1, MAX_SUBFRAMES);
         if n % 2 == 0 {
             (n + 1).min(MAX_SUBFRAMES - 1 + MAX_SUBFRAMES % 2)
@@ -177,6 +183,8 @@ impl Renderer {
                 0.0,
                 0.0,
             ],
+            // A still's single slice; render_shot sets each sub-frame's.
+            shutter: [-0.5, 0.5, 1.0, 0.0],
         }
     }
 
@@ -197,7 +205,10 @@ impl Renderer {
         shot: &Shot,
     ) -> Result<Frame> {
         let n = shot.subframes(&target.camera);
-        let times = subframe_times(shot.exposure.exposure_s, n);
+        // The sub-frames cover the exposure of every row: the exposure plus the read-out time.
+        let span = shot.exposure.exposure_s + shot.rolling_shutter_s;
+        let times = subframe_times(span, n);
+        let slice = span / n as f64;
         // The middle sub-frame (n is odd) is the frame's own time: it writes the surface output
         // and sets the shadow map's cell for all.
         let reference = n / 2;
@@ -207,6 +218,12 @@ impl Renderer {
             let pose = shot.motion.pose_at(&shot.pose, *t);
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell);
             u.bounce[1] = if shot.polarizer { 1.0 } else { 0.0 };
+            u.shutter = [
+                (t - slice / 2.0) as f32,
+                (t + slice / 2.0) as f32,
+                shot.exposure.exposure_s as f32,
+                shot.rolling_shutter_s as f32,
+            ];
             let at = k * FRAME_UNIFORM_STRIDE as usize;
             data[at..at + std::mem::size_of::<FrameUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&u));
@@ -336,14 +353,7 @@ impl Renderer {
             });
             let writes_surface = usize::from(k == reference);
             pass.set_pipeline(&self.distort_pipelines[target.surface.index()][writes_surface]);
-            let w = 1.0 / n as f64;
-            pass.set_blend_constant(wgpu::Color {
-                r: w,
-                g: w,
-                b: w,
-                a: w,
-            });
-            pass.set_bind_group(0, &target.distort_bind_group, &[]);
+            pass.set_bind_group(0, &target.distort_bind_group, &[offset(k)]);
             pass.draw(0..3, 0..1);
         }
         {

@@ -385,6 +385,7 @@ impl Renderer {
                 entry(3, R::TextureView(&centre_view)),
                 entry(4, R::TextureView(&subpixel_view)),
                 entry(5, R::TextureView(&pinhole_instance_view)),
+                entry(6, subframe_binding(&frame_uniforms)),
             ],
         });
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
