@@ -19,9 +19,8 @@ pub struct BenchArgs {
     /// Frames timed per case, after warm-up.
     #[arg(long, default_value_t = 300)]
     frames: u32,
-    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
-    #[arg(long, value_name = "NAME")]
-    adapter: Option<String>,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
 }
 
 #[derive(Serialize)]
@@ -52,7 +51,7 @@ fn peak_rss_mb() -> Option<f64> {
 
 /// Runs the benchmark cases.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let scene = Scene::default_arena();
     let gpu_scene = renderer.upload_scene(&scene)?;

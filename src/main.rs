@@ -58,11 +58,12 @@ enum Command {
     Bench(bench::BenchArgs),
 }
 
+/// `--adapter`, shared by every command that opens a GPU.
 #[derive(Args)]
-struct GpuArgs {
+pub struct GpuArgs {
     /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
     #[arg(long, value_name = "NAME")]
-    adapter: Option<String>,
+    pub adapter: Option<String>,
 }
 
 #[derive(Args)]
@@ -169,14 +170,12 @@ impl ShutterArgs {
     /// The shot these arguments describe.
     pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
         let mut shot = Shot::still(scene, camera, pose);
-        let mut metered_lux = scene.horizontal_illuminance_lux();
         if self.polarizer {
             shot = shot.with_polarizer(scene);
-            metered_lux *= swarmcam_renderer::POLARIZER_UNPOLARISED_T;
         }
         shot.motion = Motion::new(self.speed, self.turn)?;
         if let Some(ms) = self.exposure_ms {
-            shot.exposure = shot.sensor.manual_exposure(metered_lux, ms / 1e3)?;
+            shot.set_manual_exposure(scene, ms / 1e3)?;
         }
         shot.seed = self.seed;
         if !(self.rolling_shutter_ms.is_finite()

@@ -67,9 +67,8 @@ pub struct SweepArgs {
     /// Plot the fraction of labelled tags read against the value.
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
-    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
-    #[arg(long, value_name = "NAME")]
-    adapter: Option<String>,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
 }
 
 #[derive(Serialize)]
@@ -154,7 +153,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     let lighting = Lighting::from_name(&args.lighting)?;
     let cam = CameraModel::from_name_or_file(&args.camera)?;
-    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let target = renderer.target(&cam)?;
     let mut detector = Detector::new(&DetectorConfig::default())?;
@@ -177,10 +176,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 scene.set_sun(Some(value), None, None)?;
             }
             let mut shot = Shot::still(&scene, &cam, pose);
-            let mut metered_lux = scene.horizontal_illuminance_lux();
             if args.polarizer {
                 shot = shot.with_polarizer(&scene);
-                metered_lux *= swarmcam_renderer::POLARIZER_UNPOLARISED_T;
             }
             let (mut speed, mut turn, mut exposure_ms) = (args.speed, args.turn, args.exposure_ms);
             match args.param.as_str() {
@@ -191,7 +188,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             }
             shot.motion = Motion::new(speed, turn)?;
             if let Some(ms) = exposure_ms {
-                shot.exposure = shot.sensor.manual_exposure(metered_lux, ms / 1e3)?;
+                shot.set_manual_exposure(&scene, ms / 1e3)?;
             }
             shot.seed = args
                 .seed

@@ -42,9 +42,8 @@ pub struct ValidateArgs {
     /// Write validate.json and the error heat maps (paper_error.png, fitted_error.png) here.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
-    #[arg(long, value_name = "NAME")]
-    adapter: Option<String>,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
 }
 
 /// A colour for t in 0..1: dark blue through green to yellow (a viridis-like ramp).
@@ -79,7 +78,7 @@ fn heat_map(w: u32, h: u32, err: &[Option<f64>], max: f64) -> Result<Vec<u8>> {
 /// Runs the validation.
 pub fn run(args: &ValidateArgs) -> Result<()> {
     let cam = CameraModel::from_name_or_file(&args.camera)?;
-    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let (w, h) = (cam.resolution.width, cam.resolution.height);
 

@@ -183,9 +183,8 @@ pub struct FovArgs {
     /// Draw the trapezoid from above with the report's points.
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
-    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
-    #[arg(long, value_name = "NAME")]
-    adapter: Option<String>,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
 }
 
 /// The ground seen at each pixel centre of a render of bare ground (robot frame, as the
@@ -235,7 +234,7 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         output::check_extension(p, "png", "--plot")?;
     }
-    let gpu = Gpu::new(args.adapter.as_deref())?;
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let adapter = renderer.adapter_name().to_string();
     let pts = render_ground_points(&renderer, &cam)?;

@@ -17,6 +17,7 @@ pub mod gray;
 pub mod labels;
 pub mod map;
 pub mod motion;
+pub mod optimize;
 pub mod scene;
 pub mod sensor;
 pub mod tag36h11;

@@ -220,7 +220,6 @@ fn mean_square_error(m: &PaperModel, samples: &[Sample]) -> f64 {
 fn refine_in_metres(start: PaperModel, samples: &[Sample]) -> PaperModel {
     let mut m = start;
     let mut span = [2.0, 0.01, 0.01]; // degrees, degrees a pixel, degrees a pixel
-    let g = (5f64.sqrt() - 1.0) / 2.0;
     for _ in 0..8 {
         for k in 0..3 {
             let get = |m: &PaperModel| [m.phi_min_deg, m.res_v_deg, m.res_h_deg][k];
@@ -230,22 +229,13 @@ fn refine_in_metres(start: PaperModel, samples: &[Sample]) -> PaperModel {
                 _ => m.res_h_deg = v,
             };
             let centre = get(&m);
-            let (mut a, mut b) = (centre - span[k], centre + span[k]);
             let cost = |v: f64| {
                 let mut t = m;
                 set(&mut t, v);
                 mean_square_error(&t, samples)
             };
-            for _ in 0..40 {
-                let c = b - g * (b - a);
-                let d = a + g * (b - a);
-                if cost(c) < cost(d) {
-                    b = d
-                } else {
-                    a = c
-                }
-            }
-            let best = 0.5 * (a + b);
+            let best =
+                crate::optimize::golden_section_min(cost, centre - span[k], centre + span[k], 40);
             if cost(best) < cost(centre) {
                 set(&mut m, best);
             }

@@ -61,10 +61,30 @@ impl Shot {
     /// sees the darker scene and lengthens the exposure where the sensor's range allows.
     pub fn with_polarizer(mut self, scene: &swarmcam_core::Scene) -> Self {
         self.polarizer = true;
+        self.exposure = self.sensor.auto_exposure(self.metered_lux(scene));
+        self
+    }
+
+    /// The illuminance the auto-exposure meters: the scene's, through the polariser if any.
+    fn metered_lux(&self, scene: &swarmcam_core::Scene) -> f64 {
+        let lux = scene.horizontal_illuminance_lux();
+        if self.polarizer {
+            lux * POLARIZER_UNPOLARISED_T
+        } else {
+            lux
+        }
+    }
+
+    /// Fixes the exposure time (`--exposure-ms`); the gain still follows the metered light.
+    pub fn set_manual_exposure(
+        &mut self,
+        scene: &swarmcam_core::Scene,
+        exposure_s: f64,
+    ) -> swarmcam_core::Result<()> {
         self.exposure = self
             .sensor
-            .auto_exposure(scene.horizontal_illuminance_lux() * POLARIZER_UNPOLARISED_T);
-        self
+            .manual_exposure(self.metered_lux(scene), exposure_s)?;
+        Ok(())
     }
 
     /// Sub-frames to render: as given, else as the image motion needs; odd, so that the middle
@@ -214,6 +234,7 @@ impl Renderer {
         let reference = n / 2;
         let shadow_cell = self.shadow_cell(scene, target, &shot.pose);
         let mut data = vec![0u8; n * FRAME_UNIFORM_STRIDE as usize];
+        let mut bg = [0.0f32; 4];
         for (k, t) in times.iter().enumerate() {
             let pose = shot.motion.pose_at(&shot.pose, *t);
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell);
@@ -224,6 +245,9 @@ impl Renderer {
                 shot.exposure.exposure_s as f32,
                 shot.rolling_shutter_s as f32,
             ];
+            if k == reference {
+                bg = u.background;
+            }
             let at = k * FRAME_UNIFORM_STRIDE as usize;
             data[at..at + std::mem::size_of::<FrameUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&u));
@@ -284,9 +308,6 @@ impl Renderer {
             drop(pass);
             target.shadow_key.set(shadow_key);
         }
-        let bg = self
-            .frame_uniforms(scene, target, &shot.pose, shadow_cell)
-            .background;
         for k in 0..n {
             {
                 let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {

@@ -1,0 +1,90 @@
+//! Lighting presets and the sun from the command line.
+
+use super::*;
+
+/// A lighting preset (`--lighting`), replacing a scene's `[sun]` and `[ambient]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lighting {
+    /// Diffuse overhead light, 300 lux, no sun.
+    Indoor,
+    /// Diffuse sky light, 10,000 lux, no sun.
+    Overcast,
+    /// The sun at 71 deg, 100,000 lux, and 15,000 lux of clear sky.
+    MiddaySun,
+}
+
+impl Lighting {
+    /// The preset a name gives: `indoor`, `overcast`, `midday-sun`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "indoor" => Ok(Lighting::Indoor),
+            "overcast" => Ok(Lighting::Overcast),
+            "midday-sun" => Ok(Lighting::MiddaySun),
+            other => Err(Error::invalid(
+                "lighting",
+                "--lighting",
+                other,
+                "use indoor, overcast or midday-sun",
+            )),
+        }
+    }
+}
+
+impl Scene {
+    /// Replaces the scene's light with a preset.
+    pub fn set_lighting(&mut self, preset: Lighting) {
+        match preset {
+            Lighting::Indoor => {
+                self.sun = None;
+                self.ambient_lux = INDOOR_ILLUMINANCE_LUX;
+            }
+            Lighting::Overcast => {
+                self.sun = None;
+                self.ambient_lux = OVERCAST_ILLUMINANCE_LUX;
+            }
+            Lighting::MiddaySun => {
+                self.sun = Some(Sun {
+                    elevation_rad: MIDDAY_SUN_ELEVATION_DEG.to_radians(),
+                    azimuth_rad: MIDDAY_SUN_AZIMUTH_DEG.to_radians(),
+                    illuminance_lux: SUN_ILLUMINANCE_LUX,
+                });
+                self.ambient_lux = SKY_ILLUMINANCE_LUX;
+            }
+        }
+    }
+
+    /// Sets the sun's angles and illuminance, each where given (`--sun-elevation`,
+    /// `--sun-azimuth`, `--sun-lux`); a sun below the horizon is night (no sun).
+    pub fn set_sun(
+        &mut self,
+        elevation_deg: Option<f64>,
+        azimuth_deg: Option<f64>,
+        lux: Option<f64>,
+    ) -> Result<()> {
+        if elevation_deg.is_none() && azimuth_deg.is_none() && lux.is_none() {
+            return Ok(());
+        }
+        let current = self.sun.unwrap_or(Sun {
+            elevation_rad: 45f64.to_radians(),
+            azimuth_rad: 135f64.to_radians(),
+            illuminance_lux: SUN_ILLUMINANCE_LUX,
+        });
+        let file = SunFile {
+            elevation_deg: elevation_deg.unwrap_or(current.elevation_rad.to_degrees()),
+            azimuth_deg: azimuth_deg.unwrap_or(current.azimuth_rad.to_degrees()),
+            illuminance_lux: Some(lux.unwrap_or(current.illuminance_lux)),
+        };
+        let had_sun = self.sun.is_some();
+        let with_sun = SceneFile {
+            sun: Some(file),
+            ..Default::default()
+        }
+        .validate("command line")?;
+        self.sun = with_sun.sun;
+        if !had_sun && self.ambient_lux == INDOOR_ILLUMINANCE_LUX {
+            // Outdoors now: the clear sky's light instead of the ceiling's.
+            self.ambient_lux = SKY_ILLUMINANCE_LUX;
+        }
+        Ok(())
+    }
+}
