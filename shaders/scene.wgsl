@@ -1,6 +1,6 @@
-// The scene in linear radiance (cd/m^2): Lambertian plus a glossy GGX lobe with Schlick's
-// Fresnel, lit by the sun (a directional light with a shadow map) and by diffuse light from
-// above (sky or ceiling).
+// The scene in linear radiance (cd/m^2): Lambertian plus a glossy GGX lobe with exact Fresnel,
+// lit by the sun (a directional light with a shadow map), by diffuse light from above (sky or
+// ceiling) and from the lit ground, and mirroring that sky and ground in its glossy layer.
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var shadow_map: texture_depth_2d;
@@ -103,6 +103,18 @@ fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f3
     return d * g * f / max(4.0 * nl * nv, 1e-4);
 }
 
+// The glossy layer's reflection of uniform surroundings, integrated over its GGX lobe: the
+// split-sum environment BRDF in Karis's analytic fit ("Physically Based Shading on Mobile",
+// 2014), for reflectance f0 at normal incidence.
+fn env_brdf(nv: f32, roughness: f32, f0: f32) -> f32 {
+    let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
+    let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let r = roughness * c0 + c1;
+    let a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
+}
+
 struct SceneOut {
     @location(0) radiance: vec4<f32>,
     // x: range from the lens, metres; yzw: world position, metres. A one-channel target keeps
@@ -141,8 +153,23 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
         let spec = ggx_specular(n, v, l, roughness, f0, polarized);
         radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
     }
+
+    // The sheen: the glossy layer mirrors the sky above the horizon and the lit ground below
+    // it; a rough lobe straddling the horizon sees both, over a band as wide as the lobe.
+    let nv = max(dot(n, v), 1e-4);
+    let r = reflect(-v, n);
+    let up = clamp(0.5 + 0.5 * r.z / max(roughness * roughness, 0.02), 0.0, 1.0);
+    let surroundings = mix(vec3<f32>(frame.bounce.x / PI), frame.background.rgb, up);
+    var sheen = env_brdf(nv, roughness, f0);
+    if polarized {
+        // What the polariser passes of the reflection at the mirror angle (mostly p).
+        sheen *= fresnel(nv, f0, true) / max(fresnel(nv, f0, false), 1e-6);
+    }
+    radiance += surroundings * sheen;
+
     var out: SceneOut;
-    out.radiance = vec4<f32>(radiance, 1.0);
+    // Half-float storage: only the sun's specular glints exceed this, far above full scale.
+    out.radiance = vec4<f32>(min(radiance, vec3<f32>(65000.0)), 1.0);
     out.surface = vec4<f32>(length(frame.eye.xyz - in.world), in.world);
     out.instance = in.instance;
     return out;

@@ -1,4 +1,5 @@
-// The sensor: radiance (cd/m^2, averaged over the shutter's sub-frames) to photo-electrons
+// The sensor: radiance (cd/m^2, averaged over the shutter's sub-frames), less the fraction the
+// lens scatters into its veiling-glare halo and plus the halo, to photo-electrons
 // (with natural vignetting and photon shot noise), the full-well clip, read noise, gain, the
 // ADC's full scale, the sRGB transfer curve, additive output noise (the official simulator's,
 // on the finished image), and 8-bit quantisation
@@ -10,12 +11,16 @@
 @group(0) @binding(1) var<uniform> sensor: SensorParams;
 // cos^4 of each pixel's off-axis angle.
 @group(0) @binding(2) var vignette: texture_2d<f32>;
+// The lens's veiling-glare halo (glare.wgsl), one texel a block of pixels.
+@group(0) @binding(3) var glare: texture_2d<f32>;
+@group(0) @binding(4) var glare_sampler: sampler;
 
 struct SensorParams {
     // x: electrons per cd/m^2 on axis for this exposure; y: full well, electrons (the ADC's
     // full scale at unit gain); z: read noise, electrons RMS; w: analogue gain.
     chain: vec4<f32>,
-    // x: output noise, fraction of the code range; y: 1 for shot noise; z: 1 for vignetting.
+    // x: output noise, fraction of the code range; y: 1 for shot noise; z: 1 for vignetting;
+    // w: the lens's veiling-glare fraction.
     noise: vec4<f32>,
     // The frame's seed (two words).
     seed: vec4<u32>,
@@ -52,6 +57,13 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
     let width = textureDimensions(radiance).x;
     var l = textureLoad(radiance, px, 0).rgb;
+    let g = sensor.noise.w;
+    if g > 0.0 {
+        // The halo texture covers whole blocks: map this pixel's centre into it.
+        let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
+        let halo = textureSampleLevel(glare, glare_sampler, in.position.xy / covered, 0.0).rgb;
+        l = (1.0 - g) * l + g * halo;
+    }
     if sensor.noise.z > 0.5 {
         l *= textureLoad(vignette, px, 0).r;
     }

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use glam::DVec2;
 use rand::{Rng, SeedableRng};
@@ -30,8 +30,9 @@ const MIN_LABELLED_SIDE_PX: f64 = 10.0;
 /// Arguments of `swarmcam sweep`.
 #[derive(Args)]
 pub struct SweepArgs {
-    /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms) or `sun-elevation`
-    /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg).
+    /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms), `sun-elevation`
+    /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg) or `sun-bearing`
+    /// (deg: the sun's azimuth from the rover's heading, counter-clockwise; 0 is straight ahead).
     #[arg(long)]
     param: String,
     /// Comma-separated values of the parameter.
@@ -52,6 +53,9 @@ pub struct SweepArgs {
     /// Exposure where it is not the swept parameter, ms (default: auto-exposure).
     #[arg(long)]
     exposure_ms: Option<f64>,
+    /// Sun elevation where it is not the swept parameter, degrees (default: the lighting's).
+    #[arg(long, allow_hyphen_values = true)]
+    sun_elevation: Option<f64>,
     /// Lighting of every frame: `indoor` (default), `overcast` or `midday-sun`.
     #[arg(long, value_name = "PRESET", default_value = "indoor")]
     lighting: String,
@@ -67,6 +71,9 @@ pub struct SweepArgs {
     /// Plot the fraction of labelled tags read against the value.
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
+    /// Also write every rendered frame as DIR/VALUE_FRAME.png (the folder is created).
+    #[arg(long, value_name = "DIR")]
+    frames_out: Option<PathBuf>,
     #[command(flatten)]
     gpu: crate::GpuArgs,
 }
@@ -138,10 +145,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     if !matches!(
         args.param.as_str(),
-        "speed" | "turn" | "exposure" | "sun-elevation"
+        "speed" | "turn" | "exposure" | "sun-elevation" | "sun-bearing"
     ) {
         bail!(
-            "--param `{}`: use speed, turn, exposure or sun-elevation",
+            "--param `{}`: use speed, turn, exposure, sun-elevation or sun-bearing",
             args.param
         );
     }
@@ -150,6 +157,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     if let Some(p) = &args.plot {
         output::check_extension(p, "png", "--plot")?;
+    }
+    if let Some(dir) = &args.frames_out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--frames-out {}: cannot create the folder", dir.display()))?;
     }
     let lighting = Lighting::from_name(&args.lighting)?;
     let cam = CameraModel::from_name_or_file(&args.camera)?;
@@ -172,8 +183,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             }
             .validate("sweep frame")?;
             scene.set_lighting(lighting);
-            if args.param == "sun-elevation" {
-                scene.set_sun(Some(value), None, None)?;
+            scene.set_sun(args.sun_elevation, None, None)?;
+            match args.param.as_str() {
+                "sun-elevation" => scene.set_sun(Some(value), None, None)?,
+                "sun-bearing" => {
+                    scene.set_sun(None, Some(pose.heading_rad.to_degrees() + value), None)?
+                }
+                _ => {}
             }
             let mut shot = Shot::still(&scene, &cam, pose);
             if args.polarizer {
@@ -206,6 +222,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 &shot.motion,
                 shot.exposure.exposure_s,
             );
+            if let Some(dir) = &args.frames_out {
+                let img = image::RgbImage::from_raw(frame.width, frame.height, frame.rgb.clone())
+                    .ok_or_else(|| anyhow!("frame buffer has the wrong size"))?;
+                let path = dir.join(format!("{value}_{frame_index:04}.png"));
+                output::write_all_or_nothing(&[(path, output::encode_png(&img)?)])?;
+            }
             let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
             let found = detector.detect(&gray);
             let faces = scene.tag_faces();
@@ -262,7 +284,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             "camera": cam.name,
             "adapter": renderer.adapter_name(),
             "seed": args.seed,
-            "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms},
+            "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
+                "lighting": args.lighting, "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
             "points": points,
         });
         crate::say!("{}", serde_json::to_string_pretty(&v)?);

@@ -370,3 +370,135 @@ fn issue_4_rolling_shutter_shears_a_turn() {
         );
     }
 }
+
+/// Veiling glare, checked against a second implementation on the CPU: the lens keeps 1 - g of
+/// each pixel's light and adds g of the halo, the 8 x 8 block means of the glare-free image
+/// blurred by a Gaussian of 6 blocks (light past the edge lost), sampled bilinearly. The frame
+/// with glare matches that prediction from the frame without it to within the 8-bit rounding,
+/// and the halo lifts the darkest pixels (the black cells) by about g of the image's mean.
+#[test]
+fn issue_4_veiling_glare_matches_a_cpu_halo() {
+    let cam = CameraModel::swarmie();
+    let mut s = crate::common::data_scene("cube_cluster.toml");
+    s.set_lighting(swarmcam_core::scene::Lighting::Indoor);
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let mut off = clean_shot(&s, &cam, pose);
+    // Half the auto-exposure at unit gain: nothing clips, so the halo sees the true radiance.
+    off.exposure.exposure_s /= 2.0;
+    off.exposure.gain = 1.0;
+    off.sensor.veiling_glare = 0.0;
+    let mut on = off.clone();
+    let g = swarmcam_core::sensor::WEBCAM_VEILING_GLARE;
+    on.sensor.veiling_glare = g;
+    let a = shoot(&s, &cam, &off);
+    let b = shoot(&s, &cam, &on);
+    let (w, h) = (a.width as usize, a.height as usize);
+    let lin = |f: &Frame| -> Vec<f64> {
+        (0..w * h)
+            .map(|i| srgb_to_linear(f.rgb[i * 3 + 1]))
+            .collect()
+    };
+    let (la, lb) = (lin(&a), lin(&b));
+    let clipped: Vec<usize> = (0..w * h).filter(|&i| a.rgb[i * 3 + 1] == 255).collect();
+    assert!(
+        clipped.is_empty(),
+        "the glare-free frame clips at {} pixels, first {:?}",
+        clipped.len(),
+        clipped.first().map(|i| (i % w, i / w))
+    );
+    // The halo on the CPU.
+    const BLOCK: usize = 8;
+    let (gw, gh) = (w.div_ceil(BLOCK), h.div_ceil(BLOCK));
+    let mut blocks = vec![0.0; gw * gh];
+    for y in 0..h {
+        for x in 0..w {
+            blocks[(y / BLOCK) * gw + x / BLOCK] += la[y * w + x] / (BLOCK * BLOCK) as f64;
+        }
+    }
+    let sigma = 6.0f64;
+    let weights: Vec<f64> = (-18i32..=18)
+        .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let norm: f64 = weights.iter().sum();
+    let blur = |src: &[f64], dx: i32, dy: i32| -> Vec<f64> {
+        let mut out = vec![0.0; gw * gh];
+        for y in 0..gh as i32 {
+            for x in 0..gw as i32 {
+                let mut sum = 0.0;
+                for (i, wk) in weights.iter().enumerate() {
+                    let k = i as i32 - 18;
+                    let (px, py) = (x + dx * k, y + dy * k);
+                    if px >= 0 && py >= 0 && px < gw as i32 && py < gh as i32 {
+                        sum += wk * src[(py as usize) * gw + px as usize];
+                    }
+                }
+                out[(y as usize) * gw + x as usize] = sum / norm;
+            }
+        }
+        out
+    };
+    let halo = blur(&blur(&blocks, 1, 0), 0, 1);
+    let texel = |x: i64, y: i64| {
+        halo[(y.clamp(0, gh as i64 - 1) as usize) * gw + x.clamp(0, gw as i64 - 1) as usize]
+    };
+    let sample = |x: usize, y: usize| {
+        let u = (x as f64 + 0.5) / BLOCK as f64 - 0.5;
+        let v = (y as f64 + 0.5) / BLOCK as f64 - 0.5;
+        let (x0, y0) = (u.floor(), v.floor());
+        let (fx, fy) = (u - x0, v - y0);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let top = texel(x0, y0) * (1.0 - fx) + texel(x0 + 1, y0) * fx;
+        let bottom = texel(x0, y0 + 1) * (1.0 - fx) + texel(x0 + 1, y0 + 1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    };
+    let mut worst = 0.0f64;
+    for y in 0..h {
+        for x in 0..w {
+            let predicted = (1.0 - g) * la[y * w + x] + g * sample(x, y);
+            // One 8-bit step of the sRGB curve at this level, each frame rounded once.
+            let c = b.rgb[(y * w + x) * 3 + 1];
+            let step = srgb_to_linear(c.saturating_add(1)) - srgb_to_linear(c.saturating_sub(1));
+            worst = worst.max((lb[y * w + x] - predicted).abs() / step);
+        }
+    }
+    assert!(
+        worst < 1.0,
+        "glare differs from the CPU halo by {worst} 8-bit steps"
+    );
+    let mean = la.iter().sum::<f64>() / la.len() as f64;
+    let darkest = (0..w * h).min_by(|&i, &j| la[i].total_cmp(&la[j])).unwrap();
+    let lift = lb[darkest] - la[darkest] * (1.0 - g);
+    assert!(
+        lift > 0.5 * g * mean && lift < 1.5 * g * mean,
+        "the darkest pixel rose by {lift}, g x mean = {}",
+        g * mean
+    );
+}
+
+/// The glossy layer mirrors the sky, and that reflection is polarised: under an overcast sky the
+/// polariser passes less of the ground than the 45 % it passes of diffuse light, least of the
+/// near ground, seen at 45-55 deg from its normal, close to Brewster's angle (56 deg), where
+/// the reflection is all s-polarised; the far ground, seen at grazing, keeps some p reflection.
+#[test]
+fn issue_4_sheen_is_polarised_towards_grazing() {
+    let cam = CameraModel::swarmie();
+    let mut s = scene("");
+    s.set_lighting(swarmcam_core::scene::Lighting::Overcast);
+    let mut plain = Shot::still(&s, &cam, Pose2::new_deg(3.0, 0.0, 0.0));
+    plain.hdr = true;
+    let polarised = plain.clone().with_polarizer(&s);
+    let (a, b) = (shoot(&s, &cam, &plain), shoot(&s, &cam, &polarised));
+    let band = |f: &Frame, rows: std::ops::Range<u32>| {
+        let r = &f.hdr.as_ref().unwrap().radiance;
+        let w = f.width;
+        rows.flat_map(|y| (100..220).map(move |x| (y * w + x) as usize))
+            .map(|i| r[i][1] as f64)
+            .sum::<f64>()
+    };
+    let far = band(&b, 40..60) / band(&a, 40..60);
+    let near = band(&b, 200..220) / band(&a, 200..220);
+    assert!(
+        near < 0.44 && far < 0.445 && near < far,
+        "near {near}, far {far}"
+    );
+}

@@ -36,6 +36,13 @@ pub const WEBCAM_MIN_EXPOSURE_S: f64 = 1.0 / (30.0 * 510.0);
 pub const WEBCAM_MAX_EXPOSURE_S: f64 = 1.0 / 30.0;
 /// Analogue gain range of the class's automatic gain control: 1x to 16x.
 pub const WEBCAM_MAX_GAIN: f64 = 16.0;
+/// Veiling glare of the webcam's lens: the fraction of the light reaching each point of the
+/// image that its surfaces, single-layer coatings and dust scatter into a broad halo. ISO 9358
+/// calls it the veiling glare index; camera lenses measure from about 1 % (multi-coated glass)
+/// to several per cent (uncoated or plastic elements, no hood), so a cheap plastic webcam lens
+/// is taken at 4 %. (Blooming, charge spilling from full pixels, is not modelled: CMOS pixels
+/// drain excess charge through their reset transistor.)
+pub const WEBCAM_VEILING_GLARE: f64 = 0.04;
 /// The official simulator's camera noise: Gaussian, mean 0, stddev 0.007 of full scale
 /// (`simulation/models/swarmie/model.sdf.erb`).
 pub const GAZEBO_NOISE_STDDEV: f64 = 0.007;
@@ -65,6 +72,8 @@ pub struct Sensor {
     pub max_gain: f64,
     /// Additive Gaussian noise on the output, fraction of full scale; 0 for none.
     pub output_noise_stddev: f64,
+    /// The lens's veiling glare: the fraction of the light spread into a broad halo; 0 for none.
+    pub veiling_glare: f64,
 }
 
 /// Exposure time and gain of one frame.
@@ -103,6 +112,7 @@ impl Sensor {
             exposure_range_s: [WEBCAM_MIN_EXPOSURE_S, WEBCAM_MAX_EXPOSURE_S],
             max_gain: WEBCAM_MAX_GAIN,
             output_noise_stddev: 0.0,
+            veiling_glare: WEBCAM_VEILING_GLARE,
         }
     }
 
@@ -123,6 +133,7 @@ impl Sensor {
             exposure_range_s: [0.0, f64::INFINITY],
             max_gain: 1.0,
             output_noise_stddev: GAZEBO_NOISE_STDDEV,
+            veiling_glare: 0.0,
         }
     }
 

@@ -132,12 +132,15 @@ pub struct Renderer {
     tag_layout: wgpu::BindGroupLayout,
     distort_layout: wgpu::BindGroupLayout,
     sensor_layout: wgpu::BindGroupLayout,
+    glare_layout: wgpu::BindGroupLayout,
     shadow_pipeline: wgpu::RenderPipeline,
     /// By [`SurfaceOutput`].
     scene_pipelines: [wgpu::RenderPipeline; 2],
     /// By [`SurfaceOutput`], then by whether the sub-frame writes the surface output.
     distort_pipelines: [[wgpu::RenderPipeline; 2]; 2],
     sensor_pipeline: wgpu::RenderPipeline,
+    /// Veiling glare: block means, horizontal and vertical blur.
+    glare_pipelines: [wgpu::RenderPipeline; 3],
     shadow_sampler: wgpu::Sampler,
     linear_clamp: wgpu::Sampler,
 }
@@ -330,7 +333,13 @@ impl Renderer {
                 texture_entry(0, UNFILTERABLE, D2, false),
                 uniform_entry(1, frag),
                 texture_entry(2, UNFILTERABLE, D2, false),
+                texture_entry(3, FLOAT, D2, false),
+                sampler_entry(4, wgpu::SamplerBindingType::Filtering),
             ],
+        });
+        let glare_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("glare layout"),
+            entries: &[texture_entry(0, UNFILTERABLE, D2, false)],
         });
 
         let module = |label: &str, src: String| {
@@ -343,6 +352,7 @@ impl Renderer {
         let scene_module = module("scene.wgsl", shaders::scene());
         let distort_module = module("distort.wgsl", shaders::distort());
         let sensor_module = module("sensor.wgsl", shaders::sensor());
+        let glare_module = module("glare.wgsl", shaders::glare());
 
         let vertex_layouts = [
             Some(wgpu::VertexBufferLayout {
@@ -521,6 +531,15 @@ impl Renderer {
             &sensor_layout,
             &[Some(OUTPUT_FORMAT.into())],
         );
+        let glare_pipelines = ["fs_glare_down", "fs_glare_h", "fs_glare_v"].map(|entry| {
+            fullscreen(
+                "glare pipeline",
+                &glare_module,
+                entry,
+                &glare_layout,
+                &[Some(RADIANCE_FORMAT.into())],
+            )
+        });
 
         let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow sampler"),
@@ -669,10 +688,12 @@ impl Renderer {
             tag_layout,
             distort_layout,
             sensor_layout,
+            glare_layout,
             shadow_pipeline,
             scene_pipelines,
             distort_pipelines,
             sensor_pipeline,
+            glare_pipelines,
             shadow_sampler,
             linear_clamp,
         })

@@ -34,7 +34,22 @@ pub fn distort() -> String {
 
 /// The first sensor stage: exposure, sRGB, 8-bit.
 pub fn sensor() -> String {
-    [FULLSCREEN, include_str!("../../shaders/sensor.wgsl")].concat()
+    let block = format!("const BLOCK: u32 = {GLARE_BLOCK}u;\n");
+    [
+        FULLSCREEN,
+        &block,
+        include_str!("../../shaders/sensor.wgsl"),
+    ]
+    .concat()
+}
+
+/// Pixels a side of one texel of the veiling-glare halo (`BLOCK` in glare.wgsl).
+pub const GLARE_BLOCK: u32 = 8;
+
+/// The lens's veiling-glare halo: block means, then a wide separable Gaussian.
+pub fn glare() -> String {
+    let block = format!("const BLOCK: i32 = {GLARE_BLOCK};\n");
+    [FULLSCREEN, &block, include_str!("../../shaders/glare.wgsl")].concat()
 }
 
 /// Every module by name, for validation.
@@ -44,6 +59,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("scene", scene()),
         ("distort", distort()),
         ("sensor", sensor()),
+        ("glare", glare()),
     ]
 }
 

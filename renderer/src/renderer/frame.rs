@@ -268,7 +268,7 @@ impl Renderer {
                     sensor.output_noise_stddev as f32,
                     if sensor.shot_noise { 1.0 } else { 0.0 },
                     if sensor.vignetting { 1.0 } else { 0.0 },
-                    0.0,
+                    sensor.veiling_glare as f32,
                 ],
                 seed: [shot.seed as u32, (shot.seed >> 32) as u32, 0, 0],
             }),
@@ -376,6 +376,28 @@ impl Renderer {
             pass.set_pipeline(&self.distort_pipelines[target.surface.index()][writes_surface]);
             pass.set_bind_group(0, &target.distort_bind_group, &[offset(k)]);
             pass.draw(0..3, 0..1);
+        }
+        if sensor.veiling_glare > 0.0 {
+            // The halo: radiance to A (block means), A to B (across), B to A (down).
+            let targets = [0, 1, 0];
+            for (i, (pipeline, group)) in self
+                .glare_pipelines
+                .iter()
+                .zip(&target.glare_bind_groups)
+                .enumerate()
+            {
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("glare pass"),
+                    color_attachments: &[attachment(
+                        &target.glare_views[targets[i]],
+                        wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    )],
+                    ..Default::default()
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, group, &[]);
+                pass.draw(0..3, 0..1);
+            }
         }
         {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {

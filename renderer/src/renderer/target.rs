@@ -143,6 +143,10 @@ pub struct RenderTarget {
     pub(super) output_view: wgpu::TextureView,
     pub(super) distort_bind_group: wgpu::BindGroup,
     pub(super) sensor_bind_group: wgpu::BindGroup,
+    /// The veiling-glare halo's two textures (one texel a GLARE_BLOCK square) and the bind
+    /// groups of its three passes: radiance to halo A, A to B, B to A.
+    pub(super) glare_views: [wgpu::TextureView; 2],
+    pub(super) glare_bind_groups: [wgpu::BindGroup; 3],
     pub(super) readback: wgpu::Buffer,
     /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
     /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
@@ -277,6 +281,17 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
+        let gb = shaders::GLARE_BLOCK;
+        let glare = [0, 1].map(|_| {
+            tex(
+                "glare halo",
+                w.div_ceil(gb),
+                h.div_ceil(gb),
+                RADIANCE_FORMAT,
+                1,
+                U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            )
+        });
         let upload_lut = |label: &str, width: u32, height: u32, data: &[[f32; 2]]| {
             let t = tex(
                 label,
@@ -388,6 +403,7 @@ impl Renderer {
                 entry(6, subframe_binding(&frame_uniforms)),
             ],
         });
+        let glare_views = [view(&glare[0]), view(&glare[1])];
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sensor bind group"),
             layout: &self.sensor_layout,
@@ -395,7 +411,16 @@ impl Renderer {
                 entry(0, R::TextureView(&radiance_view)),
                 entry(1, sensor_uniforms.as_entire_binding()),
                 entry(2, R::TextureView(&vignette_view)),
+                entry(3, R::TextureView(&glare_views[0])),
+                entry(4, R::Sampler(&self.linear_clamp)),
             ],
+        });
+        let glare_bind_groups = [&radiance_view, &glare_views[0], &glare_views[1]].map(|source| {
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("glare bind group"),
+                layout: &self.glare_layout,
+                entries: &[entry(0, R::TextureView(source))],
+            })
         });
         // Both read-backs (RGBA8 and R32F) have 4 bytes a pixel: one buffer, two halves.
         let align = |b: u32| {
@@ -434,6 +459,8 @@ impl Renderer {
             output,
             distort_bind_group,
             sensor_bind_group,
+            glare_views,
+            glare_bind_groups,
             readback,
             row_bytes,
         })
