@@ -19,6 +19,9 @@ pub struct BenchArgs {
     /// Frames timed per case, after warm-up.
     #[arg(long, default_value_t = 300)]
     frames: u32,
+    /// Frames of the `dataset` case (a whole dataset written to a temporary folder).
+    #[arg(long, default_value_t = 200)]
+    dataset_frames: u32,
     #[command(flatten)]
     gpu: crate::GpuArgs,
 }
@@ -91,6 +94,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         &target,
         args.frames,
     )?);
+    cases.push(dataset_case(args)?);
     let report = Report {
         adapter: renderer.adapter_name().to_string(),
         cases,
@@ -244,6 +248,35 @@ fn blur16_case(
     let s = t0.elapsed().as_secs_f64();
     Ok(Case {
         name: "blur16",
+        frames,
+        frames_per_s: frames as f64 / s,
+        ms_per_frame: 1e3 * s / frames as f64,
+    })
+}
+
+/// `dataset`: end to end, the default config into a temporary folder with two jobs (render,
+/// sensor, labels, PNG, hashes, writes, then the COCO file and the manifest), frames a second
+/// including the jobs' start-up.
+fn dataset_case(args: &BenchArgs) -> Result<Case> {
+    let frames = args.dataset_frames.max(1);
+    let out = std::env::temp_dir().join(format!("swarmcam-bench-dataset-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = crate::dataset::Run {
+        out: out.clone(),
+        count: frames as u64,
+        seed: 0,
+        config: swarmcam_core::dataset::DatasetConfig::default(),
+        jobs: 2,
+        shard: None,
+        resume: false,
+        quiet: true,
+        adapter: args.gpu.adapter.clone(),
+    };
+    let result = crate::dataset::make(&run);
+    let _ = std::fs::remove_dir_all(&out);
+    let s = result?.seconds;
+    Ok(Case {
+        name: "dataset",
         frames,
         frames_per_s: frames as f64 / s,
         ms_per_frame: 1e3 * s / frames as f64,

@@ -7,13 +7,14 @@ use std::process::ExitCode;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
 use swarmcam_core::motion::Motion;
 use swarmcam_core::scene::Lighting;
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 mod bench;
+mod dataset;
+mod frame_files;
 mod output;
 mod sweep;
 mod validate_cmd;
@@ -54,6 +55,9 @@ enum Command {
     ValidateProjection(validate_cmd::ValidateArgs),
     /// How detection degrades as one condition changes, over many rendered frames.
     Sweep(sweep::SweepArgs),
+    /// Synthetic detection datasets: images, labels, COCO and a manifest, the same bytes every
+    /// time; `dataset merge` combines shards.
+    Dataset(dataset::DatasetArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -249,58 +253,11 @@ fn render(args: &RenderArgs) -> Result<()> {
     let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
     let png = output::encode_png(&frame.to_image())?;
     let mut files = vec![(args.out.clone(), png)];
-    if let (Some(path), Some(hdr)) = (&args.exr, &frame.hdr) {
-        // Depth along the optical axis: the range times the cosine of each pixel's ray.
-        let z_m = (0..frame.width * frame.height)
-            .map(|i| {
-                let px = glam::DVec2::new(
-                    (i % frame.width) as f64 + 0.5,
-                    (i / frame.width) as f64 + 0.5,
-                );
-                let r = frame.range.range_m[i as usize];
-                match camera.ray(px) {
-                    Ok(ray) if r.is_finite() => (r as f64 * ray.z) as f32,
-                    _ => f32::INFINITY,
-                }
-            })
-            .collect();
-        files.push((
-            path.clone(),
-            output::encode_exr(frame.width, frame.height, &hdr.radiance, z_m, &hdr.instance)?,
-        ));
+    if let (Some(path), Some(exr)) = (&args.exr, frame_files::exr(&camera, &frame)?) {
+        files.push((path.clone(), exr));
     }
     if let Some(path) = &args.labels {
-        let labels = FrameLabels {
-            swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
-            adapter: renderer.adapter_name().to_string(),
-            pose: PoseLabel {
-                x_m: pose.x_m,
-                y_m: pose.y_m,
-                heading_deg: pose.heading_rad.to_degrees(),
-            },
-            camera: CameraLabel::of(&camera),
-            shot: ShotLabel {
-                sensor: shot.sensor.name.clone(),
-                exposure_s: shot.exposure.exposure_s,
-                gain: shot.exposure.gain,
-                subframes: shot.subframes(&camera),
-                speed_mps: shot.motion.speed_mps,
-                turn_degps: shot.motion.turn_radps.to_degrees(),
-                seed: shot.seed,
-            },
-            tags: {
-                let mut tags = tag_labels(&scene, &camera, &pose, &frame.range);
-                set_blur(
-                    &mut tags,
-                    &scene,
-                    &camera,
-                    &pose,
-                    &shot.motion,
-                    shot.exposure.exposure_s,
-                );
-                tags
-            },
-        };
+        let labels = frame_files::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
         let mut json = serde_json::to_vec_pretty(&labels)?;
         json.push(b'\n');
         files.push((path.clone(), json));
@@ -328,6 +285,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fov(args) => vision::fov_cmd(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Dataset(args) => dataset::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }
@@ -347,8 +305,15 @@ fn main() -> ExitCode {
                 return ExitCode::SUCCESS;
             }
             // One line: clap's first, without its "error: " prefix, and the way to more help.
+            // (A message that lists values on the lines below its first takes them along.)
             let text = e.render().to_string();
-            let first = text.lines().next().unwrap_or("bad arguments");
+            let message: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.starts_with("Usage:"))
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with("tip:"))
+                .collect();
+            let first = message.join(" ");
             let first = first.trim_start_matches("error: ");
             eprintln!("swarmcam: error: {first} (see `swarmcam --help`)");
             return ExitCode::from(2);

@@ -4,6 +4,9 @@ mod common;
 
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
+/// Datasets: determinism across jobs and shards, kill and resume, COCO through pycocotools
+/// (issue 5).
+mod dataset;
 /// Detection and mapping on rendered frames (issue 3).
 mod detect_map;
 /// Golden images of the canonical views, judged with FLIP.

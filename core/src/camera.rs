@@ -130,19 +130,31 @@ impl Distortion {
     /// the polynomial folds back and would map far-off-axis points into the image, so
     /// projection refuses them ([`ProjectionError::BeyondDistortion`]).
     pub fn max_radius(&self) -> f64 {
-        // d/dr [r (1 + k1 r^2 + k2 r^4 + k3 r^6)] = 1 + 3 k1 r^2 + 5 k2 r^4 + 7 k3 r^6
-        let slope = |r: f64| {
-            let r2 = r * r;
-            1.0 + r2 * (3.0 * self.k1 + r2 * (5.0 * self.k2 + r2 * 7.0 * self.k3))
-        };
+        // d/dr [r (1 + k1 r^2 + k2 r^4 + k3 r^6)] = 1 + 3 k1 s + 5 k2 s^2 + 7 k3 s^3, s = r^2:
+        // a cubic in s, positive at 0. Between 0, its critical points and the limit it is
+        // monotonic, so its first root lies in the first such interval whose end is not
+        // positive, where bisection finds it.
+        let (a, b, c) = (7.0 * self.k3, 5.0 * self.k2, 3.0 * self.k1);
+        let slope = |s: f64| 1.0 + s * (c + s * (b + s * a));
         const LIMIT: f64 = 10.0;
-        const STEP: f64 = 1e-3;
-        let mut r = 0.0;
-        while r < LIMIT {
-            if slope(r + STEP) <= 0.0 {
-                // Bisect the sign change.
-                let (mut lo, mut hi) = (r, r + STEP);
-                for _ in 0..60 {
+        let limit_s = LIMIT * LIMIT;
+        let mut ends = vec![0.0, limit_s];
+        // Critical points: 3 a s^2 + 2 b s + c = 0.
+        if a != 0.0 {
+            let disc = 4.0 * b * b - 12.0 * a * c;
+            if disc >= 0.0 {
+                ends.push((-2.0 * b + disc.sqrt()) / (6.0 * a));
+                ends.push((-2.0 * b - disc.sqrt()) / (6.0 * a));
+            }
+        } else if b != 0.0 {
+            ends.push(-c / (2.0 * b));
+        }
+        ends.retain(|s| (0.0..=limit_s).contains(s));
+        ends.sort_by(f64::total_cmp);
+        for w in ends.windows(2) {
+            if slope(w[1]) <= 0.0 {
+                let (mut lo, mut hi) = (w[0], w[1]);
+                for _ in 0..100 {
                     let mid = 0.5 * (lo + hi);
                     if slope(mid) > 0.0 {
                         lo = mid
@@ -150,9 +162,8 @@ impl Distortion {
                         hi = mid
                     }
                 }
-                return lo;
+                return lo.sqrt();
             }
-            r += STEP;
         }
         LIMIT
     }
@@ -594,6 +605,38 @@ mod tests {
             cam.project(DVec3::new(0.0, 0.0, -1.0)),
             Err(ProjectionError::BehindCamera)
         );
+    }
+
+    #[test]
+    fn fold_back_radius_matches_a_fine_scan() {
+        for (k1, k2, k3) in [
+            (-0.2, -0.726, 0.0),
+            (-0.3, 0.1, 0.0),
+            (0.1, 0.05, -0.02),
+            (-0.1, 0.3, -0.5),
+            (0.1, 0.2, 0.3),
+            (0.0, 0.0, 0.0),
+        ] {
+            let d = Distortion {
+                k1,
+                k2,
+                k3,
+                p1: 0.0,
+                p2: 0.0,
+            };
+            let slope =
+                |r: f64| 1.0 + 3.0 * k1 * r * r + 5.0 * k2 * r.powi(4) + 7.0 * k3 * r.powi(6);
+            let scan = (0..=100_000)
+                .map(|i| i as f64 * 1e-4)
+                .find(|r| slope(*r) <= 0.0)
+                .unwrap_or(10.0);
+            let r = d.max_radius();
+            assert!(
+                (r - scan.min(10.0)).abs() < 2e-4,
+                "{k1} {k2} {k3}: {r} vs {scan}"
+            );
+            assert!(slope(r) >= 0.0);
+        }
     }
 
     #[test]

@@ -67,6 +67,20 @@ impl Error {
     }
 }
 
+/// A TOML parse error of `text` (from `path`) as one line naming the file and the line.
+pub fn toml_error(e: &toml::de::Error, text: &str, path: &std::path::Path) -> Error {
+    Error::Toml {
+        path: path.to_path_buf(),
+        message: one_line(e.message())
+            + &e.span()
+                .map(|s| {
+                    let line = text[..s.start].matches('\n').count() + 1;
+                    format!(" (line {line})")
+                })
+                .unwrap_or_default(),
+    }
+}
+
 /// A parser's message on one line: swarmcam reports every error in a single line.
 pub fn one_line(message: &str) -> String {
     message

@@ -2,12 +2,14 @@
 //!
 //! It owns the camera models (pinhole intrinsics, `plumb_bob` distortion, mount, the `swarmie`
 //! and `gazebo` presets, ROS `camera_info` files), the coordinate frames, the scene description
-//! and its built-in default arena, the tag36h11 family, and the ground-truth labels of a frame.
+//! and its built-in default arena, the official resource layouts, the tag36h11 family, the
+//! ground-truth labels of a frame, and the scenarios and COCO annotations of datasets.
 //! It never touches a GPU: the `swarmcam-renderer` crate draws what this crate describes, and
 //! everything here tests in milliseconds.
 #![deny(missing_docs)]
 
 pub mod camera;
+pub mod dataset;
 #[cfg(feature = "detect")]
 pub mod detect;
 pub mod error;
@@ -15,6 +17,7 @@ pub mod fov;
 pub mod frames;
 pub mod gray;
 pub mod labels;
+pub mod layout;
 pub mod map;
 pub mod motion;
 pub mod optimize;

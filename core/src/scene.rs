@@ -232,16 +232,7 @@ fn finite(ctx: &str, key: &str, v: f64) -> Result<f64> {
 impl SceneFile {
     /// Parses TOML text; `path` names it in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| Error::Toml {
-            path: path.to_path_buf(),
-            message: crate::error::one_line(e.message())
-                + &e.span()
-                    .map(|s| {
-                        let line = text[..s.start].matches('\n').count() + 1;
-                        format!(" (line {line})")
-                    })
-                    .unwrap_or_default(),
-        })
+        toml::from_str(text).map_err(|e| crate::error::toml_error(&e, text, path))
     }
 
     /// As TOML text.

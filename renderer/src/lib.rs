@@ -16,4 +16,5 @@ pub mod shaders;
 
 pub use device::Gpu;
 pub use error::{RenderError, Result};
+pub use gpu_scene::GpuScene;
 pub use renderer::{Frame, RenderTarget, Renderer, Shot, SurfaceOutput, POLARIZER_UNPOLARISED_T};

@@ -1,0 +1,296 @@
+//! COCO annotations of a dataset: one image a frame, one annotation a labelled tag face, with
+//! its box, its clipped outline as the segmentation, its area, its four corners as keypoints
+//! (in AprilTag's corner order) and its tag id; categories for the resource, home and boundary
+//! tags.
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::labels::TagLabel;
+use crate::scene::{HOME_TAG_ID, RESOURCE_TAG_ID};
+
+/// The arena boundary markers' tag id: `shared/REFERENCE.md`.
+pub const BOUNDARY_TAG_ID: u32 = 1;
+/// Category ids.
+pub const RESOURCE_CATEGORY: u32 = 1;
+/// Category id of the home tags.
+pub const HOME_CATEGORY: u32 = 2;
+/// Category id of the boundary tags.
+pub const BOUNDARY_CATEGORY: u32 = 3;
+
+/// `info`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Info {
+    /// What the file is.
+    pub description: String,
+    /// swarmcam's version.
+    pub version: String,
+}
+
+/// One image.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Image {
+    /// The frame's index.
+    pub id: u64,
+    /// Relative to the dataset folder.
+    pub file_name: String,
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+}
+
+/// One labelled tag face.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Annotation {
+    /// Unique in the file, from 1, in frame order.
+    pub id: u64,
+    /// The frame.
+    pub image_id: u64,
+    /// Resource, home or boundary.
+    pub category_id: u32,
+    /// tag36h11 id.
+    pub tag_id: u32,
+    /// Which face of its object.
+    pub face: String,
+    /// x, y, width, height of the tag's black square clipped to the image, pixels.
+    pub bbox: [f64; 4],
+    /// The clipped square's area, square pixels.
+    pub area: f64,
+    /// The clipped square as one polygon, x0, y0, x1, y1, ...
+    pub segmentation: Vec<Vec<f64>>,
+    /// The four corners, x, y, v each (v = 2 inside the image, 1 outside it).
+    pub keypoints: [f64; 12],
+    /// Corners inside the image.
+    pub num_keypoints: u32,
+    /// Always 0: each annotation is one tag.
+    pub iscrowd: u8,
+    /// The share of the square the render shows.
+    pub visible_fraction: f64,
+    /// Image motion of its centre during the exposure, pixels.
+    pub blur_px: f64,
+}
+
+/// One category.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Category {
+    /// Id.
+    pub id: u32,
+    /// `resource`, `home`, `boundary`.
+    pub name: String,
+    /// `tag36h11`.
+    pub supercategory: String,
+    /// The tag id this category's tags carry.
+    pub tag_id: u32,
+    /// Corner names.
+    pub keypoints: Vec<String>,
+    /// The square's sides, 1-based keypoint pairs.
+    pub skeleton: Vec<[u32; 2]>,
+}
+
+/// A COCO file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Coco {
+    /// About the file.
+    pub info: Info,
+    /// Frames.
+    pub images: Vec<Image>,
+    /// Tag faces.
+    pub annotations: Vec<Annotation>,
+    /// Resource, home, boundary.
+    pub categories: Vec<Category>,
+}
+
+/// The category of a tag id.
+pub fn category_of(tag_id: u32) -> u32 {
+    match tag_id {
+        HOME_TAG_ID => HOME_CATEGORY,
+        BOUNDARY_TAG_ID => BOUNDARY_CATEGORY,
+        _ => RESOURCE_CATEGORY,
+    }
+}
+
+impl Coco {
+    /// An empty file with the three categories.
+    pub fn new(version: &str) -> Self {
+        let category = |id, name: &str, tag_id| Category {
+            id,
+            name: name.into(),
+            supercategory: "tag36h11".into(),
+            tag_id,
+            keypoints: (0..4).map(|k| format!("corner_{k}")).collect(),
+            skeleton: vec![[1, 2], [2, 3], [3, 4], [4, 1]],
+        };
+        Coco {
+            info: Info {
+                description: "swarmcam synthetic Swarmie camera frames".into(),
+                version: version.into(),
+            },
+            images: Vec::new(),
+            annotations: Vec::new(),
+            categories: vec![
+                category(RESOURCE_CATEGORY, "resource", RESOURCE_TAG_ID),
+                category(HOME_CATEGORY, "home", HOME_TAG_ID),
+                category(BOUNDARY_CATEGORY, "boundary", BOUNDARY_TAG_ID),
+            ],
+        }
+    }
+
+    /// Adds a frame and an annotation for each of its labelled tags that shows inside the
+    /// image. Frames must come in index order for the ids to be the same however the dataset
+    /// was made.
+    pub fn add_frame(&mut self, image: Image, tags: &[TagLabel]) {
+        let (w, h) = (image.width as f64, image.height as f64);
+        for t in tags {
+            let corners = t.corners_px.map(DVec2::from);
+            let clipped = clip_to_rect(&corners, w, h);
+            let area = polygon_area(&clipped);
+            if clipped.len() < 3 || area <= 0.0 {
+                continue;
+            }
+            let lo = clipped.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
+            let hi = clipped.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
+            let mut keypoints = [0.0; 12];
+            let mut inside = 0;
+            for (k, c) in corners.iter().enumerate() {
+                let v = if c.x >= 0.0 && c.y >= 0.0 && c.x <= w && c.y <= h {
+                    inside += 1;
+                    2.0
+                } else {
+                    1.0
+                };
+                keypoints[3 * k..3 * k + 3].copy_from_slice(&[c.x, c.y, v]);
+            }
+            self.annotations.push(Annotation {
+                id: self.annotations.len() as u64 + 1,
+                image_id: image.id,
+                category_id: category_of(t.id),
+                tag_id: t.id,
+                face: t.face.clone(),
+                bbox: [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y],
+                area,
+                segmentation: vec![clipped.iter().flat_map(|p| [p.x, p.y]).collect()],
+                keypoints,
+                num_keypoints: inside,
+                iscrowd: 0,
+                visible_fraction: t.visible_fraction,
+                blur_px: t.blur_px,
+            });
+        }
+        self.images.push(image);
+    }
+}
+
+/// Shoelace area of a polygon.
+pub fn polygon_area(p: &[DVec2]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| p[i].perp_dot(p[(i + 1) % n]))
+        .sum::<f64>()
+        .abs()
+        / 2.0
+}
+
+/// Sutherland-Hodgman: the part of a convex or simple polygon inside [0, w] x [0, h].
+pub fn clip_to_rect(poly: &[DVec2], w: f64, h: f64) -> Vec<DVec2> {
+    // Each edge as (inside test, intersection with the boundary line).
+    type Inside = fn(DVec2, f64, f64) -> bool;
+    let edges: [(Inside, usize, bool); 4] = [
+        (|p, _, _| p.x >= 0.0, 0, false),
+        (|p, w, _| p.x <= w, 0, true),
+        (|p, _, _| p.y >= 0.0, 1, false),
+        (|p, _, h| p.y <= h, 1, true),
+    ];
+    let mut out = poly.to_vec();
+    for (inside, axis, far) in edges {
+        let bound = match (axis, far) {
+            (0, true) => w,
+            (1, true) => h,
+            _ => 0.0,
+        };
+        let input = std::mem::take(&mut out);
+        let n = input.len();
+        for i in 0..n {
+            let (a, b) = (input[i], input[(i + 1) % n]);
+            let (ia, ib) = (inside(a, w, h), inside(b, w, h));
+            let cross = || {
+                let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                let mut p = a + (b - a) * t;
+                // Exactly on the edge, not a rounding error outside it.
+                p[axis] = bound;
+                p
+            };
+            if ia {
+                out.push(a);
+                if !ib {
+                    out.push(cross());
+                }
+            } else if ib {
+                out.push(cross());
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::TagObject;
+
+    fn tag(corners: [[f64; 2]; 4]) -> TagLabel {
+        TagLabel {
+            id: 0,
+            object: TagObject::Cube { index: 0 },
+            face: "+x".into(),
+            corners_px: corners,
+            center_px: [0.0, 0.0],
+            distance_m: 1.0,
+            visible_fraction: 1.0,
+            blur_px: 0.0,
+        }
+    }
+
+    #[test]
+    fn boxes_areas_and_keypoints() {
+        let mut c = Coco::new("0");
+        let image = Image {
+            id: 4,
+            file_name: "images/frame_000004.png".into(),
+            width: 320,
+            height: 240,
+        };
+        // A 20 px square, and one hanging 10 px over the left edge.
+        let inside = tag([[10.0, 30.0], [30.0, 30.0], [30.0, 10.0], [10.0, 10.0]]);
+        let over = tag([[-10.0, 30.0], [10.0, 30.0], [10.0, 10.0], [-10.0, 10.0]]);
+        let gone = tag([[-30.0, 30.0], [-10.0, 30.0], [-10.0, 10.0], [-30.0, 10.0]]);
+        c.add_frame(image, &[inside, over, gone]);
+        assert_eq!(c.annotations.len(), 2);
+        let a = &c.annotations[0];
+        assert_eq!((a.id, a.image_id, a.category_id), (1, 4, RESOURCE_CATEGORY));
+        assert_eq!(a.bbox, [10.0, 10.0, 20.0, 20.0]);
+        assert!((a.area - 400.0).abs() < 1e-9);
+        assert_eq!(a.num_keypoints, 4);
+        let b = &c.annotations[1];
+        assert_eq!(b.bbox, [0.0, 10.0, 10.0, 20.0]);
+        assert!((b.area - 200.0).abs() < 1e-9);
+        assert_eq!(
+            (b.num_keypoints, b.keypoints[2], b.keypoints[5]),
+            (2, 1.0, 2.0)
+        );
+        assert_eq!(category_of(256), HOME_CATEGORY);
+    }
+
+    #[test]
+    fn clipping_a_diamond_to_a_corner() {
+        // A diamond centred on the image's corner keeps a quarter of its area.
+        let d = [
+            DVec2::new(0.0, -5.0),
+            DVec2::new(5.0, 0.0),
+            DVec2::new(0.0, 5.0),
+            DVec2::new(-5.0, 0.0),
+        ];
+        let c = clip_to_rect(&d, 100.0, 100.0);
+        assert!((polygon_area(&c) - polygon_area(&d) / 4.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,79 @@
+//! What a rendered frame becomes on disk: its labels (the same for `swarmcam render --labels`
+//! and every dataset frame) and its OpenEXR file.
+
+use anyhow::Result;
+
+use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
+use swarmcam_core::{CameraModel, Scene};
+use swarmcam_renderer::{Frame, Shot};
+
+use crate::output;
+
+/// The labels of a frame rendered from `shot`: pose, camera, shot and every tag face in view
+/// with its blur.
+pub fn labels(
+    adapter: &str,
+    scene: &Scene,
+    camera: &CameraModel,
+    shot: &Shot,
+    frame: &Frame,
+) -> FrameLabels {
+    let pose = shot.pose;
+    let mut tags = tag_labels(scene, camera, &pose, &frame.range);
+    set_blur(
+        &mut tags,
+        scene,
+        camera,
+        &pose,
+        &shot.motion,
+        shot.exposure.exposure_s,
+    );
+    FrameLabels {
+        swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
+        adapter: adapter.to_string(),
+        pose: PoseLabel {
+            x_m: pose.x_m,
+            y_m: pose.y_m,
+            heading_deg: pose.heading_rad.to_degrees(),
+        },
+        camera: CameraLabel::of(camera),
+        shot: ShotLabel {
+            sensor: shot.sensor.name.clone(),
+            exposure_s: shot.exposure.exposure_s,
+            gain: shot.exposure.gain,
+            subframes: shot.subframes(camera),
+            speed_mps: shot.motion.speed_mps,
+            turn_degps: shot.motion.turn_radps.to_degrees(),
+            seed: shot.seed,
+        },
+        tags,
+    }
+}
+
+/// The frame's HDR output as OpenEXR, if it was rendered with `hdr`.
+pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
+    let Some(hdr) = &frame.hdr else {
+        return Ok(None);
+    };
+    // Depth along the optical axis: the range times the cosine of each pixel's ray.
+    let z_m = (0..frame.width * frame.height)
+        .map(|i| {
+            let px = glam::DVec2::new(
+                (i % frame.width) as f64 + 0.5,
+                (i / frame.width) as f64 + 0.5,
+            );
+            let r = frame.range.range_m[i as usize];
+            match camera.ray(px) {
+                Ok(ray) if r.is_finite() => (r as f64 * ray.z) as f32,
+                _ => f32::INFINITY,
+            }
+        })
+        .collect();
+    Ok(Some(output::encode_exr(
+        frame.width,
+        frame.height,
+        &hdr.radiance,
+        z_m,
+        &hdr.instance,
+    )?))
+}

@@ -1,0 +1,308 @@
+//! `swarmcam dataset` end to end (issue 5): the same bytes whatever the jobs and shards, a
+//! killed run resumed to the same dataset, a COCO file that pycocotools reads and agrees with
+//! the label files, and bad input refused.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn swarmcam() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("swarmcam-ds-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run_ok(cmd: &mut Command) -> String {
+    let o = cmd.output().expect("run swarmcam");
+    assert!(
+        o.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Every file under `dir` (relative path -> bytes).
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn dataset(out: &Path, count: u32, extra: &[&str]) -> Command {
+    let mut c = swarmcam();
+    c.args(["dataset", "--out"])
+        .arg(out)
+        .args(["--count", &count.to_string(), "--seed", "11", "--quiet"])
+        .args(extra);
+    c
+}
+
+const COUNT: u32 = 12;
+
+/// One job, two jobs, and two shards merged: the same files, byte for byte (the manifest and
+/// the COCO file included); the shards' frame files are the unsharded ones.
+#[test]
+fn issue_5_same_bytes_whatever_the_jobs_and_shards() {
+    let one = temp_dir("one");
+    let two = temp_dir("two");
+    let (s0, s1, merged) = (temp_dir("s0"), temp_dir("s1"), temp_dir("merged"));
+    run_ok(&mut dataset(&one, COUNT, &["--jobs", "1"]));
+    run_ok(&mut dataset(&two, COUNT, &["--jobs", "2"]));
+    run_ok(&mut dataset(&s0, COUNT, &["--shard", "0/2"]));
+    run_ok(&mut dataset(&s1, COUNT, &["--shard", "1/2", "--jobs", "1"]));
+    let a = files(&one);
+    assert_eq!(a.len(), 2 * COUNT as usize + 2, "{:?}", a.keys());
+    assert_eq!(a, files(&two), "--jobs 2 differs from --jobs 1");
+    // Each shard holds its contiguous half, identical to the unsharded frames.
+    let (f0, f1) = (files(&s0), files(&s1));
+    for (rel, data) in f0.iter().chain(&f1) {
+        if rel.starts_with("images/") || rel.starts_with("labels/") {
+            assert_eq!(Some(data), a.get(rel), "{rel} differs in a shard");
+        }
+    }
+    assert!(
+        f0.contains_key("images/frame_000005.png") && !f0.contains_key("images/frame_000006.png")
+    );
+    run_ok(
+        swarmcam()
+            .args(["dataset", "merge"])
+            .arg(&s1)
+            .arg(&s0)
+            .arg("--out")
+            .arg(&merged)
+            .arg("--quiet"),
+    );
+    assert_eq!(
+        a,
+        files(&merged),
+        "the merged shards differ from the unsharded run"
+    );
+    // Merging a half alone is refused: frames are missing.
+    let o = swarmcam()
+        .args(["dataset", "merge"])
+        .arg(&s0)
+        .arg("--out")
+        .arg(temp_dir("half"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("frame 6"), "{err}");
+    for d in [one, two, s0, s1, merged] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// A run killed part-way leaves no partial file under a final name; `--resume` removes its
+/// temporaries, re-makes a damaged frame and the missing ones, and the result is exactly the
+/// dataset an uninterrupted run makes.
+#[test]
+fn issue_5_kill_and_resume() {
+    const N: u32 = 24;
+    let clean = temp_dir("clean");
+    run_ok(&mut dataset(&clean, N, &["--jobs", "1"]));
+    let killed = temp_dir("killed");
+    let mut child = dataset(&killed, N, &["--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let labels = killed.join("labels");
+    let count_labels = || {
+        std::fs::read_dir(&labels)
+            .map(|r| {
+                r.filter_map(|e| e.ok())
+                    .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    let t0 = Instant::now();
+    while count_labels() < 3 && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = count_labels();
+    assert!(
+        (3..N as usize).contains(&done),
+        "the run was not caught part-way ({done} frames)"
+    );
+    assert!(!killed.join("manifest.json").exists());
+    // Every frame with a label file is whole: its image matches the clean run.
+    let clean_files = files(&clean);
+    for (rel, data) in files(&killed) {
+        let name = Path::new(&rel).file_name().unwrap().to_string_lossy();
+        if name.starts_with('.') {
+            continue; // a temporary: resume removes it
+        }
+        if rel.starts_with("labels/") {
+            assert_eq!(Some(&data), clean_files.get(&rel), "{rel}");
+        }
+    }
+    // Damage one finished frame and leave a stray temporary, as a crash might.
+    std::fs::write(killed.join("images/frame_000001.png"), b"not a png").unwrap();
+    std::fs::write(killed.join("images/.frame_000009.png.tmp1"), b"partial").unwrap();
+    // Without --resume the folder is refused.
+    let o = dataset(&killed, N, &[]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--resume"), "{err}");
+    let out = run_ok(swarmcam().args(["dataset", "--out"]).arg(&killed).args([
+        "--count",
+        &N.to_string(),
+        "--seed",
+        "11",
+        "--resume",
+        "--jobs",
+        "2",
+    ]));
+    assert!(out.contains("kept"), "{out}");
+    assert_eq!(clean_files, files(&killed), "the resumed dataset differs");
+    // Resuming with another seed is refused, naming a frame.
+    let o = swarmcam()
+        .args(["dataset", "--out"])
+        .arg(&killed)
+        .args(["--count", &N.to_string(), "--seed", "12", "--resume"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("frame_000000.json"),
+        "{err}"
+    );
+    for d in [clean, killed] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The COCO file through pycocotools (the reference reader, installed by `scripts/test` into a
+/// virtualenv): images, annotation counts per label file, segmentations against their areas,
+/// and a bbox AP of 1 for the annotations scored against themselves. Also the EXR folder and
+/// the progress lines when standard error is not a terminal.
+#[test]
+fn issue_5_coco_reads_in_pycocotools() {
+    let python = std::env::var_os("SWARMCAM_COCO_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("target/coco-venv/bin/python")
+        });
+    assert!(
+        python.exists(),
+        "{}: no Python with pycocotools; run scripts/test (it installs one) or set SWARMCAM_COCO_PYTHON",
+        python.display()
+    );
+    let dir = temp_dir("coco");
+    let config = dir.with_extension("toml");
+    // Aim every pose at cubes and use the home plate's arena centre often: plenty of tags.
+    std::fs::write(&config, "[rover]\naim_fraction = 1.0\n").unwrap();
+    let o = swarmcam()
+        .args(["dataset", "--out"])
+        .arg(&dir)
+        .args(["--count", "10", "--seed", "4", "--exr", "--config"])
+        .arg(&config)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("dataset: 10/10 frames"),
+        "no progress line: {err}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("frames/s"));
+    assert!(dir.join("exr/frame_000009.exr").exists());
+    let check = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/coco_check.py");
+    let o = Command::new(&python).arg(check).arg(&dir).output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "pycocotools: {stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let last = stdout.lines().last().unwrap_or("");
+    assert!(last.starts_with("coco ok: 10 images"), "{stdout}");
+    let annotations: usize = last.split_whitespace().nth(4).unwrap().parse().unwrap();
+    assert!(annotations > 10, "{last}");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&config);
+}
+
+/// Bad input: one line naming the value, a non-zero exit, nothing written.
+#[test]
+fn issue_5_bad_input() {
+    let dir = temp_dir("bad");
+    let config = dir.with_extension("toml");
+    std::fs::write(&config, "[rover]\nspeed_mps = [0.5, 0.1]\n").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--count".into(), "0".into()], "--count 0"),
+        (
+            vec!["--count".into(), "3".into(), "--shard".into(), "2/2".into()],
+            "--shard",
+        ),
+        (
+            vec!["--count".into(), "3".into(), "--jobs".into(), "0".into()],
+            "--jobs",
+        ),
+        (
+            vec![
+                "--count".into(),
+                "3".into(),
+                "--config".into(),
+                config.display().to_string(),
+            ],
+            "rover.speed_mps",
+        ),
+        (
+            vec![
+                "--count".into(),
+                "3".into(),
+                "--config".into(),
+                "/nonexistent.toml".into(),
+            ],
+            "/nonexistent.toml",
+        ),
+    ];
+    for (args, mention) in cases {
+        let o = swarmcam()
+            .args(["dataset", "--out"])
+            .arg(&dir)
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        let lines: Vec<_> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(
+            lines.len() == 1 && lines[0].contains(mention) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        assert!(!dir.exists(), "{args:?} created {}", dir.display());
+    }
+    // An unwritable place.
+    let o = swarmcam()
+        .args(["dataset", "--out", "/proc/swarmcam-dataset", "--count", "2"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("/proc/swarmcam-dataset"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    let _ = std::fs::remove_file(&config);
+}
