@@ -54,9 +54,10 @@ pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
     let result = (|| -> Result<()> {
         for (path, data) in files {
             let tmp = temp_name(path);
+            // Listed first, so that a write failing part-way (a full disk) is removed too.
+            temps.push((tmp.clone(), path.clone()));
             std::fs::write(&tmp, data)
                 .with_context(|| format!("cannot write {}", path.display()))?;
-            temps.push((tmp, path.clone()));
         }
         Ok(())
     })();
