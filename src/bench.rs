@@ -94,6 +94,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         &target,
         args.frames,
     )?);
+    cases.push(bridge_case(args)?);
+    cases.push(trial_case()?);
     cases.push(dataset_case(args)?);
     let report = Report {
         adapter: renderer.adapter_name().to_string(),
@@ -280,5 +282,77 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
         frames,
         frames_per_s: frames as f64 / s,
         ms_per_frame: 1e3 * s / frames as f64,
+    })
+}
+
+/// `bridge`: the round trip of one `frame` request on loopback (a JSON line to a bridge in this
+/// process, rendered, detected, mapped, the PNG in base64 back), median over the frames.
+fn bridge_case(args: &BenchArgs) -> Result<Case> {
+    use std::io::{BufRead, BufReader, Write};
+    let bridge = crate::bridge_cmd::start(
+        Scene::default_arena(),
+        CameraModel::swarmie(),
+        args.gpu.adapter.as_deref(),
+        std::time::Duration::from_secs(30),
+    )?;
+    let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
+    let addr = listener.local_addr()?;
+    std::thread::spawn(move || bridge.serve_tcp(listener));
+    let stream = std::net::TcpStream::connect(addr)?;
+    stream.set_nodelay(true)?;
+    let mut reader = BufReader::new(stream.try_clone()?);
+    let mut writer = stream;
+    let n = args.frames.clamp(10, 1000);
+    let mut times = Vec::with_capacity(n as usize);
+    let start = rover_start_poses(3)[0];
+    for i in 0..n + 10 {
+        let heading = start.heading_rad.to_degrees() + i as f64 * 0.5;
+        let request = serde_json::json!({"id": i, "op": "frame", "robot": "bench",
+            "pose": {"x_m": start.x_m, "y_m": start.y_m, "heading_deg": heading}});
+        let t = Instant::now();
+        writeln!(writer, "{request}")?;
+        let mut reply = String::new();
+        reader.read_line(&mut reply)?;
+        if i >= 10 {
+            times.push(t.elapsed().as_secs_f64());
+        }
+        if !reply.contains("\"ok\":true") {
+            anyhow::bail!("bridge bench: {reply}");
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    Ok(Case {
+        name: "bridge",
+        frames: n,
+        frames_per_s: 1.0 / median,
+        ms_per_frame: 1e3 * median,
+    })
+}
+
+/// `trial`: 6 rovers for 30 simulated minutes with the visibility model, the weighted search on
+/// the clustered layout; "frames" are simulated seconds, so frames/s is simulated seconds a
+/// wall second.
+fn trial_case() -> Result<Case> {
+    use swarmcam_sim_bridge::trial::{self, Magnetometer, Search, TrialConfig};
+    let mut model = crate::trial_cmd::visibility_model()?;
+    let config = TrialConfig {
+        robots: 6,
+        minutes: 30.0,
+        search: Search::Weighted,
+        distribution: swarmcam_core::layout::Distribution::Clustered,
+        seed: 0,
+        arena_m: 15.0,
+        magnetometer: Magnetometer::Ideal,
+    };
+    let t = Instant::now();
+    std::hint::black_box(trial::run(&config, &mut model).map_err(|e| anyhow::anyhow!(e))?);
+    let s = t.elapsed().as_secs_f64();
+    let simulated = 30 * 60;
+    Ok(Case {
+        name: "trial",
+        frames: simulated,
+        frames_per_s: simulated as f64 / s,
+        ms_per_frame: 1e3 * s / simulated as f64,
     })
 }

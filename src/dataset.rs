@@ -20,7 +20,7 @@ use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use swarmcam_core::dataset::coco::{Coco, Image};
+use swarmcam_core::dataset::coco::{self, Coco, Image};
 use swarmcam_core::dataset::{DatasetConfig, DatasetFile, PathWorld, Scenario};
 use swarmcam_core::labels::FrameLabels;
 use swarmcam_core::motion::Motion;
@@ -660,38 +660,72 @@ fn render_frames(run: &Run, config_json: &str, todo: &[u64]) -> Result<()> {
 }
 
 /// Writes `coco.json` and `manifest.json` from the label files of `range` on disk (every frame
-/// verified); returns the number of annotations.
+/// verified); returns the number of annotations. The COCO file is streamed (annotations as
+/// each label file is read), so memory stays flat however many frames there are; the manifest
+/// goes last, marking the dataset complete.
 fn finish(out: &Path, run: &Run, config_json: &str, range: std::ops::Range<u64>) -> Result<u64> {
+    use std::io::Write;
     let exr = run.config.file().output.exr;
-    let mut coco = Coco::new(env!("CARGO_PKG_VERSION"));
+    let skeleton = Coco::new(env!("CARGO_PKG_VERSION"));
+    let coco_path = out.join("coco.json");
+    let coco_tmp = out.join(format!(".coco.json.tmp{}", std::process::id()));
     let mut frames = Vec::new();
     let mut adapters = BTreeSet::new();
-    for i in range {
-        let labels = verify_frame(out, i, &identity(config_json, run.seed, i), exr)?
-            .ok_or_else(|| anyhow!("frame {i} is missing or damaged after writing it"))?;
-        let name = frame_name(i);
-        let label_rel = format!("labels/{name}.json");
-        let label_bytes = std::fs::read(out.join(&label_rel))
-            .with_context(|| format!("cannot read {}", out.join(&label_rel).display()))?;
-        adapters.insert(labels.labels.adapter.clone());
-        coco.add_frame(
-            Image {
+    let mut images = Vec::new();
+    let mut next_id = 1u64;
+    let written = (|| -> Result<()> {
+        let file = std::fs::File::create(&coco_tmp)
+            .with_context(|| format!("cannot write {}", coco_path.display()))?;
+        let mut w = std::io::BufWriter::new(file);
+        write!(
+            w,
+            "{{\"info\":{},\"categories\":{},\"annotations\":[",
+            serde_json::to_string(&skeleton.info)?,
+            serde_json::to_string(&skeleton.categories)?
+        )?;
+        for i in range {
+            let labels = verify_frame(out, i, &identity(config_json, run.seed, i), exr)?
+                .ok_or_else(|| anyhow!("frame {i} is missing or damaged after writing it"))?;
+            let label_rel = format!("labels/{}.json", frame_name(i));
+            let label_bytes = std::fs::read(out.join(&label_rel))
+                .with_context(|| format!("cannot read {}", out.join(&label_rel).display()))?;
+            adapters.insert(labels.labels.adapter.clone());
+            let image = Image {
                 id: i,
                 file_name: labels.frame.image.clone(),
                 width: labels.labels.camera.width,
                 height: labels.labels.camera.height,
-            },
-            &labels.labels.tags,
-        );
-        frames.push(ManifestFrame {
-            index: i,
-            image: labels.frame.image,
-            image_sha256: labels.frame.image_sha256,
-            labels: label_rel,
-            labels_sha256: sha256_hex(&label_bytes),
-            exr: labels.frame.exr,
-            exr_sha256: labels.frame.exr_sha256,
-        });
+            };
+            for a in coco::annotations(&image, &labels.labels.tags, next_id) {
+                if next_id > 1 {
+                    w.write_all(b",")?;
+                }
+                serde_json::to_writer(&mut w, &a)?;
+                next_id += 1;
+            }
+            images.push(image);
+            frames.push(ManifestFrame {
+                index: i,
+                image: labels.frame.image,
+                image_sha256: labels.frame.image_sha256,
+                labels: label_rel,
+                labels_sha256: sha256_hex(&label_bytes),
+                exr: labels.frame.exr,
+                exr_sha256: labels.frame.exr_sha256,
+            });
+        }
+        writeln!(w, "],\"images\":{}}}", serde_json::to_string(&images)?)?;
+        w.into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .with_context(|| format!("cannot write {}", coco_path.display()))?;
+        std::fs::rename(&coco_tmp, &coco_path)
+            .with_context(|| format!("cannot write {}", coco_path.display()))?;
+        Ok(())
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&coco_tmp);
+        return Err(e);
     }
     let manifest = Manifest {
         swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -703,16 +737,10 @@ fn finish(out: &Path, run: &Run, config_json: &str, range: std::ops::Range<u64>)
         config: run.config.file().clone(),
         frames,
     };
-    let tags = coco.annotations.len() as u64;
-    let mut coco_json = serde_json::to_vec(&coco)?;
-    coco_json.push(b'\n');
     let mut manifest_json = serde_json::to_vec_pretty(&manifest)?;
     manifest_json.push(b'\n');
-    output::write_all_or_nothing(&[
-        (out.join("coco.json"), coco_json),
-        (out.join("manifest.json"), manifest_json),
-    ])?;
-    Ok(tags)
+    output::write_all_or_nothing(&[(out.join("manifest.json"), manifest_json)])?;
+    Ok(next_id - 1)
 }
 
 /// `swarmcam dataset merge`.

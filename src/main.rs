@@ -13,10 +13,12 @@ use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 mod bench;
+mod bridge_cmd;
 mod dataset;
 mod frame_files;
 mod output;
 mod sweep;
+mod trial_cmd;
 mod validate_cmd;
 mod vision;
 
@@ -58,6 +60,11 @@ enum Command {
     /// Synthetic detection datasets: images, labels, COCO and a manifest, the same bytes every
     /// time; `dataset merge` combines shards.
     Dataset(dataset::DatasetArgs),
+    /// Serve camera frames, detections and tag maps to a robot simulation: JSON lines over TCP
+    /// or standard input and output.
+    Bridge(bridge_cmd::BridgeArgs),
+    /// A swarm trial: rovers search, pick up cubes and bring them home.
+    Trial(trial_cmd::TrialArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -286,6 +293,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Dataset(args) => dataset::run(&args),
+        Command::Bridge(args) => bridge_cmd::run(&args),
+        Command::Trial(args) => trial_cmd::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

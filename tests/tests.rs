@@ -2,6 +2,8 @@
 
 mod common;
 
+/// The live bridge on loopback and standard input and output, and its Python client (issue 6).
+mod bridge;
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
 /// Datasets: determinism across jobs and shards, kill and resume, COCO through pycocotools

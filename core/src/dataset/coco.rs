@@ -140,45 +140,54 @@ impl Coco {
     /// image. Frames must come in index order for the ids to be the same however the dataset
     /// was made.
     pub fn add_frame(&mut self, image: Image, tags: &[TagLabel]) {
-        let (w, h) = (image.width as f64, image.height as f64);
-        for t in tags {
-            let corners = t.corners_px.map(DVec2::from);
-            let clipped = clip_to_rect(&corners, w, h);
-            let area = polygon_area(&clipped);
-            if clipped.len() < 3 || area <= 0.0 {
-                continue;
-            }
-            let lo = clipped.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
-            let hi = clipped.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
-            let mut keypoints = [0.0; 12];
-            let mut inside = 0;
-            for (k, c) in corners.iter().enumerate() {
-                let v = if c.x >= 0.0 && c.y >= 0.0 && c.x <= w && c.y <= h {
-                    inside += 1;
-                    2.0
-                } else {
-                    1.0
-                };
-                keypoints[3 * k..3 * k + 3].copy_from_slice(&[c.x, c.y, v]);
-            }
-            self.annotations.push(Annotation {
-                id: self.annotations.len() as u64 + 1,
-                image_id: image.id,
-                category_id: category_of(t.id),
-                tag_id: t.id,
-                face: t.face.clone(),
-                bbox: [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y],
-                area,
-                segmentation: vec![clipped.iter().flat_map(|p| [p.x, p.y]).collect()],
-                keypoints,
-                num_keypoints: inside,
-                iscrowd: 0,
-                visible_fraction: t.visible_fraction,
-                blur_px: t.blur_px,
-            });
-        }
+        let first = self.annotations.len() as u64 + 1;
+        self.annotations.extend(annotations(&image, tags, first));
         self.images.push(image);
     }
+}
+
+/// The annotations of one frame's labelled tags that show inside its image, numbered from
+/// `first_id`.
+pub fn annotations(image: &Image, tags: &[TagLabel], first_id: u64) -> Vec<Annotation> {
+    let (w, h) = (image.width as f64, image.height as f64);
+    let mut out = Vec::new();
+    for t in tags {
+        let corners = t.corners_px.map(DVec2::from);
+        let clipped = clip_to_rect(&corners, w, h);
+        let area = polygon_area(&clipped);
+        if clipped.len() < 3 || area <= 0.0 {
+            continue;
+        }
+        let lo = clipped.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
+        let hi = clipped.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
+        let mut keypoints = [0.0; 12];
+        let mut inside = 0;
+        for (k, c) in corners.iter().enumerate() {
+            let v = if c.x >= 0.0 && c.y >= 0.0 && c.x <= w && c.y <= h {
+                inside += 1;
+                2.0
+            } else {
+                1.0
+            };
+            keypoints[3 * k..3 * k + 3].copy_from_slice(&[c.x, c.y, v]);
+        }
+        out.push(Annotation {
+            id: first_id + out.len() as u64,
+            image_id: image.id,
+            category_id: category_of(t.id),
+            tag_id: t.id,
+            face: t.face.clone(),
+            bbox: [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y],
+            area,
+            segmentation: vec![clipped.iter().flat_map(|p| [p.x, p.y]).collect()],
+            keypoints,
+            num_keypoints: inside,
+            iscrowd: 0,
+            visible_fraction: t.visible_fraction,
+            blur_px: t.blur_px,
+        });
+    }
+    out
 }
 
 /// Shoelace area of a polygon.

@@ -1,0 +1,41 @@
+//! `swarmcam-sim-bridge`: connects swarmcam's camera to the rovers that carry it.
+//!
+//! It owns the differential-drive kinematics of a Swarmie ([`kinematics`]), the replay of
+//! recorded trajectories ([`trajectory`]), and the live bridge ([`bridge`]): a JSON-lines
+//! protocol over TCP or standard input and output through which an external simulator sends
+//! poses and gets back camera frames, detections and each robot's tag map. It does not render:
+//! the frames come from a [`bridge::Backend`] the caller supplies (the `swarmcam bridge`
+//! command plugs in the renderer and the detection core).
+#![deny(missing_docs)]
+
+pub mod bridge;
+pub mod kinematics;
+pub mod trajectory;
+pub mod trial;
+
+/// Errors of this crate.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A trajectory file line did not parse or broke a rule.
+    #[error("{path}: line {line}: {message}")]
+    Trajectory {
+        /// The file.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+    /// A file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,634 @@
+//! Swarm trials: rovers search an arena for resource cubes, pick each up when they reach it,
+//! carry it home and drop it on the home plate, as in the Swarmathon. Two searches: the base
+//! code's random walk, and the report's node-weighted search. Detection comes from a
+//! [`Camera`]: by default a visibility model taken from the rendered camera (the measured
+//! trapezoid of visible ground and the fraction of tags the detection core reads at each turn
+//! rate, `swarmcam sweep`), or the renderer and detector themselves in the loop.
+//!
+//! Headings come from a simulated magnetometer: ideal, raw (a hard-iron offset and noise), or
+//! calibrated as the report did (a full turn on the spot, the offset taken as the midpoint of
+//! each axis's minimum and maximum). Rovers dead-reckon their position from wheel odometry
+//! and that heading, so heading errors become position and tag-map errors; the home plate's
+//! tags put a rover's estimate right again when it is home.
+
+use glam::DVec2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use swarmcam_core::fov::Trapezoid;
+use swarmcam_core::layout::{layout, Distribution};
+use swarmcam_core::scene::{rover_start_poses, HOME_SIZE_M};
+use swarmcam_core::Pose2;
+
+use crate::kinematics::DiffDrive;
+
+/// Simulation step.
+pub const STEP_S: f64 = 0.1;
+/// Camera frames a second the rovers process (the base code's detection rate, about 5 Hz).
+pub const CAMERA_HZ: f64 = 5.0;
+/// Cruise speed: the base code's search speed.
+pub const CRUISE_MPS: f64 = 0.25;
+/// Turn rate when turning towards a goal: the base code turns at about 60 deg/s.
+pub const TURN_RADPS: f64 = 1.05;
+/// A cube is picked up when the gripper (0.214 m ahead of the base link, `shared/REFERENCE.md`)
+/// is this close to it.
+pub const PICKUP_RADIUS_M: f64 = 0.08;
+/// Where the gripper is.
+pub const GRIPPER_AHEAD_M: f64 = 0.214;
+/// A waypoint is reached within this: the base code's 0.15 m.
+pub const WAYPOINT_RADIUS_M: f64 = 0.15;
+/// The random walk's step and heading spread (base code).
+pub const WALK_STEP_M: f64 = 0.5;
+/// Sigma of the random walk's heading, radians (base code: 45 deg).
+pub const WALK_SIGMA_RAD: f64 = std::f64::consts::FRAC_PI_4;
+/// The weighted search splits quadrants until nodes are at most this wide (the report).
+pub const MAX_NODE_M: f64 = 0.8;
+/// Fraction of labelled tags the detection core reads at each turn rate (deg/s), measured on
+/// rendered frames indoors (`swarmcam sweep --param turn`, README).
+pub const READ_FRACTION_BY_TURN: [(f64, f64); 6] = [
+    (0.0, 0.77),
+    (15.0, 0.75),
+    (30.0, 0.63),
+    (60.0, 0.23),
+    (90.0, 0.06),
+    (120.0, 0.01),
+];
+/// Hard-iron offset of a raw magnetometer, as a fraction of the Earth field's horizontal part:
+/// a rover's motors and battery typically shift it by a large fraction; 0.3 is taken here.
+pub const HARD_IRON_FRACTION: f64 = 0.3;
+/// Magnetometer noise, fraction of the field, per axis.
+pub const MAGNETOMETER_NOISE: f64 = 0.01;
+
+/// Which search the rovers run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Search {
+    /// The base code's random walk.
+    Random,
+    /// The report's node-weighted search.
+    Weighted,
+}
+
+/// Where headings come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Magnetometer {
+    /// The true heading.
+    Ideal,
+    /// A magnetometer with its hard-iron offset and noise.
+    Raw,
+    /// The same, calibrated by a full turn at the start.
+    Calibrated,
+}
+
+/// What a trial is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialConfig {
+    /// Rovers.
+    pub robots: usize,
+    /// Simulated minutes.
+    pub minutes: f64,
+    /// Search.
+    pub search: Search,
+    /// Layout.
+    pub distribution: Distribution,
+    /// Seed of the layout, the searches and the detection draws.
+    pub seed: u64,
+    /// Arena side.
+    pub arena_m: f64,
+    /// Heading source.
+    pub magnetometer: Magnetometer,
+}
+
+/// What a trial did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialResult {
+    /// Cubes dropped on the home plate.
+    pub tags_retrieved: usize,
+    /// Distinct cubes some rover's camera read.
+    pub tags_detected: usize,
+    /// Cubes in the arena at the start.
+    pub cubes: usize,
+    /// Mean distance between where rovers believed they were and where they were, metres.
+    pub mean_position_error_m: f64,
+    /// Mean distance between where a cube was mapped and where it was, metres.
+    pub mean_map_error_m: f64,
+    /// The magnetometer's heading error after calibration (or raw), RMS degrees.
+    pub heading_error_rms_deg: f64,
+}
+
+/// What rovers see: the ids of cubes read in one camera frame, with where the rover's camera
+/// put them relative to itself (robot frame, x forward, y left).
+pub trait Camera {
+    /// The cubes the camera of rover `robot` reads at its true `pose`, moving with
+    /// `speed_mps` and `turn_radps`; `cubes` are the cubes still in the arena.
+    fn see(
+        &mut self,
+        robot: usize,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<(usize, DVec2)>;
+}
+
+/// The visibility model: cubes on the visible ground trapezoid are read with the measured
+/// probability for the rover's turn rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisibilityModel {
+    /// The camera's visible ground, robot frame.
+    pub trapezoid: Trapezoid,
+}
+
+impl VisibilityModel {
+    /// Whether a robot-frame point is on the visible ground.
+    pub fn in_view(&self, p: DVec2) -> bool {
+        let t = &self.trapezoid;
+        if p.x < t.near_m || p.x > t.far_m {
+            return false;
+        }
+        let far_half = t.half_width_at_1_27_m.unwrap_or(t.half_width_near_m);
+        let slope = (far_half - t.half_width_near_m) / (1.27 - t.near_m);
+        p.y.abs() <= t.half_width_near_m + slope * (p.x - t.near_m)
+    }
+
+    /// The chance a tag in view is read at this turn rate.
+    pub fn read_fraction(turn_radps: f64) -> f64 {
+        let w = turn_radps.abs().to_degrees();
+        let t = &READ_FRACTION_BY_TURN;
+        for k in 1..t.len() {
+            if w <= t[k].0 {
+                let f = (w - t[k - 1].0) / (t[k].0 - t[k - 1].0);
+                return t[k - 1].1 + (t[k].1 - t[k - 1].1) * f;
+            }
+        }
+        t[t.len() - 1].1
+    }
+}
+
+impl Camera for VisibilityModel {
+    fn see(
+        &mut self,
+        _robot: usize,
+        pose: &Pose2,
+        _speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<(usize, DVec2)> {
+        let p = VisibilityModel::read_fraction(turn_radps);
+        let (s, c) = pose.heading_rad.sin_cos();
+        let mut out = Vec::new();
+        for (i, q) in cubes.iter().enumerate() {
+            let d = *q - pose.position();
+            let local = DVec2::new(c * d.x + s * d.y, -s * d.x + c * d.y);
+            if self.in_view(local) && rng.random::<f64>() < p {
+                out.push((i, local));
+            }
+        }
+        out
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Task {
+    /// Searching towards a goal (believed world position).
+    Search(DVec2),
+    /// Going for a seen cube (index into the arena's cubes), at its believed position.
+    Fetch(usize, DVec2),
+    /// Carrying a cube home.
+    Home,
+}
+
+struct Rover {
+    pose: Pose2,
+    /// Where it believes it is (dead reckoning with the magnetometer's heading).
+    believed: DVec2,
+    task: Task,
+    carrying: bool,
+    rng: ChaCha8Rng,
+    /// Node of the weighted search it is heading to.
+    node: Option<usize>,
+    region: (DVec2, DVec2),
+    /// Hard-iron offset its heading sees, and the offset its calibration removes.
+    hard_iron: DVec2,
+    calibration: DVec2,
+}
+
+/// The magnetometer reading's heading (radians) for a true heading, with offset and noise.
+fn magnetometer_heading(
+    true_heading: f64,
+    hard_iron: DVec2,
+    calibration: DVec2,
+    rng: &mut impl Rng,
+) -> f64 {
+    let field = DVec2::from_angle(true_heading);
+    let noise = DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5)
+        * (MAGNETOMETER_NOISE * 12f64.sqrt());
+    let m = field + hard_iron + noise - calibration;
+    m.y.atan2(m.x)
+}
+
+/// The report's calibration: turn a full circle on the spot, reading the magnetometer; the
+/// offset is the midpoint of each axis's minimum and maximum.
+pub fn calibrate(hard_iron: DVec2, samples: usize, rng: &mut impl Rng) -> DVec2 {
+    let mut lo = DVec2::INFINITY;
+    let mut hi = DVec2::NEG_INFINITY;
+    for k in 0..samples {
+        let h = std::f64::consts::TAU * k as f64 / samples as f64;
+        let noise = DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5)
+            * (MAGNETOMETER_NOISE * 12f64.sqrt());
+        let m = DVec2::from_angle(h) + hard_iron + noise;
+        lo = lo.min(m);
+        hi = hi.max(m);
+    }
+    (lo + hi) / 2.0
+}
+
+/// The weighted search's nodes: the arena split into quadrants until they are at most
+/// [`MAX_NODE_M`] wide; centres and weights.
+struct Nodes {
+    size_m: f64,
+    n: usize,
+    weights: Vec<f64>,
+}
+
+impl Nodes {
+    fn new(arena_m: f64) -> Self {
+        let mut n = 1;
+        while arena_m / n as f64 > MAX_NODE_M {
+            n *= 2;
+        }
+        Nodes {
+            size_m: arena_m / n as f64,
+            n,
+            weights: vec![1.0; n * n],
+        }
+    }
+
+    fn centre(&self, k: usize, arena_m: f64) -> DVec2 {
+        let (i, j) = (k % self.n, k / self.n);
+        DVec2::new(
+            -arena_m / 2.0 + (i as f64 + 0.5) * self.size_m,
+            -arena_m / 2.0 + (j as f64 + 0.5) * self.size_m,
+        )
+    }
+
+    fn of(&self, p: DVec2, arena_m: f64) -> usize {
+        let f = |v: f64| {
+            (((v + arena_m / 2.0) / self.size_m).floor() as i64).clamp(0, self.n as i64 - 1)
+                as usize
+        };
+        f(p.y) * self.n + f(p.x)
+    }
+
+    /// Tags seen at `p`: its node up by 1, its neighbours by 0.5.
+    fn raise(&mut self, p: DVec2, arena_m: f64) {
+        let k = self.of(p, arena_m);
+        let (i, j) = ((k % self.n) as i64, (k / self.n) as i64);
+        for dj in -1..=1 {
+            for di in -1..=1 {
+                let (a, b) = (i + di, j + dj);
+                if a >= 0 && b >= 0 && (a as usize) < self.n && (b as usize) < self.n {
+                    let w = if di == 0 && dj == 0 { 1.0 } else { 0.5 };
+                    self.weights[b as usize * self.n + a as usize] += w;
+                }
+            }
+        }
+    }
+}
+
+/// Runs a trial with `camera` as the rovers' detection.
+pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult, String> {
+    if config.robots == 0 || config.robots > 64 {
+        return Err(format!("--robots {}: use 1 to 64", config.robots));
+    }
+    if !(config.minutes.is_finite() && config.minutes > 0.0 && config.minutes <= 24.0 * 60.0) {
+        return Err(format!(
+            "--minutes {}: use more than 0 and at most 1440",
+            config.minutes
+        ));
+    }
+    if !(config.arena_m.is_finite() && (3.0..=100.0).contains(&config.arena_m)) {
+        return Err(format!("--arena-m {}: use 3 to 100 m", config.arena_m));
+    }
+    let mut world_rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)
+        .map_err(|e| e.to_string())?;
+    let total = cubes.len();
+    let mut alive = vec![true; total];
+    let mut detected = vec![false; total];
+    let inside = config.arena_m / 2.0 - 0.3;
+    let drive = DiffDrive::default();
+    let starts = rover_start_poses(config.robots.max(3))[..config.robots].to_vec();
+    let mut nodes = Nodes::new(config.arena_m);
+    let mut visited = vec![false; nodes.weights.len()];
+    let mut rovers: Vec<Rover> = starts
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+            rng.set_stream(i as u64 + 1);
+            let hard_iron = match config.magnetometer {
+                Magnetometer::Ideal => DVec2::ZERO,
+                _ => {
+                    DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU))
+                        * HARD_IRON_FRACTION
+                }
+            };
+            let calibration = match config.magnetometer {
+                Magnetometer::Calibrated => calibrate(hard_iron, 72, &mut rng),
+                _ => DVec2::ZERO,
+            };
+            // Each rover searches its own sector of the arena around home.
+            let a0 = std::f64::consts::TAU * i as f64 / config.robots as f64 + s.heading_rad;
+            let region = (
+                DVec2::from_angle(a0),
+                DVec2::from_angle(a0 + std::f64::consts::TAU / config.robots as f64),
+            );
+            let first = s.position()
+                + DVec2::from_angle(s.heading_rad + std::f64::consts::PI) * WALK_STEP_M;
+            Rover {
+                pose: *s,
+                believed: s.position(),
+                task: Task::Search(first),
+                carrying: false,
+                rng,
+                node: None,
+                region,
+                hard_iron,
+                calibration,
+            }
+        })
+        .collect();
+    let in_region = |r: &(DVec2, DVec2), p: DVec2, robots: usize| -> bool {
+        if robots == 1 {
+            return true;
+        }
+        // Between the sector's two bounding directions (counter-clockwise).
+        r.0.perp_dot(p) >= 0.0 && p.perp_dot(r.1) >= 0.0
+    };
+    let steps = (config.minutes * 60.0 / STEP_S).round() as u64;
+    let camera_every = (1.0 / (CAMERA_HZ * STEP_S)).round().max(1.0) as u64;
+    let (mut retrieved, mut pos_err_sum, mut pos_err_n) = (0usize, 0.0, 0u64);
+    let mut map_err: Vec<f64> = Vec::new();
+    let mut heading_err2 = 0.0;
+    let mut heading_n = 0u64;
+    let home_half = HOME_SIZE_M / 2.0;
+    for step in 0..steps {
+        for (ri, r) in rovers.iter_mut().enumerate() {
+            let heading_est = match config.magnetometer {
+                Magnetometer::Ideal => r.pose.heading_rad,
+                _ => {
+                    magnetometer_heading(r.pose.heading_rad, r.hard_iron, r.calibration, &mut r.rng)
+                }
+            };
+            let e = (heading_est - r.pose.heading_rad + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            heading_err2 += e * e;
+            heading_n += 1;
+            // The goal in believed coordinates; steer by the believed heading.
+            let goal = match r.task {
+                Task::Search(g) => g,
+                Task::Fetch(_, g) => g,
+                Task::Home => DVec2::ZERO,
+            };
+            let to_goal = goal - r.believed;
+            let want = to_goal.to_angle();
+            let err = (want - heading_est + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            let (v, w) = if err.abs() > 0.35 {
+                (0.0, TURN_RADPS * err.signum())
+            } else {
+                (
+                    CRUISE_MPS.min(to_goal.length() / STEP_S),
+                    TURN_RADPS * err / 0.35,
+                )
+            };
+            let (pose, v, w) = drive.step(&r.pose, v, w, STEP_S);
+            // Odometry: the distance driven, along the believed heading.
+            r.believed += DVec2::from_angle(heading_est + w * STEP_S / 2.0) * v * STEP_S;
+            r.pose = Pose2 {
+                x_m: pose.x_m.clamp(-inside, inside),
+                y_m: pose.y_m.clamp(-inside, inside),
+                heading_rad: pose.heading_rad,
+            };
+            pos_err_sum += r.believed.distance(r.pose.position());
+            pos_err_n += 1;
+            let gripper =
+                r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * GRIPPER_AHEAD_M;
+            // Camera frames: read cubes in view, map them from the believed pose.
+            if step % camera_every == 0 && !r.carrying {
+                let seen = camera.see(ri, &r.pose, v, w, &cubes, &mut r.rng);
+                let mut best: Option<(usize, DVec2, f64)> = None;
+                for (i, local) in seen {
+                    if !alive[i] {
+                        continue;
+                    }
+                    detected[i] = true;
+                    let mapped = r.believed + DVec2::from_angle(heading_est).rotate(local);
+                    map_err.push(mapped.distance(cubes[i]));
+                    if config.search == Search::Weighted {
+                        nodes.raise(mapped, config.arena_m);
+                    }
+                    let d = local.length();
+                    if best.is_none_or(|b| d < b.2) {
+                        best = Some((i, mapped, d));
+                    }
+                }
+                if let (Some((i, mapped, _)), false) = (best, matches!(r.task, Task::Fetch(..))) {
+                    r.task = Task::Fetch(i, mapped);
+                } else if let (Some((i, mapped, _)), Task::Fetch(j, _)) = (best, r.task) {
+                    if i == j {
+                        r.task = Task::Fetch(i, mapped);
+                    }
+                }
+            }
+            match r.task {
+                Task::Fetch(i, _) => {
+                    if !alive[i] {
+                        r.task = Task::Search(r.believed);
+                    } else if gripper.distance(cubes[i]) < PICKUP_RADIUS_M {
+                        alive[i] = false;
+                        cubes[i] = DVec2::splat(1e6); // out of the arena, in the gripper
+                        r.carrying = true;
+                        r.task = Task::Home;
+                    } else if (r.believed - goal).length() < 0.05 {
+                        // Got to where it was mapped and it is not in the gripper: look again.
+                        r.task = Task::Search(r.believed);
+                    }
+                }
+                Task::Home => {
+                    let p = r.pose.position();
+                    if p.x.abs() < home_half && p.y.abs() < home_half {
+                        // On the plate: drop, and the home tags put its estimate right.
+                        retrieved += 1;
+                        r.carrying = false;
+                        r.believed = p;
+                        let back = match config.search {
+                            Search::Weighted => {
+                                r.node.map(|k| nodes.centre(k, config.arena_m)).unwrap_or(p)
+                            }
+                            Search::Random => p,
+                        };
+                        r.task = Task::Search(back);
+                    } else if r.believed.length() < 0.1 {
+                        // Believes it is home but is not: the home tags are not in view; spiral
+                        // out a little and look for them.
+                        r.task = Task::Search(
+                            r.believed
+                                + DVec2::from_angle(r.rng.random_range(0.0..std::f64::consts::TAU))
+                                    * 0.5,
+                        );
+                    }
+                }
+                Task::Search(g) => {
+                    if (g - r.believed).length() < WAYPOINT_RADIUS_M {
+                        if r.carrying {
+                            r.task = Task::Home;
+                            continue;
+                        }
+                        let next = match config.search {
+                            Search::Random => {
+                                let mut n = g;
+                                for _ in 0..20 {
+                                    let h = heading_est + normal(&mut r.rng) * WALK_SIGMA_RAD;
+                                    n = r.believed + DVec2::from_angle(h) * WALK_STEP_M;
+                                    if n.abs().max_element() < inside {
+                                        break;
+                                    }
+                                    n = DVec2::ZERO;
+                                }
+                                n
+                            }
+                            Search::Weighted => {
+                                if let Some(k) = r.node.take() {
+                                    // Visited: nothing found here lowers it.
+                                    visited[k] = true;
+                                    nodes.weights[k] *= 0.5;
+                                }
+                                let here = r.believed;
+                                let mut best: Option<(usize, f64)> = None;
+                                for k in 0..nodes.weights.len() {
+                                    let c = nodes.centre(k, config.arena_m);
+                                    if !in_region(&r.region, c, config.robots)
+                                        || c.abs().max_element() > inside
+                                    {
+                                        continue;
+                                    }
+                                    // Weight first, then nearness.
+                                    let score = nodes.weights[k] - 0.05 * c.distance(here);
+                                    if best.is_none_or(|b| score > b.1) {
+                                        best = Some((k, score));
+                                    }
+                                }
+                                match best {
+                                    Some((k, _)) => {
+                                        r.node = Some(k);
+                                        nodes.centre(k, config.arena_m)
+                                    }
+                                    None => DVec2::ZERO,
+                                }
+                            }
+                        };
+                        r.task = Task::Search(next);
+                    }
+                }
+            }
+        }
+    }
+    let _ = visited;
+    Ok(TrialResult {
+        tags_retrieved: retrieved,
+        tags_detected: detected.iter().filter(|d| **d).count(),
+        cubes: total,
+        mean_position_error_m: pos_err_sum / pos_err_n.max(1) as f64,
+        mean_map_error_m: if map_err.is_empty() {
+            0.0
+        } else {
+            map_err.iter().sum::<f64>() / map_err.len() as f64
+        },
+        heading_error_rms_deg: (heading_err2 / heading_n.max(1) as f64).sqrt().to_degrees(),
+    })
+}
+
+fn normal(rng: &mut impl Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmcam_core::fov::REPORT;
+
+    fn config(search: Search, magnetometer: Magnetometer) -> TrialConfig {
+        TrialConfig {
+            robots: 3,
+            minutes: 5.0,
+            search,
+            distribution: Distribution::Clustered,
+            seed: 1,
+            arena_m: 15.0,
+            magnetometer,
+        }
+    }
+
+    fn model() -> VisibilityModel {
+        VisibilityModel { trapezoid: REPORT }
+    }
+
+    #[test]
+    fn a_trial_is_deterministic_for_its_seed() {
+        let c = config(Search::Weighted, Magnetometer::Ideal);
+        let a = run(&c, &mut model()).unwrap();
+        assert_eq!(a, run(&c, &mut model()).unwrap());
+        assert!(a.tags_detected >= a.tags_retrieved);
+        assert_eq!(a.cubes, 256);
+        let b = run(&TrialConfig { seed: 2, ..c }, &mut model()).unwrap();
+        assert_ne!(a, b);
+    }
+
+    #[test]
+    fn calibration_recovers_a_known_offset() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let offset = DVec2::new(0.21, -0.17);
+        let est = calibrate(offset, 360, &mut rng);
+        assert!(est.distance(offset) < 0.02, "{est}");
+        // And calibrated headings are better than raw ones.
+        let raw = run(&config(Search::Random, Magnetometer::Raw), &mut model()).unwrap();
+        let cal = run(
+            &config(Search::Random, Magnetometer::Calibrated),
+            &mut model(),
+        )
+        .unwrap();
+        assert!(
+            cal.heading_error_rms_deg < raw.heading_error_rms_deg / 3.0,
+            "{cal:?} {raw:?}"
+        );
+        assert!(raw.heading_error_rms_deg > 5.0);
+    }
+
+    #[test]
+    fn the_visibility_model_is_the_trapezoid() {
+        let m = model();
+        assert!(m.in_view(DVec2::new(0.5, 0.0)));
+        assert!(!m.in_view(DVec2::new(0.1, 0.0)));
+        assert!(!m.in_view(DVec2::new(1.5, 0.0)));
+        assert!(m.in_view(DVec2::new(1.27, 0.55)));
+        assert!(!m.in_view(DVec2::new(1.27, 0.6)));
+        assert!((VisibilityModel::read_fraction(0.0) - 0.77).abs() < 1e-12);
+        assert!((VisibilityModel::read_fraction(45f64.to_radians()) - 0.43).abs() < 1e-9);
+        assert_eq!(VisibilityModel::read_fraction(10.0), 0.01);
+    }
+
+    #[test]
+    fn nodes_are_at_most_0_8_m() {
+        let n = Nodes::new(15.0);
+        assert!(n.size_m <= MAX_NODE_M && n.size_m * 2.0 > MAX_NODE_M);
+        assert_eq!(n.of(n.centre(37, 15.0), 15.0), 37);
+    }
+}

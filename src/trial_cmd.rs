@@ -1,0 +1,338 @@
+//! `swarmcam trial`: a swarm of rovers searching an arena (`swarmcam-sim-bridge::trial`), with
+//! detection from the visibility model taken from the rendered camera, or the renderer and
+//! detector in the loop; `--report` runs the report's comparison.
+
+use anyhow::{anyhow, Result};
+use clap::Args;
+use glam::DVec2;
+use rand_chacha::ChaCha8Rng;
+
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::fov;
+use swarmcam_core::gray::GrayImage;
+use swarmcam_core::layout::Distribution;
+use swarmcam_core::map::{CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
+use swarmcam_core::motion::Motion;
+use swarmcam_core::scene::{ArenaFile, CubeFile, HomeFile, SceneFile, RESOURCE_TAG_ID};
+use swarmcam_core::{CameraModel, Pose2};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_sim_bridge::trial::{
+    self, Camera, Magnetometer, Search, TrialConfig, VisibilityModel,
+};
+
+/// Arguments of `swarmcam trial`.
+#[derive(Args)]
+pub struct TrialArgs {
+    /// Rovers.
+    #[arg(long, default_value_t = 3)]
+    robots: usize,
+    /// Simulated minutes.
+    #[arg(long, default_value_t = 30.0)]
+    minutes: f64,
+    /// `random` (the base code's random walk) or `weighted` (the report's node-weighted search).
+    #[arg(long, default_value = "weighted")]
+    search: String,
+    /// `uniform`, `clustered` or `power-law`.
+    #[arg(long, default_value = "clustered")]
+    distribution: String,
+    /// Seed of the layout, the searches and the detection draws.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Arena side, metres.
+    #[arg(long, default_value_t = 15.0)]
+    arena_m: f64,
+    /// Heading source: `ideal`, `raw` (hard-iron offset and noise) or `calibrated`.
+    #[arg(long, default_value = "ideal")]
+    magnetometer: String,
+    /// Detect with the renderer and the detection core on every camera frame (slow) instead
+    /// of the visibility model.
+    #[arg(long)]
+    camera_in_the_loop: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// The report's comparison: 3 rovers, 30 minutes, 10 seeds, both searches, clustered and
+    /// power-law layouts, means and standard deviations beside the report's.
+    #[arg(long)]
+    report: bool,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
+}
+
+/// A kebab-case name as one of an enum's values (their serde names), or an error naming the
+/// flag and the choices.
+fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str, choices: &str) -> Result<T> {
+    serde_json::from_value(serde_json::Value::String(value.to_string()))
+        .map_err(|_| anyhow!("{flag} `{value}`: use {choices}"))
+}
+
+/// The visibility model of the real camera: its trapezoid of visible ground.
+pub fn visibility_model() -> Result<VisibilityModel> {
+    let trapezoid = fov::analytic(&CameraModel::swarmie())
+        .map_err(|e| anyhow!("the camera's visible ground: {e}"))?;
+    Ok(VisibilityModel { trapezoid })
+}
+
+/// The camera in the loop: each frame rendered from the rover's pose with the cubes still in
+/// the arena, detected, and each detection mapped to the ground and matched to the nearest cube.
+struct RenderedCamera {
+    renderer: Renderer,
+    target: swarmcam_renderer::RenderTarget,
+    detector: Detector,
+    mapper: CameraMapper,
+    camera: CameraModel,
+    arena_m: f64,
+}
+
+impl Camera for RenderedCamera {
+    fn see(
+        &mut self,
+        _robot: usize,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        _rng: &mut ChaCha8Rng,
+    ) -> Vec<(usize, DVec2)> {
+        // Only cubes near the rover can be seen: a small scene renders fast.
+        let near: Vec<usize> = (0..cubes.len())
+            .filter(|&i| cubes[i].distance(pose.position()) < 2.0)
+            .collect();
+        if near.is_empty() {
+            return Vec::new();
+        }
+        let file = SceneFile {
+            arena: Some(ArenaFile {
+                size_m: self.arena_m,
+                wall_height_m: swarmcam_core::scene::WALL_HEIGHT_M,
+            }),
+            home: Some(HomeFile {
+                center_m: [0.0, 0.0],
+            }),
+            sun: None,
+            ambient: None,
+            cubes: near
+                .iter()
+                .map(|&i| CubeFile {
+                    position_m: cubes[i].to_array(),
+                    yaw_deg: 0.0,
+                    tag_id: None,
+                })
+                .collect(),
+        };
+        let Ok(scene) = file.validate("trial frame") else {
+            return Vec::new();
+        };
+        let seen = (|| -> Result<Vec<(usize, DVec2)>> {
+            let gpu_scene = self.renderer.upload_scene(&scene)?;
+            let mut shot = Shot::still(&scene, &self.camera, *pose);
+            shot.motion = Motion::new(speed_mps, turn_radps.to_degrees())?;
+            let frame = self.renderer.render_shot(&gpu_scene, &self.target, &shot)?;
+            let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+            let mut out = Vec::new();
+            for d in self.detector.detect(&gray) {
+                if d.id != RESOURCE_TAG_ID {
+                    continue;
+                }
+                let obs = Observation {
+                    pixel: DVec2::from(d.center_px),
+                    height_m: CUBE_TAG_CENTRE_HEIGHT_M,
+                    corners_px: None,
+                };
+                let Ok(local) = self.mapper.robot_point(&obs) else {
+                    continue;
+                };
+                let world = swarmcam_core::map::world_point(pose, &self.camera, local);
+                if let Some(&i) = near.iter().min_by(|a, b| {
+                    cubes[**a]
+                        .distance(world)
+                        .total_cmp(&cubes[**b].distance(world))
+                }) {
+                    if cubes[i].distance(world) < 0.1 && !out.iter().any(|(j, _)| *j == i) {
+                        let d = cubes[i] - pose.position();
+                        let (s, c) = pose.heading_rad.sin_cos();
+                        out.push((i, DVec2::new(c * d.x + s * d.y, -s * d.x + c * d.y)));
+                    }
+                }
+            }
+            Ok(out)
+        })();
+        seen.unwrap_or_default()
+    }
+}
+
+/// Runs `swarmcam trial`.
+pub fn run(args: &TrialArgs) -> Result<()> {
+    let magnetometer: Magnetometer = named(
+        "--magnetometer",
+        &args.magnetometer,
+        "ideal, raw or calibrated",
+    )?;
+    if args.report {
+        return report(args, magnetometer);
+    }
+    let config = TrialConfig {
+        robots: args.robots,
+        minutes: args.minutes,
+        search: named::<Search>("--search", &args.search, "random or weighted")?,
+        distribution: named::<Distribution>(
+            "--distribution",
+            &args.distribution,
+            "uniform, clustered or power-law",
+        )?,
+        seed: args.seed,
+        arena_m: args.arena_m,
+        magnetometer,
+    };
+    let result = if args.camera_in_the_loop {
+        let camera = CameraModel::swarmie();
+        let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
+        let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+        let target = renderer.target(&camera)?;
+        let mut cam = RenderedCamera {
+            renderer,
+            target,
+            detector: Detector::new(&DetectorConfig::default())?,
+            mapper: CameraMapper {
+                camera: camera.clone(),
+            },
+            camera,
+            arena_m: args.arena_m,
+        };
+        trial::run(&config, &mut cam)
+    } else {
+        trial::run(&config, &mut visibility_model()?)
+    }
+    .map_err(|e| anyhow!(e))?;
+    if args.json {
+        crate::say!("{}", serde_json::to_string_pretty(&result)?);
+    } else {
+        crate::say!(
+            "{} rovers, {} min, {} search, {} layout, seed {}: {} of {} cubes retrieved, {} detected; position error {:.2} m, map error {:.2} m, heading error {:.1} deg RMS",
+            config.robots,
+            config.minutes,
+            args.search,
+            args.distribution,
+            config.seed,
+            result.tags_retrieved,
+            result.cubes,
+            result.tags_detected,
+            result.mean_position_error_m,
+            result.mean_map_error_m,
+            result.heading_error_rms_deg
+        );
+    }
+    Ok(())
+}
+
+/// The report's comparison table.
+fn report(args: &TrialArgs, magnetometer: Magnetometer) -> Result<()> {
+    let mut model = visibility_model()?;
+    // The report's numbers: retrieved (detected), 3 rovers, 30 minutes, simulated.
+    let cases = [
+        (
+            "weighted",
+            Search::Weighted,
+            "clustered",
+            Distribution::Clustered,
+            60.7,
+            Some(61.7),
+        ),
+        (
+            "weighted",
+            Search::Weighted,
+            "power-law",
+            Distribution::PowerLaw,
+            62.6,
+            Some(63.3),
+        ),
+        (
+            "random",
+            Search::Random,
+            "clustered",
+            Distribution::Clustered,
+            7.2,
+            None,
+        ),
+        (
+            "random",
+            Search::Random,
+            "power-law",
+            Distribution::PowerLaw,
+            10.0,
+            None,
+        ),
+    ];
+    let mut rows = Vec::new();
+    for (sname, search, dname, distribution, report_retrieved, report_detected) in cases {
+        let mut retrieved = Vec::new();
+        let mut detected = Vec::new();
+        for seed in 0..10u64 {
+            let r = trial::run(
+                &TrialConfig {
+                    robots: 3,
+                    minutes: 30.0,
+                    search,
+                    distribution,
+                    seed: args.seed.wrapping_add(seed),
+                    arena_m: 15.0,
+                    magnetometer,
+                },
+                &mut model,
+            )
+            .map_err(|e| anyhow!(e))?;
+            retrieved.push(r.tags_retrieved as f64);
+            detected.push(r.tags_detected as f64);
+        }
+        let stats = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let s =
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt();
+            (m, s)
+        };
+        rows.push((
+            sname,
+            dname,
+            stats(&retrieved),
+            stats(&detected),
+            report_retrieved,
+            report_detected,
+        ));
+    }
+    if args.json {
+        let v: Vec<_> = rows
+            .iter()
+            .map(|(s, d, r, det, rr, rd)| {
+                serde_json::json!({"search": s, "distribution": d,
+                    "tags_retrieved_mean": r.0, "tags_retrieved_sd": r.1,
+                    "tags_detected_mean": det.0, "tags_detected_sd": det.1,
+                    "report_tags_retrieved": rr, "report_tags_detected": rd})
+            })
+            .collect();
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    crate::say!("3 rovers, 30 simulated minutes, 10 seeds each (visibility model):");
+    crate::say!(
+        "{:<9} {:<10} {:>16} {:>16} {:>18}",
+        "search",
+        "layout",
+        "retrieved",
+        "detected",
+        "report retrieved"
+    );
+    for (s, d, r, det, rr, rd) in rows {
+        crate::say!(
+            "{:<9} {:<10} {:>9.1} +- {:<4.1} {:>9.1} +- {:<4.1} {:>10.1}{}",
+            s,
+            d,
+            r.0,
+            r.1,
+            det.0,
+            det.1,
+            rr,
+            rd.map(|x| format!(" ({x:.1})")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
