@@ -17,6 +17,7 @@ mod bridge_cmd;
 mod dataset;
 mod frame_files;
 mod output;
+mod replay_cmd;
 mod sweep;
 mod trial_cmd;
 mod validate_cmd;
@@ -63,6 +64,8 @@ enum Command {
     /// Serve camera frames, detections and tag maps to a robot simulation: JSON lines over TCP
     /// or standard input and output.
     Bridge(bridge_cmd::BridgeArgs),
+    /// Render a recorded trajectory (CSV or JSON lines) as the rover's camera saw it.
+    Replay(replay_cmd::ReplayArgs),
     /// A swarm trial: rovers search, pick up cubes and bring them home.
     Trial(trial_cmd::TrialArgs),
     /// Measure frame rates (a benchmark, not a test).
@@ -295,6 +298,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(args) => dataset::run(&args),
         Command::Bridge(args) => bridge_cmd::run(&args),
         Command::Trial(args) => trial_cmd::run(&args),
+        Command::Replay(args) => replay_cmd::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

@@ -322,3 +322,46 @@ fn issue_6_trial_command() {
         );
     }
 }
+
+/// `swarmcam replay`: a recorded trajectory rendered a frame every 1/fps seconds, each frame's
+/// labels at the interpolated pose with the recorded motion.
+#[test]
+fn issue_6_replay_a_trajectory() {
+    let dir = std::env::temp_dir().join(format!("swarmcam-replay-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let traj = dir.with_extension("jsonl");
+    std::fs::write(
+        &traj,
+        "{\"t\": 0, \"x\": 1.308, \"y\": 0, \"heading\": 180}\n{\"t\": 2, \"x\": 0.908, \"y\": 0, \"heading\": 180}\n{\"t\": 3, \"x\": 0.908, \"y\": 0, \"heading\": 210}\n",
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["replay", "--fps", "2", "--trajectory"])
+        .arg(&traj)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let label = |k: u32| -> Value {
+        serde_json::from_slice(&std::fs::read(dir.join(format!("frame_{k:06}.json"))).unwrap())
+            .unwrap()
+    };
+    assert!(dir.join("frame_000006.png").exists() && !dir.join("frame_000007.png").exists());
+    let l1 = label(1);
+    assert!(
+        (l1["pose"]["x_m"].as_f64().unwrap() - 1.208).abs() < 1e-9,
+        "{}",
+        l1["pose"]
+    );
+    assert!((l1["shot"]["speed_mps"].as_f64().unwrap() - 0.2).abs() < 1e-9);
+    let l5 = label(5);
+    assert!((l5["pose"]["heading_deg"].as_f64().unwrap() - 195.0).abs() < 1e-9);
+    assert!(
+        (l5["shot"]["turn_degps"].as_f64().unwrap() - 30.0).abs() < 1e-6,
+        "{}",
+        l5["shot"]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&traj);
+}

@@ -2,7 +2,9 @@
 //! line, `#` comments) or JSON lines (`{"t": 0.0, "x": 0.0, "y": 0.0, "heading": 90.0,
 //! "speed": 0.2, "turn": 0.0}`, speed and turn optional). Times in seconds, strictly
 //! increasing; positions in metres; heading in degrees counter-clockwise from +x; speed m/s and
-//! turn deg/s, where missing taken from the neighbouring samples.
+//! turn deg/s. Where the file gives no speeds, a sample's own are estimated from its
+//! neighbours, and between samples the segment's motion is used (what the linear interpolation
+//! of the poses drives).
 
 use std::path::Path;
 
@@ -27,8 +29,10 @@ pub struct Sample {
 /// A trajectory: samples in time order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trajectory {
-    /// The samples.
+    /// The samples (speeds and turn rates not in the file are estimated from the neighbours).
     pub samples: Vec<Sample>,
+    /// Whether each sample's file line gave its speed and its turn rate.
+    given: Vec<(bool, bool)>,
 }
 
 #[derive(Deserialize)]
@@ -149,7 +153,8 @@ impl Trajectory {
                 }
             })
             .collect();
-        Ok(Trajectory { samples })
+        let given = raw.iter().map(|r| (r.5.is_some(), r.6.is_some())).collect();
+        Ok(Trajectory { samples, given })
     }
 
     /// The state at `t_s`: linear between samples (heading the shorter way round), held at the
@@ -173,8 +178,20 @@ impl Trajectory {
                 y_m: lerp(a.pose.y_m, b.pose.y_m),
                 heading_rad: a.pose.heading_rad + wrap(b.pose.heading_rad - a.pose.heading_rad) * f,
             },
-            speed_mps: lerp(a.speed_mps, b.speed_mps),
-            turn_radps: lerp(a.turn_radps, b.turn_radps),
+            // Recorded speeds are interpolated; without them, the segment's own motion (what
+            // the linear interpolation of the poses drives).
+            speed_mps: if self.given[i].0 && self.given[i + 1].0 {
+                lerp(a.speed_mps, b.speed_mps)
+            } else {
+                (b.pose.position() - a.pose.position()).dot(glam::DVec2::from_angle(
+                    a.pose.heading_rad + wrap(b.pose.heading_rad - a.pose.heading_rad) * f,
+                )) / (b.t_s - a.t_s)
+            },
+            turn_radps: if self.given[i].1 && self.given[i + 1].1 {
+                lerp(a.turn_radps, b.turn_radps)
+            } else {
+                wrap(b.pose.heading_rad - a.pose.heading_rad) / (b.t_s - a.t_s)
+            },
         }
     }
 }

@@ -1,0 +1,96 @@
+//! `swarmcam replay`: renders a recorded trajectory (`swarmcam-sim-bridge::trajectory`) as the
+//! rover's camera saw it: a frame every 1/fps seconds, with the motion blur of the recorded
+//! speed and turn rate, and its labels.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+
+use swarmcam_core::motion::Motion;
+use swarmcam_core::CameraModel;
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_sim_bridge::trajectory::Trajectory;
+
+use crate::{frame_files, output};
+
+/// Arguments of `swarmcam replay`.
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// The trajectory: CSV `t,x,y,heading[,speed,turn]` or JSON lines of the same keys.
+    #[arg(long, value_name = "FILE")]
+    trajectory: PathBuf,
+    /// Folder for `frame_NNNNNN.png` and `frame_NNNNNN.json` (created; must be empty).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Frames a second of trajectory time.
+    #[arg(long, default_value_t = 5.0)]
+    fps: f64,
+    /// TOML scene file (default: the built-in arena).
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Camera preset or ROS camera_info file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
+    camera: String,
+    #[command(flatten)]
+    light: crate::LightArgs,
+    #[command(flatten)]
+    gpu: crate::GpuArgs,
+}
+
+/// Runs `swarmcam replay`.
+pub fn run(args: &ReplayArgs) -> Result<()> {
+    if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0) {
+        bail!("--fps {}: use more than 0 and at most 1000", args.fps);
+    }
+    let trajectory = Trajectory::from_file(&args.trajectory)?;
+    let mut scene = crate::load_scene(args.scene.as_deref())?;
+    args.light.apply(&mut scene)?;
+    let camera = CameraModel::from_name_or_file(&args.camera)?;
+    let (t0, t1) = (
+        trajectory.samples[0].t_s,
+        trajectory.samples[trajectory.samples.len() - 1].t_s,
+    );
+    let count = ((t1 - t0) * args.fps).floor() as u64 + 1;
+    if count > 1_000_000 {
+        bail!("--fps {}: {count} frames; use a lower rate", args.fps);
+    }
+    if std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some()) {
+        bail!(
+            "--out {}: the folder is not empty; choose a new one",
+            args.out.display()
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
+    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let gpu_scene = renderer.upload_scene(&scene)?;
+    let target = renderer.target(&camera)?;
+    for k in 0..count {
+        let s = trajectory.at(t0 + k as f64 / args.fps);
+        let mut shot = Shot::still(&scene, &camera, s.pose);
+        shot.motion = Motion::new(s.speed_mps, s.turn_radps.to_degrees())
+            .with_context(|| format!("{} at t = {:.3} s", args.trajectory.display(), s.t_s))?;
+        shot.seed = k;
+        let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
+        let labels = frame_files::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
+        let mut json = serde_json::to_vec_pretty(&labels)?;
+        json.push(b'\n');
+        let name = format!("frame_{k:06}");
+        output::write_all_or_nothing(&[
+            (
+                args.out.join(format!("{name}.png")),
+                output::encode_png(&frame.to_image())?,
+            ),
+            (args.out.join(format!("{name}.json")), json),
+        ])?;
+    }
+    crate::say!(
+        "replay: {count} frames of {:.1} s at {} frames/s -> {}",
+        t1 - t0,
+        args.fps,
+        args.out.display()
+    );
+    Ok(())
+}
