@@ -1,11 +1,11 @@
 //! `swarmcam dataset`: many frames with exact labels, the same bytes every time.
 //!
 //! Each frame depends only on (config, seed, index): its scenario comes from
-//! `swarmcam_core::dataset`, its noise from a seed drawn there. Jobs take chunks of
-//! consecutive frames from a shared counter; shards take contiguous ranges of the indices. Every
-//! file is written to a hidden temporary name and renamed; a frame's label file goes last and
-//! records the SHA-256 of its image (and EXR), so a frame is complete exactly when its label
-//! file is there and the hashes match. `--resume` keeps such frames and makes the rest. The COCO
+//! `swarmcam_core::dataset`, its noise from a seed drawn there. Jobs, each with a device of its
+//! own, take chunks of consecutive frames from a shared counter; shards take contiguous ranges
+//! of the indices. Every file is written to a hidden temporary name and renamed; a frame's
+//! label file goes last and records the SHA-256 of its image (and EXR), so a frame is complete
+//! exactly when its label file is there and the hashes match. `--resume` keeps such frames and makes the rest. The COCO
 //! file and the manifest are written last, from the label files on disk.
 
 use std::collections::BTreeSet;
@@ -55,7 +55,7 @@ pub struct DatasetArgs {
     /// Dataset config (TOML; see `swarmcam dataset print-config`). Default: the built-in one.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
-    /// Frames in flight at once, each job with its own renderer on the one device.
+    /// Frames in flight at once, each job with its own device and renderer.
     #[arg(long, default_value_t = 2)]
     jobs: usize,
     /// Make only shard I of N (a contiguous share of the indices), e.g. `--shard 0/4`.
@@ -604,14 +604,15 @@ fn render_frames(run: &Run, config_json: &str, todo: &[u64]) -> Result<()> {
     let stop = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Result<u64>>();
     let mut progress = Progress::new(todo.len() as u64, run.quiet);
-    let gpu = swarmcam_renderer::Gpu::new(run.adapter.as_deref())?;
     let jobs = run.jobs.min(chunks.len()).max(1);
     let result = std::thread::scope(|s| -> Result<()> {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (chunks, next, stop, gpu) = (&chunks, &next, &stop, &gpu);
+            let (chunks, next, stop) = (&chunks, &next, &stop);
             s.spawn(move || {
-                let renderer = match Renderer::new(gpu, &assets::default_dir()) {
+                let renderer = match swarmcam_renderer::Gpu::new(run.adapter.as_deref())
+                    .and_then(|gpu| Renderer::new(&gpu, &assets::default_dir()))
+                {
                     Ok(r) => r,
                     Err(e) => {
                         let _ = tx.send(Err(e.into()));
