@@ -70,7 +70,12 @@ fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str, choices: &str)
 pub fn visibility_model() -> Result<VisibilityModel> {
     let trapezoid = fov::analytic(&CameraModel::swarmie())
         .map_err(|e| anyhow!("the camera's visible ground: {e}"))?;
-    Ok(VisibilityModel { trapezoid })
+    let cam = CameraModel::swarmie();
+    Ok(VisibilityModel {
+        lens_forward_m: cam.mount.forward_m,
+        lens_height_m: cam.mount.height_m,
+        ..VisibilityModel::new(trapezoid)
+    })
 }
 
 /// The camera in the loop: each frame rendered from the rover's pose with the cubes still in

@@ -133,15 +133,29 @@ pub trait Camera {
     ) -> Vec<(usize, DVec2)>;
 }
 
-/// The visibility model: cubes on the visible ground trapezoid are read with the measured
-/// probability for the rover's turn rate.
+/// The visibility model: cubes on the visible ground trapezoid, not hidden behind a nearer
+/// cube, are read with the measured probability for the rover's turn rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VisibilityModel {
     /// The camera's visible ground, robot frame.
     pub trapezoid: Trapezoid,
+    /// The lens: ahead of the base link and above the ground.
+    pub lens_forward_m: f64,
+    /// Lens height.
+    pub lens_height_m: f64,
 }
 
 impl VisibilityModel {
+    /// The model of a camera with this trapezoid at the Swarmie's lens position (0.12 m ahead,
+    /// 0.195 m up).
+    pub fn new(trapezoid: Trapezoid) -> Self {
+        VisibilityModel {
+            trapezoid,
+            lens_forward_m: 0.12,
+            lens_height_m: 0.195,
+        }
+    }
+
     /// Whether a robot-frame point is on the visible ground.
     pub fn in_view(&self, p: DVec2) -> bool {
         let t = &self.trapezoid;
@@ -151,6 +165,35 @@ impl VisibilityModel {
         let far_half = t.half_width_at_1_27_m.unwrap_or(t.half_width_near_m);
         let slope = (far_half - t.half_width_near_m) / (1.27 - t.near_m);
         p.y.abs() <= t.half_width_near_m + slope * (p.x - t.near_m)
+    }
+
+    /// Whether another cube hides the tag of the cube at robot-frame `target`: one standing
+    /// between the lens and the tag's face (the target's side towards the lens, centre 0.025 m
+    /// up), within half a cube of the line of sight, where that line passes below its top
+    /// (0.05 m) at its far edge.
+    pub fn hidden(&self, target: DVec2, others: impl Iterator<Item = DVec2>) -> bool {
+        let half = swarmcam_core::scene::CUBE_SIZE_M / 2.0;
+        let top = swarmcam_core::scene::CUBE_SIZE_M;
+        let lens = DVec2::new(self.lens_forward_m, 0.0);
+        let to = target - lens;
+        let d = to.length();
+        if d <= half {
+            return false;
+        }
+        let dir = to / d;
+        let face = d - half;
+        for o in others {
+            let v = o - lens;
+            let far_edge = v.dot(dir) + half;
+            if far_edge <= 0.0 || far_edge >= face || v.perp_dot(dir).abs() > half {
+                continue;
+            }
+            let height = self.lens_height_m - (self.lens_height_m - half) * far_edge / face;
+            if height < top {
+                return true;
+            }
+        }
+        false
     }
 
     /// The chance a tag in view is read at this turn rate.
@@ -179,12 +222,25 @@ impl Camera for VisibilityModel {
     ) -> Vec<(usize, DVec2)> {
         let p = VisibilityModel::read_fraction(turn_radps);
         let (s, c) = pose.heading_rad.sin_cos();
+        let local = |q: DVec2| {
+            let d = q - pose.position();
+            DVec2::new(c * d.x + s * d.y, -s * d.x + c * d.y)
+        };
+        // Cubes near enough to matter, in the robot frame.
+        let near: Vec<(usize, DVec2)> = cubes
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| q.distance(pose.position()) < self.trapezoid.far_m + 1.0)
+            .map(|(i, q)| (i, local(*q)))
+            .collect();
         let mut out = Vec::new();
-        for (i, q) in cubes.iter().enumerate() {
-            let d = *q - pose.position();
-            let local = DVec2::new(c * d.x + s * d.y, -s * d.x + c * d.y);
-            if self.in_view(local) && rng.random::<f64>() < p {
-                out.push((i, local));
+        for &(i, l) in &near {
+            if !self.in_view(l) {
+                continue;
+            }
+            let others = near.iter().filter(|(j, _)| *j != i).map(|(_, o)| *o);
+            if !self.hidden(l, others) && rng.random::<f64>() < p {
+                out.push((i, l));
             }
         }
         out
@@ -578,7 +634,7 @@ mod tests {
     }
 
     fn model() -> VisibilityModel {
-        VisibilityModel { trapezoid: REPORT }
+        VisibilityModel::new(REPORT)
     }
 
     #[test]
@@ -623,6 +679,18 @@ mod tests {
         assert!((VisibilityModel::read_fraction(0.0) - 0.77).abs() < 1e-12);
         assert!((VisibilityModel::read_fraction(45f64.to_radians()) - 0.43).abs() < 1e-9);
         assert_eq!(VisibilityModel::read_fraction(10.0), 0.01);
+    }
+
+    #[test]
+    fn a_cube_hides_the_one_behind_it() {
+        let m = model();
+        let target = DVec2::new(0.8, 0.0);
+        // Its neighbour in a pile (0.1 m grid), on the line: hidden.
+        assert!(m.hidden(target, [DVec2::new(0.7, 0.0)].into_iter()));
+        // Off the line, or behind it, or far in front (the line is high there): not hidden.
+        assert!(!m.hidden(target, [DVec2::new(0.7, 0.1)].into_iter()));
+        assert!(!m.hidden(target, [DVec2::new(0.9, 0.0)].into_iter()));
+        assert!(!m.hidden(target, [DVec2::new(0.3, 0.0)].into_iter()));
     }
 
     #[test]
