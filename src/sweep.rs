@@ -65,6 +65,10 @@ pub struct SweepArgs {
     /// A linear polariser in front of the lens.
     #[arg(long)]
     polarizer: bool,
+    /// The detector's Gaussian blur before quad detection, pixels (0, the default; the base
+    /// code's AprilTags port used a segmentation sigma of 0.8).
+    #[arg(long, default_value_t = 0.0)]
+    quad_sigma: f32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -167,7 +171,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let target = renderer.target(&cam)?;
-    let mut detector = Detector::new(&DetectorConfig::default())?;
+    if !(args.quad_sigma.is_finite() && (0.0..=10.0).contains(&args.quad_sigma)) {
+        bail!("--quad-sigma {}: use 0 to 10 pixels", args.quad_sigma);
+    }
+    let mut detector = Detector::new(&DetectorConfig {
+        quad_sigma: args.quad_sigma,
+        ..DetectorConfig::default()
+    })?;
     let mapper = CameraMapper {
         camera: cam.clone(),
     };
