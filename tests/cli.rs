@@ -28,6 +28,8 @@ fn fails_cleanly(cmd: &mut Command, out: &Path, must_mention: &str) {
         "`{}` does not mention `{must_mention}`",
         lines[0]
     );
+    // The operating system's reason once, not repeated by the error chain.
+    assert!(lines[0].matches("os error").count() <= 1, "{}", lines[0]);
     assert!(!out.exists(), "{} was written", out.display());
     let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap_or(Path::new(".")))
         .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name()).collect())

@@ -268,9 +268,9 @@ impl DatasetFile {
 
     /// Reads and parses a file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         Self::from_toml(&text, path)
     }

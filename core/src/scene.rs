@@ -418,9 +418,9 @@ fn check_overlaps(ctx: &str, cubes: &[Cube]) -> Result<()> {
 impl Scene {
     /// Reads and validates a scene file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         SceneFile::from_toml(&text, path)?.validate(&path.display().to_string())
     }

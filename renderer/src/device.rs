@@ -103,9 +103,9 @@ impl Gpu {
                 ..Default::default()
             })
             .await
-            .map_err(|source| RenderError::Device {
+            .map_err(|reason| RenderError::Device {
                 adapter: adapter_name.clone(),
-                source,
+                reason,
             })?;
         let errors = ErrorSink::default();
         let sink = errors.clone();

@@ -20,13 +20,12 @@ pub enum RenderError {
         available: String,
     },
     /// The device could not be created.
-    #[error("could not open the Vulkan device `{adapter}`: {source}")]
+    #[error("could not open the Vulkan device `{adapter}`: {reason}")]
     Device {
         /// Adapter name.
         adapter: String,
-        /// wgpu's reason.
-        #[source]
-        source: wgpu::RequestDeviceError,
+        /// wgpu's reason (in the message, not chained again as a source).
+        reason: wgpu::RequestDeviceError,
     },
     /// An asset file is missing.
     #[error("asset file {path} not found: set SWARMCAM_ASSETS to swarmcam's `assets` folder")]

@@ -27,13 +27,12 @@ pub enum Error {
         message: String,
     },
     /// A file could not be read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {reason}")]
     Io {
         /// The file.
         path: String,
-        /// What the operating system said.
-        #[source]
-        source: std::io::Error,
+        /// What the operating system said (in the message, not chained again as a source).
+        reason: std::io::Error,
     },
 }
 

@@ -55,9 +55,9 @@ fn wrap(a: f64) -> f64 {
 impl Trajectory {
     /// Reads a file: JSON lines if its first data line starts with `{`, else CSV.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
             path: path.display().to_string(),
-            source,
+            reason,
         })?;
         Self::parse(&text, &path.display().to_string())
     }

@@ -58,9 +58,9 @@ impl CameraModel {
     /// camera sits where the Swarmie's does, pitched to fit the report's edges with this
     /// calibration.
     pub fn from_camera_info_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         Self::from_camera_info_str(&text, path)
     }
