@@ -12,7 +12,7 @@
 //!
 //! A malformed or unknown request answers `{"id": ..., "ok": false, "error": "..."}` and the
 //! connection stays usable. A line over [`Limits::max_line_bytes`] is refused (and skipped to
-//! its end); a connection idle mid-line past [`Limits::read_timeout`] is closed; a request the
+//! its end); a connection silent for longer than [`Limits::read_timeout`] is closed; a request the
 //! backend cannot answer within [`Limits::request_timeout`] answers an error. A client that
 //! disconnects mid-request costs nothing but the work already started. Every connection has a
 //! thread of its own, up to [`Limits::max_clients`].
@@ -95,7 +95,8 @@ pub struct Limits {
     pub max_line_bytes: usize,
     /// How long one request may take.
     pub request_timeout: Duration,
-    /// How long a connection may sit in the middle of a line.
+    /// How long a connection may send nothing (between requests or inside one) before it is
+    /// closed.
     pub read_timeout: Duration,
     /// Connections served at once; more are answered with an error and closed.
     pub max_clients: usize,
