@@ -32,7 +32,8 @@ const MIN_LABELLED_SIDE_PX: f64 = 10.0;
 pub struct SweepArgs {
     /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms), `sun-elevation`
     /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg) or `sun-bearing`
-    /// (deg: the sun's azimuth from the rover's heading, counter-clockwise; 0 is straight ahead).
+    /// (deg: the sun's azimuth from the rover's heading, counter-clockwise; 0 is straight ahead)
+    /// or `distance` (m: every cube that far ahead of the lens, instead of 0.3 to 1.2 m).
     #[arg(long)]
     param: String,
     /// Comma-separated values of the parameter.
@@ -94,8 +95,13 @@ struct Point {
     mean_exposure_ms: f64,
 }
 
-/// One frame's scenario: a rover pose and cubes scattered in its view.
-fn scenario(rng: &mut ChaCha8Rng, cam: &CameraModel) -> (Pose2, Vec<CubeFile>) {
+/// One frame's scenario: a rover pose and cubes scattered in its view, `ahead_m` (a range) in
+/// front of the lens.
+fn scenario(
+    rng: &mut ChaCha8Rng,
+    cam: &CameraModel,
+    ahead_m: std::ops::Range<f64>,
+) -> (Pose2, Vec<CubeFile>) {
     let pose = Pose2 {
         x_m: rng.random_range(-3.0..3.0),
         y_m: rng.random_range(-3.0..3.0),
@@ -106,7 +112,11 @@ fn scenario(rng: &mut ChaCha8Rng, cam: &CameraModel) -> (Pose2, Vec<CubeFile>) {
     let mut tries = 0;
     while cubes.len() < CUBES_A_FRAME && tries < 200 {
         tries += 1;
-        let ahead = rng.random_range(0.3..1.2);
+        let ahead = if ahead_m.end > ahead_m.start {
+            rng.random_range(ahead_m.clone())
+        } else {
+            ahead_m.start
+        };
         let side = rng.random_range(-0.35..0.35) * ahead;
         let (s, c) = pose.heading_rad.sin_cos();
         let fwd = cam.mount.forward_m + ahead;
@@ -149,10 +159,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     if !matches!(
         args.param.as_str(),
-        "speed" | "turn" | "exposure" | "sun-elevation" | "sun-bearing"
+        "speed" | "turn" | "exposure" | "sun-elevation" | "sun-bearing" | "distance"
     ) {
         bail!(
-            "--param `{}`: use speed, turn, exposure, sun-elevation or sun-bearing",
+            "--param `{}`: use speed, turn, exposure, sun-elevation, sun-bearing or distance",
             args.param
         );
     }
@@ -186,7 +196,15 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
         for frame_index in 0..args.frames {
-            let (pose, cubes) = scenario(&mut rng, &cam);
+            let ahead = if args.param == "distance" {
+                if !(0.05..=5.0).contains(&value) {
+                    bail!("--values: distance {value} m: use 0.05 to 5 m");
+                }
+                value..value
+            } else {
+                0.3..1.2
+            };
+            let (pose, cubes) = scenario(&mut rng, &cam, ahead);
             let mut scene: Scene = SceneFile {
                 cubes,
                 ..Default::default()

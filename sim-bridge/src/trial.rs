@@ -53,6 +53,11 @@ pub const READ_FRACTION_BY_TURN: [(f64, f64); 6] = [
     (90.0, 0.06),
     (120.0, 0.01),
 ];
+/// How far ahead of the lens a cube's tag is wholly in the real camera's view (and at least
+/// 10 px): measured on rendered frames with `swarmcam sweep --param distance` (tags read at
+/// 0.2 to 1.05 m, a quarter of them at 1.1 m, none at 0.15 or 1.15 m). The ground trapezoid
+/// reaches farther than the tags: a tag 0.025 m up near its far edge is cut by the image's top.
+pub const TAG_RANGE_AHEAD_OF_LENS_M: [f64; 2] = [0.2, 1.1];
 /// Hard-iron offset of a raw magnetometer, as a fraction of the Earth field's horizontal part:
 /// a rover's motors and battery typically shift it by a large fraction; 0.3 is taken here.
 pub const HARD_IRON_FRACTION: f64 = 0.3;
@@ -143,6 +148,8 @@ pub struct VisibilityModel {
     pub lens_forward_m: f64,
     /// Lens height.
     pub lens_height_m: f64,
+    /// How far ahead of the lens tags are wholly in view.
+    pub tag_range_m: [f64; 2],
 }
 
 impl VisibilityModel {
@@ -153,13 +160,20 @@ impl VisibilityModel {
             trapezoid,
             lens_forward_m: 0.12,
             lens_height_m: 0.195,
+            tag_range_m: TAG_RANGE_AHEAD_OF_LENS_M,
         }
     }
 
-    /// Whether a robot-frame point is on the visible ground.
+    /// Whether a cube at a robot-frame point shows its tag: on the visible ground and within
+    /// the range where tags are wholly in view.
     pub fn in_view(&self, p: DVec2) -> bool {
         let t = &self.trapezoid;
-        if p.x < t.near_m || p.x > t.far_m {
+        let ahead = p.x - self.lens_forward_m;
+        if p.x < t.near_m
+            || p.x > t.far_m
+            || ahead < self.tag_range_m[0]
+            || ahead > self.tag_range_m[1]
+        {
             return false;
         }
         let far_half = t.half_width_at_1_27_m.unwrap_or(t.half_width_near_m);
@@ -674,8 +688,10 @@ mod tests {
         assert!(m.in_view(DVec2::new(0.5, 0.0)));
         assert!(!m.in_view(DVec2::new(0.1, 0.0)));
         assert!(!m.in_view(DVec2::new(1.5, 0.0)));
-        assert!(m.in_view(DVec2::new(1.27, 0.55)));
-        assert!(!m.in_view(DVec2::new(1.27, 0.6)));
+        // The trapezoid widens with distance; tags show only to 1.1 m ahead of the lens.
+        assert!(m.in_view(DVec2::new(1.2, 0.5)));
+        assert!(!m.in_view(DVec2::new(1.2, 0.56)));
+        assert!(!m.in_view(DVec2::new(1.27, 0.0)));
         assert!((VisibilityModel::read_fraction(0.0) - 0.77).abs() < 1e-12);
         assert!((VisibilityModel::read_fraction(45f64.to_radians()) - 0.43).abs() < 1e-9);
         assert_eq!(VisibilityModel::read_fraction(10.0), 0.01);
