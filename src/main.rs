@@ -183,15 +183,6 @@ pub struct ShutterArgs {
 impl ShutterArgs {
     /// The shot these arguments describe.
     pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
-        let mut shot = Shot::still(scene, camera, pose);
-        if self.polarizer {
-            shot = shot.with_polarizer(scene);
-        }
-        shot.motion = Motion::new(self.speed, self.turn)?;
-        if let Some(ms) = self.exposure_ms {
-            shot.set_manual_exposure(scene, ms / 1e3)?;
-        }
-        shot.seed = self.seed;
         if !(self.rolling_shutter_ms.is_finite()
             && (0.0..=1000.0).contains(&self.rolling_shutter_ms))
         {
@@ -200,15 +191,92 @@ impl ShutterArgs {
                 self.rolling_shutter_ms
             );
         }
-        shot.rolling_shutter_s = self.rolling_shutter_ms / 1e3;
         if let Some(q) = self.jpeg_quality {
             if !(1..=100).contains(&q) {
                 bail!("--jpeg-quality {q}: use 1 to 100");
             }
-            shot.jpeg_quality = Some(q);
         }
-        Ok(shot)
+        build_shot(
+            scene,
+            camera,
+            pose,
+            &ShotSpec {
+                polarizer: self.polarizer,
+                speed_mps: self.speed,
+                turn_degps: self.turn,
+                exposure_ms: self.exposure_ms,
+                seed: self.seed,
+                rolling_shutter_ms: self.rolling_shutter_ms,
+                jpeg_quality: self.jpeg_quality,
+                ..ShotSpec::default()
+            },
+        )
     }
+}
+
+/// How a shot differs from a still at the camera's auto-exposure.
+#[derive(Clone, Debug)]
+pub struct ShotSpec {
+    /// The sensor's random noise on.
+    pub noise: bool,
+    /// Through a linear polariser.
+    pub polarizer: bool,
+    /// Forward speed during the exposure.
+    pub speed_mps: f64,
+    /// Turn rate during the exposure, deg/s.
+    pub turn_degps: f64,
+    /// A fixed exposure; `None` for the auto-exposure.
+    pub exposure_ms: Option<f64>,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Rolling-shutter read-out time (0: global shutter).
+    pub rolling_shutter_ms: f64,
+    /// JPEG quality, if compressed.
+    pub jpeg_quality: Option<u8>,
+    /// Also read back the HDR radiance and instance ids.
+    pub hdr: bool,
+}
+
+impl Default for ShotSpec {
+    fn default() -> Self {
+        ShotSpec {
+            noise: true,
+            polarizer: false,
+            speed_mps: 0.0,
+            turn_degps: 0.0,
+            exposure_ms: None,
+            seed: 0,
+            rolling_shutter_ms: 0.0,
+            jpeg_quality: None,
+            hdr: false,
+        }
+    }
+}
+
+/// The shot of `spec` from `pose`, built in one order for every command: the polariser (whose
+/// darker view the auto-exposure meters) before a fixed exposure (whose gain follows it).
+pub fn build_shot(
+    scene: &Scene,
+    camera: &CameraModel,
+    pose: Pose2,
+    spec: &ShotSpec,
+) -> Result<Shot> {
+    let mut shot = Shot::still(scene, camera, pose);
+    if !spec.noise {
+        shot.sensor = shot.sensor.noise_free();
+    }
+    if spec.polarizer {
+        shot = shot.with_polarizer(scene);
+    }
+    shot.motion = Motion::new(spec.speed_mps, spec.turn_degps)?;
+    if let Some(ms) = spec.exposure_ms {
+        shot.set_manual_exposure(scene, ms / 1e3)?;
+    }
+    shot.seed = spec.seed;
+    shot.rolling_shutter_s = spec.rolling_shutter_ms / 1e3;
+    shot.jpeg_quality = spec.jpeg_quality;
+    shot.hdr = spec.hdr;
+    Ok(shot)
 }
 
 /// Parses `X,Y,HEADING_DEG`.

@@ -16,6 +16,15 @@ macro_rules! say {
     ($($t:tt)*) => { $crate::output::say(format_args!($($t)*)) };
 }
 
+/// Whether `dir` exists and holds anything.
+pub fn non_empty(dir: &Path) -> Result<bool> {
+    match std::fs::read_dir(dir) {
+        Ok(mut it) => Ok(it.next().is_some()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e).with_context(|| format!("cannot read {}", dir.display())),
+    }
+}
+
 /// Refuses a path without the expected extension.
 pub fn check_extension(path: &Path, ext: &str, flag: &str) -> Result<()> {
     let ok = path

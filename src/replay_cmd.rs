@@ -55,7 +55,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     if count > 1_000_000 {
         bail!("--fps {}: {count} frames; use a lower rate", args.fps);
     }
-    if std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some()) {
+    if output::non_empty(&args.out)? {
         bail!(
             "--out {}: the folder is not empty; choose a new one",
             args.out.display()

@@ -14,10 +14,9 @@ use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
-use swarmcam_core::motion::Motion;
 use swarmcam_core::scene::{CubeFile, Lighting, SceneFile};
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_renderer::{assets, Gpu, Renderer};
 
 use crate::output;
 
@@ -219,10 +218,6 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 }
                 _ => {}
             }
-            let mut shot = Shot::still(&scene, &cam, pose);
-            if args.polarizer {
-                shot = shot.with_polarizer(&scene);
-            }
             let (mut speed, mut turn, mut exposure_ms) = (args.speed, args.turn, args.exposure_ms);
             match args.param.as_str() {
                 "speed" => speed = value,
@@ -230,14 +225,22 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 "exposure" => exposure_ms = Some(value),
                 _ => {}
             }
-            shot.motion = Motion::new(speed, turn)?;
-            if let Some(ms) = exposure_ms {
-                shot.set_manual_exposure(&scene, ms / 1e3)?;
-            }
-            shot.seed = args
-                .seed
-                .wrapping_mul(1_000_003)
-                .wrapping_add(frame_index as u64);
+            let shot = crate::build_shot(
+                &scene,
+                &cam,
+                pose,
+                &crate::ShotSpec {
+                    polarizer: args.polarizer,
+                    speed_mps: speed,
+                    turn_degps: turn,
+                    exposure_ms,
+                    seed: args
+                        .seed
+                        .wrapping_mul(1_000_003)
+                        .wrapping_add(frame_index as u64),
+                    ..crate::ShotSpec::default()
+                },
+            )?;
             exp += shot.exposure.exposure_s * 1e3;
             let gpu_scene = renderer.upload_scene(&scene)?;
             let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;

@@ -8,8 +8,9 @@
 //! frame is its own path.
 
 pub mod coco;
+mod config;
 
-use std::path::Path;
+pub use config::*;
 
 use glam::DVec2;
 use rand::{Rng, SeedableRng};
@@ -17,19 +18,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::CameraModel;
-use crate::error::{Error, Result};
-use crate::frames::Pose2;
-use crate::layout::{layout, Distribution, OFFICIAL_COUNTS};
-use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
-use crate::scene::{
-    ArenaFile, CubeFile, HomeFile, Lighting, Scene, SceneFile, PRELIMINARY_ARENA_M, WALL_HEIGHT_M,
-};
-use crate::sensor::Sensor;
+use crate::error::Result;
+use crate::frames::{standard_normal, wrap_angle, Pose2};
+use crate::layout::{layout, Distribution};
+use crate::scene::{ArenaFile, CubeFile, HomeFile, Lighting, Scene, SceneFile, WALL_HEIGHT_M};
 
-/// The final round's arena side: competition rules (23.1 m, 6 rovers).
-pub const FINAL_ARENA_M: f64 = 23.1;
-/// The report's practice arena: four 2.4 m wall sections, 4.8 m square.
-pub const PRACTICE_ARENA_M: f64 = 4.8;
 /// The base code's random walk: 0.5 m between waypoints (`shared/REFERENCE.md`).
 pub const WALK_STEP_M: f64 = 0.5;
 /// The base code's random walk: each heading is drawn around the last with sigma 45 deg.
@@ -55,390 +48,7 @@ fn stream(seed: u64, domain: u64, n: u64) -> ChaCha8Rng {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The file.
-
-/// Which arena a frame is in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ArenaKind {
-    /// The preliminary round's 15 m square.
-    Preliminary,
-    /// The final round's 23.1 m square.
-    Final,
-    /// The report's 4.8 m practice arena.
-    Practice,
-    /// No walls (cubes laid out over 15 m of open ground).
-    None,
-}
-
-impl ArenaKind {
-    /// The side of the square the cubes are laid out in.
-    pub fn size_m(self) -> f64 {
-        match self {
-            ArenaKind::Preliminary | ArenaKind::None => PRELIMINARY_ARENA_M,
-            ArenaKind::Final => FINAL_ARENA_M,
-            ArenaKind::Practice => PRACTICE_ARENA_M,
-        }
-    }
-}
-
-/// How rover poses are drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PathKind {
-    /// Every frame a pose of its own.
-    Random,
-    /// The base code's random walk, `frames_per_path` frames a path.
-    RandomWalk,
-}
-
-/// `[arena]`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ArenaSection {
-    /// Arenas drawn from, each as likely.
-    pub kinds: Vec<ArenaKind>,
-}
-
-impl Default for ArenaSection {
-    fn default() -> Self {
-        ArenaSection {
-            kinds: vec![
-                ArenaKind::Preliminary,
-                ArenaKind::Final,
-                ArenaKind::Practice,
-            ],
-        }
-    }
-}
-
-/// `[resources]`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ResourcesSection {
-    /// Distributions drawn from, each as likely.
-    pub distributions: Vec<Distribution>,
-    /// Cube counts drawn from (the official 256, 128, 64, 32, 16; the power law is always 256).
-    pub counts: Vec<usize>,
-}
-
-impl Default for ResourcesSection {
-    fn default() -> Self {
-        ResourcesSection {
-            distributions: vec![
-                Distribution::Uniform,
-                Distribution::Clustered,
-                Distribution::PowerLaw,
-            ],
-            counts: vec![256],
-        }
-    }
-}
-
-/// `[rover]`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RoverSection {
-    /// `random` poses, or `random-walk` paths (consecutive frames a plausible drive).
-    pub path: PathKind,
-    /// Frames a random-walk path.
-    pub frames_per_path: u64,
-    /// Time between a path's frames, seconds.
-    pub frame_interval_s: f64,
-    /// Share of poses (random poses, and walk starts) placed to look at a cube.
-    pub aim_fraction: f64,
-    /// How far ahead of the camera an aimed-at cube is, metres.
-    pub aim_distance_m: [f64; 2],
-    /// Share of random poses that are moving during the exposure.
-    pub moving_fraction: f64,
-    /// Forward speed range, m/s (of moving random poses; a walk drives at one speed drawn
-    /// from it).
-    pub speed_mps: [f64; 2],
-    /// Turn rate range, degrees a second counter-clockwise (of moving random poses; a walk
-    /// turns at one rate drawn from its magnitudes).
-    pub turn_degps: [f64; 2],
-}
-
-impl Default for RoverSection {
-    fn default() -> Self {
-        RoverSection {
-            path: PathKind::Random,
-            frames_per_path: 50,
-            frame_interval_s: 0.2,
-            aim_fraction: 0.8,
-            aim_distance_m: [0.25, 1.2],
-            moving_fraction: 0.5,
-            speed_mps: [0.0, 0.3],
-            turn_degps: [-90.0, 90.0],
-        }
-    }
-}
-
-/// `[light]`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LightSection {
-    /// Lighting presets drawn from, each as likely: `indoor`, `overcast`, `midday-sun`.
-    pub presets: Vec<String>,
-    /// The sun's elevation in `midday-sun` frames, degrees.
-    pub sun_elevation_deg: [f64; 2],
-    /// The sun's azimuth, degrees compass-style from +x towards +y.
-    pub sun_azimuth_deg: [f64; 2],
-    /// The sun's illuminance on a surface facing it, lux.
-    pub sun_lux: [f64; 2],
-}
-
-impl Default for LightSection {
-    fn default() -> Self {
-        LightSection {
-            presets: vec!["indoor".into(), "overcast".into(), "midday-sun".into()],
-            sun_elevation_deg: [20.0, 75.0],
-            sun_azimuth_deg: [0.0, 360.0],
-            sun_lux: [100_000.0, 100_000.0],
-        }
-    }
-}
-
-/// `[camera]`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CameraSection {
-    /// Camera presets drawn from, each as likely: `swarmie`, `gazebo`.
-    pub presets: Vec<String>,
-    /// A fixed exposure drawn from this range, ms; omitted: the sensor's auto-exposure.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub exposure_ms: Option<[f64; 2]>,
-    /// The sensor's random noise (shot, read, output) on or off.
-    pub noise: bool,
-    /// Share of frames through a linear polariser.
-    pub polarizer_fraction: f64,
-    /// Share of frames passed through JPEG (the webcam's MJPEG stream).
-    pub jpeg_fraction: f64,
-    /// Their JPEG quality range.
-    pub jpeg_quality: [u8; 2],
-    /// Rolling-shutter read-out time, ms (0: global shutter).
-    pub rolling_shutter_ms: f64,
-}
-
-impl Default for CameraSection {
-    fn default() -> Self {
-        CameraSection {
-            presets: vec!["swarmie".into()],
-            exposure_ms: None,
-            noise: true,
-            polarizer_fraction: 0.0,
-            jpeg_fraction: 0.0,
-            jpeg_quality: [50, 95],
-            rolling_shutter_ms: 0.0,
-        }
-    }
-}
-
-/// `[output]`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct OutputSection {
-    /// Also write `exr/frame_NNNNNN.exr` (linear radiance, depth, instance ids).
-    pub exr: bool,
-}
-
-/// A dataset config file; every key optional, every range with a default.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DatasetFile {
-    /// Arenas.
-    pub arena: ArenaSection,
-    /// Resource layouts.
-    pub resources: ResourcesSection,
-    /// Rover poses and motion.
-    pub rover: RoverSection,
-    /// Lighting.
-    pub light: LightSection,
-    /// Camera and sensor.
-    pub camera: CameraSection,
-    /// Extra outputs.
-    pub output: OutputSection,
-}
-
-impl DatasetFile {
-    /// Parses TOML text; `path` names it in messages.
-    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| crate::error::toml_error(&e, text, path))
-    }
-
-    /// Reads and parses a file.
-    pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
-            path: path.to_path_buf(),
-            reason,
-        })?;
-        Self::from_toml(&text, path)
-    }
-
-    /// As TOML text, every key written out.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
-    }
-
-    /// Checks every value; `ctx` names the file in messages.
-    pub fn validate(self, ctx: &str) -> Result<DatasetConfig> {
-        fn nonempty<T>(ctx: &str, key: &str, v: &[T]) -> Result<()> {
-            if v.is_empty() {
-                return Err(Error::invalid(ctx, key, "[]", "list at least one"));
-            }
-            Ok(())
-        }
-        fn range(ctx: &str, key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
-            let ok = r.iter().all(|v| v.is_finite() && (lo..=hi).contains(v)) && r[0] <= r[1];
-            if !ok {
-                return Err(Error::invalid(
-                    ctx,
-                    key,
-                    format!("[{}, {}]", r[0], r[1]),
-                    format!("use [low, high] with {lo} <= low <= high <= {hi}"),
-                ));
-            }
-            Ok(())
-        }
-        fn fraction(ctx: &str, key: &str, v: f64) -> Result<()> {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(Error::invalid(ctx, key, v, "use a fraction from 0 to 1"));
-            }
-            Ok(())
-        }
-        let f = &self;
-        nonempty(ctx, "arena.kinds", &f.arena.kinds)?;
-        nonempty(ctx, "resources.distributions", &f.resources.distributions)?;
-        nonempty(ctx, "resources.counts", &f.resources.counts)?;
-        for &c in &f.resources.counts {
-            if !OFFICIAL_COUNTS.contains(&c) {
-                return Err(Error::invalid(
-                    ctx,
-                    "resources.counts",
-                    c,
-                    "use 256, 128, 64, 32 or 16 (the official generator's counts)",
-                ));
-            }
-        }
-        let r = &f.rover;
-        if !(1..=1_000_000).contains(&r.frames_per_path) {
-            return Err(Error::invalid(
-                ctx,
-                "rover.frames_per_path",
-                r.frames_per_path,
-                "use 1 to 1000000",
-            ));
-        }
-        if !(r.frame_interval_s.is_finite()
-            && r.frame_interval_s > 0.0
-            && r.frame_interval_s <= 60.0)
-        {
-            return Err(Error::invalid(
-                ctx,
-                "rover.frame_interval_s",
-                r.frame_interval_s,
-                "use more than 0 and at most 60 seconds",
-            ));
-        }
-        fraction(ctx, "rover.aim_fraction", r.aim_fraction)?;
-        range(ctx, "rover.aim_distance_m", r.aim_distance_m, 0.05, 5.0)?;
-        fraction(ctx, "rover.moving_fraction", r.moving_fraction)?;
-        range(
-            ctx,
-            "rover.speed_mps",
-            r.speed_mps,
-            -MAX_SPEED_MPS,
-            MAX_SPEED_MPS,
-        )?;
-        range(
-            ctx,
-            "rover.turn_degps",
-            r.turn_degps,
-            -MAX_TURN_DEGPS,
-            MAX_TURN_DEGPS,
-        )?;
-        let l = &f.light;
-        nonempty(ctx, "light.presets", &l.presets)?;
-        for p in &l.presets {
-            Lighting::from_name(p).map_err(|_| {
-                Error::invalid(
-                    ctx,
-                    "light.presets",
-                    p,
-                    "use indoor, overcast or midday-sun",
-                )
-            })?;
-        }
-        range(
-            ctx,
-            "light.sun_elevation_deg",
-            l.sun_elevation_deg,
-            0.0,
-            90.0,
-        )?;
-        range(
-            ctx,
-            "light.sun_azimuth_deg",
-            l.sun_azimuth_deg,
-            -360.0,
-            720.0,
-        )?;
-        range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
-        let c = &f.camera;
-        nonempty(ctx, "camera.presets", &c.presets)?;
-        for p in &c.presets {
-            if !matches!(p.as_str(), "swarmie" | "gazebo") {
-                return Err(Error::invalid(
-                    ctx,
-                    "camera.presets",
-                    p,
-                    "use swarmie or gazebo",
-                ));
-            }
-            if let Some(e) = c.exposure_ms {
-                let [lo, hi] = Sensor::for_camera(p).exposure_range_s;
-                range(ctx, "camera.exposure_ms", e, lo * 1e3, hi.min(1.0) * 1e3)?;
-            }
-        }
-        fraction(ctx, "camera.polarizer_fraction", c.polarizer_fraction)?;
-        fraction(ctx, "camera.jpeg_fraction", c.jpeg_fraction)?;
-        let q = c.jpeg_quality;
-        if !(1 <= q[0] && q[0] <= q[1] && q[1] <= 100) {
-            return Err(Error::invalid(
-                ctx,
-                "camera.jpeg_quality",
-                format!("[{}, {}]", q[0], q[1]),
-                "use [low, high] with 1 <= low <= high <= 100",
-            ));
-        }
-        if !(c.rolling_shutter_ms.is_finite() && (0.0..=1000.0).contains(&c.rolling_shutter_ms)) {
-            return Err(Error::invalid(
-                ctx,
-                "camera.rolling_shutter_ms",
-                c.rolling_shutter_ms,
-                "use 0 (global shutter) to 1000 ms",
-            ));
-        }
-        Ok(DatasetConfig { file: self })
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// The validated config and its scenarios.
-
-/// A validated dataset config.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DatasetConfig {
-    file: DatasetFile,
-}
-
-impl Default for DatasetConfig {
-    fn default() -> Self {
-        DatasetFile::default()
-            .validate("default dataset config")
-            .unwrap_or_else(|e| unreachable!("{e}"))
-    }
-}
+// Scenarios.
 
 /// The sun of a frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -546,19 +156,7 @@ fn uniform(rng: &mut impl Rng, r: [f64; 2]) -> f64 {
     }
 }
 
-/// Standard normal by Box-Muller.
-fn normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 impl DatasetConfig {
-    /// The file form, every default filled in.
-    pub fn file(&self) -> &DatasetFile {
-        &self.file
-    }
-
     /// The path frame `index` belongs to, and its step along it.
     pub fn path_of(&self, index: u64) -> (u64, u64) {
         match self.file.rover.path {
@@ -765,7 +363,7 @@ impl DatasetConfig {
                     // Towards the centre.
                     (-pose.position()).to_angle()
                 } else {
-                    pose.heading_rad + normal(rng) * WALK_HEADING_SIGMA_DEG.to_radians()
+                    pose.heading_rad + standard_normal(rng) * WALK_HEADING_SIGMA_DEG.to_radians()
                 };
                 let next = pose.position() + DVec2::from_angle(heading) * WALK_STEP_M;
                 if next.abs().max_element() <= inside {
@@ -773,9 +371,7 @@ impl DatasetConfig {
                 }
             }
             // The shorter way round; headings stay continuous along the path.
-            let dh = (heading - pose.heading_rad + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let dh = wrap_angle(heading - pose.heading_rad);
             let heading = pose.heading_rad + dh;
             let turn_s = dh.abs() / turn;
             if t < turn_s {
@@ -815,47 +411,7 @@ impl DatasetConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn defaults_validate_and_round_trip() {
-        let c = DatasetConfig::default();
-        let text = c.file().to_toml();
-        let back = DatasetFile::from_toml(&text, Path::new("x.toml"))
-            .unwrap()
-            .validate("x")
-            .unwrap();
-        assert_eq!(back, c);
-        // An empty file is the default config.
-        let empty = DatasetFile::from_toml("", Path::new("e.toml"))
-            .unwrap()
-            .validate("e")
-            .unwrap();
-        assert_eq!(empty, c);
-    }
-
-    #[test]
-    fn bad_keys_and_values_are_named() {
-        let e = DatasetFile::from_toml("[rover]\nspeed = 1\n", Path::new("d.toml")).unwrap_err();
-        assert!(
-            e.to_string().contains("d.toml") && e.to_string().contains("speed"),
-            "{e}"
-        );
-        for (text, key) in [
-            ("[rover]\nspeed_mps = [0.5, 0.1]\n", "rover.speed_mps"),
-            ("[light]\npresets = [\"dusk\"]\n", "light.presets"),
-            ("[camera]\npresets = []\n", "camera.presets"),
-            ("[camera]\nexposure_ms = [0.0, 1.0]\n", "camera.exposure_ms"),
-            ("[resources]\ncounts = [100]\n", "resources.counts"),
-            ("[rover]\naim_fraction = 1.5\n", "rover.aim_fraction"),
-            ("[arena]\nkinds = [\"huge\"]\n", "huge"),
-        ] {
-            let e = DatasetFile::from_toml(text, Path::new("d.toml"))
-                .and_then(|f| f.validate("d.toml"))
-                .unwrap_err()
-                .to_string();
-            assert!(e.contains("d.toml") && e.contains(key), "{text}: {e}");
-        }
-    }
+    use std::path::Path;
 
     #[test]
     fn a_frame_depends_only_on_seed_and_index() {

@@ -42,6 +42,17 @@ impl Pose2 {
     }
 }
 
+/// An angle (radians) brought into [-pi, pi): the shorter way round.
+pub fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// A standard normal draw (Box-Muller), for the random walks' headings.
+pub fn standard_normal(rng: &mut impl rand::Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
 /// Base link to world: a rotation by the heading about z and the pose's translation.
 pub fn world_from_base(pose: &Pose2) -> DAffine3 {
     DAffine3::from_rotation_translation(

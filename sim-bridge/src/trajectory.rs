@@ -9,6 +9,7 @@
 use std::path::Path;
 
 use serde::Deserialize;
+use swarmcam_core::frames::wrap_angle;
 use swarmcam_core::Pose2;
 
 use crate::{Error, Result};
@@ -46,10 +47,6 @@ struct JsonSample {
     speed: Option<f64>,
     #[serde(default)]
     turn: Option<f64>,
-}
-
-fn wrap(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 impl Trajectory {
@@ -140,7 +137,7 @@ impl Trajectory {
                     let forward = d.dot(glam::DVec2::from_angle(heading));
                     (
                         forward / dt,
-                        wrap(poses[b].heading_rad - poses[a].heading_rad) / dt,
+                        wrap_angle(poses[b].heading_rad - poses[a].heading_rad) / dt,
                     )
                 } else {
                     (0.0, 0.0)
@@ -176,7 +173,8 @@ impl Trajectory {
             pose: Pose2 {
                 x_m: lerp(a.pose.x_m, b.pose.x_m),
                 y_m: lerp(a.pose.y_m, b.pose.y_m),
-                heading_rad: a.pose.heading_rad + wrap(b.pose.heading_rad - a.pose.heading_rad) * f,
+                heading_rad: a.pose.heading_rad
+                    + wrap_angle(b.pose.heading_rad - a.pose.heading_rad) * f,
             },
             // Recorded speeds are interpolated; without them, the segment's own motion (what
             // the linear interpolation of the poses drives).
@@ -184,13 +182,13 @@ impl Trajectory {
                 lerp(a.speed_mps, b.speed_mps)
             } else {
                 (b.pose.position() - a.pose.position()).dot(glam::DVec2::from_angle(
-                    a.pose.heading_rad + wrap(b.pose.heading_rad - a.pose.heading_rad) * f,
+                    a.pose.heading_rad + wrap_angle(b.pose.heading_rad - a.pose.heading_rad) * f,
                 )) / (b.t_s - a.t_s)
             },
             turn_radps: if self.given[i].1 && self.given[i + 1].1 {
                 lerp(a.turn_radps, b.turn_radps)
             } else {
-                wrap(b.pose.heading_rad - a.pose.heading_rad) / (b.t_s - a.t_s)
+                wrap_angle(b.pose.heading_rad - a.pose.heading_rad) / (b.t_s - a.t_s)
             },
         }
     }

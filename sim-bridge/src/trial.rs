@@ -16,6 +16,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use swarmcam_core::fov::Trapezoid;
+use swarmcam_core::frames::{standard_normal, wrap_angle};
 use swarmcam_core::layout::{layout, Distribution};
 use swarmcam_core::scene::{rover_start_poses, HOME_SIZE_M};
 use swarmcam_core::Pose2;
@@ -454,9 +455,7 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult,
                     magnetometer_heading(r.pose.heading_rad, r.hard_iron, r.calibration, &mut r.rng)
                 }
             };
-            let e = (heading_est - r.pose.heading_rad + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let e = wrap_angle(heading_est - r.pose.heading_rad);
             heading_err2 += e * e;
             heading_n += 1;
             // The goal in believed coordinates; steer by the believed heading.
@@ -467,8 +466,7 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult,
             };
             let to_goal = goal - r.believed;
             let want = to_goal.to_angle();
-            let err = (want - heading_est + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
+            let err = wrap_angle(want - heading_est);
             let (v, w) = if err.abs() > 0.35 {
                 (0.0, TURN_RADPS * err.signum())
             } else {
@@ -564,7 +562,8 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult,
                             Search::Random => {
                                 let mut n = g;
                                 for _ in 0..20 {
-                                    let h = heading_est + normal(&mut r.rng) * WALK_SIGMA_RAD;
+                                    let h =
+                                        heading_est + standard_normal(&mut r.rng) * WALK_SIGMA_RAD;
                                     n = r.believed + DVec2::from_angle(h) * WALK_STEP_M;
                                     if n.abs().max_element() < inside {
                                         break;
@@ -622,12 +621,6 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult,
         },
         heading_error_rms_deg: (heading_err2 / heading_n.max(1) as f64).sqrt().to_degrees(),
     })
-}
-
-fn normal(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 #[cfg(test)]
