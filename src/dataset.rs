@@ -267,6 +267,7 @@ fn render_frame(
             speed_mps: scenario.speed_mps,
             turn_degps: scenario.turn_degps,
             exposure_ms: scenario.exposure_ms,
+            min_exposure_ms: scenario.min_exposure_ms,
             seed: scenario.noise_seed,
             rolling_shutter_ms: scenario.rolling_shutter_ms,
             jpeg_quality: scenario.jpeg_quality,

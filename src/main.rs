@@ -159,6 +159,10 @@ pub struct ShutterArgs {
     /// Exposure time in milliseconds (default: the sensor's auto-exposure for the scene).
     #[arg(long, value_name = "MS", allow_hyphen_values = true)]
     exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure, milliseconds, where the auto-exposure stops (default:
+    /// the sensor's own, 0.065 ms for the webcam, one row); a longer one over-exposes the sun.
+    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
+    min_exposure_ms: Option<f64>,
     /// Seed of the sensor noise: the same seed gives the same image.
     #[arg(long, value_name = "N", default_value_t = 0)]
     seed: u64,
@@ -205,6 +209,7 @@ impl ShutterArgs {
                 speed_mps: self.speed,
                 turn_degps: self.turn,
                 exposure_ms: self.exposure_ms,
+                min_exposure_ms: self.min_exposure_ms,
                 seed: self.seed,
                 rolling_shutter_ms: self.rolling_shutter_ms,
                 jpeg_quality: self.jpeg_quality,
@@ -227,6 +232,8 @@ pub struct ShotSpec {
     pub turn_degps: f64,
     /// A fixed exposure; `None` for the auto-exposure.
     pub exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure; `None` for its own.
+    pub min_exposure_ms: Option<f64>,
     /// Seed of the sensor noise.
     pub seed: u64,
     /// Rolling-shutter read-out time (0: global shutter).
@@ -245,6 +252,7 @@ impl Default for ShotSpec {
             speed_mps: 0.0,
             turn_degps: 0.0,
             exposure_ms: None,
+            min_exposure_ms: None,
             seed: 0,
             rolling_shutter_ms: 0.0,
             jpeg_quality: None,
@@ -254,7 +262,8 @@ impl Default for ShotSpec {
 }
 
 /// The shot of `spec` from `pose`, built in one order for every command: the polariser (whose
-/// darker view the auto-exposure meters) before a fixed exposure (whose gain follows it).
+/// darker view the auto-exposure meters), then the sensor's shortest exposure, before a fixed
+/// exposure (whose gain follows it, and which must lie within the sensor's range).
 pub fn build_shot(
     scene: &Scene,
     camera: &CameraModel,
@@ -269,6 +278,9 @@ pub fn build_shot(
         shot = shot.with_polarizer(scene);
     }
     shot.motion = Motion::new(spec.speed_mps, spec.turn_degps)?;
+    if let Some(ms) = spec.min_exposure_ms {
+        shot.set_min_exposure(scene, ms / 1e3)?;
+    }
     if let Some(ms) = spec.exposure_ms {
         shot.set_manual_exposure(scene, ms / 1e3)?;
     }

@@ -53,6 +53,9 @@ pub struct SweepArgs {
     /// Exposure where it is not the swept parameter, ms (default: auto-exposure).
     #[arg(long)]
     exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure, ms, where its auto-exposure stops (default: its own).
+    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
+    min_exposure_ms: Option<f64>,
     /// Sun elevation where it is not the swept parameter, degrees (default: the lighting's).
     #[arg(long, allow_hyphen_values = true)]
     sun_elevation: Option<f64>,
@@ -234,6 +237,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     speed_mps: speed,
                     turn_degps: turn,
                     exposure_ms,
+                    min_exposure_ms: args.min_exposure_ms,
                     seed: args
                         .seed
                         .wrapping_mul(1_000_003)
@@ -316,7 +320,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             "adapter": renderer.adapter_name(),
             "seed": args.seed,
             "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
-                "lighting": args.lighting, "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
+                "min_exposure_ms": args.min_exposure_ms, "lighting": args.lighting, "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
             "points": points,
         });
         crate::say!("{}", serde_json::to_string_pretty(&v)?);

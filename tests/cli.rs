@@ -445,6 +445,69 @@ fn issue_4_sweep_shows_turning_blur_defeats_detection() {
     );
 }
 
+/// `swarmcam sweep ... --json`: the fraction of labelled tags read at each value.
+fn sweep_fractions(args: &[&str]) -> Vec<f64> {
+    let o = swarmcam()
+        .args(["sweep", "--frames", "8", "--json"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["fraction_read"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
+    // The report's Fig. 7, with the sun 71 deg high: a webcam whose auto-exposure stops at
+    // 1.5 ms, 54 times what the sun needs, clips the black cells with the white, and the
+    // polariser, passing 45 % of the diffuse light and less of the glare, brings them back.
+    // At the modelled sensor's own floor, 65 us, the tags read.
+    let noon = [
+        "--param",
+        "sun-elevation",
+        "--values",
+        "71",
+        "--lighting",
+        "midday-sun",
+    ];
+    let slow = [&noon[..], &["--min-exposure-ms", "1.5"]].concat();
+    let at_the_floor = sweep_fractions(&noon)[0];
+    let bare = sweep_fractions(&slow)[0];
+    let polarised = sweep_fractions(&[&slow[..], &["--polarizer"]].concat())[0];
+    assert!(at_the_floor > 0.5, "noon at 65 us read {at_the_floor}");
+    assert!(
+        bare < 0.05 && polarised > 0.2,
+        "noon at 1.5 ms: {bare} read bare, {polarised} through the polariser"
+    );
+    // A low sun ahead: the laminate mirrors the sunlit ground and the lens's glare lifts the
+    // black cells; the polariser blocks the s-polarised sheen. With the sun behind they read.
+    let low = [
+        "--param",
+        "sun-bearing",
+        "--values",
+        "0,180",
+        "--sun-elevation",
+        "25",
+        "--lighting",
+        "midday-sun",
+    ];
+    let bare = sweep_fractions(&low);
+    let polarised = sweep_fractions(&[&low[..], &["--polarizer"]].concat());
+    assert!(
+        bare[0] < 0.2 && polarised[0] > bare[0] + 0.05,
+        "low sun ahead: {} read bare, {} through the polariser",
+        bare[0],
+        polarised[0]
+    );
+    assert!(bare[1] > 0.5, "low sun behind read {}", bare[1]);
+}
+
 #[test]
 fn issue_4_render_shutter_flags() {
     let d = temp_dir("shutter");
@@ -616,9 +679,8 @@ fn issue_4_lighting_presets() {
     let d = temp_dir("lighting");
     let out = d.join("a.png");
     let labels = d.join("a.json");
-    let exposure = |preset: &str| {
-        let o = render_cmd(
-            &out,
+    let exposure_with = |preset: &str, extra: &[&str]| {
+        let args = [
             &[
                 "--pose",
                 "0,0,0",
@@ -626,15 +688,17 @@ fn issue_4_lighting_presets() {
                 preset,
                 "--labels",
                 labels.to_str().unwrap(),
-            ],
-        )
-        .output()
-        .unwrap();
+            ][..],
+            extra,
+        ]
+        .concat();
+        let o = render_cmd(&out, &args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let v: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&labels).unwrap()).unwrap();
         v["shot"]["exposure_s"].as_f64().unwrap()
     };
+    let exposure = |preset: &str| exposure_with(preset, &[]);
     // The auto-exposure follows the light, down to the sensor's shortest exposure in the sun.
     let (indoor, overcast, sun) = (
         exposure("indoor"),
@@ -646,7 +710,18 @@ fn issue_4_lighting_presets() {
         "{indoor} {overcast}"
     );
     assert_eq!(sun, swarmcam_core::sensor::WEBCAM_MIN_EXPOSURE_S);
+    // A webcam that exposes no shorter than 1.5 ms: the sun meets that floor, indoors not.
+    let slow = ["--min-exposure-ms", "1.5"];
+    assert_eq!(exposure_with("midday-sun", &slow), 0.0015);
+    assert_eq!(exposure_with("indoor", &slow), indoor);
     let bad = d.join("b.png");
+    for v in ["0.01", "nan", "40"] {
+        fails_cleanly(
+            &mut render_cmd(&bad, &["--pose", "0,0,0", "--min-exposure-ms", v]),
+            &bad,
+            "--min-exposure-ms",
+        );
+    }
     fails_cleanly(
         &mut render_cmd(&bad, &["--pose", "0,0,0", "--lighting", "dusk"]),
         &bad,

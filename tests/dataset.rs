@@ -285,8 +285,13 @@ fn issue_5_coco_reads_in_pycocotools() {
     );
     let dir = temp_dir("coco");
     let config = dir.with_extension("toml");
-    // Aim every pose at cubes and use the home plate's arena centre often: plenty of tags.
-    std::fs::write(&config, "[rover]\naim_fraction = 1.0\n").unwrap();
+    // Aim every pose at cubes and use the home plate's arena centre often: plenty of tags. A
+    // webcam exposing no shorter than 1.5 ms (the labels come from the scene, not the detector).
+    std::fs::write(
+        &config,
+        "[rover]\naim_fraction = 1.0\n[camera]\nmin_exposure_ms = 1.5\n",
+    )
+    .unwrap();
     let o = swarmcam()
         .args(["dataset", "--out"])
         .arg(&dir)
@@ -302,6 +307,13 @@ fn issue_5_coco_reads_in_pycocotools() {
     );
     assert!(String::from_utf8_lossy(&o.stdout).contains("frames/s"));
     assert!(dir.join("exr/frame_000009.exr").exists());
+    for i in 0..10 {
+        let path = dir.join(format!("labels/frame_{i:06}.json"));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        assert_eq!(v["scenario"]["min_exposure_ms"], 1.5, "{}", path.display());
+        let exposure = v["shot"]["exposure_s"].as_f64().unwrap();
+        assert!(exposure >= 0.0015, "{}: {exposure}", path.display());
+    }
     let check = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/coco_check.py");
     let o = Command::new(&python).arg(check).arg(&dir).output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);

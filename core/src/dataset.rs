@@ -100,6 +100,9 @@ pub struct Scenario {
     pub camera: String,
     /// Fixed exposure, ms; `None`: auto-exposure.
     pub exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure, ms; `None`: its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_exposure_ms: Option<f64>,
     /// Sensor noise on.
     pub noise: bool,
     /// Through a polariser.
@@ -281,6 +284,7 @@ impl DatasetConfig {
             sun: world.sun,
             camera: world.camera.clone(),
             exposure_ms,
+            min_exposure_ms: f.camera.min_exposure_ms,
             noise: f.camera.noise,
             polarizer,
             jpeg_quality: jpeg.then_some(quality),

@@ -175,6 +175,29 @@ impl Sensor {
         }
     }
 
+    /// The same sensor with a longer shortest exposure (`--min-exposure-ms`): a webcam whose
+    /// auto-exposure stops at `min_s` rather than at one row, which over-exposes sunlit scenes
+    /// (see the README's sun-glare tables). It must lie within the sensor's range.
+    pub fn with_min_exposure(&self, min_s: f64) -> Result<Self> {
+        let [lo, hi] = self.exposure_range_s;
+        if !(min_s.is_finite() && min_s > 0.0) || min_s < lo * (1.0 - 1e-9) || min_s > hi {
+            return Err(Error::invalid(
+                "sensor",
+                "--min-exposure-ms",
+                min_s * 1e3,
+                format!(
+                    "the {} sensor's shortest exposure can be set from {:.3} to {:.1} ms",
+                    self.name,
+                    lo * 1e3,
+                    hi.min(1.0) * 1e3
+                ),
+            ));
+        }
+        let mut s = self.clone();
+        s.exposure_range_s[0] = min_s;
+        Ok(s)
+    }
+
     /// A fixed exposure time (`--exposure-ms`), with the gain the auto-exposure would add.
     pub fn manual_exposure(&self, horizontal_lux: f64, exposure_s: f64) -> Result<Exposure> {
         let [lo, hi] = self.exposure_range_s;
@@ -211,6 +234,7 @@ impl Sensor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn auto_exposure_indoors_and_in_the_sun() {
@@ -234,5 +258,17 @@ mod tests {
         assert!(s.manual_exposure(300.0, 0.0).is_err());
         assert!(s.manual_exposure(300.0, 1.0).is_err());
         assert!(s.manual_exposure(300.0, 0.005).unwrap().gain > 1.9);
+        // A webcam whose auto-exposure stops at 1.5 ms: indoors unchanged, midday over-exposed
+        // 54 times (the sun asks for 28 us); out of range or not a number, an error.
+        let slow = s.with_min_exposure(0.0015).unwrap();
+        assert_eq!(slow.auto_exposure(300.0), s.auto_exposure(300.0));
+        let e = slow.auto_exposure(110_000.0);
+        assert_eq!((e.exposure_s, e.gain), (0.0015, 1.0));
+        let needed = s.full_well_e / (s.electrons_per_nit(&e) / e.exposure_s * 110_000.0 / PI);
+        assert!((e.exposure_s / needed - 54.4).abs() < 0.5, "{needed}");
+        for bad in [0.0, -1.0, f64::NAN, 1e-5, 0.1] {
+            assert!(s.with_min_exposure(bad).is_err(), "{bad}");
+        }
+        assert!(Sensor::gazebo().with_min_exposure(0.0015).is_ok());
     }
 }

@@ -170,6 +170,11 @@ pub struct CameraSection {
     /// A fixed exposure drawn from this range, ms; omitted: the sensor's auto-exposure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exposure_ms: Option<[f64; 2]>,
+    /// The sensor's shortest exposure, ms, where its auto-exposure stops (a webcam slower than
+    /// one row: 1 to 2 ms washes sunlit tags out, as the report found); omitted: the sensor's
+    /// own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_exposure_ms: Option<f64>,
     /// The sensor's random noise (shot, read, output) on or off.
     pub noise: bool,
     /// Share of frames through a linear polariser.
@@ -187,6 +192,7 @@ impl Default for CameraSection {
         CameraSection {
             presets: vec!["swarmie".into()],
             exposure_ms: None,
+            min_exposure_ms: None,
             noise: true,
             polarizer_fraction: 0.0,
             jpeg_fraction: 0.0,
@@ -357,8 +363,24 @@ impl DatasetFile {
                     "use swarmie or gazebo",
                 ));
             }
+            let mut sensor = Sensor::for_camera(p);
+            if let Some(ms) = c.min_exposure_ms {
+                sensor = sensor.with_min_exposure(ms / 1e3).map_err(|_| {
+                    let [lo, hi] = sensor.exposure_range_s;
+                    Error::invalid(
+                        ctx,
+                        "camera.min_exposure_ms",
+                        ms,
+                        format!(
+                            "the {p} sensor's shortest exposure can be set from {:.3} to {:.1} ms",
+                            lo * 1e3,
+                            hi.min(1.0) * 1e3
+                        ),
+                    )
+                })?;
+            }
             if let Some(e) = c.exposure_ms {
-                let [lo, hi] = Sensor::for_camera(p).exposure_range_s;
+                let [lo, hi] = sensor.exposure_range_s;
                 range(ctx, "camera.exposure_ms", e, lo * 1e3, hi.min(1.0) * 1e3)?;
             }
         }
@@ -439,6 +461,18 @@ mod tests {
             ("[light]\npresets = [\"dusk\"]\n", "light.presets"),
             ("[camera]\npresets = []\n", "camera.presets"),
             ("[camera]\nexposure_ms = [0.0, 1.0]\n", "camera.exposure_ms"),
+            (
+                "[camera]\nmin_exposure_ms = 0.01\n",
+                "camera.min_exposure_ms",
+            ),
+            (
+                "[camera]\nmin_exposure_ms = nan\n",
+                "camera.min_exposure_ms",
+            ),
+            (
+                "[camera]\nmin_exposure_ms = 2.0\nexposure_ms = [1.0, 3.0]\n",
+                "camera.exposure_ms",
+            ),
             ("[resources]\ncounts = [100]\n", "resources.counts"),
             ("[rover]\naim_fraction = 1.5\n", "rover.aim_fraction"),
             ("[arena]\nkinds = [\"huge\"]\n", "huge"),

@@ -80,6 +80,18 @@ impl Shot {
         }
     }
 
+    /// Raises the sensor's shortest exposure (`--min-exposure-ms`) and meters again: the
+    /// auto-exposure of a webcam that cannot expose shorter than `min_s`.
+    pub fn set_min_exposure(
+        &mut self,
+        scene: &swarmcam_core::Scene,
+        min_s: f64,
+    ) -> swarmcam_core::Result<()> {
+        self.sensor = self.sensor.with_min_exposure(min_s)?;
+        self.exposure = self.sensor.auto_exposure(self.metered_lux(scene));
+        Ok(())
+    }
+
     /// Fixes the exposure time (`--exposure-ms`); the gain still follows the metered light.
     pub fn set_manual_exposure(
         &mut self,
