@@ -14,9 +14,10 @@ use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
-use swarmcam_core::scene::{CubeFile, Lighting, SceneFile};
+use swarmcam_core::scene::{CubeFile, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer};
+use swarmcam_sim_bridge::trial::VisibilityModel;
 
 use crate::output;
 
@@ -72,6 +73,11 @@ pub struct SweepArgs {
     /// code's AprilTags port used a segmentation sigma of 0.8).
     #[arg(long, default_value_t = 0.0)]
     quad_sigma: f32,
+    /// Also tally, over all values, the side tags read by how far the exposure smears them in
+    /// units of their cells (the black square is 8 cells), against the trial's visibility
+    /// model: each cube's side tag most squarely turned to the lens.
+    #[arg(long)]
+    by_smear: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -95,6 +101,86 @@ struct Point {
     mean_blur_px: f64,
     mean_world_error_m: Option<f64>,
     mean_exposure_ms: f64,
+}
+
+/// Edges of `--by-smear`'s bins, cells; the last bin is open.
+const SMEAR_BINS_CELLS: [f64; 11] = [0.0, 0.5, 0.85, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.7, 2.0];
+
+/// One `--by-smear` bin.
+#[derive(Serialize)]
+struct SmearBin {
+    /// Smear from, to (cells; `None`: open).
+    cells: [Option<f64>; 2],
+    labelled: usize,
+    read: usize,
+    fraction_read: f64,
+    /// The visibility model's chance at the bin's tags' mean smear.
+    model: f64,
+    /// The tags' mean smear, cells, from their labels (`blur_px` over a cell's side).
+    mean_cells: f64,
+    /// Their mean smear as the visibility model reckons it (turn x exposure x smear arm).
+    mean_model_cells: f64,
+}
+
+/// `--by-smear`'s tallies: for each bin, (labelled, read, sum of cells, sum of the model's).
+#[derive(Default)]
+struct SmearTally {
+    bins: [(usize, usize, f64, f64); SMEAR_BINS_CELLS.len()],
+}
+
+impl SmearTally {
+    fn add(&mut self, cells: f64, model_cells: f64, read: bool) {
+        let bin = SMEAR_BINS_CELLS
+            .iter()
+            .rposition(|&e| cells >= e)
+            .unwrap_or(0);
+        let b = &mut self.bins[bin];
+        b.0 += 1;
+        b.1 += read as usize;
+        b.2 += cells;
+        b.3 += model_cells;
+    }
+
+    fn rows(&self) -> Vec<SmearBin> {
+        let mut rows = Vec::new();
+        for (i, &(n, read, cells, model_cells)) in self.bins.iter().enumerate() {
+            if n == 0 {
+                continue;
+            }
+            let mean = cells / n as f64;
+            rows.push(SmearBin {
+                cells: [
+                    Some(SMEAR_BINS_CELLS[i]),
+                    SMEAR_BINS_CELLS.get(i + 1).copied(),
+                ],
+                labelled: n,
+                read,
+                fraction_read: read as f64 / n as f64,
+                model: swarmcam_sim_bridge::trial::read_fraction_smeared(mean),
+                mean_cells: mean,
+                mean_model_cells: model_cells / n as f64,
+            });
+        }
+        rows
+    }
+}
+
+/// The tag's image area, px^2 (its corners' polygon).
+fn quad_area(c: &[[f64; 2]; 4]) -> f64 {
+    (0..4)
+        .map(|i| {
+            let (a, b) = (c[i], c[(i + 1) % 4]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        .abs()
+        / 2.0
+}
+
+/// How far the exposure smears a tag in units of its cells: its centre's motion over the side
+/// of a cell (an eighth of the black square's, from its image area).
+fn smear_cells(l: &TagLabel) -> f64 {
+    l.blur_px / (quad_area(&l.corners_px).sqrt() / 8.0).max(1e-9)
 }
 
 /// One frame's scenario: a rover pose and cubes scattered in its view, `ahead_m` (a range) in
@@ -194,6 +280,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         camera: cam.clone(),
     };
     let mut points = Vec::new();
+    let mut smear = SmearTally::default();
+    let model = VisibilityModel::new(swarmcam_core::fov::REPORT);
     for &value in &values {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
@@ -266,14 +354,44 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
             let found = detector.detect(&gray);
             let faces = scene.tag_faces();
+            let read_as = |l: &TagLabel| {
+                let radius = 3.0 + l.blur_px / 2.0;
+                found
+                    .iter()
+                    .find(|d| DVec2::from(d.center_px).distance(DVec2::from(l.center_px)) < radius)
+            };
+            if args.by_smear {
+                // Per cube, as the visibility model counts: the side tag most squarely turned to
+                // the lens (the largest image).
+                let sides: Vec<&TagLabel> = labels
+                    .iter()
+                    .filter(|l| labelled(l) && l.face != "+z")
+                    .collect();
+                for l in &sides {
+                    let frontal = sides
+                        .iter()
+                        .filter(|o| o.object == l.object)
+                        .all(|o| quad_area(&o.corners_px) <= quad_area(&l.corners_px));
+                    let face = faces
+                        .iter()
+                        .find(|f| f.object == l.object && f.face == l.face);
+                    if let (true, Some(f), TagObject::Cube { index }) = (frontal, face, l.object) {
+                        let cube = scene.cubes[index].position_m.extend(CUBE_SIZE_M / 2.0);
+                        let normal = (f.center - cube).normalize();
+                        let arm = model.smear_arm_m(&pose, f.center, normal);
+                        let model_cells = VisibilityModel {
+                            exposure_s: shot.exposure.exposure_s,
+                            ..model
+                        }
+                        .blur_cells(turn.to_radians(), arm);
+                        smear.add(smear_cells(l), model_cells, read_as(l).is_some());
+                    }
+                }
+            }
             for l in labels.iter().filter(|l| labelled(l)) {
                 lab += 1;
                 blur += l.blur_px;
-                let radius = 3.0 + l.blur_px / 2.0;
-                let Some(d) = found
-                    .iter()
-                    .find(|d| DVec2::from(d.center_px).distance(DVec2::from(l.center_px)) < radius)
-                else {
+                let Some(d) = read_as(l) else {
                     continue;
                 };
                 det += 1;
@@ -314,7 +432,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         output::write_all_or_nothing(&[(p.clone(), plot(&points)?)])?;
     }
     if args.json {
-        let v = serde_json::json!({
+        let mut v = serde_json::json!({
             "param": args.param,
             "camera": cam.name,
             "adapter": renderer.adapter_name(),
@@ -323,6 +441,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 "min_exposure_ms": args.min_exposure_ms, "lighting": args.lighting, "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
             "points": points,
         });
+        if args.by_smear {
+            v["by_smear"] = serde_json::to_value(smear.rows())?;
+        }
         crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         crate::say!(
@@ -348,6 +469,31 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     .unwrap_or_else(|| "-".into()),
                 p.mean_exposure_ms
             );
+        }
+        if args.by_smear {
+            crate::say!(
+                "\n{:>11} {:>9} {:>9} {:>9} {:>9}",
+                "smear_cells",
+                "labelled",
+                "read",
+                "fraction",
+                "model"
+            );
+            for b in smear.rows() {
+                let cells = match b.cells {
+                    [Some(lo), Some(hi)] => format!("{lo}-{hi}"),
+                    [Some(lo), None] => format!("> {lo}"),
+                    _ => "-".into(),
+                };
+                crate::say!(
+                    "{:>11} {:>9} {:>9} {:>9.3} {:>9.3}",
+                    cells,
+                    b.labelled,
+                    b.read,
+                    b.fraction_read,
+                    b.model
+                );
+            }
         }
     }
     Ok(())

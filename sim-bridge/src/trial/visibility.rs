@@ -19,14 +19,16 @@ use super::Camera;
 /// straight; README). Per cube, so higher than `swarmcam sweep`'s per tag face, which counts
 /// side faces seen edge-on and top faces too.
 pub const READ_CHANCE_STILL: f64 = 0.90;
-/// Turning smears a tag sideways by |turn rate| x exposure x range, in the image as on the
-/// tag. Measured on rendered frames aimed at cubes (turn rates 0 to 120 deg/s, 0.2 to 1.1 m
-/// ahead, 0 and 0.25 m/s; README), the read chance depends on that smear in units of the tag's
-/// cells (the black square is 8 cells across) and on nothing else: unchanged up to 0.85 cells,
-/// about half at 1 cell, none from 1.3 cells. The chance falls linearly between these two.
-pub const BLUR_CELLS_READ: f64 = 0.85;
+/// Turning smears a tag across the image by |turn rate| x exposure x its distance from the turn
+/// centre (the base link, 0.12 m behind the lens, so a near tag smears more than the turn alone
+/// would), in units of its cells (the black square is 8 cells across; a tag seen obliquely has
+/// smaller cells). Measured on rendered frames with `swarmcam sweep --param turn --by-smear`
+/// (cubes 0.3 to 1.2 m ahead, 0 to 120 deg/s, 0 and 0.25 m/s, 640 frames; README), the read
+/// chance depends on that smear and on nothing else: unchanged up to 1.15 cells, about half at
+/// 1.4, none from 1.6. The chance falls linearly between these two.
+pub const BLUR_CELLS_READ: f64 = 1.15;
 /// See [`BLUR_CELLS_READ`].
-pub const BLUR_CELLS_UNREAD: f64 = 1.3;
+pub const BLUR_CELLS_UNREAD: f64 = 1.6;
 /// A cube's top tag, seen at a slant, reads only this near (ahead of the lens), measured with
 /// the camera in the loop: of cubes whose side tag is cut by a nearer cube, 57 to 60 % were read
 /// 0.2 to 0.5 m ahead, 15 % at 0.5 to 0.6 m, 6 % at 0.6 to 0.7 m, 3 % or fewer beyond.
@@ -101,15 +103,8 @@ impl VisibilityModel {
         use swarmcam_core::scene::{CUBE_SIZE_M, TAG_SIZE_M};
         let half = CUBE_SIZE_M / 2.0;
         let tag_half = TAG_SIZE_M / 2.0;
-        let (s, c) = pose.heading_rad.sin_cos();
-        let lens_xy = pose.position() + DVec2::new(c, s) * self.lens_forward_m;
-        let lens = lens_xy.extend(self.lens_height_m);
-        let to_lens = lens_xy - target;
-        let normal = if to_lens.x.abs() >= to_lens.y.abs() {
-            DVec2::new(to_lens.x.signum(), 0.0)
-        } else {
-            DVec2::new(0.0, to_lens.y.signum())
-        };
+        let lens = self.lens(pose);
+        let normal = side_facing(lens.truncate(), target);
         let across = normal.perp();
         let face = target + normal * half;
         let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
@@ -121,19 +116,49 @@ impl VisibilityModel {
         })
     }
 
-    /// How far a turn at `turn_radps` smears a tag `ahead_m` ahead of the lens during the
-    /// exposure, in the tag's cells.
-    pub fn blur_cells(&self, turn_radps: f64, ahead_m: f64) -> f64 {
-        let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
-        turn_radps.abs() * self.exposure_s * ahead_m.max(0.0) / cell
+    /// The lens's position in the world for the rover at `pose`.
+    fn lens(&self, pose: &Pose2) -> DVec3 {
+        let (s, c) = pose.heading_rad.sin_cos();
+        (pose.position() + DVec2::new(c, s) * self.lens_forward_m).extend(self.lens_height_m)
     }
 
-    /// The chance the camera reads a side tag `ahead_m` ahead of the lens at this turn rate.
-    pub fn read_fraction(&self, turn_radps: f64, ahead_m: f64) -> f64 {
-        let b = self.blur_cells(turn_radps, ahead_m);
-        let f = (BLUR_CELLS_UNREAD - b) / (BLUR_CELLS_UNREAD - BLUR_CELLS_READ);
-        READ_CHANCE_STILL * f.clamp(0.0, 1.0)
+    /// A tag's smear arm, metres: its distance from the turn centre (the base link) over the
+    /// square root of the cosine between its face's normal and its line of sight (an oblique
+    /// tag's cells look smaller by that). A turn smears it arm x angle turned, in the image.
+    pub fn smear_arm_m(&self, pose: &Pose2, centre: DVec3, normal: DVec3) -> f64 {
+        let to_lens = (self.lens(pose) - centre).normalize_or_zero();
+        let facing = normal.dot(to_lens).max(0.05);
+        centre.truncate().distance(pose.position()) / facing.sqrt()
     }
+
+    /// How far a turn at `turn_radps` smears a tag of smear arm `arm_m` during the exposure, in
+    /// the tag's cells.
+    pub fn blur_cells(&self, turn_radps: f64, arm_m: f64) -> f64 {
+        let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
+        turn_radps.abs() * self.exposure_s * arm_m.max(0.0) / cell
+    }
+
+    /// The chance the camera reads a side tag of smear arm `arm_m` at this turn rate.
+    pub fn read_fraction(&self, turn_radps: f64, arm_m: f64) -> f64 {
+        read_fraction_smeared(self.blur_cells(turn_radps, arm_m))
+    }
+}
+
+/// The normal of a cube's side face turned most towards `lens_xy` (cubes square to the axes).
+fn side_facing(lens_xy: DVec2, cube: DVec2) -> DVec2 {
+    let to_lens = lens_xy - cube;
+    if to_lens.x.abs() >= to_lens.y.abs() {
+        DVec2::new(to_lens.x.signum(), 0.0)
+    } else {
+        DVec2::new(0.0, to_lens.y.signum())
+    }
+}
+
+/// The chance the camera reads a side tag smeared `blur_cells` of its cells during the exposure
+/// (`swarmcam sweep --by-smear` measures it on rendered frames).
+pub fn read_fraction_smeared(blur_cells: f64) -> f64 {
+    let f = (BLUR_CELLS_UNREAD - blur_cells) / (BLUR_CELLS_UNREAD - BLUR_CELLS_READ);
+    READ_CHANCE_STILL * f.clamp(0.0, 1.0)
 }
 
 /// Whether the segment from `a` to `b` passes through the axis-aligned box `lo`..`hi` (slabs).
@@ -190,10 +215,20 @@ impl VisibilityModel {
             } else {
                 continue;
             };
+            use swarmcam_core::scene::CUBE_SIZE_M;
+            let half = CUBE_SIZE_M / 2.0;
+            let (centre, normal) = match face {
+                Face::Side => {
+                    let n = side_facing(self.lens(pose).truncate(), cubes[i]);
+                    ((cubes[i] + n * half).extend(half), n.extend(0.0))
+                }
+                Face::Top => (cubes[i].extend(CUBE_SIZE_M), DVec3::Z),
+            };
             out.push(Candidate {
                 index: i,
                 face,
                 ahead_m,
+                smear_arm_m: self.smear_arm_m(pose, centre, normal),
             });
         }
         out
@@ -201,7 +236,7 @@ impl VisibilityModel {
 
     /// The chance the camera reads a candidate's tag at this turn rate.
     pub fn read_chance(&self, c: &Candidate, turn_radps: f64) -> f64 {
-        let p = self.read_fraction(turn_radps, c.ahead_m);
+        let p = self.read_fraction(turn_radps, c.smear_arm_m);
         match c.face {
             Face::Side => p,
             Face::Top => p * TOP_TAG_READ_FRACTION,
@@ -218,6 +253,8 @@ pub struct Candidate {
     pub face: Face,
     /// How far ahead of the lens, metres.
     pub ahead_m: f64,
+    /// Its tag's smear arm ([`VisibilityModel::smear_arm_m`]).
+    pub smear_arm_m: f64,
 }
 
 impl Camera for VisibilityModel {
@@ -258,15 +295,24 @@ mod tests {
         assert!(!m.in_view(DVec2::new(1.2, 0.56)));
         assert!(!m.in_view(DVec2::new(1.27, 0.0)));
         // Still, or turning slowly: the still chance; the smear in cells grows with the turn
-        // rate, the exposure and the range, and the chance falls to nothing by 1.3 cells.
+        // rate, the exposure and the smear arm, and the chance falls to nothing by 1.6 cells.
         assert_eq!(m.read_fraction(0.0, 1.0), READ_CHANCE_STILL);
         let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
-        let w = |cells: f64, ahead: f64| cells * cell / (m.exposure_s * ahead);
+        let w = |cells: f64, arm: f64| cells * cell / (m.exposure_s * arm);
         assert!((m.blur_cells(w(1.0, 0.5), 0.5) - 1.0).abs() < 1e-12);
-        assert_eq!(m.read_fraction(w(0.8, 0.5), 0.5), READ_CHANCE_STILL);
-        let half = m.read_fraction(w(1.075, 0.9), 0.9);
+        assert_eq!(m.read_fraction(w(1.1, 0.5), 0.5), READ_CHANCE_STILL);
+        let half = m.read_fraction(w(1.375, 0.9), 0.9);
         assert!((half - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{half}");
-        assert_eq!(m.read_fraction(-w(1.4, 0.3), 0.3), 0.0);
+        assert_eq!(m.read_fraction(-w(1.7, 0.3), 0.3), 0.0);
+        // The arm: a tag square to the lens 0.5 m ahead of it is 0.62 m from the base link; one
+        // seen at 60 deg from its normal has cells sqrt(2) times smaller (its area halved), so
+        // its arm is sqrt(2) times as long.
+        let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+        let centre = DVec3::new(0.62, 0.0, m.lens_height_m);
+        assert!((m.smear_arm_m(&pose, centre, -DVec3::X) - 0.62).abs() < 1e-12);
+        let (s, c) = 60f64.to_radians().sin_cos();
+        let oblique = m.smear_arm_m(&pose, centre, DVec3::new(-c, s, 0.0));
+        assert!((oblique - 0.62 * 2f64.sqrt()).abs() < 1e-9, "{oblique}");
     }
 
     #[test]
