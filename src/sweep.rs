@@ -363,6 +363,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             if args.by_smear {
                 // Per cube, as the visibility model counts: the side tag most squarely turned to
                 // the lens (the largest image).
+                let model = VisibilityModel {
+                    exposure_s: shot.exposure.exposure_s,
+                    ..model
+                };
                 let sides: Vec<&TagLabel> = labels
                     .iter()
                     .filter(|l| labelled(l) && l.face != "+z")
@@ -379,11 +383,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                         let cube = scene.cubes[index].position_m.extend(CUBE_SIZE_M / 2.0);
                         let normal = (f.center - cube).normalize();
                         let arm = model.smear_arm_m(&pose, f.center, normal);
-                        let model_cells = VisibilityModel {
-                            exposure_s: shot.exposure.exposure_s,
-                            ..model
-                        }
-                        .blur_cells(turn.to_radians(), arm);
+                        let model_cells = model.blur_cells(turn.to_radians(), arm);
                         smear.add(smear_cells(l), model_cells, read_as(l).is_some());
                     }
                 }
