@@ -64,6 +64,21 @@ impl Error {
             hint: hint.into(),
         }
     }
+
+    /// The same error for a value that came from elsewhere: an [`Error::Invalid`] gets this
+    /// context and key (a config file's key for what a library check names by its flag);
+    /// any other error is unchanged.
+    pub fn rekeyed(self, context: impl Into<String>, key: impl Into<String>) -> Self {
+        match self {
+            Error::Invalid { value, hint, .. } => Error::Invalid {
+                context: context.into(),
+                key: key.into(),
+                value,
+                hint,
+            },
+            other => other,
+        }
+    }
 }
 
 /// A TOML parse error of `text` (from `path`) as one line naming the file and the line.

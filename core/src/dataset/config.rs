@@ -365,19 +365,9 @@ impl DatasetFile {
             }
             let mut sensor = Sensor::for_camera(p);
             if let Some(ms) = c.min_exposure_ms {
-                sensor = sensor.with_min_exposure(ms / 1e3).map_err(|_| {
-                    let [lo, hi] = sensor.exposure_range_s;
-                    Error::invalid(
-                        ctx,
-                        "camera.min_exposure_ms",
-                        ms,
-                        format!(
-                            "the {p} sensor's shortest exposure can be set from {:.3} to {:.1} ms",
-                            lo * 1e3,
-                            hi.min(1.0) * 1e3
-                        ),
-                    )
-                })?;
+                sensor = sensor
+                    .with_min_exposure(ms / 1e3)
+                    .map_err(|e| e.rekeyed(ctx, "camera.min_exposure_ms"))?;
             }
             if let Some(e) = c.exposure_ms {
                 let [lo, hi] = sensor.exposure_range_s;
