@@ -11,7 +11,7 @@
 
 struct Material {
     base_color: vec4<f32>,
-    // x: GGX roughness; y: specular reflectance at normal incidence (F0); z: 1 for a tag material.
+    // x: GGX roughness; y: specular reflectance at normal incidence (F0).
     params: vec4<f32>,
 }
 @group(2) @binding(0) var<uniform> material: Material;
@@ -121,6 +121,16 @@ fn env_brdf(nv: f32, roughness: f32, f0: f32) -> f32 {
 // bias of 0 at run time cost the fine pass about a tenth of its time on lavapipe.)
 override COARSE: bool = false;
 
+// 1 in the pipeline for tag materials (printed toner on paper, from the tag texture array),
+// 0 in the one for base-coloured ones. A pipeline constant, not a uniform: llvmpipe runs both
+// sides of a uniform branch, so a uniform cost every fragment both texture lookups.
+override TAG: bool = false;
+
+// Pipeline constants too, for the same reason: 1 with the sun up (its direct light, shadow and
+// glint; frame.sun.w > 0), 1 with the polariser in front of the lens.
+override SUN: bool = true;
+override POLARIZED: bool = false;
+
 fn tag_albedo(uv: vec2<f32>, layer: i32) -> f32 {
     if COARSE {
         return textureSampleBias(tag_textures, tag_sampler, uv, layer, -1.0).r;
@@ -146,8 +156,8 @@ struct SceneOut {
 @fragment
 fn fs_scene(in: VertexOutput) -> SceneOut {
     var albedo: vec3<f32>;
-    // A uniform branch: every instance drawn with a tag material has a tag layer.
-    if material.params.z > 0.5 {
+    // Every instance drawn with a tag material has a tag layer.
+    if TAG {
         albedo = vec3<f32>(mix(TAG_BLACK, TAG_WHITE, tag_albedo(in.uv, in.tag_layer)));
     } else {
         albedo = material.base_color.rgb * base_albedo(in.uv);
@@ -161,16 +171,18 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
     // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
     let ambient = frame.eye.w * 0.5 * (1.0 + n.z) + frame.bounce.x * 0.5 * (1.0 - n.z);
-    let polarized = frame.bounce.y > 0.5;
+    let polarized = POLARIZED;
     // Diffuse light is unpolarised: a polariser passes half of what its axis passes.
     let diffuse_t = select(1.0, 0.5 * POLARIZER_T, polarized);
     var radiance = albedo / PI * ambient * diffuse_t;
 
-    let nl = dot(n, l);
-    if nl > 0.0 && frame.sun.w > 0.0 {
-        let e = frame.sun.w * nl * sun_visibility(in.world, n);
-        let spec = ggx_specular(n, v, l, roughness, f0, polarized);
-        radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
+    if SUN {
+        let nl = dot(n, l);
+        if nl > 0.0 {
+            let e = frame.sun.w * nl * sun_visibility(in.world, n);
+            let spec = ggx_specular(n, v, l, roughness, f0, polarized);
+            radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
+        }
     }
 
     // The sheen: the glossy layer mirrors the sky above the horizon and the lit ground below

@@ -53,6 +53,12 @@ fn gaussian2(state: ptr<function, u32>) -> vec2<f32> {
     return sqrt(-2.0 * log(u1)) * vec2<f32>(cos(a), sin(a));
 }
 
+// Pipeline constants (llvmpipe runs both sides of a uniform branch, so a stage turned off by a
+// uniform still cost every pixel its draws): 1 with output noise (sensor.noise.x > 0), 1 with
+// the sensor's shot or read noise.
+override OUTPUT_NOISE: bool = false;
+override SENSOR_NOISE: bool = true;
+
 @fragment
 fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
@@ -77,7 +83,7 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     var g0 = vec2<f32>(0.0);
     var g1 = vec2<f32>(0.0);
     var g2 = vec2<f32>(0.0);
-    if shot || read {
+    if SENSOR_NOISE {
         g0 = gaussian2(&state);
         g1 = gaussian2(&state);
     }
@@ -98,7 +104,7 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let signal = e * (sensor.chain.w / full_well);
     var code = srgb_encode(clamp(signal, vec3<f32>(0.0), vec3<f32>(1.0)));
     // The official simulator adds its Gaussian noise to the finished image.
-    if sensor.noise.x > 0.0 {
+    if OUTPUT_NOISE {
         let h0 = gaussian2(&state);
         let h1 = gaussian2(&state);
         code += sensor.noise.x * vec3<f32>(h0, h1.x);

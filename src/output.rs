@@ -106,10 +106,16 @@ pub fn encode_exr(
         AnyChannel::new("Z", FlatSamples::F32(z_m)),
         AnyChannel::new("id", FlatSamples::U32(instance.to_vec())),
     ]));
+    // Chunks in increasing order: the encoder compresses them on several threads, and in the
+    // order they finish (the preset's `Unspecified`) the same frame gave different bytes.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
     let layer = Layer::new(
         (width as usize, height as usize),
         LayerAttributes::named("swarmcam"),
-        Encoding::FAST_LOSSLESS,
+        encoding,
         channels,
     );
     let mut buf = std::io::Cursor::new(Vec::new());
@@ -118,4 +124,31 @@ pub fn encode_exr(
         .to_buffered(&mut buf)
         .context("encoding EXR")?;
     Ok(buf.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    /// The same frame encodes to the same bytes every time (the encoder's worker threads must
+    /// not decide the chunks' order).
+    #[test]
+    fn exr_bytes_are_the_same_every_time() {
+        let (w, h) = (320u32, 240u32);
+        let n = (w * h) as usize;
+        let hash = |i: usize| (i as u32).wrapping_mul(2_654_435_761) >> 8;
+        let radiance: Vec<[f32; 3]> = (0..n)
+            .map(|i| {
+                let v = hash(i) as f32 / 1e4;
+                [v, 0.5 * v, 0.25 * v]
+            })
+            .collect();
+        let z: Vec<f32> = (0..n)
+            .map(|i| 0.1 + (i % w as usize) as f32 * 0.01)
+            .collect();
+        let ids: Vec<u32> = (0..n).map(hash).collect();
+        let first = super::encode_exr(w, h, &radiance, z.clone(), &ids).unwrap();
+        for _ in 0..8 {
+            let again = super::encode_exr(w, h, &radiance, z.clone(), &ids).unwrap();
+            assert!(again == first, "EXR bytes differ between two encodings");
+        }
+    }
 }

@@ -18,6 +18,7 @@ use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 use crate::gpu_scene::{mip_chain_srgb, GpuScene, Instance};
 use crate::shaders;
+use pipelines::{Lighting, ScenePass, ScenePipelines};
 
 /// Pinhole render's pixels per output pixel at the image centre: with the lens pass's 2 x 2
 /// taps a pixel, the supersampling that anti-aliases the image. (Supersampling rather than
@@ -151,6 +152,15 @@ struct GpuPrimitive {
     indices: wgpu::Buffer,
     index_count: u32,
     material: wgpu::BindGroup,
+    /// Drawn with a tag material (the scene pipelines' index: see [`pipelines::Materials`]).
+    tag: bool,
+}
+
+/// The index into the sensor's pipelines: with output noise (the official simulator's), and
+/// with the sensor's own shot or read noise (pipeline constants, as the scene's lighting is:
+/// see [`pipelines`]).
+fn sensor_variant(output_noise: bool, sensor_noise: bool) -> usize {
+    usize::from(output_noise) + 2 * usize::from(sensor_noise)
 }
 
 /// The long-lived renderer: pipelines, layouts and models, built once from a device.
@@ -167,23 +177,23 @@ pub struct Renderer {
     sensor_layout: wgpu::BindGroupLayout,
     glare_layout: wgpu::BindGroupLayout,
     shadow_pipeline: wgpu::RenderPipeline,
-    /// By [`SurfaceOutput`].
-    scene_pipelines: [wgpu::RenderPipeline; 2],
+    /// The scene passes', built on first use.
+    scenes: ScenePipelines,
     /// By [`SurfaceOutput`], then by whether the sub-frame writes the surface output.
     distort_pipelines: [[wgpu::RenderPipeline; 2]; 2],
-    sensor_pipeline: wgpu::RenderPipeline,
+    /// By [`sensor_variant`].
+    sensor_pipelines: [wgpu::RenderPipeline; 4],
     /// Veiling glare: block means, horizontal and vertical blur.
     glare_pipelines: [wgpu::RenderPipeline; 3],
-    /// By [`SurfaceOutput`]: the scene pass and the lens pass of the surface outputs alone (the
-    /// middle sub-frame of an exposure drawn coarse).
-    surface_pipelines: [wgpu::RenderPipeline; 2],
+    /// By [`SurfaceOutput`]: the lens pass of the surface outputs alone (the middle sub-frame
+    /// of an exposure drawn coarse).
     distort_surface_pipelines: [wgpu::RenderPipeline; 2],
-    /// The coarse sub-frames' scene pass (radiance only, into an atlas) and their resolve.
-    coarse_scene_pipeline: wgpu::RenderPipeline,
+    /// The coarse sub-frames' resolve.
     coarse_layout: wgpu::BindGroupLayout,
     coarse_resolve_pipeline: wgpu::RenderPipeline,
     shadow_sampler: wgpu::Sampler,
     linear_clamp: wgpu::Sampler,
+    nearest_clamp: wgpu::Sampler,
 }
 
 fn uniform_entry(binding: u32, vis: wgpu::ShaderStages) -> wgpu::BindGroupLayoutEntry {
@@ -310,6 +320,7 @@ impl Renderer {
                     binding: 6,
                     ..subframe_uniform_entry(frag)
                 },
+                sampler_entry(7, wgpu::SamplerBindingType::NonFiltering),
             ],
         });
         let sensor_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -359,21 +370,7 @@ impl Renderer {
         let glare_module = module("glare.wgsl", shaders::glare());
         let coarse_module = module("coarse.wgsl", shaders::coarse());
 
-        let vertex_layouts = [
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Vertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2],
-            }),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Instance>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &wgpu::vertex_attr_array![
-                    3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4,
-                    7 => Float32x4, 8 => Float32x4, 9 => Float32x4, 10 => Float32x4
-                ],
-            }),
-        ];
+        let vertex_layouts = pipelines::vertex_layouts();
         let layout = |label: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
@@ -381,28 +378,17 @@ impl Renderer {
                 immediate_size: 0,
             })
         };
-        // The models' vertex stage, and a depth test that keeps the nearest.
-        let vertex_state = |module, entry| wgpu::VertexState {
-            module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            buffers: &vertex_layouts,
-        };
-        let depth_less = |bias| {
-            Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias,
-            })
-        };
         let shadow_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("shadow pipeline"),
             layout: Some(&layout("shadow pipeline layout", &[Some(&shadow_layout)])),
-            vertex: vertex_state(&shadow_module, "vs_shadow"),
+            vertex: wgpu::VertexState {
+                module: &shadow_module,
+                entry_point: Some("vs_shadow"),
+                compilation_options: Default::default(),
+                buffers: &vertex_layouts,
+            },
             primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: depth_less(wgpu::DepthBiasState {
+            depth_stencil: pipelines::depth_less(wgpu::DepthBiasState {
                 constant: 2,
                 slope_scale: 2.0,
                 clamp: 0.0,
@@ -412,59 +398,34 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        // The scene pass's fragment entry and targets; `coarse` for the coarse sub-frames.
-        let scene_pipeline =
-            |entry: &str, targets: &[Option<wgpu::ColorTargetState>], coarse: bool| {
-                let constants: &[(&str, f64)] = if coarse { &[("COARSE", 1.0)] } else { &[] };
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some("scene pipeline"),
-                    layout: Some(&layout(
-                        "scene pipeline layout",
-                        &[
-                            Some(&frame_layout),
-                            Some(&tag_layout),
-                            Some(&material_layout),
-                        ],
-                    )),
-                    vertex: vertex_state(&scene_module, "vs_scene"),
-                    primitive: wgpu::PrimitiveState::default(),
-                    depth_stencil: depth_less(Default::default()),
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &scene_module,
-                        entry_point: Some(entry),
-                        compilation_options: wgpu::PipelineCompilationOptions {
-                            constants,
-                            ..Default::default()
-                        },
-                        targets,
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            };
-        let surface_targets = |surface: SurfaceOutput, radiance: bool| {
+        let scenes = ScenePipelines::new(
+            &device,
+            scene_module,
+            layout(
+                "scene pipeline layout",
+                &[
+                    Some(&frame_layout),
+                    Some(&tag_layout),
+                    Some(&material_layout),
+                ],
+            ),
+        );
+        let flag = pipelines::flag;
+        let surfaces = [SurfaceOutput::Range, SurfaceOutput::World];
+        let surface_targets = |surface: SurfaceOutput| {
             [
-                radiance.then(|| RADIANCE_FORMAT.into()),
+                None,
                 Some(surface.format().into()),
                 Some(INSTANCE_FORMAT.into()),
             ]
         };
-        let surfaces = [SurfaceOutput::Range, SurfaceOutput::World];
-        let scene_pipelines =
-            surfaces.map(|s| scene_pipeline("fs_scene", &surface_targets(s, true), false));
-        let surface_pipelines =
-            surfaces.map(|s| scene_pipeline("fs_surface", &surface_targets(s, false), false));
-        let coarse_scene_pipeline = scene_pipeline(
-            "fs_scene",
-            &[Some(RADIANCE_FORMAT.into()), None, None],
-            true,
-        );
-        let fullscreen = |label: &str,
-                          module: &wgpu::ShaderModule,
-                          entry: &str,
-                          bgl: &wgpu::BindGroupLayout,
-                          targets: &[Option<wgpu::ColorTargetState>]| {
+        // A full-screen pass's pipeline, with the fragment stage's pipeline constants.
+        let fullscreen_with = |label: &str,
+                               module: &wgpu::ShaderModule,
+                               entry: &str,
+                               bgl: &wgpu::BindGroupLayout,
+                               targets: &[Option<wgpu::ColorTargetState>],
+                               constants: &[(&str, f64)]| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&layout(label, &[Some(bgl)])),
@@ -480,12 +441,22 @@ impl Renderer {
                 fragment: Some(wgpu::FragmentState {
                     module,
                     entry_point: Some(entry),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        ..Default::default()
+                    },
                     targets,
                 }),
                 multiview_mask: None,
                 cache: None,
             })
+        };
+        let fullscreen = |label: &str,
+                          module: &wgpu::ShaderModule,
+                          entry: &str,
+                          bgl: &wgpu::BindGroupLayout,
+                          targets: &[Option<wgpu::ColorTargetState>]| {
+            fullscreen_with(label, module, entry, bgl, targets, &[])
         };
         // Sub-frames add their share of radiance (weighted in the shader by the overlap of their
         // slice of time with each row's exposure); the surface output is written by one
@@ -504,7 +475,7 @@ impl Renderer {
             } else {
                 wgpu::ColorWrites::empty()
             };
-            fullscreen(
+            fullscreen_with(
                 "distort pipeline",
                 &distort_module,
                 "fs_distort",
@@ -526,6 +497,10 @@ impl Renderer {
                         write_mask: surface_writes,
                     }),
                 ],
+                &[
+                    ("WORLD", flag(surface == SurfaceOutput::World)),
+                    ("SURFACE", flag(writes_surface)),
+                ],
             )
         };
         let distort_pipelines = [
@@ -539,12 +514,13 @@ impl Renderer {
             ],
         ];
         let distort_surface_pipelines = surfaces.map(|s| {
-            fullscreen(
+            fullscreen_with(
                 "distort surface pipeline",
                 &distort_module,
                 "fs_distort_surface",
                 &distort_layout,
-                &surface_targets(s, false),
+                &surface_targets(s),
+                &[("WORLD", flag(s == SurfaceOutput::World))],
             )
         });
         let coarse_resolve_pipeline = fullscreen(
@@ -558,13 +534,20 @@ impl Renderer {
                 write_mask: wgpu::ColorWrites::ALL,
             })],
         );
-        let sensor_pipeline = fullscreen(
-            "sensor pipeline",
-            &sensor_module,
-            "fs_sensor",
-            &sensor_layout,
-            &[Some(OUTPUT_FORMAT.into())],
-        );
+        let sensor_pipelines = [0, 1, 2, 3].map(|v: usize| {
+            let constants = [
+                ("OUTPUT_NOISE", flag(v & 1 == 1)),
+                ("SENSOR_NOISE", flag(v & 2 == 2)),
+            ];
+            fullscreen_with(
+                "sensor pipeline",
+                &sensor_module,
+                "fs_sensor",
+                &sensor_layout,
+                &[Some(OUTPUT_FORMAT.into())],
+                &constants,
+            )
+        });
         let glare_pipelines = ["fs_glare_down", "fs_glare_h", "fs_glare_v"].map(|entry| {
             fullscreen(
                 "glare pipeline",
@@ -586,6 +569,10 @@ impl Renderer {
             label: Some("linear clamp sampler"),
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let nearest_clamp = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("nearest clamp sampler"),
             ..Default::default()
         });
 
@@ -662,7 +649,7 @@ impl Renderer {
                     params: [
                         p.material.roughness.clamp(0.02, 1.0),
                         DIELECTRIC_F0,
-                        if p.material.is_tag() { 1.0 } else { 0.0 },
+                        0.0,
                         0.0,
                     ],
                 };
@@ -703,6 +690,7 @@ impl Renderer {
                     }),
                     index_count: p.indices.len() as u32,
                     material,
+                    tag: p.material.is_tag(),
                 });
             }
             gpu_models.push(prims);
@@ -724,17 +712,16 @@ impl Renderer {
             sensor_layout,
             glare_layout,
             shadow_pipeline,
-            scene_pipelines,
+            scenes,
             distort_pipelines,
-            sensor_pipeline,
+            sensor_pipelines,
             glare_pipelines,
-            surface_pipelines,
             distort_surface_pipelines,
-            coarse_scene_pipeline,
             coarse_layout,
             coarse_resolve_pipeline,
             shadow_sampler,
             linear_clamp,
+            nearest_clamp,
         })
     }
 
@@ -756,18 +743,21 @@ impl Renderer {
         GpuScene::new(&self.device, &self.queue, &self.tag_layout, scene)
     }
 
+    /// Draws model `m`'s instances; with `materials`, each primitive with its material's
+    /// pipeline and bind group (else with the pipeline the pass has set, untextured).
     fn draw_model(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         scene: &GpuScene,
         m: usize,
-        materials: bool,
+        materials: Option<&pipelines::Materials>,
     ) {
         let (Some(instances), count) = &scene.instances[m] else {
             return;
         };
         for prim in &self.models[m] {
-            if materials {
+            if let Some(pipelines) = materials {
+                pass.set_pipeline(&pipelines[usize::from(prim.tag)]);
                 pass.set_bind_group(2, &prim.material, &[]);
             }
             pass.set_vertex_buffer(0, prim.vertices.slice(..));
@@ -779,6 +769,7 @@ impl Renderer {
 }
 
 mod frame;
+mod pipelines;
 mod shot;
 mod target;
 

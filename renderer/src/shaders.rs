@@ -19,8 +19,10 @@ pub fn scene() -> String {
     [FRAME, include_str!("../../shaders/scene.wgsl")].concat()
 }
 
-/// Bilinear taps a side that the lens pass averages into each output pixel.
+/// Bilinear taps a side that the lens pass averages into each output pixel (even: the look-up
+/// table keeps them in pairs).
 pub const DISTORT_TAPS: u32 = 2;
+const _: () = assert!(DISTORT_TAPS % 2 == 0, "DISTORT_TAPS must be even");
 
 /// From the pinhole render to the distorted lens image, plus the range output.
 pub fn distort() -> String {

@@ -60,11 +60,12 @@ impl Renderer {
         ))
     }
 
-    /// Draws the scene into a scene pass whose pipeline is set, with sub-frame uniforms at
+    /// Draws the scene into a scene pass with `pipelines`, with sub-frame uniforms at
     /// `offset`.
     fn draw_scene(
         &self,
         pass: &mut wgpu::RenderPass<'_>,
+        pipelines: &pipelines::Materials,
         scene: &GpuScene,
         target: &RenderTarget,
         offset: u32,
@@ -74,7 +75,7 @@ impl Renderer {
         // Near things first (cubes and tags before the plate, the walls and the ground), so
         // that the depth test rejects hidden fragments before shading.
         for m in (0..MODELS.len()).rev() {
-            self.draw_model(pass, scene, m, true);
+            self.draw_model(pass, scene, m, Some(pipelines));
         }
     }
 
@@ -156,6 +157,7 @@ impl Renderer {
         let surface_slot = n;
         let mut data = vec![0u8; (n + 1) * FRAME_UNIFORM_STRIDE as usize];
         let mut bg = [0.0f32; 4];
+        let mut sun_lux = 0.0f32;
         // Drawn coarse, every sub-frame's radiance is (with its own jitter), and the reference
         // still draws the surface outputs at 2x: (sub-frame, jitter).
         let coarse_subframes: Vec<(usize, DVec2)> = if coarse {
@@ -180,6 +182,7 @@ impl Renderer {
             ];
             if k == reference {
                 bg = u.background;
+                sun_lux = u.sun[3];
             }
             let mut put = |slot: usize, u: &FrameUniforms| {
                 let at = slot * FRAME_UNIFORM_STRIDE as usize;
@@ -197,6 +200,12 @@ impl Renderer {
             }
         }
         self.queue.write_buffer(&target.frame_uniforms, 0, &data);
+        // The pipelines' constants for what every sub-frame shares: the sun (the shader's test
+        // of its illuminance, here once) and the polariser.
+        let lighting = Lighting {
+            sun: sun_lux > 0.0,
+            polarized: shot.polarizer,
+        };
         let sensor = &shot.sensor;
         self.queue.write_buffer(
             &target.sensor_uniforms,
@@ -247,7 +256,7 @@ impl Renderer {
                 if matches!(*name, "ground" | "home_plate" | "home_tag") {
                     continue;
                 }
-                self.draw_model(&mut pass, scene, m, false);
+                self.draw_model(&mut pass, scene, m, None);
             }
             drop(pass);
             target.shadow_key.set(shadow_key);
@@ -301,8 +310,8 @@ impl Renderer {
                     depth_stencil_attachment: depth(&target.depth_view),
                     ..Default::default()
                 });
-                pass.set_pipeline(&self.scene_pipelines[target.surface.index()]);
-                self.draw_scene(&mut pass, scene, target, offset(k));
+                let pipelines = self.scenes.get(ScenePass::Fine(target.surface), lighting);
+                self.draw_scene(&mut pass, pipelines, scene, target, offset(k));
             }
             let writes_surface = k == reference;
             let load = |clear: bool| {
@@ -339,8 +348,10 @@ impl Renderer {
                     depth_stencil_attachment: depth(&target.depth_view),
                     ..Default::default()
                 });
-                pass.set_pipeline(&self.surface_pipelines[s]);
-                self.draw_scene(&mut pass, scene, target, offset(surface_slot));
+                let pipelines = self
+                    .scenes
+                    .get(ScenePass::Surface(target.surface), lighting);
+                self.draw_scene(&mut pass, pipelines, scene, target, offset(surface_slot));
             }
             let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -401,12 +412,12 @@ impl Renderer {
                     depth_stencil_attachment: depth(&target.coarse_depth_view),
                     ..Default::default()
                 });
-                pass.set_pipeline(&self.coarse_scene_pipeline);
                 for (t, (k, _)) in batch.iter().enumerate() {
                     let (x, y) = origin(t);
                     pass.set_viewport(x as f32, y as f32, tw as f32, th as f32, 0.0, 1.0);
                     pass.set_scissor_rect(x, y, tw, th);
-                    self.draw_scene(&mut pass, scene, target, offset(*k));
+                    let pipelines = self.scenes.get(ScenePass::Coarse, lighting);
+                    self.draw_scene(&mut pass, pipelines, scene, target, offset(*k));
                 }
             }
             let load = if b == 0 {
@@ -458,7 +469,11 @@ impl Renderer {
                 )],
                 ..Default::default()
             });
-            pass.set_pipeline(&self.sensor_pipeline);
+            let variant = sensor_variant(
+                sensor.output_noise_stddev > 0.0,
+                sensor.shot_noise || sensor.read_noise_e > 0.0,
+            );
+            pass.set_pipeline(&self.sensor_pipelines[variant]);
             pass.set_bind_group(0, &target.sensor_bind_group, &[]);
             pass.draw(0..3, 0..1);
         }

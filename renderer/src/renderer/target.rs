@@ -322,12 +322,19 @@ impl Renderer {
                 U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
             )
         });
-        let upload_lut = |label: &str, width: u32, height: u32, data: &[[f32; 2]]| {
+        // A look-up table of `N` floats a texel (2 or 4).
+        let upload_lut = |label: &str, width: u32, height: u32, data: &[f32]| {
+            let channels = data.len() as u32 / (width * height);
+            let format = if channels == 4 {
+                wgpu::TextureFormat::Rgba32Float
+            } else {
+                wgpu::TextureFormat::Rg32Float
+            };
             let t = tex(
                 label,
                 width,
                 height,
-                wgpu::TextureFormat::Rg32Float,
+                format,
                 1,
                 U::TEXTURE_BINDING | U::COPY_DST,
             );
@@ -341,7 +348,7 @@ impl Renderer {
                 bytemuck::cast_slice(data),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(width * 8),
+                    bytes_per_row: Some(width * 4 * channels),
                     rows_per_image: Some(height),
                 },
                 wgpu::Extent3d {
@@ -353,7 +360,13 @@ impl Renderer {
             t
         };
         let s = DISTORT_TAPS;
-        let subpixel_lut = upload_lut("subpixel lut", w * s, h * s, &luts.subpixel);
+        // Horizontal neighbours in pairs, one texel each (distort.wgsl).
+        let subpixel_lut = upload_lut(
+            "subpixel lut",
+            w * s / 2,
+            h * s,
+            bytemuck::cast_slice(&luts.subpixel),
+        );
         let vignette = tex(
             "vignetting",
             w,
@@ -382,7 +395,7 @@ impl Renderer {
             },
         );
         let vignette_view = vignette.create_view(&Default::default());
-        let centre_lut = upload_lut("centre lut", w, h, &luts.centre);
+        let centre_lut = upload_lut("centre lut", w, h, bytemuck::cast_slice(&luts.centre));
 
         let frame_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame uniforms, one slot a sub-frame and one for the surface outputs"),
@@ -431,6 +444,7 @@ impl Renderer {
                 entry(4, R::TextureView(&subpixel_view)),
                 entry(5, R::TextureView(&pinhole_instance_view)),
                 entry(6, subframe_binding(&frame_uniforms)),
+                entry(7, R::Sampler(&self.nearest_clamp)),
             ],
         });
         let coarse_view = view(&coarse);
