@@ -17,10 +17,10 @@ pub struct BenchArgs {
     #[arg(long)]
     json: bool,
     /// Frames timed per case, after warm-up.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(1..))]
     frames: u32,
     /// Frames of the `dataset` case (a whole dataset written to a temporary folder).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..))]
     dataset_frames: u32,
     /// Run only these cases (repeat or separate with commas); all when not given.
     #[arg(long = "case", value_name = "NAME", value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]

@@ -481,13 +481,13 @@ impl CameraModel {
                 ));
             }
         }
-        for (key, v) in [("cx", k.cx_px), ("cy", k.cy_px)] {
-            if !v.is_finite() {
+        for (key, v, side) in [("cx", k.cx_px, r.width), ("cy", k.cy_px, r.height)] {
+            if !(v.is_finite() && (0.0..=side as f64).contains(&v)) {
                 return Err(Error::invalid(
                     context,
                     format!("camera_matrix {key}"),
                     v,
-                    "the principal point must be a finite pixel position",
+                    format!("the principal point must lie in the image: use 0 to {side} pixels"),
                 ));
             }
         }
@@ -684,5 +684,15 @@ mod tests {
             CameraModel::preset("swarmy"),
             Err(Error::UnknownCamera(_))
         ));
+        // A principal point off the image is named as such, not as distortion that folds back.
+        let yaml = CameraModel::swarmie()
+            .to_camera_info_yaml()
+            .replace("- 159.282944", "- 5000.0");
+        let e = CameraModel::from_camera_info_str(&yaml, Path::new("c.yaml")).unwrap_err();
+        assert!(
+            e.to_string().contains("`camera_matrix cx` = 5000")
+                && e.to_string().contains("0 to 320"),
+            "{e}"
+        );
     }
 }

@@ -81,11 +81,27 @@ impl Error {
     }
 }
 
-/// A TOML parse error of `text` (from `path`) as one line naming the file and the line.
-pub fn toml_error(e: &toml::de::Error, text: &str, path: &std::path::Path) -> Error {
+/// Parses TOML `text` (from `path`) into a `T`; an error is one line naming the file, the key
+/// (its whole dotted path, where the error belongs to one) and the line.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &std::path::Path) -> Result<T> {
+    serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
+        let key = e.path().to_string();
+        toml_error(e.inner(), text, path, &key)
+    })
+}
+
+/// A TOML parse error of `text` (from `path`) at `key` (a dotted path; `.` or empty for none)
+/// as one line naming the file, the key and the line.
+fn toml_error(e: &toml::de::Error, text: &str, path: &std::path::Path, key: &str) -> Error {
+    let at = if key.is_empty() || key == "." {
+        String::new()
+    } else {
+        format!("`{key}`: ")
+    };
     Error::Toml {
         path: path.to_path_buf(),
-        message: one_line(e.message())
+        message: at
+            + &one_line(e.message())
             + &e.span()
                 .map(|s| {
                     let line = text[..s.start].matches('\n').count() + 1;

@@ -27,7 +27,8 @@ pub struct Motion {
 }
 
 impl Motion {
-    /// Checks speed and turn rate; `ctx` names them in messages.
+    /// Checks speed and turn rate; an error names them by their `render` flags (`--speed`,
+    /// `--turn`: [`Error::rekeyed`] renames them).
     pub fn new(speed_mps: f64, turn_degps: f64) -> Result<Self> {
         if !(speed_mps.is_finite() && speed_mps.abs() <= MAX_SPEED_MPS) {
             return Err(Error::invalid(

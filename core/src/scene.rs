@@ -232,7 +232,7 @@ fn finite(ctx: &str, key: &str, v: f64) -> Result<f64> {
 impl SceneFile {
     /// Parses TOML text; `path` names it in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| crate::error::toml_error(&e, text, path))
+        crate::error::parse_toml(text, path)
     }
 
     /// As TOML text.
@@ -593,6 +593,19 @@ mod tests {
             m.contains("s.toml") && m.contains("size") && m.contains("line 2"),
             "{m}"
         );
+        // A value of the wrong type, in a table and in an array of tables: named by its path.
+        for (text, key) in [
+            ("[sun]\nelevation_deg = \"high\"\n", "`sun.elevation_deg`"),
+            (
+                "[[cube]]\nposition_m = [0.0, \"a\"]\n",
+                "`cube[0].position_m",
+            ),
+        ] {
+            let m = SceneFile::from_toml(text, Path::new("s.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(m.contains("s.toml") && m.contains(key), "{text}: {m}");
+        }
         let f = SceneFile::from_toml(
             "[[cube]]\nposition_m = [9.0, 0.0]\n[arena]\nsize_m = 15.0\n",
             Path::new("s.toml"),

@@ -11,7 +11,7 @@
 //!   camera as ROS `sensor_msgs/CameraInfo` fields).
 //!
 //! A malformed or unknown request answers `{"id": ..., "ok": false, "error": "..."}` and the
-//! connection stays usable. A line over [`Limits::max_line_bytes`] is refused (and skipped to
+//! connection stays usable; so does a key its op does not take, by name. A line over [`Limits::max_line_bytes`] is refused (and skipped to
 //! its end); a connection silent for longer than [`Limits::read_timeout`] is closed; a request the
 //! backend cannot answer within [`Limits::request_timeout`] answers an error. A client that
 //! disconnects mid-request costs nothing but the work already started. Every connection has a
@@ -29,6 +29,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use swarmcam_core::map::{MappedTag, TagMap};
+use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2};
 
 /// One tag the detection core found, as the base code's `targets` topic carries it.
@@ -149,6 +150,38 @@ pub struct Bridge<B: Backend> {
     clients: AtomicUsize,
 }
 
+/// The keys each op takes besides `id` and `op`: any other is refused by name (a misspelt
+/// `turn_degps` would otherwise be a still frame, silently).
+const OP_KEYS: [(&str, &[&str]); 4] = [
+    ("frame", &["robot", "pose", "speed_mps", "turn_degps"]),
+    ("load_scene", &["scene"]),
+    ("reset", &["robot"]),
+    ("camera_info", &[]),
+];
+
+/// An error naming the first key of `obj` that `op` does not take.
+fn check_keys(op: &str, obj: &serde_json::Map<String, Value>) -> Result<(), String> {
+    let Some((_, keys)) = OP_KEYS.iter().find(|(o, _)| *o == op) else {
+        return Ok(());
+    };
+    match obj
+        .keys()
+        .find(|k| !matches!(k.as_str(), "id" | "op") && !keys.contains(&k.as_str()))
+    {
+        None => Ok(()),
+        Some(k) if keys.is_empty() => Err(format!(
+            "unknown key \"{k}\": {op} takes only \"id\" and \"op\""
+        )),
+        Some(k) => Err(format!(
+            "unknown key \"{k}\" for {op}: use {}",
+            keys.iter()
+                .map(|k| format!("\"{k}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    }
+}
+
 fn error_reply(id: &Value, message: impl std::fmt::Display) -> String {
     json!({"id": id, "ok": false, "error": message.to_string()}).to_string()
 }
@@ -184,6 +217,9 @@ impl<B: Backend> Bridge<B> {
                 "missing \"op\": use frame, load_scene, reset or camera_info",
             );
         };
+        if let Err(e) = check_keys(op, obj) {
+            return error_reply(&id, e);
+        }
         let t = self.limits.request_timeout;
         let result: Result<Value, String> = match op {
             "frame" => self.frame(obj, t),
@@ -254,11 +290,15 @@ impl<B: Backend> Bridge<B> {
                     .ok_or(format!("\"{key}\" must be a finite number")),
             }
         };
+        let (speed_mps, turn_degps) = (number("speed_mps")?, number("turn_degps")?);
+        // The renderer's limits, named by this request's keys.
+        Motion::new(speed_mps, 0.0).map_err(|e| e.rekeyed("frame", "speed_mps").to_string())?;
+        Motion::new(0.0, turn_degps).map_err(|e| e.rekeyed("frame", "turn_degps").to_string())?;
         let request = FrameRequest {
             robot: robot.clone(),
             pose: Pose2::new_deg(pose.x_m, pose.y_m, pose.heading_deg),
-            speed_mps: number("speed_mps")?,
-            turn_degps: number("turn_degps")?,
+            speed_mps,
+            turn_degps,
         };
         let out = self.backend.frame(&request, timeout)?;
         let tags: Vec<MappedTag> = {
@@ -492,6 +532,10 @@ mod tests {
             ("{\"id\": 7, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"speed_mps\": \"fast\"}", "speed_mps"),
             ("{\"id\": 8, \"op\": \"load_scene\"}", "\"scene\""),
             ("{\"id\": 9, \"op\": \"load_scene\", \"scene\": \"bad\"}", "scene: bad"),
+            ("{\"id\": 10, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_deg_per_s\": 30}", "unknown key \"turn_deg_per_s\" for frame: use \"robot\""),
+            ("{\"id\": 11, \"op\": \"camera_info\", \"robot\": \"a\"}", "unknown key \"robot\": camera_info takes only"),
+            ("{\"id\": 12, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_degps\": 1e9}", "frame: `turn_degps` = 1000000000: use a finite turn rate"),
+            ("{\"id\": 13, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"speed_mps\": -6}", "frame: `speed_mps` = -6"),
         ] {
             let r = reply(&b, line);
             assert_eq!(r["ok"], false, "{line}");

@@ -231,7 +231,7 @@ pub struct DatasetFile {
 impl DatasetFile {
     /// Parses TOML text; `path` names it in messages.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| crate::error::toml_error(&e, text, path))
+        crate::error::parse_toml(text, path)
     }
 
     /// Reads and parses a file.
@@ -466,6 +466,9 @@ mod tests {
             ("[resources]\ncounts = [100]\n", "resources.counts"),
             ("[rover]\naim_fraction = 1.5\n", "rover.aim_fraction"),
             ("[arena]\nkinds = [\"huge\"]\n", "huge"),
+            // A value of the wrong type: the parser's message alone names no key.
+            ("[camera]\nexposure_ms = \"x\"\n", "`camera.exposure_ms`"),
+            ("[rover]\nspeed_mps = [0.1, \"a\"]\n", "`rover.speed_mps"),
         ] {
             let e = DatasetFile::from_toml(text, Path::new("d.toml"))
                 .and_then(|f| f.validate("d.toml"))
