@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
-use swarmcam_core::labels::{set_blur, tag_labels, TagLabel};
+use swarmcam_core::labels::{detection_of, set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
 use swarmcam_core::scene::{CubeFile, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
 use swarmcam_core::{CameraModel, Pose2, Scene};
@@ -354,12 +354,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
             let found = detector.detect(&gray);
             let faces = scene.tag_faces();
-            let read_as = |l: &TagLabel| {
-                let radius = 3.0 + l.blur_px / 2.0;
-                found
-                    .iter()
-                    .find(|d| DVec2::from(d.center_px).distance(DVec2::from(l.center_px)) < radius)
-            };
+            let read_as = |l: &TagLabel| detection_of(l, &found);
             if args.by_smear {
                 // Per cube, as the visibility model counts: the side tag most squarely turned to
                 // the lens (the largest image).

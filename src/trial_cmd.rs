@@ -10,10 +10,11 @@ use rand_chacha::ChaCha8Rng;
 use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::fov;
 use swarmcam_core::gray::GrayImage;
+use swarmcam_core::labels::{detection_of, set_blur, tag_labels};
 use swarmcam_core::layout::Distribution;
 use swarmcam_core::map::{CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
 use swarmcam_core::motion::Motion;
-use swarmcam_core::scene::{ArenaFile, CubeFile, HomeFile, SceneFile, RESOURCE_TAG_ID};
+use swarmcam_core::scene::{ArenaFile, CubeFile, HomeFile, SceneFile, TagObject, RESOURCE_TAG_ID};
 use swarmcam_core::{CameraModel, Pose2};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 use swarmcam_sim_bridge::trial::{
@@ -93,22 +94,34 @@ struct RenderedCamera {
     arena_m: f64,
 }
 
-impl Camera for RenderedCamera {
-    fn see(
+/// What one rendered frame showed.
+#[derive(Default)]
+struct Look {
+    /// As the rover sees it: each detection mapped to the ground and matched to the nearest
+    /// cube (index into the trial's cubes, and its position in the rover's frame).
+    seen: Vec<(usize, DVec2)>,
+    /// Exactly, when asked: each detection matched to the labelled tag it reads (see
+    /// [`detection_of`]), as (cube index, whether it was the cube's top tag).
+    read: Vec<(usize, bool)>,
+}
+
+impl RenderedCamera {
+    /// Renders the frame of a rover at `pose`, detects and maps it; with `exact`, also
+    /// which cube and face each detection read, from the frame's labels.
+    fn look(
         &mut self,
-        _robot: usize,
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
         cubes: &[DVec2],
-        _rng: &mut ChaCha8Rng,
-    ) -> Vec<(usize, DVec2)> {
+        exact: bool,
+    ) -> Look {
         // Only cubes near the rover can be seen: a small scene renders fast.
         let near: Vec<usize> = (0..cubes.len())
             .filter(|&i| cubes[i].distance(pose.position()) < 2.0)
             .collect();
         if near.is_empty() {
-            return Vec::new();
+            return Look::default();
         }
         let file = SceneFile {
             arena: Some(ArenaFile {
@@ -130,16 +143,37 @@ impl Camera for RenderedCamera {
                 .collect(),
         };
         let Ok(scene) = file.validate("trial frame") else {
-            return Vec::new();
+            return Look::default();
         };
-        let seen = (|| -> Result<Vec<(usize, DVec2)>> {
+        let look = (|| -> Result<Look> {
             let gpu_scene = self.renderer.upload_scene(&scene)?;
             let mut shot = Shot::still(&scene, &self.camera, *pose);
             shot.motion = Motion::new(speed_mps, turn_radps.to_degrees())?;
             let frame = self.renderer.render_shot(&gpu_scene, &self.target, &shot)?;
             let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+            let found = self.detector.detect(&gray);
+            let mut read = Vec::new();
+            if exact {
+                let mut labels = tag_labels(&scene, &self.camera, pose, &frame.range);
+                let exposure_s = shot.exposure.exposure_s;
+                set_blur(
+                    &mut labels,
+                    &scene,
+                    &self.camera,
+                    pose,
+                    &shot.motion,
+                    exposure_s,
+                );
+                for l in &labels {
+                    if let (TagObject::Cube { index }, Some(_)) =
+                        (l.object, detection_of(l, &found))
+                    {
+                        read.push((near[index], l.face == "+z"));
+                    }
+                }
+            }
             let mut out = Vec::new();
-            for d in self.detector.detect(&gray) {
+            for d in found {
                 if d.id != RESOURCE_TAG_ID {
                     continue;
                 }
@@ -162,9 +196,23 @@ impl Camera for RenderedCamera {
                     }
                 }
             }
-            Ok(out)
+            Ok(Look { seen: out, read })
         })();
-        seen.unwrap_or_default()
+        look.unwrap_or_default()
+    }
+}
+
+impl Camera for RenderedCamera {
+    fn see(
+        &mut self,
+        _robot: usize,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        _rng: &mut ChaCha8Rng,
+    ) -> Vec<(usize, DVec2)> {
+        self.look(pose, speed_mps, turn_radps, cubes, false).seen
     }
 }
 
@@ -247,21 +295,23 @@ pub fn run(args: &TrialArgs) -> Result<()> {
                 c.reads_outside_model
             );
             crate::say!(
-                "{:<5} {:>13} {:>11} {:>12} {:>12}",
+                "{:<5} {:>13} {:>11} {:>12} {:>9} {:>12}",
                 "tag",
                 "turn deg/s",
                 "candidates",
                 "camera read",
+                "that tag",
                 "model chance"
             );
             for b in &c.bins {
                 crate::say!(
-                    "{:<5} {:>6}-{:<6} {:>11} {:>12.2} {:>12.2}",
+                    "{:<5} {:>6}-{:<6} {:>11} {:>12.2} {:>9.2} {:>12.2}",
                     b.tag,
                     b.turn_degps[0],
                     b.turn_degps[1],
                     b.candidates,
                     b.camera_fraction,
+                    b.camera_fraction_offered_tag,
                     b.model_chance
                 );
             }
@@ -283,15 +333,28 @@ struct Output {
 const CHECK_TURN_BINS: [f64; 7] = [0.0, 10.0, 20.0, 40.0, 50.0, 70.0, 180.0];
 
 /// `--compare-model`: the camera in the loop decides what rovers see; the visibility model is
-/// asked about the same frames, and each of its candidates is tallied against the camera.
+/// asked about the same frames, and each of its candidates is tallied against what the camera
+/// read, by the frame's labels (which cube, which face), not by where the rover mapped it.
 struct ModelCheck {
     camera: RenderedCamera,
     model: VisibilityModel,
     frames: usize,
     camera_reads: usize,
     reads_outside_model: usize,
-    /// [face][turn bin]: candidates, read by the camera, sum of the model's chances.
-    tally: [[(usize, usize, f64); CHECK_TURN_BINS.len() - 1]; 2],
+    /// [face][turn bin].
+    tally: [[Tally; CHECK_TURN_BINS.len() - 1]; 2],
+}
+
+/// One bin's counts.
+#[derive(Clone, Copy, Default)]
+struct Tally {
+    candidates: usize,
+    /// Candidates of which the camera read some tag.
+    read: usize,
+    /// Candidates whose tag the model offered (side or top) the camera read.
+    read_offered: usize,
+    /// Sum of the model's chances.
+    chance: f64,
 }
 
 /// One bin of the model check.
@@ -301,8 +364,10 @@ struct CheckBin {
     tag: &'static str,
     turn_degps: [f64; 2],
     candidates: usize,
-    /// Share of the candidates the camera read.
+    /// Share of the candidates the camera read (any of the cube's tags).
     camera_fraction: f64,
+    /// Share of the candidates whose offered tag (side or top) the camera read.
+    camera_fraction_offered_tag: f64,
     /// The model's mean chance of reading them.
     model_chance: f64,
 }
@@ -331,16 +396,18 @@ impl ModelCheck {
     fn summary(&self) -> CheckSummary {
         let mut bins = Vec::new();
         for (f, tag) in ["side", "top"].into_iter().enumerate() {
-            for (k, &(n, read, chance)) in self.tally[f].iter().enumerate() {
-                if n == 0 {
+            for (k, t) in self.tally[f].iter().enumerate() {
+                if t.candidates == 0 {
                     continue;
                 }
+                let n = t.candidates as f64;
                 bins.push(CheckBin {
                     tag,
                     turn_degps: [CHECK_TURN_BINS[k], CHECK_TURN_BINS[k + 1]],
-                    candidates: n,
-                    camera_fraction: read as f64 / n as f64,
-                    model_chance: chance / n as f64,
+                    candidates: t.candidates,
+                    camera_fraction: t.read as f64 / n,
+                    camera_fraction_offered_tag: t.read_offered as f64 / n,
+                    model_chance: t.chance / n,
                 });
             }
         }
@@ -356,16 +423,14 @@ impl ModelCheck {
 impl Camera for ModelCheck {
     fn see(
         &mut self,
-        robot: usize,
+        _robot: usize,
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
         cubes: &[DVec2],
-        rng: &mut ChaCha8Rng,
+        _rng: &mut ChaCha8Rng,
     ) -> Vec<(usize, DVec2)> {
-        let seen = self
-            .camera
-            .see(robot, pose, speed_mps, turn_radps, cubes, rng);
+        let look = self.camera.look(pose, speed_mps, turn_radps, cubes, true);
         let offered = self.model.candidates(pose, cubes);
         let w = turn_radps.abs().to_degrees();
         let bin = CHECK_TURN_BINS[1..]
@@ -373,18 +438,23 @@ impl Camera for ModelCheck {
             .position(|&hi| w < hi)
             .unwrap_or(CHECK_TURN_BINS.len() - 2);
         for c in &offered {
-            let t = &mut self.tally[usize::from(c.face == Face::Top)][bin];
-            t.0 += 1;
-            t.1 += usize::from(seen.iter().any(|(j, _)| *j == c.index));
-            t.2 += self.model.read_chance(c, turn_radps);
+            let top = c.face == Face::Top;
+            let t = &mut self.tally[usize::from(top)][bin];
+            t.candidates += 1;
+            t.read += usize::from(look.read.iter().any(|(j, _)| *j == c.index));
+            t.read_offered += usize::from(look.read.contains(&(c.index, top)));
+            t.chance += self.model.read_chance(c, turn_radps);
         }
+        let mut read: Vec<usize> = look.read.iter().map(|(j, _)| *j).collect();
+        read.sort_unstable();
+        read.dedup();
         self.frames += 1;
-        self.camera_reads += seen.len();
-        self.reads_outside_model += seen
+        self.camera_reads += read.len();
+        self.reads_outside_model += read
             .iter()
-            .filter(|(j, _)| !offered.iter().any(|c| c.index == *j))
+            .filter(|j| !offered.iter().any(|c| c.index == **j))
             .count();
-        seen
+        look.seen
     }
 }
 

@@ -381,6 +381,19 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
         assert!(fast["camera_fraction"].as_f64().unwrap() < 0.2, "{check}");
         assert!(fast["model_chance"].as_f64().unwrap() < 0.2, "{check}");
     }
+    // Reads are credited by the frame's labels: the offered tag is one of the cube's tags, and
+    // driving straight the side tags the camera reads are almost all the ones offered.
+    for b in bins {
+        let (any, offered) = (
+            b["camera_fraction"].as_f64().unwrap(),
+            b["camera_fraction_offered_tag"].as_f64().unwrap(),
+        );
+        assert!(offered <= any, "{b}");
+    }
+    assert!(
+        still["camera_fraction_offered_tag"].as_f64().unwrap() >= camera - 0.05,
+        "{check}"
+    );
 }
 
 /// `swarmcam replay`: a recorded trajectory rendered a frame every 1/fps seconds, each frame's

@@ -216,6 +216,19 @@ pub fn tag_labels(
     out
 }
 
+/// The detection of `found` that reads `label`'s tag: the same id, its centre within 3 px of
+/// the label's plus half the tag's blur (the centre of a smeared tag can fall anywhere along
+/// its path). Every cube shows the same id on every face, so the position decides which.
+pub fn detection_of<'a>(
+    label: &TagLabel,
+    found: &'a [crate::detect::Detection],
+) -> Option<&'a crate::detect::Detection> {
+    let radius = 3.0 + label.blur_px / 2.0;
+    found.iter().find(|d| {
+        d.id == label.id && DVec2::from(d.center_px).distance(DVec2::from(label.center_px)) < radius
+    })
+}
+
 /// Fills in [`TagLabel::blur_px`]: the image path of each tag's centre while the shutter, of
 /// `exposure_s` centred on the frame's time, was open on a rover moving with `motion`.
 pub fn set_blur(

@@ -33,8 +33,12 @@ pub const BLUR_CELLS_UNREAD: f64 = 1.6;
 /// the camera in the loop: of cubes whose side tag is cut by a nearer cube, 57 to 60 % were read
 /// 0.2 to 0.5 m ahead, 15 % at 0.5 to 0.6 m, 6 % at 0.6 to 0.7 m, 3 % or fewer beyond.
 pub const TOP_TAG_RANGE_AHEAD_OF_LENS_M: f64 = 0.5;
-/// The share of top tags in that range read, relative to a side tag's chance.
-pub const TOP_TAG_READ_FRACTION: f64 = 0.65;
+/// The chance the camera reads such a cube (by any of its tags), relative to a side tag's
+/// chance: measured with `trial --camera-in-the-loop --compare-model` (3 rovers, 4 minutes,
+/// power-law seeds 3 and 5, clustered seeds 3 and 7: 1,565 such candidates driving straight),
+/// the camera read 0.50 of them, a quarter by the top tag and another quarter by the side tag
+/// the occlusion test counts as cut (a tag with one corner behind a nearer cube can still read).
+pub const TOP_TAG_READ_FRACTION: f64 = 0.56;
 /// How far ahead of the lens a cube's tag is wholly in the real camera's view (and at least
 /// 10 px): measured on rendered frames with `swarmcam sweep --param distance` (tags read at
 /// 0.2 to 1.05 m, a quarter of them at 1.1 m, none at 0.15 or 1.15 m). The ground trapezoid
