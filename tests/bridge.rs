@@ -325,7 +325,7 @@ fn issue_6_trial_command() {
 
 /// The visibility model against the camera in the loop (`--compare-model`): of the cubes the
 /// model offers with their side tag while driving straight, the renderer and the detection
-/// core read about the share the model gives (0.9 here, tolerance over 4 standard deviations
+/// core read about the share the model gives (about 0.93 here, tolerance over 4 standard deviations
 /// of the sample), and few reads are of cubes the model does not offer.
 #[test]
 fn issue_6_the_visibility_model_agrees_with_the_camera() {

@@ -13,12 +13,20 @@ use swarmcam_core::Pose2;
 
 use super::Camera;
 
-/// The chance the camera reads a cube's side tag that the model finds in view and unoccluded,
-/// with the image still: measured with the camera in the loop
-/// (`swarmcam trial --camera-in-the-loop --compare-model`, indoors: 0.91 of 553 while driving
-/// straight; README). Per cube, so higher than `swarmcam sweep`'s per tag face, which counts
-/// side faces seen edge-on and top faces too.
-pub const READ_CHANCE_STILL: f64 = 0.90;
+/// The chance the camera reads a cube's side tag that the model finds in view (clear of the
+/// view's sides: [`LATERAL_MARGIN_M`]) and unoccluded, with the image still: measured with the
+/// camera in the loop (`swarmcam trial --camera-in-the-loop --compare-model`, indoors, driving
+/// straight: 0.977 of the clustered seed 7's 2,647 candidates, fitted with the margin; README),
+/// as `swarmcam sweep` reads cubes standing alone in the middle of the view (0.97).
+pub const READ_CHANCE_STILL: f64 = 0.97;
+/// How far inside the visible ground's side edges a cube must stand for its tag to read: from
+/// none at the first margin to [`READ_CHANCE_STILL`] at the second, linearly (the tag, up to
+/// 0.05 m up and 0.05 m wide, must be wholly in the image, with some white around it). Fitted
+/// with the camera in the loop (clustered seed 7, 2,647 side tags driving straight: read 0.11
+/// within 0.03 m of the edge, 0.37 at 0.03 to 0.05 m, 0.51 at 0.05 to 0.07 m, 0.95 at 0.09 to
+/// 0.12 m, 0.98 beyond); without it the model's flat 0.90 mixed the two, and over-counted cubes
+/// sweeping past the view's sides while the rover turned.
+pub const LATERAL_MARGIN_M: [f64; 2] = [0.02, 0.10];
 /// Turning smears a tag across the image by |turn rate| x exposure x its distance from the turn
 /// centre (the base link, 0.12 m behind the lens, so a near tag smears more than the turn alone
 /// would), in units of its cells (the black square is 8 cells across; a tag seen obliquely has
@@ -34,16 +42,23 @@ pub const BLUR_CELLS_UNREAD: f64 = 1.6;
 /// 0.2 to 0.5 m ahead, 15 % at 0.5 to 0.6 m, 6 % at 0.6 to 0.7 m, 3 % or fewer beyond.
 pub const TOP_TAG_RANGE_AHEAD_OF_LENS_M: f64 = 0.5;
 /// The chance the camera reads such a cube (by any of its tags), relative to a side tag's
-/// chance: measured with `trial --camera-in-the-loop --compare-model` (3 rovers, 4 minutes,
-/// power-law seeds 3 and 5, clustered seeds 3 and 7: 1,565 such candidates driving straight),
-/// the camera read 0.50 of them, a quarter by the top tag and another quarter by the side tag
-/// the occlusion test counts as cut (a tag with one corner behind a nearer cube can still read).
-pub const TOP_TAG_READ_FRACTION: f64 = 0.56;
+/// chance there: measured with `trial --camera-in-the-loop --compare-model` (3 rovers, 4
+/// minutes, power-law seeds 3 and 5, clustered seeds 3 and 7: 1,455 such candidates driving
+/// straight, with the side and far margins), the camera read 0.54 of them, half of that by the
+/// top tag and half by the side tag the occlusion test counts as cut (a tag with one corner
+/// behind a nearer cube can still read).
+pub const TOP_TAG_READ_FRACTION: f64 = 0.67;
 /// How far ahead of the lens a cube's tag is wholly in the real camera's view (and at least
 /// 10 px): measured on rendered frames with `swarmcam sweep --param distance` (tags read at
 /// 0.2 to 1.05 m, a quarter of them at 1.1 m, none at 0.15 or 1.15 m). The ground trapezoid
 /// reaches farther than the tags: a tag 0.025 m up near its far edge is cut by the image's top.
 pub const TAG_RANGE_AHEAD_OF_LENS_M: [f64; 2] = [0.2, 1.1];
+/// Up to this far ahead of the lens a tag reads with the full chance; beyond, the chance falls
+/// linearly to nothing at the far end of [`TAG_RANGE_AHEAD_OF_LENS_M`] (with the camera in the
+/// loop, clustered seed 7, side tags clear of the view's sides, driving straight: read 0.98 at
+/// 1.00 to 1.03 m, 0.94 at 1.03 to 1.06 m, 0.40 at 1.06 to 1.10 m). A turning rover's cubes
+/// are mostly this far: it turns towards far targets.
+pub const TAG_FULL_RANGE_AHEAD_OF_LENS_M: f64 = 1.05;
 /// The visibility model: cubes on the visible ground trapezoid, not hidden behind a nearer
 /// cube, are read with the measured chance for how far the rover's turn smears their tag.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,8 +90,9 @@ impl VisibilityModel {
         }
     }
 
-    /// Whether a cube at a robot-frame point shows its tag: on the visible ground and within
-    /// the range where tags are wholly in view.
+    /// Whether a cube at a robot-frame point may show its tag: on the visible ground, within
+    /// the range where tags are wholly in view, and at least the first [`LATERAL_MARGIN_M`]
+    /// inside the view's sides.
     pub fn in_view(&self, p: DVec2) -> bool {
         let t = &self.trapezoid;
         let ahead = p.x - self.lens_forward_m;
@@ -87,9 +103,16 @@ impl VisibilityModel {
         {
             return false;
         }
+        self.edge_margin_m(p) >= LATERAL_MARGIN_M[0]
+    }
+
+    /// How far a robot-frame point lies inside the visible ground's nearer side edge, metres
+    /// (negative outside).
+    pub fn edge_margin_m(&self, p: DVec2) -> f64 {
+        let t = &self.trapezoid;
         let far_half = t.half_width_at_1_27_m.unwrap_or(t.half_width_near_m);
         let slope = (far_half - t.half_width_near_m) / (1.27 - t.near_m);
-        p.y.abs() <= t.half_width_near_m + slope * (p.x - t.near_m)
+        t.half_width_near_m + slope * (p.x - t.near_m) - p.y.abs()
     }
 
     /// Whether another cube hides any part of the tag the lens sees on the cube at world
@@ -232,6 +255,7 @@ impl VisibilityModel {
                 index: i,
                 face,
                 ahead_m,
+                edge_margin_m: self.edge_margin_m(l),
                 smear_arm_m: self.smear_arm_m(pose, centre, normal),
             });
         }
@@ -240,7 +264,11 @@ impl VisibilityModel {
 
     /// The chance the camera reads a candidate's tag at this turn rate.
     pub fn read_chance(&self, c: &Candidate, turn_radps: f64) -> f64 {
-        let p = self.read_fraction(turn_radps, c.smear_arm_m);
+        let [lo, hi] = LATERAL_MARGIN_M;
+        let edge = ((c.edge_margin_m - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let (full, end) = (TAG_FULL_RANGE_AHEAD_OF_LENS_M, self.tag_range_m[1]);
+        let far = ((end - c.ahead_m) / (end - full)).clamp(0.0, 1.0);
+        let p = edge * far * self.read_fraction(turn_radps, c.smear_arm_m);
         match c.face {
             Face::Side => p,
             Face::Top => p * TOP_TAG_READ_FRACTION,
@@ -257,6 +285,8 @@ pub struct Candidate {
     pub face: Face,
     /// How far ahead of the lens, metres.
     pub ahead_m: f64,
+    /// How far inside the view's sides ([`VisibilityModel::edge_margin_m`]).
+    pub edge_margin_m: f64,
     /// Its tag's smear arm ([`VisibilityModel::smear_arm_m`]).
     pub smear_arm_m: f64,
 }
@@ -294,10 +324,43 @@ mod tests {
         assert!(m.in_view(DVec2::new(0.5, 0.0)));
         assert!(!m.in_view(DVec2::new(0.1, 0.0)));
         assert!(!m.in_view(DVec2::new(1.5, 0.0)));
-        // The trapezoid widens with distance; tags show only to 1.1 m ahead of the lens.
-        assert!(m.in_view(DVec2::new(1.2, 0.5)));
-        assert!(!m.in_view(DVec2::new(1.2, 0.56)));
+        // The trapezoid widens with distance; tags show only to 1.1 m ahead of the lens, and
+        // a cube at its side edge shows none (its tag leaves the image first).
+        let edge = |x: f64| m.edge_margin_m(DVec2::new(x, 0.0));
+        assert!((edge(REPORT.near_m) - REPORT.half_width_near_m).abs() < 1e-12);
+        assert!(edge(1.2) > edge(0.5));
+        assert!(m.in_view(DVec2::new(1.2, edge(1.2) - 0.03)));
+        assert!(!m.in_view(DVec2::new(1.2, edge(1.2) - 0.01)));
+        assert!(!m.in_view(DVec2::new(1.2, -edge(1.2) - 0.01)));
         assert!(!m.in_view(DVec2::new(1.27, 0.0)));
+        // The chance rises from nothing 0.02 m inside the edge to the still chance at 0.1 m.
+        let at = |margin: f64| {
+            let c = Candidate {
+                index: 0,
+                face: Face::Side,
+                ahead_m: 0.5,
+                edge_margin_m: margin,
+                smear_arm_m: 0.6,
+            };
+            m.read_chance(&c, 0.0)
+        };
+        assert_eq!(at(0.02), 0.0);
+        assert!((at(0.06) - READ_CHANCE_STILL / 2.0).abs() < 1e-12);
+        assert_eq!(at(0.2), READ_CHANCE_STILL);
+        // And from 1.05 m ahead of the lens to nothing at 1.1 m.
+        let far = |ahead_m: f64| {
+            let c = Candidate {
+                index: 0,
+                face: Face::Side,
+                ahead_m,
+                edge_margin_m: 0.2,
+                smear_arm_m: 1.2,
+            };
+            m.read_chance(&c, 0.0)
+        };
+        assert_eq!(far(1.0), READ_CHANCE_STILL);
+        assert!((far(1.075) - READ_CHANCE_STILL / 2.0).abs() < 1e-9);
+        assert_eq!(far(1.1), 0.0);
         // Still, or turning slowly: the still chance; the smear in cells grows with the turn
         // rate, the exposure and the smear arm, and the chance falls to nothing by 1.6 cells.
         assert_eq!(m.read_fraction(0.0, 1.0), READ_CHANCE_STILL);
