@@ -5,10 +5,9 @@
 // kernel spreads past the image's edge is lost, as on the real sensor. The sensor pass mixes the
 // halo in by the lens's glare fraction.
 
-// BLOCK, the pixels a side of one halo texel, comes from the renderer (GLARE_BLOCK).
-// The halo's Gaussian, in halo texels (8 px each: 48 px, 15 % of a 320 px image).
-const SIGMA: f32 = 6.0;
-const RADIUS: i32 = 18;
+// BLOCK, the pixels a side of one halo texel, and the halo's Gaussian in halo texels (SIGMA,
+// 48 px, 15 % of a 320 px image, and RADIUS, where it is cut) come from the renderer
+// (GLARE_BLOCK, GLARE_SIGMA_PX).
 
 @group(0) @binding(0) var source: texture_2d<f32>;
 

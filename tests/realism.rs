@@ -375,8 +375,8 @@ fn issue_4_rolling_shutter_shears_a_turn() {
 }
 
 /// Veiling glare, checked against a second implementation on the CPU: the lens keeps 1 - g of
-/// each pixel's light and adds g of the halo, the 8 x 8 block means of the glare-free image
-/// blurred by a Gaussian of 6 blocks (light past the edge lost), sampled bilinearly. The frame
+/// each pixel's light and adds g of the halo, the block means (16 x 16) of the glare-free image
+/// blurred by a Gaussian of 48 px (light past the edge lost), sampled bilinearly. The frame
 /// with glare matches that prediction from the frame without it to within the 8-bit rounding,
 /// and the halo lifts the darkest pixels (the black cells) by about g of the image's mean.
 #[test]
@@ -410,7 +410,7 @@ fn issue_4_veiling_glare_matches_a_cpu_halo() {
         clipped.first().map(|i| (i % w, i / w))
     );
     // The halo on the CPU.
-    const BLOCK: usize = 8;
+    const BLOCK: usize = swarmcam_renderer::shaders::GLARE_BLOCK as usize;
     let (gw, gh) = (w.div_ceil(BLOCK), h.div_ceil(BLOCK));
     let mut blocks = vec![0.0; gw * gh];
     for y in 0..h {
@@ -418,8 +418,9 @@ fn issue_4_veiling_glare_matches_a_cpu_halo() {
             blocks[(y / BLOCK) * gw + x / BLOCK] += la[y * w + x] / (BLOCK * BLOCK) as f64;
         }
     }
-    let sigma = 6.0f64;
-    let weights: Vec<f64> = (-18i32..=18)
+    let sigma = swarmcam_renderer::shaders::GLARE_SIGMA_PX / BLOCK as f64;
+    let radius = (3.0 * sigma).round() as i32;
+    let weights: Vec<f64> = (-radius..=radius)
         .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
     let norm: f64 = weights.iter().sum();
@@ -429,7 +430,7 @@ fn issue_4_veiling_glare_matches_a_cpu_halo() {
             for x in 0..gw as i32 {
                 let mut sum = 0.0;
                 for (i, wk) in weights.iter().enumerate() {
-                    let k = i as i32 - 18;
+                    let k = i as i32 - radius;
                     let (px, py) = (x + dx * k, y + dy * k);
                     if px >= 0 && py >= 0 && px < gw as i32 && py < gh as i32 {
                         sum += wk * src[(py as usize) * gw + px as usize];

@@ -63,13 +63,29 @@ pub fn sensor() -> String {
     .concat()
 }
 
-/// Pixels a side of one texel of the veiling-glare halo (`BLOCK` in glare.wgsl).
-pub const GLARE_BLOCK: u32 = 8;
+/// Pixels a side of one texel of the veiling-glare halo (`BLOCK` in glare.wgsl). The halo is
+/// smooth (a Gaussian of [`GLARE_SIGMA_PX`]): 16 px texels sample it finely enough, and its
+/// two blur passes then take 19 taps a texel over 20 x 15 texels (at 8 px, 37 taps over 40 x 30
+/// cost llvmpipe 1.8 ms a frame: one 64 px tile, one thread).
+pub const GLARE_BLOCK: u32 = 16;
 
-/// The lens's veiling-glare halo: block means, then a wide separable Gaussian.
+/// The standard deviation of the veiling-glare halo's Gaussian, pixels (15 % of a 320 px image).
+pub const GLARE_SIGMA_PX: f64 = 48.0;
+
+/// The lens's veiling-glare halo: block means, then a wide separable Gaussian (`SIGMA` in halo
+/// texels, cut at `RADIUS`, three of them).
 pub fn glare() -> String {
-    let block = format!("const BLOCK: i32 = {GLARE_BLOCK};\n");
-    [FULLSCREEN, &block, include_str!("../../shaders/glare.wgsl")].concat()
+    let sigma = GLARE_SIGMA_PX / GLARE_BLOCK as f64;
+    let consts = format!(
+        "const BLOCK: i32 = {GLARE_BLOCK};\nconst SIGMA: f32 = {sigma:?};\nconst RADIUS: i32 = {};\n",
+        (3.0 * sigma).round() as i32
+    );
+    [
+        FULLSCREEN,
+        &consts,
+        include_str!("../../shaders/glare.wgsl"),
+    ]
+    .concat()
 }
 
 /// Every module by name, for validation.
