@@ -11,9 +11,8 @@ struct FrameUniforms {
     eye: vec4<f32>,
     // rgb: radiance where no surface is hit (sky or ceiling), cd/m^2; w: 1 when the sun casts shadows.
     background: vec4<f32>,
-    // x: illuminance the ground reflects up onto a downward-facing surface, lux; y: 1 with a
-    // linear polariser in front of the lens (what the scene pipelines' POLARIZED constant says:
-    // scene.wgsl reads that).
+    // x: illuminance the ground reflects up onto a downward-facing surface, lux; yzw: unused
+    // (the polariser is the scene pipelines' POLARIZED constant).
     bounce: vec4<f32>,
     // This sub-frame's slice of time (x: start, y: end, seconds from the frame's time), z: the
     // exposure, w: the rolling shutter's read-out time from the top row to the bottom, 0 for a

@@ -173,7 +173,6 @@ impl Renderer {
                 None => target.pinhole,
             };
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole);
-            u.bounce[1] = if shot.polarizer { 1.0 } else { 0.0 };
             u.shutter = [
                 (t - slice / 2.0) as f32,
                 (t + slice / 2.0) as f32,
@@ -194,7 +193,6 @@ impl Renderer {
             if coarse && k == reference {
                 let mut fine =
                     self.frame_uniforms(scene, target, &pose, shadow_cell, &target.pinhole);
-                fine.bounce = u.bounce;
                 fine.shutter = u.shutter;
                 put(surface_slot, &fine);
             }
