@@ -1,0 +1,497 @@
+//! The floor under `swarmcam bench`: what this machine's Vulkan driver charges for the passes of a
+//! `still` and a `blur16` frame when their shaders do nothing.
+//!
+//! Each frame is the renderer's pass structure at the renderer's sizes and formats (the swarmie
+//! camera's pinhole image and coarse atlas, its colour targets, depth, the glare passes, the
+//! sensor pass, the copies and the readback), but every fragment shader writes a constant or
+//! copies one texel: no geometry but one triangle a pass, no lighting, no shadow, no filtering.
+//! So its time is a lower bound on any renderer with that structure, whatever its shading.
+//!
+//! ```text
+//! cargo run --release -p swarmcam-renderer --example pass_floor [-- FRAMES]
+//! ```
+//!
+//! Results and their reading: `BENCHMARKS.md`, "The floor".
+
+use std::time::Instant;
+
+use swarmcam_core::CameraModel;
+use swarmcam_renderer::renderer::{COARSE_ATLAS_COLUMNS, PINHOLE_SCALE};
+use swarmcam_renderer::shaders::COARSE_TILES;
+use swarmcam_renderer::{assets, Gpu, Renderer};
+
+const SHADER: &str = r#"
+@group(0) @binding(0) var src: texture_2d<f32>;
+// Source pixels a target pixel, and how many texels the resolve reads.
+override SCALE: f32 = 1.0;
+override TAPS: u32 = 1u;
+
+@vertex fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let x = f32((i << 1u) & 2u);
+    let y = f32(i & 2u);
+    return vec4<f32>(x * 2.0 - 1.0, 1.0 - y * 2.0, 0.5, 1.0);
+}
+
+fn at(p: vec2<f32>) -> vec4<f32> {
+    return textureLoad(src, vec2<i32>(p * SCALE), 0);
+}
+
+struct Three {
+    @location(0) radiance: vec4<f32>,
+    @location(1) range: f32,
+    @location(2) instance: u32,
+}
+struct Two {
+    @location(1) range: f32,
+    @location(2) instance: u32,
+}
+
+// The scene pass: radiance, range and instance id, nothing shaded.
+@fragment fn fs_scene(@builtin(position) p: vec4<f32>) -> Three {
+    return Three(vec4<f32>(p.x * 1e-3, p.y * 1e-3, 0.5, 1.0), p.x, u32(p.y));
+}
+// The surface outputs alone.
+@fragment fn fs_surface(@builtin(position) p: vec4<f32>) -> Two {
+    return Two(p.x, u32(p.y));
+}
+// The lens pass: one texel of the pinhole image for each output.
+@fragment fn fs_lens(@builtin(position) p: vec4<f32>) -> Three {
+    let c = at(p.xy);
+    return Three(c, c.g, u32(c.r));
+}
+@fragment fn fs_lens_surface(@builtin(position) p: vec4<f32>) -> Two {
+    let c = at(p.xy);
+    return Two(c.g, u32(c.r));
+}
+// A copy (glare passes, sensor) or, with TAPS > 1, the coarse resolve's sum over the tiles.
+@fragment fn fs_copy(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    var sum = vec4<f32>(0.0);
+    for (var t = 0u; t < TAPS; t++) {
+        sum += at(p.xy + vec2<f32>(f32(t % 5u) * 334.0, f32(t / 5u) * 251.0));
+    }
+    return sum / f32(TAPS);
+}
+"#;
+
+const F16: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const R32F: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+const R32U: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const RGBA8: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+struct Probe {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    module: wgpu::ShaderModule,
+    layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+}
+
+/// A target texture and its view.
+struct Tex {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    size: (u32, u32),
+}
+
+/// One pass: its pipeline, what it reads, what it writes, and the viewports it draws into.
+struct Pass {
+    pipeline: wgpu::RenderPipeline,
+    group: wgpu::BindGroup,
+    colour: Vec<Option<usize>>,
+    depth: Option<usize>,
+    viewports: Vec<[u32; 4]>,
+}
+
+impl Probe {
+    fn tex(&self, (w, h): (u32, u32), format: wgpu::TextureFormat) -> Tex {
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: None,
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        Tex {
+            texture,
+            view,
+            size: (w, h),
+        }
+    }
+
+    fn pass(
+        &self,
+        texs: &[Tex],
+        entry: &str,
+        (read, scale, taps): (usize, f32, u32),
+        colour: &[Option<usize>],
+        depth: Option<usize>,
+        viewports: Vec<[u32; 4]>,
+    ) -> Pass {
+        let targets: Vec<_> = colour
+            .iter()
+            .map(|c| c.map(|i| texs[i].texture.format().into()))
+            .collect();
+        let pipeline = self
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&self.pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &self.module,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &self.module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &[("SCALE", scale as f64), ("TAPS", taps as f64)],
+                        ..Default::default()
+                    },
+                    targets: &targets,
+                }),
+                primitive: Default::default(),
+                depth_stencil: depth.map(|_| wgpu::DepthStencilState {
+                    format: DEPTH,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            });
+        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&texs[read].view),
+            }],
+        });
+        Pass {
+            pipeline,
+            group,
+            colour: colour.to_vec(),
+            depth,
+            viewports,
+        }
+    }
+
+    /// Mean milliseconds a frame of `passes`, then copies of `copies` and a readback, over
+    /// `frames` after warm-up.
+    fn time(&self, texs: &[Tex], passes: &[Pass], copies: &[usize], frames: u32) -> f64 {
+        let row = |t: &Tex| {
+            (t.size.0 * t.texture.format().block_copy_size(None).unwrap_or(4)).div_ceil(256) * 256
+        };
+        let bytes: u64 = copies
+            .iter()
+            .map(|&i| (row(&texs[i]) * texs[i].size.1) as u64)
+            .sum();
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: bytes,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let frame = || {
+            let mut enc = self.device.create_command_encoder(&Default::default());
+            for p in passes {
+                let colour: Vec<_> = p
+                    .colour
+                    .iter()
+                    .map(|c| {
+                        c.map(|i| wgpu::RenderPassColorAttachment {
+                            view: &texs[i].view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        })
+                    })
+                    .collect();
+                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: None,
+                    color_attachments: &colour,
+                    depth_stencil_attachment: p.depth.map(|i| {
+                        wgpu::RenderPassDepthStencilAttachment {
+                            view: &texs[i].view,
+                            depth_ops: Some(wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(1.0),
+                                store: wgpu::StoreOp::Discard,
+                            }),
+                            stencil_ops: None,
+                        }
+                    }),
+                    ..Default::default()
+                });
+                pass.set_pipeline(&p.pipeline);
+                pass.set_bind_group(0, &p.group, &[]);
+                for &[x, y, w, h] in &p.viewports {
+                    pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+                    pass.set_scissor_rect(x, y, w, h);
+                    pass.draw(0..3, 0..1);
+                }
+            }
+            let mut offset = 0;
+            for &i in copies {
+                let t = &texs[i];
+                enc.copy_texture_to_buffer(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &t.texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d::ZERO,
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &readback,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset,
+                            bytes_per_row: Some(row(t)),
+                            rows_per_image: Some(t.size.1),
+                        },
+                    },
+                    wgpu::Extent3d {
+                        width: t.size.0,
+                        height: t.size.1,
+                        depth_or_array_layers: 1,
+                    },
+                );
+                offset += (row(t) * t.size.1) as u64;
+            }
+            self.queue.submit([enc.finish()]);
+            let slice = readback.slice(..);
+            slice.map_async(wgpu::MapMode::Read, |_| {});
+            self.device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .expect("poll");
+            std::hint::black_box(slice.get_mapped_range().expect("mapped")[0]);
+            readback.unmap();
+        };
+        for _ in 0..20 {
+            frame();
+        }
+        let t = Instant::now();
+        for _ in 0..frames {
+            frame();
+        }
+        t.elapsed().as_secs_f64() * 1e3 / frames as f64
+    }
+}
+
+fn full(size: (u32, u32)) -> Vec<[u32; 4]> {
+    vec![[0, 0, size.0, size.1]]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let frames: u32 = match std::env::args().nth(1) {
+        Some(s) => s.parse().map_err(|_| format!("FRAMES: not a count: {s}"))?,
+        None => 300,
+    };
+    let gpu = Gpu::new(None)?;
+    // The sizes the renderer draws the swarmie camera at.
+    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let camera = CameraModel::swarmie();
+    let pinhole = renderer.target(&camera)?.pinhole();
+    let out = (camera.resolution.width, camera.resolution.height);
+    let glare = (out.0.div_ceil(16), out.1.div_ceil(16));
+    let module = gpu
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("floor"),
+            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        });
+    let layout = gpu
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: None,
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+    let pipeline_layout = gpu
+        .device
+        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: None,
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+    let probe = Probe {
+        device: gpu.device.clone(),
+        queue: gpu.queue.clone(),
+        module,
+        layout,
+        pipeline_layout,
+    };
+    println!("adapter: {}", gpu.adapter_name);
+    println!("frames timed a case: {frames}, after 20 of warm-up");
+
+    // Every frame ends the same way: the lens's outputs (radiance, range, instance ids), the
+    // glare halo's two textures, the sensor's 8-bit image; the halo's three passes from the
+    // lens's radiance, and the sensor pass.
+    let tail = |texs: &mut Vec<Tex>| -> usize {
+        let first = texs.len();
+        for (size, format) in [
+            (out, F16),
+            (out, R32F),
+            (out, R32U),
+            (glare, F16),
+            (glare, F16),
+            (out, RGBA8),
+        ] {
+            texs.push(probe.tex(size, format));
+        }
+        first
+    };
+    let tail_passes = |texs: &[Tex], t: usize| -> Vec<Pass> {
+        let copy = |read: usize, scale: f32, write: usize, size: (u32, u32)| {
+            probe.pass(
+                texs,
+                "fs_copy",
+                (read, scale, 1),
+                &[Some(write)],
+                None,
+                full(size),
+            )
+        };
+        vec![
+            copy(t, 16.0, t + 3, glare),
+            copy(t + 3, 1.0, t + 4, glare),
+            copy(t + 4, 1.0, t + 3, glare),
+            copy(t, 1.0, t + 5, out),
+        ]
+    };
+
+    // The still at `scale` pinhole pixels an output pixel (the renderer's is PINHOLE_SCALE),
+    // with or without the surface outputs (range and instance ids) the labels are made from.
+    let still = |scale: f64, surface: bool| -> f64 {
+        let s = scale / PINHOLE_SCALE;
+        let ph = (
+            (pinhole.width as f64 * s).ceil() as u32,
+            (pinhole.height as f64 * s).ceil() as u32,
+        );
+        // 0-3 the pinhole image (radiance, range, instance, depth), then the tail.
+        let mut texs: Vec<Tex> = [F16, R32F, R32U, DEPTH]
+            .into_iter()
+            .map(|f| probe.tex(ph, f))
+            .collect();
+        let t = tail(&mut texs);
+        let on = |i: usize| surface.then_some(i);
+        let mut passes = vec![
+            probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(0), on(1), on(2)],
+                Some(3),
+                full(ph),
+            ),
+            probe.pass(
+                &texs,
+                "fs_lens",
+                (0, scale as f32, 1),
+                &[Some(t), on(t + 1), on(t + 2)],
+                None,
+                full(out),
+            ),
+        ];
+        passes.extend(tail_passes(&texs, t));
+        let copies = [Some(t + 5), on(t + 1)];
+        probe.time(
+            &texs,
+            &passes,
+            &copies.into_iter().flatten().collect::<Vec<_>>(),
+            frames,
+        )
+    };
+    // blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
+    // resolve summing the tiles, then the same glare, sensor and copies.
+    let blur16 = || -> f64 {
+        let tile = (
+            pinhole.width.div_ceil(2) + 1,
+            pinhole.height.div_ceil(2) + 1,
+        );
+        let cols = COARSE_ATLAS_COLUMNS;
+        let atlas = (tile.0 * cols, tile.1 * COARSE_TILES.div_ceil(cols));
+        let ph = (pinhole.width, pinhole.height);
+        // 0-1 the atlas and its depth, 2-4 the 2x surface outputs and depth, then the tail.
+        let mut texs = vec![
+            probe.tex(atlas, F16),
+            probe.tex(atlas, DEPTH),
+            probe.tex(ph, R32F),
+            probe.tex(ph, R32U),
+            probe.tex(ph, DEPTH),
+        ];
+        let t = tail(&mut texs);
+        let tiles = (0..17)
+            .map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
+            .collect();
+        let mut passes = vec![
+            probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(0), None, None],
+                Some(1),
+                tiles,
+            ),
+            probe.pass(
+                &texs,
+                "fs_surface",
+                (t, 1.0, 1),
+                &[None, Some(2), Some(3)],
+                Some(4),
+                full(ph),
+            ),
+            probe.pass(
+                &texs,
+                "fs_lens_surface",
+                (2, 2.0, 1),
+                &[None, Some(t + 1), Some(t + 2)],
+                None,
+                full(out),
+            ),
+            probe.pass(&texs, "fs_copy", (0, 1.0, 17), &[Some(t)], None, full(out)),
+        ];
+        passes.extend(tail_passes(&texs, t));
+        probe.time(&texs, &passes, &[t + 5, t + 1], frames)
+    };
+    println!("case                                  ms/frame   frames/s");
+    for (name, ms) in [
+        ("still, 2x pinhole (the renderer's)", still(2.0, true)),
+        ("still, 2x, radiance alone", still(2.0, false)),
+        ("still, 1.5x pinhole", still(1.5, true)),
+        ("still, 1x pinhole (no anti-aliasing)", still(1.0, true)),
+        ("still, 1x, radiance alone", still(1.0, false)),
+        ("blur16 (17 coarse sub-frames)", blur16()),
+    ] {
+        println!("{name:37} {ms:9.3} {:10.1}", 1e3 / ms);
+    }
+    // (The device reports validation errors here rather than panicking.)
+    match gpu.errors.take() {
+        Some(e) => Err(format!("the device reported: {e}").into()),
+        None => Ok(()),
+    }
+}
