@@ -300,7 +300,11 @@ fn full(size: (u32, u32)) -> Vec<[u32; 4]> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: u32 = match std::env::args().nth(1) {
-        Some(s) => s.parse().map_err(|_| format!("FRAMES: not a count: {s}"))?,
+        Some(s) => s
+            .parse()
+            .ok()
+            .filter(|&n: &u32| n > 0)
+            .ok_or_else(|| format!("FRAMES {s}: give a whole number of frames, 1 or more"))?,
         None => 300,
     };
     let gpu = Gpu::new(None)?;
