@@ -17,7 +17,7 @@ use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG
 use swarmcam_core::scene::{CubeFile, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer};
-use swarmcam_sim_bridge::trial::VisibilityModel;
+use swarmcam_sim_bridge::trial::{combined_blur_cells, read_fraction_smeared, VisibilityModel};
 
 use crate::output;
 
@@ -114,51 +114,82 @@ struct SmearBin {
     labelled: usize,
     read: usize,
     fraction_read: f64,
-    /// The visibility model's chance at the bin's tags' mean smear.
+    /// The visibility model's mean chance for the bin's tags, from each tag's smear and cell
+    /// size in its label (the smear and the image's own blur in quadrature).
     model: f64,
     /// The tags' mean smear, cells, from their labels (`blur_px` over a cell's side).
     mean_cells: f64,
     /// Their mean smear as the visibility model reckons it (turn x exposure x smear arm).
     mean_model_cells: f64,
+    /// The side of their cells in the image, pixels, mean, from their labels.
+    mean_cell_px: f64,
+    /// The same as the visibility model reckons it (its pinhole, without the lens's distortion).
+    mean_model_cell_px: f64,
 }
 
-/// `--by-smear`'s tallies: for each bin, (labelled, read, sum of cells, sum of the model's).
+/// One bin's sums.
+#[derive(Clone, Copy, Default)]
+struct SmearSums {
+    tags: usize,
+    read: usize,
+    cells: f64,
+    model_cells: f64,
+    chance: f64,
+    cell_px: f64,
+    model_cell_px: f64,
+}
+
+/// `--by-smear`'s tallies, a bin each.
 #[derive(Default)]
 struct SmearTally {
-    bins: [(usize, usize, f64, f64); SMEAR_BINS_CELLS.len()],
+    bins: [SmearSums; SMEAR_BINS_CELLS.len()],
+}
+
+/// One side tag as `--by-smear` counts it: from its label, and as the visibility model sees it.
+struct SmearTag {
+    cells: f64,
+    cell_px: f64,
+    model_cells: f64,
+    model_cell_px: f64,
+    read: bool,
 }
 
 impl SmearTally {
-    fn add(&mut self, cells: f64, model_cells: f64, read: bool) {
+    fn add(&mut self, t: &SmearTag) {
         let bin = SMEAR_BINS_CELLS
             .iter()
-            .rposition(|&e| cells >= e)
+            .rposition(|&e| t.cells >= e)
             .unwrap_or(0);
         let b = &mut self.bins[bin];
-        b.0 += 1;
-        b.1 += read as usize;
-        b.2 += cells;
-        b.3 += model_cells;
+        b.tags += 1;
+        b.read += t.read as usize;
+        b.cells += t.cells;
+        b.model_cells += t.model_cells;
+        b.chance += read_fraction_smeared(combined_blur_cells(t.cells, t.cell_px));
+        b.cell_px += t.cell_px;
+        b.model_cell_px += t.model_cell_px;
     }
 
     fn rows(&self) -> Vec<SmearBin> {
         let mut rows = Vec::new();
-        for (i, &(n, read, cells, model_cells)) in self.bins.iter().enumerate() {
-            if n == 0 {
+        for (i, b) in self.bins.iter().enumerate() {
+            if b.tags == 0 {
                 continue;
             }
-            let mean = cells / n as f64;
+            let n = b.tags as f64;
             rows.push(SmearBin {
                 cells: [
                     Some(SMEAR_BINS_CELLS[i]),
                     SMEAR_BINS_CELLS.get(i + 1).copied(),
                 ],
-                labelled: n,
-                read,
-                fraction_read: read as f64 / n as f64,
-                model: swarmcam_sim_bridge::trial::read_fraction_smeared(mean),
-                mean_cells: mean,
-                mean_model_cells: model_cells / n as f64,
+                labelled: b.tags,
+                read: b.read,
+                fraction_read: b.read as f64 / n,
+                model: b.chance / n,
+                mean_cells: b.cells / n,
+                mean_model_cells: b.model_cells / n,
+                mean_cell_px: b.cell_px / n,
+                mean_model_cell_px: b.model_cell_px / n,
             });
         }
         rows
@@ -180,7 +211,12 @@ fn quad_area(c: &[[f64; 2]; 4]) -> f64 {
 /// How far the exposure smears a tag in units of its cells: its centre's motion over the side
 /// of a cell (an eighth of the black square's, from its image area).
 fn smear_cells(l: &TagLabel) -> f64 {
-    l.blur_px / (quad_area(&l.corners_px).sqrt() / 8.0).max(1e-9)
+    l.blur_px / cell_px(l).max(1e-9)
+}
+
+/// The side of a tag's cell in the image, pixels: an eighth of its black square's, from its area.
+fn cell_px(l: &TagLabel) -> f64 {
+    quad_area(&l.corners_px).sqrt() / 8.0
 }
 
 /// One frame's scenario: a rover pose and cubes scattered in its view, `ahead_m` (a range) in
@@ -360,6 +396,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 // the lens (the largest image).
                 let model = VisibilityModel {
                     exposure_s: shot.exposure.exposure_s,
+                    focal_px: cam.intrinsics.fx_px,
+                    lens_pitch_rad: cam.mount.pitch_rad,
                     ..model
                 };
                 let sides: Vec<&TagLabel> = labels
@@ -378,8 +416,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                         let cube = scene.cubes[index].position_m.extend(CUBE_SIZE_M / 2.0);
                         let normal = (f.center - cube).normalize();
                         let arm = model.smear_arm_m(&pose, f.center, normal);
-                        let model_cells = model.blur_cells(turn.to_radians(), arm);
-                        smear.add(smear_cells(l), model_cells, read_as(l).is_some());
+                        smear.add(&SmearTag {
+                            cells: smear_cells(l),
+                            cell_px: cell_px(l),
+                            model_cells: model.blur_cells(turn.to_radians(), arm),
+                            model_cell_px: model.cell_px(&pose, f.center, normal),
+                            read: read_as(l).is_some(),
+                        });
                     }
                 }
             }

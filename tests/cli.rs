@@ -508,8 +508,9 @@ fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
     assert!(bare[1] > 0.5, "low sun behind read {}", bare[1]);
 }
 
-/// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) is what the
-/// labels measure on the rendered frames, and its read chance follows what the detector reads.
+/// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) and its tags'
+/// cell sizes are what the labels measure on the rendered frames, and its read chance follows
+/// what the detector reads.
 #[test]
 fn issue_6_sweep_by_smear_follows_the_visibility_model() {
     let o = swarmcam()
@@ -529,6 +530,11 @@ fn issue_6_sweep_by_smear_follows_the_visibility_model() {
         assert!(
             (cells - model_cells).abs() <= 0.02 + 0.05 * cells,
             "labels {cells} cells, model {model_cells}: {b}"
+        );
+        let (px, model_px) = (f("mean_cell_px"), f("mean_model_cell_px"));
+        assert!(
+            (px - model_px).abs() <= 0.03 * px,
+            "labels' cells {px} px, model's {model_px} px: {b}"
         );
         if n >= 20 {
             assert!(

@@ -30,13 +30,21 @@ pub const LATERAL_MARGIN_M: [f64; 2] = [0.02, 0.10];
 /// Turning smears a tag across the image by |turn rate| x exposure x its distance from the turn
 /// centre (the base link, 0.12 m behind the lens, so a near tag smears more than the turn alone
 /// would), in units of its cells (the black square is 8 cells across; a tag seen obliquely has
-/// smaller cells). Measured on rendered frames with `swarmcam sweep --param turn --by-smear`
-/// (cubes 0.3 to 1.2 m ahead, 0 to 120 deg/s, 0 and 0.25 m/s, 640 frames; README), the read
-/// chance depends on that smear and on nothing else: unchanged up to 1.15 cells, about half at
-/// 1.4, none from 1.6. The chance falls linearly between these two.
-pub const BLUR_CELLS_READ: f64 = 1.15;
+/// smaller cells). The image has a blur of its own besides ([`IMAGE_BLUR_PX`]), which matters
+/// where a cell is only a pixel or two, and the two add in quadrature (as the widths of two
+/// blurs do). Measured on rendered frames with `swarmcam sweep --by-smear` (cubes 0.3 to 1.2 m
+/// ahead, 0 to 120 deg/s, 0 and 0.25 m/s, and far cubes turning 20 to 50 deg/s: 4,360 side
+/// tags; README): the read chance is unchanged up to 1.35 cells of that combined blur and
+/// none from 1.7, linearly between.
+pub const BLUR_CELLS_READ: f64 = 1.35;
 /// See [`BLUR_CELLS_READ`].
-pub const BLUR_CELLS_UNREAD: f64 = 1.6;
+pub const BLUR_CELLS_UNREAD: f64 = 1.7;
+/// The image's own blur, as a width in pixels: the pixel's footprint and the renderer's
+/// anti-aliasing (and the real lens's), added in quadrature to a turn's smear. Fitted with
+/// [`BLUR_CELLS_READ`] and [`BLUR_CELLS_UNREAD`] by maximum likelihood on the same 4,360 tags:
+/// with it, a far tag (1.5 to 2 px a cell) smeared 1 to 1.6 cells reads 0.46 of the time and
+/// a near one (3 to 5 px a cell) 0.76, where smear alone gave both about 0.62.
+pub const IMAGE_BLUR_PX: f64 = 1.5;
 /// A cube's top tag, seen at a slant, reads only this near (ahead of the lens), measured with
 /// the camera in the loop: of cubes whose side tag is cut by a nearer cube, 57 to 60 % were read
 /// 0.2 to 0.5 m ahead, 15 % at 0.5 to 0.6 m, 6 % at 0.6 to 0.7 m, 3 % or fewer beyond.
@@ -73,20 +81,28 @@ pub struct VisibilityModel {
     pub tag_range_m: [f64; 2],
     /// The camera's exposure time, seconds (how far a turn smears a tag).
     pub exposure_s: f64,
+    /// The camera's focal length, pixels (how large a tag's cells are in the image).
+    pub focal_px: f64,
+    /// The optical axis's tilt below horizontal, radians.
+    pub lens_pitch_rad: f64,
 }
 
 impl VisibilityModel {
     /// The model of a camera with this trapezoid at the Swarmie's lens position (0.12 m ahead,
-    /// 0.195 m up), with the webcam's auto-exposure indoors (where the trial's camera renders).
+    /// 0.195 m up), with the webcam's auto-exposure indoors (where the trial's camera renders)
+    /// and its focal length.
     pub fn new(trapezoid: Trapezoid) -> Self {
         let exposure = swarmcam_core::sensor::Sensor::webcam()
             .auto_exposure(swarmcam_core::scene::INDOOR_ILLUMINANCE_LUX);
+        let swarmie = swarmcam_core::camera::CameraModel::swarmie();
         VisibilityModel {
             trapezoid,
             lens_forward_m: 0.12,
             lens_height_m: 0.195,
             tag_range_m: TAG_RANGE_AHEAD_OF_LENS_M,
             exposure_s: exposure.exposure_s,
+            focal_px: swarmie.intrinsics.fx_px,
+            lens_pitch_rad: swarmie.mount.pitch_rad,
         }
     }
 
@@ -153,9 +169,29 @@ impl VisibilityModel {
     /// square root of the cosine between its face's normal and its line of sight (an oblique
     /// tag's cells look smaller by that). A turn smears it arm x angle turned, in the image.
     pub fn smear_arm_m(&self, pose: &Pose2, centre: DVec3, normal: DVec3) -> f64 {
+        centre.truncate().distance(pose.position()) / self.facing(pose, centre, normal).sqrt()
+    }
+
+    /// The side of a tag's cell in the image, pixels (the pinhole's: the lens's distortion
+    /// left out): the focal length x the cell x the square root of the cosine between the
+    /// face's normal and its line of sight, over its range from the lens, and stretched by
+    /// cos^-1.5 of the line of sight's angle off the optical axis (a pinhole images a solid
+    /// angle off its axis larger by cos^-3).
+    pub fn cell_px(&self, pose: &Pose2, centre: DVec3, normal: DVec3) -> f64 {
+        let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
+        let sight = centre - self.lens(pose);
+        let range = sight.length().max(1e-3);
+        let (sh, ch) = pose.heading_rad.sin_cos();
+        let (sp, cp) = self.lens_pitch_rad.sin_cos();
+        let axis = DVec3::new(ch * cp, sh * cp, -sp);
+        let off_axis = (axis.dot(sight) / range).clamp(0.05, 1.0);
+        self.focal_px * cell * self.facing(pose, centre, normal).sqrt() / range / off_axis.powf(1.5)
+    }
+
+    /// The cosine between a face's normal and its line of sight to the lens (at least 0.05).
+    fn facing(&self, pose: &Pose2, centre: DVec3, normal: DVec3) -> f64 {
         let to_lens = (self.lens(pose) - centre).normalize_or_zero();
-        let facing = normal.dot(to_lens).max(0.05);
-        centre.truncate().distance(pose.position()) / facing.sqrt()
+        normal.dot(to_lens).max(0.05)
     }
 
     /// How far a turn at `turn_radps` smears a tag of smear arm `arm_m` during the exposure, in
@@ -165,10 +201,21 @@ impl VisibilityModel {
         turn_radps.abs() * self.exposure_s * arm_m.max(0.0) / cell
     }
 
-    /// The chance the camera reads a side tag of smear arm `arm_m` at this turn rate.
-    pub fn read_fraction(&self, turn_radps: f64, arm_m: f64) -> f64 {
-        read_fraction_smeared(self.blur_cells(turn_radps, arm_m))
+    /// The chance the camera reads a side tag of smear arm `arm_m` and cells of `cell_px` at
+    /// this turn rate.
+    pub fn read_fraction(&self, turn_radps: f64, arm_m: f64, cell_px: f64) -> f64 {
+        read_fraction_smeared(combined_blur_cells(
+            self.blur_cells(turn_radps, arm_m),
+            cell_px,
+        ))
     }
+}
+
+/// A tag's blur in its cells: a smear of `smear_cells` and the image's own
+/// [`IMAGE_BLUR_PX`], in quadrature, for cells of `cell_px` pixels.
+pub fn combined_blur_cells(smear_cells: f64, cell_px: f64) -> f64 {
+    let own = IMAGE_BLUR_PX / cell_px.max(1e-6);
+    smear_cells.hypot(own)
 }
 
 /// The normal of a cube's side face turned most towards `lens_xy` (cubes square to the axes).
@@ -181,8 +228,9 @@ fn side_facing(lens_xy: DVec2, cube: DVec2) -> DVec2 {
     }
 }
 
-/// The chance the camera reads a side tag smeared `blur_cells` of its cells during the exposure
-/// (`swarmcam sweep --by-smear` measures it on rendered frames).
+/// The chance the camera reads a side tag blurred `blur_cells` of its cells
+/// ([`combined_blur_cells`]: the exposure's smear and the image's own blur; `swarmcam sweep
+/// --by-smear` measures it on rendered frames).
 pub fn read_fraction_smeared(blur_cells: f64) -> f64 {
     let f = (BLUR_CELLS_UNREAD - blur_cells) / (BLUR_CELLS_UNREAD - BLUR_CELLS_READ);
     READ_CHANCE_STILL * f.clamp(0.0, 1.0)
@@ -257,6 +305,7 @@ impl VisibilityModel {
                 ahead_m,
                 edge_margin_m: self.edge_margin_m(l),
                 smear_arm_m: self.smear_arm_m(pose, centre, normal),
+                cell_px: self.cell_px(pose, centre, normal),
             });
         }
         out
@@ -268,7 +317,7 @@ impl VisibilityModel {
         let edge = ((c.edge_margin_m - lo) / (hi - lo)).clamp(0.0, 1.0);
         let (full, end) = (TAG_FULL_RANGE_AHEAD_OF_LENS_M, self.tag_range_m[1]);
         let far = ((end - c.ahead_m) / (end - full)).clamp(0.0, 1.0);
-        let p = edge * far * self.read_fraction(turn_radps, c.smear_arm_m);
+        let p = edge * far * self.read_fraction(turn_radps, c.smear_arm_m, c.cell_px);
         match c.face {
             Face::Side => p,
             Face::Top => p * TOP_TAG_READ_FRACTION,
@@ -289,6 +338,8 @@ pub struct Candidate {
     pub edge_margin_m: f64,
     /// Its tag's smear arm ([`VisibilityModel::smear_arm_m`]).
     pub smear_arm_m: f64,
+    /// Its tag's cell in the image, pixels ([`VisibilityModel::cell_px`]).
+    pub cell_px: f64,
 }
 
 impl Camera for VisibilityModel {
@@ -341,6 +392,7 @@ mod tests {
                 ahead_m: 0.5,
                 edge_margin_m: margin,
                 smear_arm_m: 0.6,
+                cell_px: 4.0,
             };
             m.read_chance(&c, 0.0)
         };
@@ -355,6 +407,7 @@ mod tests {
                 ahead_m,
                 edge_margin_m: 0.2,
                 smear_arm_m: 1.2,
+                cell_px: 2.0,
             };
             m.read_chance(&c, 0.0)
         };
@@ -362,15 +415,26 @@ mod tests {
         assert!((far(1.075) - READ_CHANCE_STILL / 2.0).abs() < 1e-9);
         assert_eq!(far(1.1), 0.0);
         // Still, or turning slowly: the still chance; the smear in cells grows with the turn
-        // rate, the exposure and the smear arm, and the chance falls to nothing by 1.6 cells.
-        assert_eq!(m.read_fraction(0.0, 1.0), READ_CHANCE_STILL);
+        // rate, the exposure and the smear arm, and the chance falls to nothing by 1.7 cells
+        // (cells so large here that the image's own blur is nothing to them).
+        let big = 1e6;
+        assert_eq!(m.read_fraction(0.0, 1.0, 4.0), READ_CHANCE_STILL);
         let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
         let w = |cells: f64, arm: f64| cells * cell / (m.exposure_s * arm);
         assert!((m.blur_cells(w(1.0, 0.5), 0.5) - 1.0).abs() < 1e-12);
-        assert_eq!(m.read_fraction(w(1.1, 0.5), 0.5), READ_CHANCE_STILL);
-        let half = m.read_fraction(w(1.375, 0.9), 0.9);
+        assert_eq!(m.read_fraction(w(1.3, 0.5), 0.5, big), READ_CHANCE_STILL);
+        let half = m.read_fraction(w(1.525, 0.9), 0.9, big);
         assert!((half - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{half}");
-        assert_eq!(m.read_fraction(-w(1.7, 0.3), 0.3), 0.0);
+        assert_eq!(m.read_fraction(-w(1.7, 0.3), 0.3, big), 0.0);
+        // The image's own blur adds in quadrature: 1.2 cells of smear read in full on cells of
+        // 5 px (1.24 cells together), less on cells of 2 px (1.42); a still tag whose cells are
+        // a pixel (1.5 cells of its own blur) reads half the still chance.
+        assert!((combined_blur_cells(1.2, 2.0) - 1.2f64.hypot(0.75)).abs() < 1e-12);
+        assert_eq!(m.read_fraction(w(1.2, 0.5), 0.5, 5.0), READ_CHANCE_STILL);
+        let small = m.read_fraction(w(1.2, 0.5), 0.5, 2.0);
+        assert!((small - READ_CHANCE_STILL * (1.7 - 1.2f64.hypot(0.75)) / 0.35).abs() < 1e-9);
+        let one_px = m.read_fraction(0.0, 1.0, IMAGE_BLUR_PX / 1.525);
+        assert!((one_px - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{one_px}");
         // The arm: a tag square to the lens 0.5 m ahead of it is 0.62 m from the base link; one
         // seen at 60 deg from its normal has cells sqrt(2) times smaller (its area halved), so
         // its arm is sqrt(2) times as long.
@@ -380,6 +444,24 @@ mod tests {
         let (s, c) = 60f64.to_radians().sin_cos();
         let oblique = m.smear_arm_m(&pose, centre, DVec3::new(-c, s, 0.0));
         assert!((oblique - 0.62 * 2f64.sqrt()).abs() < 1e-9, "{oblique}");
+        // Its cells: the focal length x 4.75 mm over the 0.5 m range, on the optical axis (here
+        // level), sqrt(2) times smaller seen at 60 deg; the camera pitched down 30 deg, the
+        // same tag is 30 deg off its axis and images cos^-1.5(30 deg) times larger.
+        let m = VisibilityModel {
+            lens_pitch_rad: 0.0,
+            ..m
+        };
+        let square = m.cell_px(&pose, centre, -DVec3::X);
+        assert!((square - m.focal_px * cell / 0.5).abs() < 1e-9, "{square}");
+        let pitched = VisibilityModel {
+            lens_pitch_rad: 30f64.to_radians(),
+            ..m
+        }
+        .cell_px(&pose, centre, -DVec3::X);
+        let stretch = 30f64.to_radians().cos().powf(-1.5);
+        assert!((pitched - square * stretch).abs() < 1e-9, "{pitched}");
+        let slant = m.cell_px(&pose, centre, DVec3::new(-c, s, 0.0));
+        assert!((slant - square / 2f64.sqrt()).abs() < 1e-9, "{slant}");
     }
 
     #[test]
