@@ -398,6 +398,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     exposure_s: shot.exposure.exposure_s,
                     focal_px: cam.intrinsics.fx_px,
                     lens_pitch_rad: cam.mount.pitch_rad,
+                    distortion: cam.distortion,
                     ..model
                 };
                 let sides: Vec<&TagLabel> = labels

@@ -81,6 +81,7 @@ pub fn visibility_model() -> Result<VisibilityModel> {
         lens_height_m: cam.mount.height_m,
         focal_px: cam.intrinsics.fx_px,
         lens_pitch_rad: cam.mount.pitch_rad,
+        distortion: cam.distortion,
         ..VisibilityModel::new(trapezoid)
     })
 }

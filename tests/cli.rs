@@ -533,7 +533,7 @@ fn issue_6_sweep_by_smear_follows_the_visibility_model() {
         );
         let (px, model_px) = (f("mean_cell_px"), f("mean_model_cell_px"));
         assert!(
-            (px - model_px).abs() <= 0.03 * px,
+            (px - model_px).abs() <= 0.02 * px,
             "labels' cells {px} px, model's {model_px} px: {b}"
         );
         if n >= 20 {

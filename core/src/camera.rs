@@ -113,7 +113,7 @@ impl Distortion {
     }
 
     /// Jacobian of [`Distortion::apply`] at `p`, as columns (d/dx, d/dy).
-    fn jacobian(&self, p: DVec2) -> [DVec2; 2] {
+    pub fn jacobian(&self, p: DVec2) -> [DVec2; 2] {
         let (x, y) = (p.x, p.y);
         let r2 = x * x + y * y;
         let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));

@@ -8,6 +8,7 @@
 use glam::{DVec2, DVec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use swarmcam_core::camera::Distortion;
 use swarmcam_core::fov::Trapezoid;
 use swarmcam_core::Pose2;
 
@@ -85,6 +86,8 @@ pub struct VisibilityModel {
     pub focal_px: f64,
     /// The optical axis's tilt below horizontal, radians.
     pub lens_pitch_rad: f64,
+    /// The lens's distortion (how it shrinks or stretches a tag's cells off the axis).
+    pub distortion: Distortion,
 }
 
 impl VisibilityModel {
@@ -103,6 +106,7 @@ impl VisibilityModel {
             exposure_s: exposure.exposure_s,
             focal_px: swarmie.intrinsics.fx_px,
             lens_pitch_rad: swarmie.mount.pitch_rad,
+            distortion: swarmie.distortion,
         }
     }
 
@@ -172,11 +176,12 @@ impl VisibilityModel {
         centre.truncate().distance(pose.position()) / self.facing(pose, centre, normal).sqrt()
     }
 
-    /// The side of a tag's cell in the image, pixels (the pinhole's: the lens's distortion
-    /// left out): the focal length x the cell x the square root of the cosine between the
-    /// face's normal and its line of sight, over its range from the lens, and stretched by
-    /// cos^-1.5 of the line of sight's angle off the optical axis (a pinhole images a solid
-    /// angle off its axis larger by cos^-3).
+    /// The side of a tag's cell in the image, pixels: the focal length x the cell x the square
+    /// root of the cosine between the face's normal and its line of sight, over its range from
+    /// the lens; stretched by cos^-1.5 of the line of sight's angle off the optical axis (a
+    /// pinhole images a solid angle off its axis larger by cos^-3), and by the square root of
+    /// the area the lens's distortion maps a pinhole pixel there to (its Jacobian's
+    /// determinant: a barrel lens shrinks the cells near the image's sides).
     pub fn cell_px(&self, pose: &Pose2, centre: DVec3, normal: DVec3) -> f64 {
         let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
         let sight = centre - self.lens(pose);
@@ -184,8 +189,14 @@ impl VisibilityModel {
         let (sh, ch) = pose.heading_rad.sin_cos();
         let (sp, cp) = self.lens_pitch_rad.sin_cos();
         let axis = DVec3::new(ch * cp, sh * cp, -sp);
-        let off_axis = (axis.dot(sight) / range).clamp(0.05, 1.0);
-        self.focal_px * cell * self.facing(pose, centre, normal).sqrt() / range / off_axis.powf(1.5)
+        let right = DVec3::new(sh, -ch, 0.0);
+        let down = axis.cross(right);
+        let depth = axis.dot(sight).max(0.05 * range);
+        let image = DVec2::new(right.dot(sight), down.dot(sight)) / depth;
+        let [jx, jy] = self.distortion.jacobian(image);
+        let lens = (jx.x * jy.y - jx.y * jy.x).abs().sqrt();
+        let pinhole = (depth / range).powf(-1.5);
+        self.focal_px * cell * self.facing(pose, centre, normal).sqrt() / range * pinhole * lens
     }
 
     /// The cosine between a face's normal and its line of sight to the lens (at least 0.05).
@@ -449,6 +460,7 @@ mod tests {
         // same tag is 30 deg off its axis and images cos^-1.5(30 deg) times larger.
         let m = VisibilityModel {
             lens_pitch_rad: 0.0,
+            distortion: Distortion::default(),
             ..m
         };
         let square = m.cell_px(&pose, centre, -DVec3::X);
@@ -460,6 +472,28 @@ mod tests {
         .cell_px(&pose, centre, -DVec3::X);
         let stretch = 30f64.to_radians().cos().powf(-1.5);
         assert!((pitched - square * stretch).abs() < 1e-9, "{pitched}");
+        // A barrel lens (k1 < 0) leaves the axis alone and shrinks cells off it: by
+        // sqrt((1 + k1 r^2)(1 + 3 k1 r^2)) at r = tan(30 deg).
+        let barrel = Distortion {
+            k1: -0.3,
+            ..Distortion::default()
+        };
+        let lensed = |pitch_deg: f64| {
+            VisibilityModel {
+                lens_pitch_rad: pitch_deg.to_radians(),
+                distortion: barrel,
+                ..m
+            }
+            .cell_px(&pose, centre, -DVec3::X)
+        };
+        assert!((lensed(0.0) - square).abs() < 1e-9);
+        let r2 = 30f64.to_radians().tan().powi(2);
+        let shrink = ((1.0 - 0.3 * r2) * (1.0 - 0.9 * r2)).sqrt();
+        assert!(
+            (lensed(30.0) - pitched * shrink).abs() < 1e-9,
+            "{}",
+            lensed(30.0)
+        );
         let slant = m.cell_px(&pose, centre, DVec3::new(-c, s, 0.0));
         assert!((slant - square / 2f64.sqrt()).abs() < 1e-9, "{slant}");
     }
