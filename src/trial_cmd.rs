@@ -28,7 +28,7 @@ pub struct TrialArgs {
     #[arg(long, default_value_t = 3)]
     robots: usize,
     /// Simulated minutes.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     minutes: f64,
     /// `random` (the base code's random walk) or `weighted` (the report's node-weighted search).
     #[arg(long, default_value = "weighted")]
@@ -40,7 +40,7 @@ pub struct TrialArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Arena side, metres.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, allow_negative_numbers = true)]
     arena_m: f64,
     /// Heading source: `ideal`, `raw` (hard-iron offset and noise) or `calibrated`.
     #[arg(long, default_value = "ideal")]

@@ -312,14 +312,24 @@ fn issue_6_trial_command() {
         &["--search", "spiral"][..],
         &["--robots", "0"],
         &["--minutes", "nan"],
+        &["--minutes", "-1"],
+        &["--arena-m", "-4"],
         &["--magnetometer", "gps"],
     ] {
-        let o = trial(bad);
+        // Alone: `trial` above already passes --robots and --minutes.
+        let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+            .args(["trial", "--json"])
+            .args(bad)
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
             !o.status.success() && err.lines().count() == 1,
             "{bad:?}: {err}"
         );
+        // The line names the flag and its value.
+        let named = err.contains(bad[0]) && err.to_lowercase().contains(&bad[1].to_lowercase());
+        assert!(named, "{bad:?}: {err}");
     }
 }
 
