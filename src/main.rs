@@ -415,7 +415,8 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("swarmcam: error: {e:#}");
+            let message = swarmcam_core::error::compact_numbers(&format!("{e:#}"));
+            eprintln!("swarmcam: error: {message}");
             ExitCode::FAILURE
         }
     }

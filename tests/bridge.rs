@@ -134,6 +134,11 @@ fn issue_6_protocol_round_trips_and_bad_lines() {
             b"{\"id\": 7, \"op\": \"load_scene\", \"scene\": \"[arena]\\nsize = 3\\n\"}",
             "size",
         ),
+        // A turn rate out of range is named as it was written, not in 301 digits.
+        (
+            b"{\"id\": 9, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_degps\": 1e300}",
+            "`turn_degps` = 1e300: use",
+        ),
     ] {
         let r = c.send_raw(line);
         assert_eq!(r["ok"], false, "{r}");
@@ -313,6 +318,7 @@ fn issue_6_trial_command() {
         &["--robots", "0"],
         &["--minutes", "nan"],
         &["--minutes", "-1"],
+        &["--minutes", "1e300"],
         &["--arena-m", "-4"],
         &["--magnetometer", "gps"],
     ] {

@@ -60,7 +60,7 @@ impl Error {
         Error::Invalid {
             context: context.into(),
             key: key.into(),
-            value: value.to_string(),
+            value: compact_numbers(&value.to_string()),
             hint: hint.into(),
         }
     }
@@ -123,3 +123,65 @@ pub fn one_line(message: &str) -> String {
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// A message with its numbers as a person would write them: Rust prints an `f64` such as 1e300
+/// or 1e-300 in full, hundreds of digits, so every number in `text` of more than 24 characters
+/// (longer than any integer's, or any `f64` Rust prints short) is written in exponent form;
+/// the rest of the text is unchanged.
+pub fn compact_numbers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit() || c == '-' || c == '.') {
+        out.push_str(&rest[..start]);
+        let tail = &rest[start..];
+        let end = tail
+            .find(|c: char| !(c.is_ascii_digit() || c == '-' || c == '.'))
+            .unwrap_or(tail.len())
+            .max(1);
+        let token = &tail[..end];
+        // Only a number standing alone, not digits inside a name or a path.
+        let word = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || "_/\\".contains(c));
+        let alone = !word(out.chars().last()) && !word(tail[end..].chars().next());
+        match token.parse::<f64>() {
+            Ok(x) if alone && token.len() > 24 && x.is_finite() => out.push_str(&format!("{x:e}")),
+            _ => out.push_str(token),
+        }
+        rest = &tail[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn huge_and_tiny_numbers_are_written_short() {
+        let e = |v: f64| Error::invalid("motion", "turn", v, "use less").to_string();
+        assert!(e(1e300).contains("1e300"), "{}", e(1e300));
+        assert!(e(-2.5e-300).contains("-2.5e-300"), "{}", e(-2.5e-300));
+        assert!(e(1e300).len() < 80, "{}", e(1e300));
+        // Ordinary values, integers (even u64's largest) and other text are kept as they are.
+        assert!(e(0.30000000000000004).contains("0.30000000000000004"));
+        assert!(e(720.5).contains("720.5"));
+        let big = Error::invalid("dataset", "count", u64::MAX, "").to_string();
+        assert!(big.contains("18446744073709551615"), "{big}");
+        let word = Error::invalid("scene", "kind", "a-rather-long-name-of-thirty-chars", "");
+        assert!(word
+            .to_string()
+            .contains("a-rather-long-name-of-thirty-chars"));
+        // Inside any message: each long number shortened, the words and short numbers kept.
+        let long = format!("--minutes {}: use more than 0 and at most 1440", 1e300);
+        assert_eq!(
+            compact_numbers(&long),
+            "--minutes 1e300: use more than 0 and at most 1440"
+        );
+        let two = format!("`{}` and {} at 2026-12-13", -1e-300, 3e40);
+        assert_eq!(compact_numbers(&two), "`-1e-300` and 3e40 at 2026-12-13");
+        assert_eq!(compact_numbers(""), "");
+        assert_eq!(compact_numbers("---..."), "---...");
+        let path = "/data/1234567890123456789012345.png and run_12345678901234567890123456";
+        assert_eq!(compact_numbers(path), path);
+    }
+}

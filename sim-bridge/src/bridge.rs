@@ -183,7 +183,8 @@ fn check_keys(op: &str, obj: &serde_json::Map<String, Value>) -> Result<(), Stri
 }
 
 fn error_reply(id: &Value, message: impl std::fmt::Display) -> String {
-    json!({"id": id, "ok": false, "error": message.to_string()}).to_string()
+    let message = swarmcam_core::error::compact_numbers(&message.to_string());
+    json!({"id": id, "ok": false, "error": message}).to_string()
 }
 
 impl<B: Backend> Bridge<B> {
