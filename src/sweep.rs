@@ -123,7 +123,7 @@ struct SmearBin {
     mean_model_cells: f64,
     /// The side of their cells in the image, pixels, mean, from their labels.
     mean_cell_px: f64,
-    /// The same as the visibility model reckons it (its pinhole, without the lens's distortion).
+    /// The same as the visibility model reckons it ([`VisibilityModel::cell_px`]).
     mean_model_cell_px: f64,
 }
 
@@ -317,7 +317,12 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     };
     let mut points = Vec::new();
     let mut smear = SmearTally::default();
-    let model = VisibilityModel::new(swarmcam_core::fov::REPORT);
+    let model = VisibilityModel {
+        focal_px: cam.intrinsics.fx_px,
+        lens_pitch_rad: cam.mount.pitch_rad,
+        distortion: cam.distortion,
+        ..VisibilityModel::new(swarmcam_core::fov::REPORT)
+    };
     for &value in &values {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);
@@ -396,9 +401,6 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 // the lens (the largest image).
                 let model = VisibilityModel {
                     exposure_s: shot.exposure.exposure_s,
-                    focal_px: cam.intrinsics.fx_px,
-                    lens_pitch_rad: cam.mount.pitch_rad,
-                    distortion: cam.distortion,
                     ..model
                 };
                 let sides: Vec<&TagLabel> = labels

@@ -141,7 +141,7 @@ pub fn compact_numbers(text: &str) -> String {
         let token = &tail[..end];
         // Only a number standing alone, not digits inside a name or a path.
         let word = |c: Option<char>| c.is_some_and(|c| c.is_alphanumeric() || "_/\\".contains(c));
-        let alone = !word(out.chars().last()) && !word(tail[end..].chars().next());
+        let alone = !word(out.chars().next_back()) && !word(tail[end..].chars().next());
         match token.parse::<f64>() {
             Ok(x) if alone && token.len() > 24 && x.is_finite() => out.push_str(&format!("{x:e}")),
             _ => out.push_str(token),
