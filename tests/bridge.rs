@@ -1,6 +1,7 @@
 //! `swarmcam bridge` against a real server on loopback (issue 6): protocol round trips, bad
 //! lines, a client that disconnects mid-request, eight concurrent clients with their own robots,
-//! standard input and output, and the Python example client.
+//! standard input and output, and the Python example client; and the rest of issue 6: trials,
+//! the visibility model against rendered frames and the camera in the loop, replay.
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpStream;
@@ -337,6 +338,77 @@ fn issue_6_trial_command() {
         let named = err.contains(bad[0]) && err.to_lowercase().contains(&bad[1].to_lowercase());
         assert!(named, "{bad:?}: {err}");
     }
+}
+
+/// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) and its tags'
+/// cell sizes are what the labels measure on the rendered frames, and its read chance follows
+/// what the detector reads.
+#[test]
+fn issue_6_sweep_by_smear_follows_the_visibility_model() {
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["sweep", "--param", "turn", "--values", "0,45,60,90"])
+        .args(["--frames", "8", "--by-smear", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let bins = v["by_smear"].as_array().unwrap();
+    let mut tags = 0;
+    for b in bins {
+        let n = b["labelled"].as_u64().unwrap();
+        tags += n;
+        let f = |k: &str| b[k].as_f64().unwrap();
+        let (cells, model_cells) = (f("mean_cells"), f("mean_model_cells"));
+        assert!(
+            (cells - model_cells).abs() <= 0.02 + 0.05 * cells,
+            "labels {cells} cells, model {model_cells}: {b}"
+        );
+        let (px, model_px) = (f("mean_cell_px"), f("mean_model_cell_px"));
+        assert!(
+            (px - model_px).abs() <= 0.02 * px,
+            "labels' cells {px} px, model's {model_px} px: {b}"
+        );
+        if n >= 20 {
+            assert!(
+                (f("fraction_read") - f("model")).abs() <= 0.2,
+                "camera {} vs model {}: {b}",
+                f("fraction_read"),
+                f("model")
+            );
+        }
+    }
+    assert!(tags > 100, "{v}");
+    let last = bins.last().unwrap();
+    assert!(last["cells"][1].is_null() && last["fraction_read"].as_f64().unwrap() < 0.05);
+
+    // Far tags (cells of under 2 px) smeared 1 to 1.6 cells read less than near ones at the
+    // same smear, as the model's image blur has it: about 0.65 here, where the smear alone
+    // would give 0.83.
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["sweep", "--param", "distance", "--values", "0.95,1.05"])
+        .args(["--turn", "25", "--speed", "0.25", "--frames", "12"])
+        .args(["--by-smear", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (mut n, mut read, mut chance) = (0.0, 0.0, 0.0);
+    for b in v["by_smear"].as_array().unwrap() {
+        let lo = b["cells"][0].as_f64().unwrap();
+        if (1.0..1.6).contains(&lo) {
+            let k = b["labelled"].as_f64().unwrap();
+            assert!(b["mean_cell_px"].as_f64().unwrap() < 2.0, "{b}");
+            n += k;
+            read += b["read"].as_f64().unwrap();
+            chance += b["model"].as_f64().unwrap() * k;
+        }
+    }
+    assert!(n >= 50.0, "{v}");
+    let (camera, model) = (read / n, chance / n);
+    assert!(
+        (camera - model).abs() <= 0.1,
+        "far tags: camera {camera}, model {model}: {v}"
+    );
 }
 
 /// The visibility model against the camera in the loop (`--compare-model`): of the cubes the

@@ -508,48 +508,6 @@ fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
     assert!(bare[1] > 0.5, "low sun behind read {}", bare[1]);
 }
 
-/// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) and its tags'
-/// cell sizes are what the labels measure on the rendered frames, and its read chance follows
-/// what the detector reads.
-#[test]
-fn issue_6_sweep_by_smear_follows_the_visibility_model() {
-    let o = swarmcam()
-        .args(["sweep", "--param", "turn", "--values", "0,45,60,90"])
-        .args(["--frames", "8", "--by-smear", "--json"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let bins = v["by_smear"].as_array().unwrap();
-    let mut tags = 0;
-    for b in bins {
-        let n = b["labelled"].as_u64().unwrap();
-        tags += n;
-        let f = |k: &str| b[k].as_f64().unwrap();
-        let (cells, model_cells) = (f("mean_cells"), f("mean_model_cells"));
-        assert!(
-            (cells - model_cells).abs() <= 0.02 + 0.05 * cells,
-            "labels {cells} cells, model {model_cells}: {b}"
-        );
-        let (px, model_px) = (f("mean_cell_px"), f("mean_model_cell_px"));
-        assert!(
-            (px - model_px).abs() <= 0.02 * px,
-            "labels' cells {px} px, model's {model_px} px: {b}"
-        );
-        if n >= 20 {
-            assert!(
-                (f("fraction_read") - f("model")).abs() <= 0.2,
-                "camera {} vs model {}: {b}",
-                f("fraction_read"),
-                f("model")
-            );
-        }
-    }
-    assert!(tags > 100, "{v}");
-    let last = bins.last().unwrap();
-    assert!(last["cells"][1].is_null() && last["fraction_read"].as_f64().unwrap() < 0.05);
-}
-
 #[test]
 fn issue_4_render_shutter_flags() {
     let d = temp_dir("shutter");

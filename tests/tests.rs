@@ -2,7 +2,8 @@
 
 mod common;
 
-/// The live bridge on loopback and standard input and output, and its Python client (issue 6).
+/// The live bridge on loopback and standard input and output, its Python client, trials and
+/// the visibility model (issue 6).
 mod bridge;
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
