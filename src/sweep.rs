@@ -318,6 +318,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let mut points = Vec::new();
     let mut smear = SmearTally::default();
     let model = VisibilityModel {
+        lens_forward_m: cam.mount.forward_m,
+        lens_left_m: cam.mount.left_m,
+        lens_height_m: cam.mount.height_m,
         focal_px: cam.intrinsics.fx_px,
         lens_pitch_rad: cam.mount.pitch_rad,
         distortion: cam.distortion,

@@ -78,6 +78,7 @@ pub fn visibility_model() -> Result<VisibilityModel> {
     let cam = CameraModel::swarmie();
     Ok(VisibilityModel {
         lens_forward_m: cam.mount.forward_m,
+        lens_left_m: cam.mount.left_m,
         lens_height_m: cam.mount.height_m,
         focal_px: cam.intrinsics.fx_px,
         lens_pitch_rad: cam.mount.pitch_rad,

@@ -22,12 +22,16 @@ use super::Camera;
 pub const READ_CHANCE_STILL: f64 = 0.97;
 /// How far inside the visible ground's side edges a cube must stand for its tag to read: from
 /// none at the first margin to [`READ_CHANCE_STILL`] at the second, linearly (the tag, up to
-/// 0.05 m up and 0.05 m wide, must be wholly in the image, with some white around it). Fitted
-/// with the camera in the loop (clustered seed 7, 2,647 side tags driving straight: read 0.11
-/// within 0.03 m of the edge, 0.37 at 0.03 to 0.05 m, 0.51 at 0.05 to 0.07 m, 0.95 at 0.09 to
-/// 0.12 m, 0.98 beyond); without it the model's flat 0.90 mixed the two, and over-counted cubes
-/// sweeping past the view's sides while the rover turned.
-pub const LATERAL_MARGIN_M: [f64; 2] = [0.02, 0.10];
+/// 0.05 m up and 0.05 m wide, must be wholly in the image, with some white around it). The
+/// edges are the trapezoid's, centred on the lens, which sits 0.03 m right of the rover's
+/// centre line. Fitted by maximum likelihood with the camera in the loop (`trial
+/// --compare-model`, 3 rovers, 4 minutes, power-law seeds 3 and 5, clustered 3 and 7: 3,759
+/// side tags less than 1 m ahead, driving straight): read 0.02 at 0.03 to 0.045 m inside the
+/// edge, 0.18 and 0.07 (left and right) at 0.045 to 0.06 m, 0.75 and 0.76 at 0.06 to 0.075 m,
+/// 0.96 and 0.96 at 0.075 to 0.09 m, all beyond. (Measured from the rover's centre line, as
+/// the model first did, the two sides disagreed: at 0.04 to 0.07 m the left read none, the
+/// right 0.96.)
+pub const LATERAL_MARGIN_M: [f64; 2] = [0.045, 0.075];
 /// Turning smears a tag across the image by |turn rate| x exposure x its distance from the turn
 /// centre (the base link, 0.12 m behind the lens, so a near tag smears more than the turn alone
 /// would), in units of its cells (the black square is 8 cells across; a tag seen obliquely has
@@ -74,8 +78,10 @@ pub const TAG_FULL_RANGE_AHEAD_OF_LENS_M: f64 = 1.05;
 pub struct VisibilityModel {
     /// The camera's visible ground, robot frame.
     pub trapezoid: Trapezoid,
-    /// The lens: ahead of the base link and above the ground.
+    /// The lens: ahead of the base link, left of it (negative: right), and above the ground.
     pub lens_forward_m: f64,
+    /// See [`VisibilityModel::lens_forward_m`].
+    pub lens_left_m: f64,
     /// Lens height.
     pub lens_height_m: f64,
     /// How far ahead of the lens tags are wholly in view.
@@ -92,7 +98,7 @@ pub struct VisibilityModel {
 
 impl VisibilityModel {
     /// The model of a camera with this trapezoid at the Swarmie's lens position (0.12 m ahead,
-    /// 0.195 m up), with the webcam's auto-exposure indoors (where the trial's camera renders)
+    /// 0.03 m right, 0.195 m up), with the webcam's auto-exposure indoors (where the trial's camera renders)
     /// and its focal length.
     pub fn new(trapezoid: Trapezoid) -> Self {
         let exposure = swarmcam_core::sensor::Sensor::webcam()
@@ -101,6 +107,7 @@ impl VisibilityModel {
         VisibilityModel {
             trapezoid,
             lens_forward_m: 0.12,
+            lens_left_m: swarmie.mount.left_m,
             lens_height_m: 0.195,
             tag_range_m: TAG_RANGE_AHEAD_OF_LENS_M,
             exposure_s: exposure.exposure_s,
@@ -127,12 +134,13 @@ impl VisibilityModel {
     }
 
     /// How far a robot-frame point lies inside the visible ground's nearer side edge, metres
-    /// (negative outside).
+    /// (negative outside): the trapezoid's half width there, about the line straight ahead of
+    /// the lens.
     pub fn edge_margin_m(&self, p: DVec2) -> f64 {
         let t = &self.trapezoid;
         let far_half = t.half_width_at_1_27_m.unwrap_or(t.half_width_near_m);
         let slope = (far_half - t.half_width_near_m) / (1.27 - t.near_m);
-        t.half_width_near_m + slope * (p.x - t.near_m) - p.y.abs()
+        t.half_width_near_m + slope * (p.x - t.near_m) - (p.y - self.lens_left_m).abs()
     }
 
     /// Whether another cube hides any part of the tag the lens sees on the cube at world
@@ -166,7 +174,9 @@ impl VisibilityModel {
     /// The lens's position in the world for the rover at `pose`.
     fn lens(&self, pose: &Pose2) -> DVec3 {
         let (s, c) = pose.heading_rad.sin_cos();
-        (pose.position() + DVec2::new(c, s) * self.lens_forward_m).extend(self.lens_height_m)
+        let ahead = DVec2::new(c, s);
+        (pose.position() + ahead * self.lens_forward_m + ahead.perp() * self.lens_left_m)
+            .extend(self.lens_height_m)
     }
 
     /// A tag's smear arm, metres: its distance from the turn centre (the base link) over the
@@ -386,16 +396,22 @@ mod tests {
         assert!(m.in_view(DVec2::new(0.5, 0.0)));
         assert!(!m.in_view(DVec2::new(0.1, 0.0)));
         assert!(!m.in_view(DVec2::new(1.5, 0.0)));
-        // The trapezoid widens with distance; tags show only to 1.1 m ahead of the lens, and
-        // a cube at its side edge shows none (its tag leaves the image first).
-        let edge = |x: f64| m.edge_margin_m(DVec2::new(x, 0.0));
+        // The trapezoid widens with distance, centred straight ahead of the lens (0.03 m right
+        // of the centre line); tags show only to 1.1 m ahead of the lens, and a cube at its side
+        // edge shows none (its tag leaves the image first).
+        let y0 = m.lens_left_m;
+        assert_eq!(y0, -0.03);
+        let edge = |x: f64| m.edge_margin_m(DVec2::new(x, y0));
         assert!((edge(REPORT.near_m) - REPORT.half_width_near_m).abs() < 1e-12);
+        assert!((m.edge_margin_m(DVec2::new(0.5, 0.0)) - (edge(0.5) - 0.03)).abs() < 1e-12);
         assert!(edge(1.2) > edge(0.5));
-        assert!(m.in_view(DVec2::new(1.2, edge(1.2) - 0.03)));
-        assert!(!m.in_view(DVec2::new(1.2, edge(1.2) - 0.01)));
+        assert!(m.in_view(DVec2::new(1.2, y0 + edge(1.2) - 0.05)));
+        assert!(!m.in_view(DVec2::new(1.2, y0 + edge(1.2) - 0.04)));
+        assert!(m.in_view(DVec2::new(1.2, y0 - edge(1.2) + 0.05)));
+        assert!(!m.in_view(DVec2::new(1.2, y0 - edge(1.2) + 0.04)));
         assert!(!m.in_view(DVec2::new(1.2, -edge(1.2) - 0.01)));
         assert!(!m.in_view(DVec2::new(1.27, 0.0)));
-        // The chance rises from nothing 0.02 m inside the edge to the still chance at 0.1 m.
+        // The chance rises from nothing 0.045 m inside the edge to the still chance at 0.075 m.
         let at = |margin: f64| {
             let c = Candidate {
                 index: 0,
@@ -407,9 +423,9 @@ mod tests {
             };
             m.read_chance(&c, 0.0)
         };
-        assert_eq!(at(0.02), 0.0);
+        assert_eq!(at(0.045), 0.0);
         assert!((at(0.06) - READ_CHANCE_STILL / 2.0).abs() < 1e-12);
-        assert_eq!(at(0.2), READ_CHANCE_STILL);
+        assert_eq!(at(0.075), READ_CHANCE_STILL);
         // And from 1.05 m ahead of the lens to nothing at 1.1 m.
         let far = |ahead_m: f64| {
             let c = Candidate {
@@ -446,9 +462,13 @@ mod tests {
         assert!((small - READ_CHANCE_STILL * (1.7 - 1.2f64.hypot(0.75)) / 0.35).abs() < 1e-9);
         let one_px = m.read_fraction(0.0, 1.0, IMAGE_BLUR_PX / 1.525);
         assert!((one_px - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{one_px}");
-        // The arm: a tag square to the lens 0.5 m ahead of it is 0.62 m from the base link; one
-        // seen at 60 deg from its normal has cells sqrt(2) times smaller (its area halved), so
-        // its arm is sqrt(2) times as long.
+        // The arm (the lens here on the centre line): a tag square to the lens 0.5 m ahead of
+        // it is 0.62 m from the base link; one seen at 60 deg from its normal has cells sqrt(2)
+        // times smaller (its area halved), so its arm is sqrt(2) times as long.
+        let m = VisibilityModel {
+            lens_left_m: 0.0,
+            ..m
+        };
         let pose = Pose2::new_deg(0.0, 0.0, 0.0);
         let centre = DVec3::new(0.62, 0.0, m.lens_height_m);
         assert!((m.smear_arm_m(&pose, centre, -DVec3::X) - 0.62).abs() < 1e-12);
