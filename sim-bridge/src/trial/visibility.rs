@@ -15,10 +15,10 @@ use swarmcam_core::Pose2;
 use super::Camera;
 
 /// The chance the camera reads a cube's side tag that the model finds in view (clear of the
-/// view's sides: [`LATERAL_MARGIN_M`]) and unoccluded, with the image still: measured with the
-/// camera in the loop (`swarmcam trial --camera-in-the-loop --compare-model`, indoors, driving
-/// straight: 0.977 of the clustered seed 7's 2,647 candidates, fitted with the margin; README),
-/// as `swarmcam sweep` reads cubes standing alone in the middle of the view (0.97).
+/// view's sides: [`LATERAL_MARGIN_M`]) and unoccluded, with the image still: as `swarmcam
+/// sweep` reads cubes standing alone in the middle of the view (0.97), and as the camera in the
+/// loop reads them (`swarmcam trial --camera-in-the-loop --compare-model`, indoors, driving
+/// straight, less than 1 m ahead: 0.98 of 3,759, fitted with the margin; README).
 pub const READ_CHANCE_STILL: f64 = 0.97;
 /// How far inside the visible ground's side edges a cube must stand for its tag to read: from
 /// none at the first margin to [`READ_CHANCE_STILL`] at the second, linearly (the tag, up to
