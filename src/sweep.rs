@@ -317,15 +317,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     };
     let mut points = Vec::new();
     let mut smear = SmearTally::default();
-    let model = VisibilityModel {
-        lens_forward_m: cam.mount.forward_m,
-        lens_left_m: cam.mount.left_m,
-        lens_height_m: cam.mount.height_m,
-        focal_px: cam.intrinsics.fx_px,
-        lens_pitch_rad: cam.mount.pitch_rad,
-        distortion: cam.distortion,
-        ..VisibilityModel::new(swarmcam_core::fov::REPORT)
-    };
+    let model = VisibilityModel::of_camera(swarmcam_core::fov::REPORT, &cam);
     for &value in &values {
         let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
         let (mut lab, mut det, mut blur, mut err, mut n_err, mut exp) = (0, 0, 0.0, 0.0, 0, 0.0);

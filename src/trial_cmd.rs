@@ -75,16 +75,10 @@ fn named<T: serde::de::DeserializeOwned>(flag: &str, value: &str, choices: &str)
 pub fn visibility_model() -> Result<VisibilityModel> {
     let trapezoid = fov::analytic(&CameraModel::swarmie())
         .map_err(|e| anyhow!("the camera's visible ground: {e}"))?;
-    let cam = CameraModel::swarmie();
-    Ok(VisibilityModel {
-        lens_forward_m: cam.mount.forward_m,
-        lens_left_m: cam.mount.left_m,
-        lens_height_m: cam.mount.height_m,
-        focal_px: cam.intrinsics.fx_px,
-        lens_pitch_rad: cam.mount.pitch_rad,
-        distortion: cam.distortion,
-        ..VisibilityModel::new(trapezoid)
-    })
+    Ok(VisibilityModel::of_camera(
+        trapezoid,
+        &CameraModel::swarmie(),
+    ))
 }
 
 /// The camera in the loop: each frame rendered from the rover's pose with the cubes still in

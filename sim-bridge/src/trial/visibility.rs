@@ -8,7 +8,7 @@
 use glam::{DVec2, DVec3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use swarmcam_core::camera::Distortion;
+use swarmcam_core::camera::{CameraModel, Distortion};
 use swarmcam_core::fov::Trapezoid;
 use swarmcam_core::Pose2;
 
@@ -97,23 +97,27 @@ pub struct VisibilityModel {
 }
 
 impl VisibilityModel {
-    /// The model of a camera with this trapezoid at the Swarmie's lens position (0.12 m ahead,
-    /// 0.03 m right, 0.195 m up), with the webcam's auto-exposure indoors (where the trial's camera renders)
-    /// and its focal length.
+    /// The model of the Swarmie's camera (its lens 0.12 m ahead, 0.03 m right and 0.195 m up,
+    /// its focal length, pitch and distortion) with this trapezoid.
     pub fn new(trapezoid: Trapezoid) -> Self {
+        Self::of_camera(trapezoid, &CameraModel::swarmie())
+    }
+
+    /// The model of camera `cam` (its mount, focal length and distortion) with this trapezoid,
+    /// with the webcam's auto-exposure indoors (where the trial's camera renders).
+    pub fn of_camera(trapezoid: Trapezoid, cam: &CameraModel) -> Self {
         let exposure = swarmcam_core::sensor::Sensor::webcam()
             .auto_exposure(swarmcam_core::scene::INDOOR_ILLUMINANCE_LUX);
-        let swarmie = swarmcam_core::camera::CameraModel::swarmie();
         VisibilityModel {
             trapezoid,
-            lens_forward_m: 0.12,
-            lens_left_m: swarmie.mount.left_m,
-            lens_height_m: 0.195,
+            lens_forward_m: cam.mount.forward_m,
+            lens_left_m: cam.mount.left_m,
+            lens_height_m: cam.mount.height_m,
             tag_range_m: TAG_RANGE_AHEAD_OF_LENS_M,
             exposure_s: exposure.exposure_s,
-            focal_px: swarmie.intrinsics.fx_px,
-            lens_pitch_rad: swarmie.mount.pitch_rad,
-            distortion: swarmie.distortion,
+            focal_px: cam.intrinsics.fx_px,
+            lens_pitch_rad: cam.mount.pitch_rad,
+            distortion: cam.distortion,
         }
     }
 
