@@ -10,19 +10,26 @@
 // prepended by the renderer.
 
 struct CoarseTile {
-    // xy: the tile's jitter (its pinhole's principal point shift, coarse pixels); zw: its
-    // origin in the atlas, pixels.
-    jitter_origin: vec4<f32>,
-    // xy: the sub-frame's slice of time, seconds from the frame's time.
-    slice: vec4<f32>,
+    // The tile's jitter: its pinhole's principal point shift, coarse pixels.
+    jitter_px: vec2<f32>,
+    // Its origin in the atlas, pixels.
+    origin_px: vec2<f32>,
+    // The sub-frame's slice of time (start, end), seconds from the frame's time; 16 bytes, so
+    // that the tiles' stride is the uniform array's 32.
+    @size(16) slice_s: vec2<f32>,
 }
 
 struct CoarseBatch {
-    // x: tiles in this batch; y: coarse pinhole pixels per fine pinhole pixel; z: the
-    // exposure, s; w: the rolling shutter's read-out time, s.
-    params: vec4<f32>,
-    // xy: a tile's size, pixels.
-    tile: vec4<f32>,
+    // Tiles in this batch.
+    tile_count: u32,
+    // Coarse pinhole pixels per fine pinhole pixel.
+    coarse_scale: f32,
+    // The exposure, seconds.
+    exposure_s: f32,
+    // The rolling shutter's read-out time, seconds.
+    readout_s: f32,
+    // A tile's size, pixels (16 bytes: the tiles start 16-aligned, as a uniform array must).
+    @size(16) tile_size_px: vec2<f32>,
     tiles: array<CoarseTile, TILES>,
 }
 
@@ -34,15 +41,15 @@ struct CoarseBatch {
 @fragment
 fn fs_resolve_coarse(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
-    let p = textureLoad(centre_lut, px, 0).xy * batch.params.y;
+    let p = textureLoad(centre_lut, px, 0).xy * batch.coarse_scale;
     let row = in.position.y / f32(textureDimensions(centre_lut).y);
-    let maxc = vec2<i32>(batch.tile.xy) - 1;
+    let maxc = vec2<i32>(batch.tile_size_px) - 1;
     var sum = vec3<f32>(0.0);
-    for (var i = 0; i < i32(batch.params.x); i += 1) {
+    for (var i = 0u; i < batch.tile_count; i += 1u) {
         let tile = batch.tiles[i];
-        let texel = clamp(vec2<i32>(floor(p + tile.jitter_origin.xy)), vec2<i32>(0), maxc);
-        let c = textureLoad(atlas, texel + vec2<i32>(tile.jitter_origin.zw), 0).rgb;
-        sum += c * shutter_share(row, tile.slice.xy, batch.params.z, batch.params.w);
+        let texel = clamp(vec2<i32>(floor(p + tile.jitter_px)), vec2<i32>(0), maxc);
+        let c = textureLoad(atlas, texel + vec2<i32>(tile.origin_px), 0).rgb;
+        sum += c * shutter_share(row, tile.slice_s, batch.exposure_s, batch.readout_s);
     }
     return vec4<f32>(sum, 1.0);
 }

@@ -29,7 +29,8 @@ override SURFACE: bool = true;
 
 // This sub-frame's share of the row's exposure.
 fn row_weight(row: f32, rows: f32) -> f32 {
-    return shutter_share(row / rows, frame.shutter.xy, frame.shutter.z, frame.shutter.w);
+    let slice = vec2<f32>(frame.slice_start_s, frame.slice_end_s);
+    return shutter_share(row / rows, slice, frame.exposure_s, frame.readout_s);
 }
 
 struct DistortOut {

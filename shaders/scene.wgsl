@@ -11,8 +11,10 @@
 
 struct Material {
     base_color: vec4<f32>,
-    // x: GGX roughness; y: specular reflectance at normal incidence (F0).
-    params: vec4<f32>,
+    // GGX roughness.
+    roughness: f32,
+    // Specular reflectance at normal incidence.
+    f0: f32,
 }
 @group(2) @binding(0) var<uniform> material: Material;
 @group(2) @binding(1) var base_texture: texture_2d<f32>;
@@ -53,7 +55,7 @@ fn vs_scene(v: VertexInput, inst: InstanceInput) -> VertexOutput {
 }
 
 fn sun_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
-    if frame.background.w < 0.5 {
+    if frame.sun_shadows == 0u {
         return 1.0;
     }
     // Offset along the normal against acne; the comparison sampler's linear filter blends the
@@ -127,7 +129,7 @@ override COARSE: bool = false;
 override TAG: bool = false;
 
 // Pipeline constants too, for the same reason: 1 with the sun up (its direct light, shadow and
-// glint; frame.sun.w > 0), 1 with the polariser in front of the lens.
+// glint; frame.sun_lux > 0), 1 with the polariser in front of the lens.
 override SUN: bool = true;
 override POLARIZED: bool = false;
 
@@ -163,14 +165,14 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
         albedo = material.base_color.rgb * base_albedo(in.uv);
     }
     let n = normalize(in.normal);
-    let v = normalize(frame.eye.xyz - in.world);
-    let l = frame.sun.xyz;
-    let roughness = material.params.x;
-    let f0 = material.params.y;
+    let v = normalize(frame.lens_world - in.world);
+    let l = frame.sun_direction;
+    let roughness = material.roughness;
+    let f0 = material.f0;
 
     // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
     // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
-    let ambient = frame.eye.w * 0.5 * (1.0 + n.z) + frame.bounce.x * 0.5 * (1.0 - n.z);
+    let ambient = frame.sky_lux * 0.5 * (1.0 + n.z) + frame.ground_bounce_lux * 0.5 * (1.0 - n.z);
     let polarized = POLARIZED;
     // Diffuse light is unpolarised: a polariser passes half of what its axis passes.
     let diffuse_t = select(1.0, 0.5 * POLARIZER_T, polarized);
@@ -179,7 +181,7 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     if SUN {
         let nl = dot(n, l);
         if nl > 0.0 {
-            let e = frame.sun.w * nl * sun_visibility(in.world, n);
+            let e = frame.sun_lux * nl * sun_visibility(in.world, n);
             let spec = ggx_specular(n, v, l, roughness, f0, polarized);
             radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
         }
@@ -190,7 +192,7 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     let nv = max(dot(n, v), 1e-4);
     let r = reflect(-v, n);
     let up = clamp(0.5 + 0.5 * r.z / max(roughness * roughness, 0.02), 0.0, 1.0);
-    let surroundings = mix(vec3<f32>(frame.bounce.x / PI), frame.background.rgb, up);
+    let surroundings = mix(vec3<f32>(frame.ground_bounce_lux / PI), frame.background, up);
     var sheen = env_brdf(nv, roughness, f0);
     if polarized {
         // What the polariser passes of the reflection at the mirror angle (mostly p).
@@ -201,7 +203,7 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
     var out: SceneOut;
     // Half-float storage: only the sun's specular glints exceed this, far above full scale.
     out.radiance = vec4<f32>(min(radiance, vec3<f32>(65000.0)), 1.0);
-    out.surface = vec4<f32>(length(frame.eye.xyz - in.world), in.world);
+    out.surface = vec4<f32>(length(frame.lens_world - in.world), in.world);
     out.instance = in.instance;
     return out;
 }
@@ -216,7 +218,7 @@ struct SurfaceOut {
 @fragment
 fn fs_surface(in: VertexOutput) -> SurfaceOut {
     var out: SurfaceOut;
-    out.surface = vec4<f32>(length(frame.eye.xyz - in.world), in.world);
+    out.surface = vec4<f32>(length(frame.lens_world - in.world), in.world);
     out.instance = in.instance;
     return out;
 }

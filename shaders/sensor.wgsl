@@ -16,14 +16,25 @@
 @group(0) @binding(4) var glare_sampler: sampler;
 
 struct SensorParams {
-    // x: electrons per cd/m^2 on axis for this exposure; y: full well, electrons (the ADC's
-    // full scale at unit gain); z: read noise, electrons RMS; w: analogue gain.
-    chain: vec4<f32>,
-    // x: output noise, fraction of the code range; y: 1 for shot noise; z: 1 for vignetting;
-    // w: the lens's veiling-glare fraction.
-    noise: vec4<f32>,
-    // The frame's seed (two words).
-    seed: vec4<u32>,
+    // Photo-electrons per cd/m^2 on axis for this exposure.
+    electrons_per_nit: f32,
+    // Full well, electrons (the ADC's full scale at unit gain).
+    full_well_e: f32,
+    // Read noise, electrons RMS.
+    read_noise_e: f32,
+    // Analogue gain.
+    gain: f32,
+    // Additive output noise, fraction of the code range.
+    output_noise: f32,
+    // 1 for photon shot noise.
+    shot_noise: u32,
+    // 1 for natural cos^4 vignetting.
+    vignetting: u32,
+    // The lens's veiling-glare fraction.
+    veiling_glare: f32,
+    // The frame's seed, low and high words.
+    seed_lo: u32,
+    seed_hi: u32,
 }
 
 fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
@@ -54,7 +65,7 @@ fn gaussian2(state: ptr<function, u32>) -> vec2<f32> {
 }
 
 // Pipeline constants (llvmpipe runs both sides of a uniform branch, so a stage turned off by a
-// uniform still cost every pixel its draws): 1 with output noise (sensor.noise.x > 0), 1 with
+// uniform still cost every pixel its draws): 1 with output noise (sensor.output_noise > 0), 1 with
 // the sensor's shot or read noise.
 override OUTPUT_NOISE: bool = false;
 override SENSOR_NOISE: bool = true;
@@ -64,20 +75,20 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
     let width = textureDimensions(radiance).x;
     var l = textureLoad(radiance, px, 0).rgb;
-    let g = sensor.noise.w;
+    let g = sensor.veiling_glare;
     if g > 0.0 {
         // The halo texture covers whole blocks: map this pixel's centre into it.
         let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
         let halo = textureSampleLevel(glare, glare_sampler, in.position.xy / covered, 0.0).rgb;
         l = (1.0 - g) * l + g * halo;
     }
-    if sensor.noise.z > 0.5 {
+    if sensor.vignetting != 0u {
         l *= textureLoad(vignette, px, 0).r;
     }
-    let full_well = sensor.chain.y;
-    var state = pcg(sensor.seed.x ^ pcg(sensor.seed.y ^ pcg(u32(px.y) * width + u32(px.x))));
-    let shot = sensor.noise.y > 0.5;
-    let read = sensor.chain.z > 0.0;
+    let full_well = sensor.full_well_e;
+    var state = pcg(sensor.seed_lo ^ pcg(sensor.seed_hi ^ pcg(u32(px.y) * width + u32(px.x))));
+    let shot = sensor.shot_noise != 0u;
+    let read = sensor.read_noise_e > 0.0;
     // Six normals at most for the three channels' shot and read noise, drawn in pairs (whole
     // vectors, no per-channel loop: llvmpipe runs this on the CPU).
     var g0 = vec2<f32>(0.0);
@@ -90,7 +101,7 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     if shot && read {
         g2 = gaussian2(&state);
     }
-    var e = max(l, vec3<f32>(0.0)) * sensor.chain.x;
+    var e = max(l, vec3<f32>(0.0)) * sensor.electrons_per_nit;
     if shot {
         // Poisson by its normal approximation (exact enough above a few electrons, and read
         // noise dominates below).
@@ -99,15 +110,15 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     e = min(e, vec3<f32>(full_well));
     if read {
         let n = select(vec3<f32>(g0, g1.x), vec3<f32>(g1.y, g2), shot);
-        e += sensor.chain.z * n;
+        e += sensor.read_noise_e * n;
     }
-    let signal = e * (sensor.chain.w / full_well);
+    let signal = e * (sensor.gain / full_well);
     var code = srgb_encode(clamp(signal, vec3<f32>(0.0), vec3<f32>(1.0)));
     // The official simulator adds its Gaussian noise to the finished image.
     if OUTPUT_NOISE {
         let h0 = gaussian2(&state);
         let h1 = gaussian2(&state);
-        code += sensor.noise.x * vec3<f32>(h0, h1.x);
+        code += sensor.output_noise * vec3<f32>(h0, h1.x);
     }
     return vec4<f32>(clamp(code, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
 }

@@ -26,7 +26,7 @@ pub struct BenchArgs {
     #[arg(long = "case", value_name = "NAME", value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(CASES))]
     cases: Vec<String>,
     #[command(flatten)]
-    gpu: crate::GpuArgs,
+    gpu: crate::args::GpuArgs,
 }
 
 #[derive(Serialize)]
@@ -306,7 +306,7 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
     let frames = args.dataset_frames.max(1);
     let out = std::env::temp_dir().join(format!("swarmcam-bench-dataset-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let run = crate::dataset::Run {
+    let run = swarmcam_app::dataset::Run {
         out: out.clone(),
         count: frames as u64,
         seed: 0,
@@ -314,10 +314,9 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
         jobs: 2,
         shard: None,
         resume: false,
-        quiet: true,
         adapter: args.gpu.adapter.clone(),
     };
-    let result = crate::dataset::make(&run);
+    let result = swarmcam_app::dataset::make(&run, &mut |_, _| {});
     let _ = std::fs::remove_dir_all(&out);
     let s = result?.seconds;
     Ok(Case::timed("dataset", frames, s))
@@ -327,7 +326,7 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
 /// process, rendered, detected, mapped, the PNG in base64 back), median over the frames.
 fn bridge_case(args: &BenchArgs) -> Result<Case> {
     use std::io::{BufRead, BufReader, Write};
-    let bridge = crate::bridge_cmd::start(
+    let bridge = swarmcam_app::bridge::start(
         Scene::default_arena(),
         CameraModel::swarmie(),
         args.gpu.adapter.as_deref(),
@@ -368,7 +367,7 @@ fn bridge_case(args: &BenchArgs) -> Result<Case> {
 /// wall second.
 fn trial_case() -> Result<Case> {
     use swarmcam_sim_bridge::trial::{self, Magnetometer, Search, TrialConfig};
-    let mut model = crate::trial_cmd::visibility_model()?;
+    let mut model = swarmcam_app::trial::visibility_model()?;
     let config = TrialConfig {
         robots: 6,
         minutes: 30.0,
@@ -379,7 +378,7 @@ fn trial_case() -> Result<Case> {
         magnetometer: Magnetometer::Ideal,
     };
     let t = Instant::now();
-    std::hint::black_box(trial::run(&config, &mut model).map_err(|e| anyhow::anyhow!(e))?);
+    std::hint::black_box(trial::run(&config, &mut model)?);
     let s = t.elapsed().as_secs_f64();
     let simulated = 30 * 60;
     Ok(Case::timed("trial", simulated, s))

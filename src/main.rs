@@ -1,27 +1,27 @@
 //! `swarmcam`: the command line.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use swarmcam_core::motion::Motion;
-use swarmcam_core::scene::Lighting;
-use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_app::{files, frame, load_scene};
+use swarmcam_core::CameraModel;
+use swarmcam_renderer::{assets, Gpu, Renderer};
 
+mod args;
 mod bench;
 mod bridge_cmd;
-mod dataset;
-mod frame_files;
-mod output;
+mod dataset_cmd;
 mod replay_cmd;
-mod sweep;
+mod sweep_cmd;
 mod trial_cmd;
 mod validate_cmd;
-mod vision;
+mod vision_cmd;
+
+use args::{check_extension, parse_pose, GpuArgs, LightArgs, ShutterArgs};
 
 /// Headless renderer and camera-sensor simulator for the NASA Swarmathon Swarmie rover.
 #[derive(Parser)]
@@ -48,19 +48,19 @@ enum Command {
         print: String,
     },
     /// Detect every tag36h11 tag in an image.
-    Detect(vision::DetectArgs),
+    Detect(vision_cmd::DetectArgs),
     /// Map a pixel to the ground in the robot frame and the world.
-    Map(vision::MapArgs),
+    Map(vision_cmd::MapArgs),
     /// The visible ground trapezoid, measured from a render, beside the report's values.
-    Fov(vision::FovArgs),
+    Fov(vision_cmd::FovArgs),
     /// The report's camera equations against rendered ground truth, and the mapping models
     /// end to end.
     ValidateProjection(validate_cmd::ValidateArgs),
     /// How detection degrades as one condition changes, over many rendered frames.
-    Sweep(sweep::SweepArgs),
+    Sweep(sweep_cmd::SweepArgs),
     /// Synthetic detection datasets: images, labels, COCO and a manifest, the same bytes every
     /// time; `dataset merge` combines shards.
-    Dataset(dataset::DatasetArgs),
+    Dataset(dataset_cmd::DatasetArgs),
     /// Serve camera frames, detections and tag maps to a robot simulation: JSON lines over TCP
     /// or standard input and output.
     Bridge(bridge_cmd::BridgeArgs),
@@ -70,14 +70,6 @@ enum Command {
     Trial(trial_cmd::TrialArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
-}
-
-/// `--adapter`, shared by every command that opens a GPU.
-#[derive(Args)]
-pub struct GpuArgs {
-    /// Use the Vulkan adapter whose name contains this (also SWARMCAM_ADAPTER).
-    #[arg(long, value_name = "NAME")]
-    pub adapter: Option<String>,
 }
 
 #[derive(Args)]
@@ -108,231 +100,17 @@ struct RenderArgs {
     gpu: GpuArgs,
 }
 
-/// The scene's light, from the command line.
-#[derive(Args)]
-pub struct LightArgs {
-    /// A lighting preset replacing the scene's: `indoor` (300 lux), `overcast` (10,000 lux of
-    /// sky), `midday-sun` (100,000 lux of sun at 71 deg plus 15,000 lux of sky).
-    #[arg(long, value_name = "PRESET")]
-    lighting: Option<String>,
-    /// Sun elevation, degrees (below 0: night).
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
-    sun_elevation: Option<f64>,
-    /// Sun azimuth, degrees compass-style from +x towards +y.
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
-    sun_azimuth: Option<f64>,
-    /// Sun illuminance on a surface facing it, lux.
-    #[arg(long, value_name = "LUX", allow_hyphen_values = true)]
-    sun_lux: Option<f64>,
-}
-
-impl LightArgs {
-    /// Applies the preset, then the explicit sun values, to `scene`.
-    pub fn apply(&self, scene: &mut Scene) -> Result<()> {
-        if let Some(name) = &self.lighting {
-            scene.set_lighting(Lighting::from_name(name)?);
-        }
-        scene.set_sun(self.sun_elevation, self.sun_azimuth, self.sun_lux)?;
-        Ok(())
-    }
-}
-
-/// The rover's motion, the exposure and the noise seed.
-#[derive(Args)]
-pub struct ShutterArgs {
-    /// Forward speed during the exposure, m/s (motion blur).
-    #[arg(
-        long,
-        value_name = "MPS",
-        default_value_t = 0.0,
-        allow_hyphen_values = true
-    )]
-    speed: f64,
-    /// Turn rate during the exposure, degrees a second counter-clockwise (motion blur).
-    #[arg(
-        long,
-        value_name = "DEG_PER_S",
-        default_value_t = 0.0,
-        allow_hyphen_values = true
-    )]
-    turn: f64,
-    /// Exposure time in milliseconds (default: the sensor's auto-exposure for the scene).
-    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
-    exposure_ms: Option<f64>,
-    /// The sensor's shortest exposure, milliseconds, where the auto-exposure stops (default:
-    /// the sensor's own, 0.065 ms for the webcam, one row); a longer one over-exposes the sun.
-    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
-    min_exposure_ms: Option<f64>,
-    /// Seed of the sensor noise: the same seed gives the same image.
-    #[arg(long, value_name = "N", default_value_t = 0)]
-    seed: u64,
-    /// Compress the image as the webcam's MJPEG stream does, at this JPEG quality (1 to 100).
-    #[arg(long, value_name = "Q")]
-    jpeg_quality: Option<u8>,
-    /// A linear polariser in front of the lens (sunglasses): passes 45 % of unpolarised light
-    /// and little of the s-polarised glare.
-    #[arg(long)]
-    polarizer: bool,
-    /// Rolling shutter: milliseconds from reading the top row to reading the bottom row (0, the
-    /// default, is a global shutter; a VGA webcam at 30 frames/s reads out over about 31 ms).
-    #[arg(
-        long,
-        value_name = "MS",
-        default_value_t = 0.0,
-        allow_hyphen_values = true
-    )]
-    rolling_shutter_ms: f64,
-}
-
-impl ShutterArgs {
-    /// The shot these arguments describe.
-    pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
-        if !(self.rolling_shutter_ms.is_finite()
-            && (0.0..=1000.0).contains(&self.rolling_shutter_ms))
-        {
-            bail!(
-                "--rolling-shutter-ms {}: use 0 (global shutter) to 1000 ms",
-                self.rolling_shutter_ms
-            );
-        }
-        if let Some(q) = self.jpeg_quality {
-            if !(1..=100).contains(&q) {
-                bail!("--jpeg-quality {q}: use 1 to 100");
-            }
-        }
-        build_shot(
-            scene,
-            camera,
-            pose,
-            &ShotSpec {
-                polarizer: self.polarizer,
-                speed_mps: self.speed,
-                turn_degps: self.turn,
-                exposure_ms: self.exposure_ms,
-                min_exposure_ms: self.min_exposure_ms,
-                seed: self.seed,
-                rolling_shutter_ms: self.rolling_shutter_ms,
-                jpeg_quality: self.jpeg_quality,
-                ..ShotSpec::default()
-            },
-        )
-    }
-}
-
-/// How a shot differs from a still at the camera's auto-exposure.
-#[derive(Clone, Debug)]
-pub struct ShotSpec {
-    /// The sensor's random noise on.
-    pub noise: bool,
-    /// Through a linear polariser.
-    pub polarizer: bool,
-    /// Forward speed during the exposure.
-    pub speed_mps: f64,
-    /// Turn rate during the exposure, deg/s.
-    pub turn_degps: f64,
-    /// A fixed exposure; `None` for the auto-exposure.
-    pub exposure_ms: Option<f64>,
-    /// The sensor's shortest exposure; `None` for its own.
-    pub min_exposure_ms: Option<f64>,
-    /// Seed of the sensor noise.
-    pub seed: u64,
-    /// Rolling-shutter read-out time (0: global shutter).
-    pub rolling_shutter_ms: f64,
-    /// JPEG quality, if compressed.
-    pub jpeg_quality: Option<u8>,
-    /// Also read back the HDR radiance and instance ids.
-    pub hdr: bool,
-}
-
-impl Default for ShotSpec {
-    fn default() -> Self {
-        ShotSpec {
-            noise: true,
-            polarizer: false,
-            speed_mps: 0.0,
-            turn_degps: 0.0,
-            exposure_ms: None,
-            min_exposure_ms: None,
-            seed: 0,
-            rolling_shutter_ms: 0.0,
-            jpeg_quality: None,
-            hdr: false,
-        }
-    }
-}
-
-/// The shot of `spec` from `pose`, built in one order for every command: the polariser (whose
-/// darker view the auto-exposure meters), then the sensor's shortest exposure, before a fixed
-/// exposure (whose gain follows it, and which must lie within the sensor's range).
-pub fn build_shot(
-    scene: &Scene,
-    camera: &CameraModel,
-    pose: Pose2,
-    spec: &ShotSpec,
-) -> Result<Shot> {
-    let mut shot = Shot::still(scene, camera, pose);
-    if !spec.noise {
-        shot.sensor = shot.sensor.noise_free();
-    }
-    if spec.polarizer {
-        shot = shot.with_polarizer(scene);
-    }
-    shot.motion = Motion::new(spec.speed_mps, spec.turn_degps)?;
-    if let Some(ms) = spec.min_exposure_ms {
-        shot.set_min_exposure(scene, ms / 1e3)?;
-    }
-    if let Some(ms) = spec.exposure_ms {
-        shot.set_manual_exposure(scene, ms / 1e3)?;
-    }
-    shot.seed = spec.seed;
-    shot.rolling_shutter_s = spec.rolling_shutter_ms / 1e3;
-    shot.jpeg_quality = spec.jpeg_quality;
-    shot.hdr = spec.hdr;
-    Ok(shot)
-}
-
-/// Parses `X,Y,HEADING_DEG`.
-pub fn parse_pose(s: &str) -> Result<Pose2> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        bail!("--pose `{s}`: expected three numbers X,Y,HEADING_DEG, for example --pose 1.3,0,180");
-    }
-    let mut v = [0.0; 3];
-    for (i, p) in parts.iter().enumerate() {
-        v[i] = p
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| anyhow!("--pose `{s}`: `{p}` is not a finite number"))?;
-    }
-    if v[0].abs() > MAX_POSITION_M || v[1].abs() > MAX_POSITION_M {
-        bail!("--pose `{s}`: keep x and y within {MAX_POSITION_M} m of the origin");
-    }
-    Ok(Pose2::new_deg(v[0], v[1], v[2]))
-}
-
-/// Poses farther out than this lose millimetres to single-precision GPU arithmetic.
-const MAX_POSITION_M: f64 = 10_000.0;
-
-/// Loads `--scene` or the default arena.
-pub fn load_scene(path: Option<&Path>) -> Result<Scene> {
-    match path {
-        Some(p) => Ok(Scene::from_file(p)?),
-        None => Ok(Scene::default_arena()),
-    }
-}
-
 fn render(args: &RenderArgs) -> Result<()> {
     let pose = parse_pose(&args.pose)?;
     let mut scene = load_scene(args.scene.as_deref())?;
     args.light.apply(&mut scene)?;
     let camera = CameraModel::from_name_or_file(&args.camera)?;
-    output::check_extension(&args.out, "png", "--out")?;
+    check_extension(&args.out, "png", "--out")?;
     if let Some(l) = &args.labels {
-        output::check_extension(l, "json", "--labels")?;
+        check_extension(l, "json", "--labels")?;
     }
     if let Some(e) = &args.exr {
-        output::check_extension(e, "exr", "--exr")?;
+        check_extension(e, "exr", "--exr")?;
     }
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
@@ -341,18 +119,16 @@ fn render(args: &RenderArgs) -> Result<()> {
     let mut shot = args.shutter.shot(&scene, &camera, pose)?;
     shot.hdr = args.exr.is_some();
     let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
-    let png = output::encode_png(&frame.to_image())?;
-    let mut files = vec![(args.out.clone(), png)];
-    if let (Some(path), Some(exr)) = (&args.exr, frame_files::exr(&camera, &frame)?) {
-        files.push((path.clone(), exr));
+    let png = files::encode_png(&frame.to_image())?;
+    let mut out = vec![(args.out.clone(), png)];
+    if let (Some(path), Some(exr)) = (&args.exr, frame::exr(&camera, &frame)?) {
+        out.push((path.clone(), exr));
     }
     if let Some(path) = &args.labels {
-        let labels = frame_files::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
-        let mut json = serde_json::to_vec_pretty(&labels)?;
-        json.push(b'\n');
-        files.push((path.clone(), json));
+        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
+        out.push((path.clone(), frame::labels_json(&labels)?));
     }
-    output::write_all_or_nothing(&files)
+    Ok(files::write_all_or_nothing(&out)?)
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -370,12 +146,12 @@ fn run(cli: Cli) -> Result<()> {
                 .write_all(cam.to_camera_info_yaml().as_bytes())
                 .context("writing to standard output")
         }
-        Command::Detect(args) => vision::detect(&args),
-        Command::Map(args) => vision::map_pixel(&args),
-        Command::Fov(args) => vision::fov_cmd(&args),
+        Command::Detect(args) => vision_cmd::detect(&args),
+        Command::Map(args) => vision_cmd::map_pixel(&args),
+        Command::Fov(args) => vision_cmd::fov(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
-        Command::Sweep(args) => sweep::run(&args),
-        Command::Dataset(args) => dataset::run(&args),
+        Command::Sweep(args) => sweep_cmd::run(&args),
+        Command::Dataset(args) => dataset_cmd::run(&args),
         Command::Bridge(args) => bridge_cmd::run(&args),
         Command::Trial(args) => trial_cmd::run(&args),
         Command::Replay(args) => replay_cmd::run(&args),

@@ -7,12 +7,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 
-use swarmcam_core::motion::Motion;
+use swarmcam_app::{files, frame, load_scene};
 use swarmcam_core::CameraModel;
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
 use swarmcam_sim_bridge::trajectory::Trajectory;
 
-use crate::{frame_files, output};
+use crate::args::{GpuArgs, LightArgs};
 
 /// Arguments of `swarmcam replay`.
 #[derive(Args)]
@@ -33,9 +33,9 @@ pub struct ReplayArgs {
     #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
     camera: String,
     #[command(flatten)]
-    light: crate::LightArgs,
+    light: LightArgs,
     #[command(flatten)]
-    gpu: crate::GpuArgs,
+    gpu: GpuArgs,
 }
 
 /// Runs `swarmcam replay`.
@@ -44,7 +44,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         bail!("--fps {}: use more than 0 and at most 1000", args.fps);
     }
     let trajectory = Trajectory::from_file(&args.trajectory)?;
-    let mut scene = crate::load_scene(args.scene.as_deref())?;
+    let mut scene = load_scene(args.scene.as_deref())?;
     args.light.apply(&mut scene)?;
     let camera = CameraModel::from_name_or_file(&args.camera)?;
     let (t0, t1) = (
@@ -55,7 +55,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     if count > 1_000_000 {
         bail!("--fps {}: {count} frames; use a lower rate", args.fps);
     }
-    if output::non_empty(&args.out)? {
+    if files::non_empty(&args.out)? {
         bail!(
             "--out {}: the folder is not empty; choose a new one",
             args.out.display()
@@ -69,21 +69,26 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let target = renderer.target(&camera)?;
     for k in 0..count {
         let s = trajectory.at(t0 + k as f64 / args.fps);
-        let mut shot = Shot::still(&scene, &camera, s.pose);
-        shot.motion = Motion::new(s.speed_mps, s.turn_radps.to_degrees())
+        let spec = ShotSpec {
+            speed_mps: s.speed_mps,
+            turn_degps: s.turn_radps.to_degrees(),
+            seed: k,
+            ..ShotSpec::default()
+        };
+        let shot = Shot::from_spec(&scene, &camera, s.pose, &spec)
             .with_context(|| format!("{} at t = {:.3} s", args.trajectory.display(), s.t_s))?;
-        shot.seed = k;
-        let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
-        let labels = frame_files::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
-        let mut json = serde_json::to_vec_pretty(&labels)?;
-        json.push(b'\n');
+        let rendered = renderer.render_shot(&gpu_scene, &target, &shot)?;
+        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &rendered);
         let name = format!("frame_{k:06}");
-        output::write_all_or_nothing(&[
+        files::write_all_or_nothing(&[
             (
                 args.out.join(format!("{name}.png")),
-                output::encode_png(&frame.to_image())?,
+                files::encode_png(&rendered.to_image())?,
             ),
-            (args.out.join(format!("{name}.json")), json),
+            (
+                args.out.join(format!("{name}.json")),
+                frame::labels_json(&labels)?,
+            ),
         ])?;
     }
     crate::say!(

@@ -4,15 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn swarmcam() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_swarmcam"))
-}
+use crate::common::swarmcam;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("swarmcam-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    crate::common::temp_dir("cli", name)
 }
 
 /// Runs a bad command; checks the one-line error and that `out` was not written.

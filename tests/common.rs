@@ -47,3 +47,16 @@ pub fn render_clean(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     shot.sensor = shot.sensor.noise_free();
     r.render_shot(&s, &t, &shot).expect("render")
 }
+
+/// The `swarmcam` binary under test.
+pub fn swarmcam() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+}
+
+/// A fresh, empty folder for a test: `swarmcam-GROUP-NAME-PID` in the temporary folder.
+pub fn temp_dir(group: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("swarmcam-{group}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}

@@ -7,9 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn swarmcam() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_swarmcam"))
-}
+use crate::common::swarmcam;
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("swarmcam-ds-{name}-{}", std::process::id()));

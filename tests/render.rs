@@ -140,7 +140,8 @@ fn issue_2_a_cube_behind_another_is_partly_hidden() {
     let labels = tag_labels(&s, &cam, &pose, &frame.range);
     let front = |i: usize| {
         labels.iter().find(|l| {
-            l.face == "-x" && l.object == swarmcam_core::scene::TagObject::Cube { index: i }
+            l.face == swarmcam_core::scene::Face::MinusX
+                && l.object == swarmcam_core::scene::TagObject::Cube { index: i }
         })
     };
     assert_eq!(front(0).map(|l| l.visible_fraction), Some(1.0));

@@ -14,6 +14,8 @@ mod dataset;
 mod detect_map;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
+/// The house (issue 16): typed choices, the sensor in the camera file, errors that never hide.
+mod house;
 /// Motion blur and sensor noise (issue 4).
 mod realism;
 /// The rendered image against the core camera model and the detector.

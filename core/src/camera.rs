@@ -13,6 +13,7 @@ use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::sensor::SensorModel;
 
 /// Added to an OpenCV pixel coordinate (centres at integers) to get the AprilTag convention
 /// (centres at +0.5) that every pixel coordinate in swarmcam uses.
@@ -235,6 +236,8 @@ pub struct CameraModel {
     pub projection: Intrinsics,
     /// Position and tilt on the rover.
     pub mount: Mount,
+    /// The sensor behind the lens.
+    pub sensor: SensorModel,
 }
 
 impl CameraModel {
@@ -281,6 +284,7 @@ impl CameraModel {
                 height_m: SWARMIE_HEIGHT_M,
                 pitch_rad: 0.0,
             },
+            sensor: SensorModel::Webcam,
         };
         cam.mount.pitch_rad = cam.fit_pitch_to_report();
         cam
@@ -313,6 +317,7 @@ impl CameraModel {
                 height_m: GAZEBO_BASE_LINK_HEIGHT_M + GAZEBO_ABOVE_BASE_LINK_M,
                 pitch_rad: GAZEBO_PITCH_RAD,
             },
+            sensor: SensorModel::Gazebo,
         }
     }
 
@@ -558,6 +563,35 @@ mod camera_info;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 16: the sensor belongs to the camera file, not to its name: the gazebo preset
+    /// written out and read back under another name keeps the gazebo sensor, and a plain ROS
+    /// file (no `swarmcam_sensor`) has the webcam's.
+    #[test]
+    fn issue_16_the_sensor_comes_with_the_camera_file() {
+        let yaml = CameraModel::gazebo()
+            .to_camera_info_yaml()
+            .replace("camera_name: gazebo", "camera_name: my_sim_camera");
+        assert!(yaml.contains("swarmcam_sensor"), "{yaml}");
+        let renamed = CameraModel::from_camera_info_str(&yaml, Path::new("renamed.yaml")).unwrap();
+        assert_eq!(renamed.name, "my_sim_camera");
+        assert_eq!(renamed.sensor, SensorModel::Gazebo);
+        assert_eq!(
+            crate::sensor::Sensor::of(renamed.sensor),
+            crate::sensor::Sensor::gazebo()
+        );
+        let plain: String = CameraModel::swarmie()
+            .to_camera_info_yaml()
+            .lines()
+            .take_while(|l| !l.starts_with("swarmcam_"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let cam = CameraModel::from_camera_info_str(&plain, Path::new("plain.yaml")).unwrap();
+        assert_eq!(cam.sensor, SensorModel::Webcam);
+        let bad = yaml.replace("model: gazebo", "model: ccd");
+        let e = CameraModel::from_camera_info_str(&bad, Path::new("bad.yaml")).unwrap_err();
+        assert!(e.to_string().contains("bad.yaml"), "{e}");
+    }
 
     #[test]
     fn swarmie_pitch_reproduces_report_edges() {

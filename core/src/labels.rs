@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraModel, Distortion, Intrinsics};
 use crate::frames::{world_from_camera, Pose2};
-use crate::scene::{Scene, TagObject};
+use crate::scene::{Face, Scene, TagObject};
 
 /// Samples across each side of a tag's black square for [`TagLabel::visible_fraction`].
 pub const VISIBILITY_SAMPLES: usize = 8;
@@ -46,7 +46,7 @@ pub struct TagLabel {
     /// What it is on.
     pub object: TagObject,
     /// Which face of the object.
-    pub face: String,
+    pub face: Face,
     /// The black square's corners, AprilTag order and pixel convention (centres at +0.5).
     pub corners_px: [[f64; 2]; 4],
     /// The tag centre's projection.
@@ -205,7 +205,7 @@ pub fn tag_labels(
         out.push(TagLabel {
             id: face.id,
             object: face.object,
-            face: face.face.to_string(),
+            face: face.face,
             corners_px: [0, 1, 2, 3].map(|i| corners[i].to_array()),
             center_px: center.to_array(),
             distance_m: lens.distance(face.center),
@@ -364,7 +364,7 @@ mod tests {
             }
         }
         let labels = tag_labels(&scene, &cam, &pose, &range);
-        let front = labels.iter().find(|l| l.face == "-x").unwrap();
+        let front = labels.iter().find(|l| l.face == Face::MinusX).unwrap();
         assert!(
             front.visible_fraction > 0.1 && front.visible_fraction < 0.9,
             "{front:?}"

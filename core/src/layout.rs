@@ -28,6 +28,7 @@ const MAX_TRIES: usize = 2_000;
 
 /// How the resource cubes are spread.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Distribution {
     /// Each cube anywhere, redrawn where the spot is taken.

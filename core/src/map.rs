@@ -99,6 +99,39 @@ pub trait GroundMapper {
     fn robot_point(&self, obs: &Observation) -> Result<DVec2, MapError>;
 }
 
+/// The pixel-to-ground models a user chooses between (`--model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum MapModel {
+    /// The report's equations 9-12 with its constants ([`PaperModel`]).
+    Paper,
+    /// The inverse of the real camera model ([`CameraMapper`]).
+    Camera,
+}
+
+impl MapModel {
+    /// The model's mapper for camera `cam`.
+    pub fn mapper(self, cam: &CameraModel) -> Box<dyn GroundMapper> {
+        match self {
+            MapModel::Paper => Box::new(PaperModel::default()),
+            MapModel::Camera => Box::new(CameraMapper {
+                camera: cam.clone(),
+            }),
+        }
+    }
+}
+
+/// The height above the ground of tag `id`'s centre, as the mapping assumes it: cube tags
+/// stand [`CUBE_TAG_CENTRE_HEIGHT_M`] up, home tags lie on the plate (taken as the ground).
+pub fn tag_centre_height_m(id: u32) -> f64 {
+    if id == crate::scene::HOME_TAG_ID {
+        0.0
+    } else {
+        CUBE_TAG_CENTRE_HEIGHT_M
+    }
+}
+
 /// World position of a robot-frame point for a rover at `pose` (equation 1).
 pub fn world_point(pose: &Pose2, cam: &CameraModel, robot: DVec2) -> DVec2 {
     world_from_robot(pose, &cam.mount)

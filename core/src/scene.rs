@@ -559,7 +559,9 @@ mod lighting;
 mod tags;
 
 pub use lighting::Lighting;
-pub use tags::{face_axes, home_tag_layout, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES};
+pub use tags::{
+    face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES,
+};
 
 #[cfg(test)]
 mod tests {

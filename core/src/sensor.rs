@@ -47,6 +47,18 @@ pub const WEBCAM_VEILING_GLARE: f64 = 0.04;
 /// (`simulation/models/swarmie/model.sdf.erb`).
 pub const GAZEBO_NOISE_STDDEV: f64 = 0.007;
 
+/// Which sensor a camera carries: part of the camera preset or file (`swarmcam_sensor` in a
+/// `camera_info` YAML file), never guessed from the camera's name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorModel {
+    /// The Swarmie's webcam ([`Sensor::webcam`]): the default.
+    #[default]
+    Webcam,
+    /// The official simulator's camera ([`Sensor::gazebo`]).
+    Gazebo,
+}
+
 /// A sensor's parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sensor {
@@ -86,12 +98,11 @@ pub struct Exposure {
 }
 
 impl Sensor {
-    /// The sensor of a camera preset: `gazebo` for the official simulator, the webcam else.
-    pub fn for_camera(camera_name: &str) -> Self {
-        if camera_name == "gazebo" {
-            Self::gazebo()
-        } else {
-            Self::webcam()
+    /// The sensor of a model.
+    pub fn of(model: SensorModel) -> Self {
+        match model {
+            SensorModel::Webcam => Self::webcam(),
+            SensorModel::Gazebo => Self::gazebo(),
         }
     }
 

@@ -44,6 +44,22 @@ pub enum RenderError {
     /// The GPU reported an error while rendering or reading back.
     #[error("GPU error: {0}")]
     Gpu(String),
+    /// The webcam's JPEG round trip failed (encoding or decoding the frame).
+    #[error("JPEG round trip: {0}")]
+    Jpeg(#[from] image::ImageError),
+    /// A pixel of the camera's image has no ray: its distortion cannot be undone there, so the
+    /// lens pass has nothing to sample.
+    #[error("camera `{camera}`: pixel ({x_px:.1}, {y_px:.1}) cannot be undistorted: {source}")]
+    Undistortion {
+        /// The camera's name.
+        camera: String,
+        /// The pixel's column.
+        x_px: f64,
+        /// The pixel's row.
+        y_px: f64,
+        /// Why.
+        source: swarmcam_core::camera::ProjectionError,
+    },
     /// A core error (camera, tag id).
     #[error(transparent)]
     Core(#[from] swarmcam_core::Error),

@@ -17,4 +17,6 @@ pub mod shaders;
 pub use device::Gpu;
 pub use error::{RenderError, Result};
 pub use gpu_scene::GpuScene;
-pub use renderer::{Frame, RenderTarget, Renderer, Shot, SurfaceOutput, POLARIZER_UNPOLARISED_T};
+pub use renderer::{
+    Frame, RenderTarget, Renderer, Shot, ShotSpec, SurfaceOutput, POLARIZER_UNPOLARISED_T,
+};

@@ -103,31 +103,50 @@ impl SurfaceOutput {
 /// Ranges above this in the range output mean "no surface".
 const NO_HIT_M: f32 = 1.0e30;
 
+/// One sub-frame's uniforms (frame.wgsl's `FrameUniforms`, which says what each field means).
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FrameUniforms {
     clip_from_world: [[f32; 4]; 4],
     sun_clip_from_world: [[f32; 4]; 4],
-    sun: [f32; 4],
-    eye: [f32; 4],
-    background: [f32; 4],
-    bounce: [f32; 4],
-    shutter: [f32; 4],
+    sun_direction: [f32; 3],
+    sun_lux: f32,
+    lens_world: [f32; 3],
+    sky_lux: f32,
+    background: [f32; 3],
+    sun_shadows: u32,
+    ground_bounce_lux: f32,
+    slice_start_s: f32,
+    slice_end_s: f32,
+    exposure_s: f32,
+    readout_s: f32,
+    _pad: [f32; 3],
 }
 
+/// A primitive's material (scene.wgsl's `Material`).
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct MaterialUniforms {
     base_color: [f32; 4],
-    params: [f32; 4],
+    roughness: f32,
+    f0: f32,
+    _pad: [f32; 2],
 }
 
+/// The sensor's parameters for one frame (sensor.wgsl's `SensorParams`).
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct SensorUniforms {
-    chain: [f32; 4],
-    noise: [f32; 4],
-    seed: [u32; 4],
+    electrons_per_nit: f32,
+    full_well_e: f32,
+    read_noise_e: f32,
+    gain: f32,
+    output_noise: f32,
+    shot_noise: u32,
+    vignetting: u32,
+    veiling_glare: f32,
+    seed_lo: u32,
+    seed_hi: u32,
 }
 
 /// Bytes between sub-frames' uniforms in the frame uniform buffer (the dynamic-offset
@@ -138,9 +157,23 @@ const FRAME_UNIFORM_STRIDE: u32 = 256;
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct CoarseBatchUniforms {
-    params: [f32; 4],
-    tile: [f32; 4],
-    tiles: [[f32; 8]; shaders::COARSE_TILES as usize],
+    tile_count: u32,
+    coarse_scale: f32,
+    exposure_s: f32,
+    readout_s: f32,
+    tile_size_px: [f32; 2],
+    _pad: [f32; 2],
+    tiles: [CoarseTileUniforms; shaders::COARSE_TILES as usize],
+}
+
+/// One coarse sub-frame of a batch (coarse.wgsl's `CoarseTile`).
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct CoarseTileUniforms {
+    jitter_px: [f32; 2],
+    origin_px: [f32; 2],
+    slice_s: [f32; 2],
+    _pad: [f32; 2],
 }
 
 /// Bytes between batches' uniforms (a multiple of the dynamic-offset alignment).
@@ -646,12 +679,9 @@ impl Renderer {
                 });
                 let uniforms = MaterialUniforms {
                     base_color: p.material.base_color,
-                    params: [
-                        p.material.roughness.clamp(0.02, 1.0),
-                        DIELECTRIC_F0,
-                        0.0,
-                        0.0,
-                    ],
+                    roughness: p.material.roughness.clamp(0.02, 1.0),
+                    f0: DIELECTRIC_F0,
+                    _pad: [0.0; 2],
                 };
                 let ub = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some(&format!("{label} material")),
@@ -774,5 +804,150 @@ mod shot;
 mod target;
 
 pub use frame::{Frame, Hdr};
-pub use shot::{subframe_jitter, Shot, POLARIZER_UNPOLARISED_T};
+pub use shot::{subframe_jitter, Shot, ShotSpec, MAX_ROLLING_SHUTTER_MS, POLARIZER_UNPOLARISED_T};
 pub use target::{Pinhole, RenderTarget};
+
+#[cfg(test)]
+mod uniform_layout_tests {
+    //! Every uniform struct's WGSL layout, as naga lays it out, against its Rust twin: the same
+    //! members in the same order, at the same offsets, of the same sizes, and the same total size.
+    use super::*;
+
+    /// (name, offset, size) of each named field of a Rust struct, leaving out `_pad`.
+    macro_rules! rust_fields {
+        ($t:ty { $($f:ident),* $(,)? }) => {{
+            let z: $t = bytemuck::Zeroable::zeroed();
+            let all = vec![$((
+                stringify!($f),
+                std::mem::offset_of!($t, $f),
+                std::mem::size_of_val(&z.$f),
+            )),*];
+            (std::mem::size_of::<$t>(), all)
+        }};
+    }
+
+    fn check(
+        module_name: &str,
+        src: &str,
+        wgsl_struct: &str,
+        rust: (usize, Vec<(&str, usize, usize)>),
+    ) {
+        let module = naga::front::wgsl::parse_str(src)
+            .unwrap_or_else(|e| panic!("{module_name}: {}", e.emit_to_string(src)));
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).expect("layout");
+        let ty = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(wgsl_struct))
+            .map(|(_, t)| t)
+            .unwrap_or_else(|| panic!("{module_name}: no struct {wgsl_struct}"));
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("{wgsl_struct} is not a struct");
+        };
+        let (rust_size, rust_fields) = rust;
+        let rust_fields: Vec<_> = rust_fields
+            .into_iter()
+            .filter(|(n, _, _)| !n.starts_with('_'))
+            .collect();
+        let wgsl: Vec<(String, usize, usize)> = members
+            .iter()
+            .map(|m| {
+                (
+                    m.name.clone().unwrap_or_default(),
+                    m.offset as usize,
+                    layouter[m.ty].size as usize,
+                )
+            })
+            .collect();
+        let rust_named: Vec<(String, usize, usize)> = rust_fields
+            .iter()
+            .map(|(n, o, s)| (n.to_string(), *o, *s))
+            .collect();
+        assert_eq!(
+            wgsl, rust_named,
+            "{wgsl_struct}: WGSL (left) and Rust (right) members"
+        );
+        assert_eq!(*span as usize, rust_size, "{wgsl_struct}: size");
+    }
+
+    #[test]
+    fn issue_16_uniform_structs_match_their_wgsl_layout() {
+        let scene = shaders::scene();
+        check(
+            "scene",
+            &scene,
+            "FrameUniforms",
+            rust_fields!(FrameUniforms {
+                clip_from_world,
+                sun_clip_from_world,
+                sun_direction,
+                sun_lux,
+                lens_world,
+                sky_lux,
+                background,
+                sun_shadows,
+                ground_bounce_lux,
+                slice_start_s,
+                slice_end_s,
+                exposure_s,
+                readout_s,
+                _pad,
+            }),
+        );
+        check(
+            "scene",
+            &scene,
+            "Material",
+            rust_fields!(MaterialUniforms {
+                base_color,
+                roughness,
+                f0,
+                _pad,
+            }),
+        );
+        check(
+            "sensor",
+            &shaders::sensor(),
+            "SensorParams",
+            rust_fields!(SensorUniforms {
+                electrons_per_nit,
+                full_well_e,
+                read_noise_e,
+                gain,
+                output_noise,
+                shot_noise,
+                vignetting,
+                veiling_glare,
+                seed_lo,
+                seed_hi,
+            }),
+        );
+        let coarse = shaders::coarse();
+        check(
+            "coarse",
+            &coarse,
+            "CoarseBatch",
+            rust_fields!(CoarseBatchUniforms {
+                tile_count,
+                coarse_scale,
+                exposure_s,
+                readout_s,
+                tile_size_px,
+                _pad,
+                tiles,
+            }),
+        );
+        check(
+            "coarse",
+            &coarse,
+            "CoarseTile",
+            rust_fields!(CoarseTileUniforms {
+                jitter_px,
+                origin_px,
+                slice_s,
+                _pad,
+            }),
+        );
+    }
+}

@@ -5,19 +5,28 @@ struct FrameUniforms {
     clip_from_world: mat4x4<f32>,
     // Sun shadow-map clip from world (orthographic).
     sun_clip_from_world: mat4x4<f32>,
-    // xyz: unit vector towards the sun; w: sun illuminance on a surface facing it, lux.
-    sun: vec4<f32>,
-    // xyz: lens position in the world; w: diffuse illuminance from above on a horizontal surface, lux.
-    eye: vec4<f32>,
-    // rgb: radiance where no surface is hit (sky or ceiling), cd/m^2; w: 1 when the sun casts shadows.
-    background: vec4<f32>,
-    // x: illuminance the ground reflects up onto a downward-facing surface, lux; yzw: unused
-    // (the polariser is the scene pipelines' POLARIZED constant).
-    bounce: vec4<f32>,
-    // This sub-frame's slice of time (x: start, y: end, seconds from the frame's time), z: the
-    // exposure, w: the rolling shutter's read-out time from the top row to the bottom, 0 for a
+    // Unit vector towards the sun.
+    sun_direction: vec3<f32>,
+    // Sun illuminance on a surface facing it, lux.
+    sun_lux: f32,
+    // The lens's position in the world, metres.
+    lens_world: vec3<f32>,
+    // Diffuse illuminance from above (sky or ceiling) on a horizontal surface, lux.
+    sky_lux: f32,
+    // Radiance where no surface is hit (sky or ceiling), cd/m^2.
+    background: vec3<f32>,
+    // 1 when the sun casts shadows (there is a sun and a shadow map), 0 else.
+    sun_shadows: u32,
+    // Illuminance the ground reflects up onto a downward-facing surface, lux.
+    ground_bounce_lux: f32,
+    // This sub-frame's slice of time, seconds from the frame's time.
+    slice_start_s: f32,
+    slice_end_s: f32,
+    // The exposure, seconds.
+    exposure_s: f32,
+    // The rolling shutter's read-out time from the top row to the bottom, seconds; 0 for a
     // global shutter.
-    shutter: vec4<f32>,
+    readout_s: f32,
 }
 
 struct InstanceInput {

@@ -32,6 +32,8 @@ use swarmcam_core::map::{MappedTag, TagMap};
 use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2};
 
+use crate::{Error, Result};
+
 /// One tag the detection core found, as the base code's `targets` topic carries it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Target {
@@ -77,14 +79,14 @@ pub struct FrameOutput {
 }
 
 /// What renders and detects: supplied by the caller (the `swarmcam bridge` command plugs in
-/// the renderer and the detection core). Errors are one line for the reply.
+/// the renderer and the detection core). An error's message is the reply's one line.
 pub trait Backend: Send + Sync {
     /// Renders, detects and maps one frame, giving up after `timeout`.
-    fn frame(&self, request: &FrameRequest, timeout: Duration) -> Result<FrameOutput, String>;
+    fn frame(&self, request: &FrameRequest, timeout: Duration) -> Result<FrameOutput>;
     /// Replaces the scene with one from TOML text; returns its cube count.
-    fn load_scene(&self, toml: &str, timeout: Duration) -> Result<usize, String>;
+    fn load_scene(&self, toml: &str, timeout: Duration) -> Result<usize>;
     /// Goes back to the starting scene.
-    fn reset_scene(&self, timeout: Duration) -> Result<(), String>;
+    fn reset_scene(&self, timeout: Duration) -> Result<()>;
     /// The camera.
     fn camera(&self) -> CameraModel;
 }
@@ -160,7 +162,7 @@ const OP_KEYS: [(&str, &[&str]); 4] = [
 ];
 
 /// An error naming the first key of `obj` that `op` does not take.
-fn check_keys(op: &str, obj: &serde_json::Map<String, Value>) -> Result<(), String> {
+fn check_keys(op: &str, obj: &serde_json::Map<String, Value>) -> Result<()> {
     let Some((_, keys)) = OP_KEYS.iter().find(|(o, _)| *o == op) else {
         return Ok(());
     };
@@ -169,17 +171,22 @@ fn check_keys(op: &str, obj: &serde_json::Map<String, Value>) -> Result<(), Stri
         .find(|k| !matches!(k.as_str(), "id" | "op") && !keys.contains(&k.as_str()))
     {
         None => Ok(()),
-        Some(k) if keys.is_empty() => Err(format!(
+        Some(k) if keys.is_empty() => Err(bad(format!(
             "unknown key \"{k}\": {op} takes only \"id\" and \"op\""
-        )),
-        Some(k) => Err(format!(
+        ))),
+        Some(k) => Err(bad(format!(
             "unknown key \"{k}\" for {op}: use {}",
             keys.iter()
                 .map(|k| format!("\"{k}\""))
                 .collect::<Vec<_>>()
                 .join(", ")
-        )),
+        ))),
     }
+}
+
+/// A request not of the protocol's form.
+fn bad(message: impl Into<String>) -> Error {
+    Error::BadRequest(message.into())
 }
 
 fn error_reply(id: &Value, message: impl std::fmt::Display) -> String {
@@ -222,14 +229,14 @@ impl<B: Backend> Bridge<B> {
             return error_reply(&id, e);
         }
         let t = self.limits.request_timeout;
-        let result: Result<Value, String> = match op {
+        let result: Result<Value> = match op {
             "frame" => self.frame(obj, t),
             "load_scene" => match obj.get("scene").and_then(Value::as_str) {
                 Some(text) => self
                     .backend
                     .load_scene(text, t)
                     .map(|n| json!({"cubes": n})),
-                None => Err("load_scene needs \"scene\": a scene file's TOML text".into()),
+                None => Err(bad("load_scene needs \"scene\": a scene file's TOML text")),
             },
             "reset" => match obj.get("robot") {
                 Some(Value::String(r)) => {
@@ -240,12 +247,12 @@ impl<B: Backend> Bridge<B> {
                     self.maps().clear();
                     self.backend.reset_scene(t).map(|_| json!({}))
                 }
-                Some(_) => Err("\"robot\" must be a string".into()),
+                Some(_) => Err(bad("\"robot\" must be a string")),
             },
             "camera_info" => Ok(json!({"camera_info": camera_info(&self.backend.camera())})),
-            other => Err(format!(
+            other => Err(bad(format!(
                 "unknown op `{other}`: use frame, load_scene, reset or camera_info"
-            )),
+            ))),
         };
         match result {
             Ok(Value::Object(mut fields)) => {
@@ -260,41 +267,43 @@ impl<B: Backend> Bridge<B> {
         }
     }
 
-    fn frame(
-        &self,
-        obj: &serde_json::Map<String, Value>,
-        timeout: Duration,
-    ) -> Result<Value, String> {
+    fn frame(&self, obj: &serde_json::Map<String, Value>, timeout: Duration) -> Result<Value> {
         let robot = match obj.get("robot") {
             Some(Value::String(s)) if !s.is_empty() && s.len() <= 256 => s.clone(),
-            Some(_) => return Err("\"robot\" must be a name of 1 to 256 characters".into()),
-            None => return Err("frame needs \"robot\": the robot's name".into()),
+            Some(_) => return Err(bad("\"robot\" must be a name of 1 to 256 characters")),
+            None => return Err(bad("frame needs \"robot\": the robot's name")),
         };
         let pose: PoseField = serde_json::from_value(
             obj.get("pose")
                 .cloned()
-                .ok_or("frame needs \"pose\": {\"x_m\", \"y_m\", \"heading_deg\"}")?,
+                .ok_or_else(|| bad("frame needs \"pose\": {\"x_m\", \"y_m\", \"heading_deg\"}"))?,
         )
-        .map_err(|e| format!("\"pose\": {e}; give {{\"x_m\", \"y_m\", \"heading_deg\"}}"))?;
+        .map_err(|e| {
+            bad(format!(
+                "\"pose\": {e}; give {{\"x_m\", \"y_m\", \"heading_deg\"}}"
+            ))
+        })?;
         if ![pose.x_m, pose.y_m, pose.heading_deg]
             .iter()
             .all(|v| v.is_finite() && v.abs() <= 10_000.0)
         {
-            return Err("\"pose\": give finite numbers within 10 km of the origin".into());
+            return Err(bad(
+                "\"pose\": give finite numbers within 10 km of the origin",
+            ));
         }
-        let number = |key: &str| -> Result<f64, String> {
+        let number = |key: &str| -> Result<f64> {
             match obj.get(key) {
                 None => Ok(0.0),
                 Some(v) => v
                     .as_f64()
                     .filter(|x| x.is_finite())
-                    .ok_or(format!("\"{key}\" must be a finite number")),
+                    .ok_or_else(|| bad(format!("\"{key}\" must be a finite number"))),
             }
         };
         let (speed_mps, turn_degps) = (number("speed_mps")?, number("turn_degps")?);
         // The renderer's limits, named by this request's keys.
-        Motion::new(speed_mps, 0.0).map_err(|e| e.rekeyed("frame", "speed_mps").to_string())?;
-        Motion::new(0.0, turn_degps).map_err(|e| e.rekeyed("frame", "turn_degps").to_string())?;
+        Motion::new(speed_mps, 0.0).map_err(|e| e.rekeyed("frame", "speed_mps"))?;
+        Motion::new(0.0, turn_degps).map_err(|e| e.rekeyed("frame", "turn_degps"))?;
         let request = FrameRequest {
             robot: robot.clone(),
             pose: Pose2::new_deg(pose.x_m, pose.y_m, pose.heading_deg),
@@ -446,7 +455,7 @@ mod tests {
     struct Fake;
 
     impl Backend for Fake {
-        fn frame(&self, r: &FrameRequest, _: Duration) -> Result<FrameOutput, String> {
+        fn frame(&self, r: &FrameRequest, _: Duration) -> Result<FrameOutput> {
             let ahead = r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * 0.5;
             Ok(FrameOutput {
                 png: vec![1, 2, 3],
@@ -466,14 +475,14 @@ mod tests {
                 }],
             })
         }
-        fn load_scene(&self, toml: &str, _: Duration) -> Result<usize, String> {
+        fn load_scene(&self, toml: &str, _: Duration) -> Result<usize> {
             if toml.contains("bad") {
-                Err("scene: bad".into())
+                Err(Error::Backend("scene: bad".into()))
             } else {
                 Ok(3)
             }
         }
-        fn reset_scene(&self, _: Duration) -> Result<(), String> {
+        fn reset_scene(&self, _: Duration) -> Result<()> {
             Ok(())
         }
         fn camera(&self) -> CameraModel {

@@ -34,7 +34,37 @@ pub enum Error {
         /// What the operating system said (in the message, not chained again as a source).
         reason: std::io::Error,
     },
+    /// A value out of its range (a trial's settings, a request's speed), naming its key.
+    #[error(transparent)]
+    Core(#[from] swarmcam_core::Error),
+    /// A bridge request not of the protocol's form: the message names the key and the fix.
+    #[error("{0}")]
+    BadRequest(String),
+    /// The backend did not answer within the request's time.
+    #[error("timed out after {seconds:.1} s: the renderer is busy; try again")]
+    Timeout {
+        /// The request's time limit.
+        seconds: f64,
+    },
+    /// The backend's render thread has stopped.
+    #[error("the render thread has stopped")]
+    BackendStopped,
+    /// The backend failed to render, detect or load a scene.
+    #[error("{0}")]
+    Backend(#[source] BoxError),
+    /// A trial rover's camera failed: the trial stops rather than take it for "saw nothing".
+    #[error("rover {robot}'s camera failed: {source}")]
+    Camera {
+        /// The rover, from 0.
+        robot: usize,
+        /// Why.
+        #[source]
+        source: BoxError,
+    },
 }
+
+/// Any error a caller's backend or camera returns.
+pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

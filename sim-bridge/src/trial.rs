@@ -22,6 +22,7 @@ use swarmcam_core::scene::{rover_start_poses, HOME_SIZE_M};
 use swarmcam_core::Pose2;
 
 use crate::kinematics::DiffDrive;
+use crate::{BoxError, Error, Result};
 
 mod visibility;
 pub use visibility::*;
@@ -55,6 +56,7 @@ pub const MAGNETOMETER_NOISE: f64 = 0.01;
 
 /// Which search the rovers run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Search {
     /// The base code's random walk.
@@ -65,6 +67,7 @@ pub enum Search {
 
 /// Where headings come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Magnetometer {
     /// The true heading.
@@ -115,7 +118,8 @@ pub struct TrialResult {
 /// put them relative to itself (robot frame, x forward, y left).
 pub trait Camera {
     /// The cubes the camera of rover `robot` reads at its true `pose`, moving with
-    /// `speed_mps` and `turn_radps`; `cubes` are the cubes still in the arena.
+    /// `speed_mps` and `turn_radps`; `cubes` are the cubes still in the arena. A camera that
+    /// fails (a GPU or detector error) says so: the trial stops with it.
     fn see(
         &mut self,
         robot: usize,
@@ -124,7 +128,7 @@ pub trait Camera {
         turn_radps: f64,
         cubes: &[DVec2],
         rng: &mut ChaCha8Rng,
-    ) -> Vec<(usize, DVec2)>;
+    ) -> Result<Vec<(usize, DVec2)>, BoxError>;
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -236,22 +240,25 @@ impl Nodes {
 }
 
 /// Runs a trial with `camera` as the rovers' detection.
-pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult, String> {
+pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult> {
+    let invalid = |key: &str, value: f64, hint: &str| -> Error {
+        swarmcam_core::Error::invalid("trial", key, value, hint).into()
+    };
     if config.robots == 0 || config.robots > 64 {
-        return Err(format!("--robots {}: use 1 to 64", config.robots));
+        return Err(invalid("--robots", config.robots as f64, "use 1 to 64"));
     }
     if !(config.minutes.is_finite() && config.minutes > 0.0 && config.minutes <= 24.0 * 60.0) {
-        return Err(format!(
-            "--minutes {}: use more than 0 and at most 1440",
-            config.minutes
+        return Err(invalid(
+            "--minutes",
+            config.minutes,
+            "use more than 0 and at most 1440",
         ));
     }
     if !(config.arena_m.is_finite() && (3.0..=100.0).contains(&config.arena_m)) {
-        return Err(format!("--arena-m {}: use 3 to 100 m", config.arena_m));
+        return Err(invalid("--arena-m", config.arena_m, "use 3 to 100 m"));
     }
     let mut world_rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)
-        .map_err(|e| e.to_string())?;
+    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)?;
     let total = cubes.len();
     let mut alive = vec![true; total];
     let mut detected = vec![false; total];
@@ -354,7 +361,9 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult,
                 r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * GRIPPER_AHEAD_M;
             // Camera frames: read cubes in view, map them from the believed pose.
             if step % camera_every == 0 && !r.carrying {
-                let seen = camera.see(ri, &r.pose, v, w, &cubes, &mut r.rng);
+                let seen = camera
+                    .see(ri, &r.pose, v, w, &cubes, &mut r.rng)
+                    .map_err(|source| Error::Camera { robot: ri, source })?;
                 let mut best: Option<(usize, DVec2, f64)> = None;
                 for (i, local) in seen {
                     if !alive[i] {
@@ -507,6 +516,42 @@ mod tests {
 
     fn model() -> VisibilityModel {
         VisibilityModel::new(REPORT)
+    }
+
+    /// A camera that works for a while, then fails, as a GPU can.
+    struct Failing {
+        frames_left: usize,
+    }
+
+    impl Camera for Failing {
+        fn see(
+            &mut self,
+            _robot: usize,
+            _pose: &Pose2,
+            _speed_mps: f64,
+            _turn_radps: f64,
+            _cubes: &[DVec2],
+            _rng: &mut ChaCha8Rng,
+        ) -> Result<Vec<(usize, DVec2)>, BoxError> {
+            if self.frames_left == 0 {
+                return Err("GPU error: device lost".into());
+            }
+            self.frames_left -= 1;
+            Ok(Vec::new())
+        }
+    }
+
+    /// Issue 16: a camera's failure stops the trial with its cause; it is never taken for a
+    /// frame that saw nothing.
+    #[test]
+    fn issue_16_a_failing_camera_stops_the_trial() {
+        let c = config(Search::Weighted, Magnetometer::Ideal);
+        let e = run(&c, &mut Failing { frames_left: 10 }).unwrap_err();
+        let Error::Camera { robot, .. } = &e else {
+            panic!("{e}");
+        };
+        assert!(*robot < c.robots);
+        assert!(e.to_string().contains("device lost"), "{e}");
     }
 
     #[test]

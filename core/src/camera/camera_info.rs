@@ -22,6 +22,14 @@ struct MountFile {
     pitch_deg: f64,
 }
 
+/// The camera's sensor, an addition of swarmcam's own like the mount.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorFile {
+    /// `webcam` or `gazebo`.
+    model: SensorModel,
+}
+
 /// `head_camera.yaml` as ROS `camera_calibration_parsers` writes it.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -36,6 +44,8 @@ struct CameraInfoFile {
     projection_matrix: RosMatrix,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     swarmcam_mount: Option<MountFile>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    swarmcam_sensor: Option<SensorFile>,
 }
 
 fn check_matrix(path: &Path, key: &str, m: &RosMatrix, rows: usize, cols: usize) -> Result<()> {
@@ -56,7 +66,7 @@ fn check_matrix(path: &Path, key: &str, m: &RosMatrix, rows: usize, cols: usize)
 impl CameraModel {
     /// Reads a ROS `camera_info` YAML file (`plumb_bob`). Without a `swarmcam_mount` block the
     /// camera sits where the Swarmie's does, pitched to fit the report's edges with this
-    /// calibration.
+    /// calibration; without a `swarmcam_sensor` block it has the Swarmie's webcam sensor.
     pub fn from_camera_info_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|reason| Error::Io {
             path: path.to_path_buf(),
@@ -126,6 +136,11 @@ impl CameraModel {
                 height_m: SWARMIE_HEIGHT_M,
                 pitch_rad: 0.0,
             },
+            sensor: f
+                .swarmcam_sensor
+                .as_ref()
+                .map(|s| s.model)
+                .unwrap_or_default(),
         };
         // Validate the optics first: the pitch fit undistorts image edges.
         cam.validate(&ctx)?;
@@ -182,6 +197,7 @@ impl CameraModel {
                 height_m: self.mount.height_m,
                 pitch_deg: self.mount.pitch_rad.to_degrees(),
             }),
+            swarmcam_sensor: Some(SensorFile { model: self.sensor }),
         };
         // Serialising plain numbers and strings cannot fail.
         serde_yaml::to_string(&f).unwrap_or_default()

@@ -7,7 +7,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::labels::TagLabel;
-use crate::scene::{HOME_TAG_ID, RESOURCE_TAG_ID};
+use crate::scene::{Face, HOME_TAG_ID, RESOURCE_TAG_ID};
 
 /// The arena boundary markers' tag id: `shared/REFERENCE.md`.
 pub const BOUNDARY_TAG_ID: u32 = 1;
@@ -52,7 +52,7 @@ pub struct Annotation {
     /// tag36h11 id.
     pub tag_id: u32,
     /// Which face of its object.
-    pub face: String,
+    pub face: Face,
     /// x, y, width, height of the tag's black square clipped to the image, pixels.
     pub bbox: [f64; 4],
     /// The clipped square's area, square pixels.
@@ -176,7 +176,7 @@ pub fn annotations(image: &Image, tags: &[TagLabel], first_id: u64) -> Vec<Annot
             image_id: image.id,
             category_id: category_of(t.id),
             tag_id: t.id,
-            face: t.face.clone(),
+            face: t.face,
             bbox: [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y],
             area,
             segmentation: vec![clipped.iter().flat_map(|p| [p.x, p.y]).collect()],
@@ -251,7 +251,7 @@ mod tests {
         TagLabel {
             id: 0,
             object: TagObject::Cube { index: 0 },
-            face: "+x".into(),
+            face: Face::PlusX,
             corners_px: corners,
             center_px: [0.0, 0.0],
             distance_m: 1.0,

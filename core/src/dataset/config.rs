@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::camera::CameraModel;
 use crate::error::{Error, Result};
 use crate::layout::{Distribution, OFFICIAL_COUNTS};
 use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
@@ -355,15 +356,15 @@ impl DatasetFile {
         let c = &f.camera;
         nonempty(ctx, "camera.presets", &c.presets)?;
         for p in &c.presets {
-            if !matches!(p.as_str(), "swarmie" | "gazebo") {
+            let Ok(camera) = CameraModel::preset(p) else {
                 return Err(Error::invalid(
                     ctx,
                     "camera.presets",
                     p,
                     "use swarmie or gazebo",
                 ));
-            }
-            let mut sensor = Sensor::for_camera(p);
+            };
+            let mut sensor = Sensor::of(camera.sensor);
             if let Some(ms) = c.min_exposure_ms {
                 sensor = sensor
                     .with_min_exposure(ms / 1e3)

@@ -4,6 +4,7 @@ use super::*;
 
 /// A lighting preset (`--lighting`), replacing a scene's `[sun]` and `[ambient]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Lighting {
     /// Diffuse overhead light, 300 lux, no sun.
     Indoor,

@@ -18,6 +18,55 @@ pub enum TagObject {
     },
 }
 
+/// A face of an object, in the object's own frame: the axis its outward normal points along.
+/// Written `+x`, `-x`, `+y`, `-y`, `+z` (the top), `-z` in labels and COCO files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Face {
+    /// Outward normal along the object's +x.
+    #[serde(rename = "+x")]
+    PlusX,
+    /// Outward normal along -x.
+    #[serde(rename = "-x")]
+    MinusX,
+    /// Outward normal along +y.
+    #[serde(rename = "+y")]
+    PlusY,
+    /// Outward normal along -y.
+    #[serde(rename = "-y")]
+    MinusY,
+    /// The top: outward normal up (+z); home tags lie on the plate facing up too.
+    #[serde(rename = "+z")]
+    PlusZ,
+    /// The bottom.
+    #[serde(rename = "-z")]
+    MinusZ,
+}
+
+impl Face {
+    /// The name labels write: `+x` ... `-z`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Face::PlusX => "+x",
+            Face::MinusX => "-x",
+            Face::PlusY => "+y",
+            Face::MinusY => "-y",
+            Face::PlusZ => "+z",
+            Face::MinusZ => "-z",
+        }
+    }
+
+    /// The top or the bottom (a face lying flat) rather than a side.
+    pub fn is_horizontal(self) -> bool {
+        matches!(self, Face::PlusZ | Face::MinusZ)
+    }
+}
+
+impl std::fmt::Display for Face {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One printed tag in the world.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TagFace {
@@ -25,8 +74,8 @@ pub struct TagFace {
     pub id: u32,
     /// What it is on.
     pub object: TagObject,
-    /// Which face of the object: `+x`, `-x`, `+y`, `-y`, `+z`, `-z` in the object's own frame.
-    pub face: &'static str,
+    /// Which face of the object.
+    pub face: Face,
     /// Centre of the tag.
     pub center: DVec3,
     /// The tag image's +x (its columns) in the world, unit.
@@ -57,15 +106,15 @@ impl TagFace {
     }
 }
 
-/// A cube face's frame in the cube's own axes: name, outward normal, tag image down.
+/// A cube face's frame in the cube's own axes: the face, outward normal, tag image down.
 /// Side faces read upright; the top face's tag has its top towards the cube's +x.
-pub const CUBE_FACES: [(&str, [f64; 3], [f64; 3]); 6] = [
-    ("+x", [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
-    ("-x", [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
-    ("+y", [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]),
-    ("-y", [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]),
-    ("+z", [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]),
-    ("-z", [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]),
+pub const CUBE_FACES: [(Face, [f64; 3], [f64; 3]); 6] = [
+    (Face::PlusX, [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    (Face::MinusX, [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    (Face::PlusY, [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]),
+    (Face::MinusY, [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]),
+    (Face::PlusZ, [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]),
+    (Face::MinusZ, [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]),
 ];
 
 /// (right, down) of a face with outward `normal` and tag-image `down`: right = down x -normal.
@@ -99,7 +148,7 @@ impl Scene {
                 out.push(TagFace {
                     id: HOME_TAG_ID,
                     object: TagObject::Home { index },
-                    face: "+z",
+                    face: Face::PlusZ,
                     center: DVec3::new(home.x + t.center.x, home.y + t.center.y, t.center.z),
                     ..t
                 });
@@ -124,7 +173,7 @@ pub fn home_tag_layout() -> Vec<TagFace> {
             out.push(TagFace {
                 id: HOME_TAG_ID,
                 object: TagObject::Home { index: out.len() },
-                face: "+z",
+                face: Face::PlusZ,
                 center: out_dir * r + along * t + DVec3::Z * (HOME_THICKNESS_M + 0.0005),
                 right,
                 down,
@@ -132,4 +181,23 @@ pub fn home_tag_layout() -> Vec<TagFace> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 16: faces are an enum that labels and COCO files write as `+x` ... `-z`, and read
+    /// back.
+    #[test]
+    fn issue_16_faces_read_and_write_their_names() {
+        for (face, _, _) in CUBE_FACES {
+            let json = serde_json::to_string(&face).unwrap();
+            assert_eq!(json, format!("\"{face}\""));
+            assert_eq!(serde_json::from_str::<Face>(&json).unwrap(), face);
+        }
+        assert_eq!(Face::PlusZ.as_str(), "+z");
+        assert!(Face::MinusZ.is_horizontal() && !Face::MinusX.is_horizontal());
+        assert!(serde_json::from_str::<Face>("\"top\"").is_err());
+    }
 }

@@ -108,22 +108,19 @@ impl Renderer {
         FrameUniforms {
             clip_from_world: clip_from_world.as_mat4().to_cols_array_2d(),
             sun_clip_from_world: sun_clip.as_mat4().to_cols_array_2d(),
-            sun: [
-                sun_dir.x as f32,
-                sun_dir.y as f32,
-                sun_dir.z as f32,
-                sun_lux as f32,
-            ],
-            eye: [lens.x as f32, lens.y as f32, lens.z as f32, amb as f32],
-            background: [bg(0), bg(1), bg(2), if s.sun.is_some() { 1.0 } else { 0.0 }],
-            bounce: [
-                (GROUND_ALBEDO * s.horizontal_illuminance_lux()) as f32,
-                0.0,
-                0.0,
-                0.0,
-            ],
+            sun_direction: sun_dir.as_vec3().to_array(),
+            sun_lux: sun_lux as f32,
+            lens_world: lens.as_vec3().to_array(),
+            sky_lux: amb as f32,
+            background: [bg(0), bg(1), bg(2)],
+            sun_shadows: u32::from(s.sun.is_some()),
+            ground_bounce_lux: (GROUND_ALBEDO * s.horizontal_illuminance_lux()) as f32,
             // A still's single slice; render_shot sets each sub-frame's.
-            shutter: [-0.5, 0.5, 1.0, 0.0],
+            slice_start_s: -0.5,
+            slice_end_s: 0.5,
+            exposure_s: 1.0,
+            readout_s: 0.0,
+            _pad: [0.0; 3],
         }
     }
 
@@ -156,7 +153,7 @@ impl Renderer {
         // drawn coarse: the reference's pose through the fine pinhole.
         let surface_slot = n;
         let mut data = vec![0u8; (n + 1) * FRAME_UNIFORM_STRIDE as usize];
-        let mut bg = [0.0f32; 4];
+        let mut bg = [0.0f32; 3];
         let mut sun_lux = 0.0f32;
         // Drawn coarse, every sub-frame's radiance is (with its own jitter), and the reference
         // still draws the surface outputs at 2x: (sub-frame, jitter).
@@ -173,15 +170,13 @@ impl Renderer {
                 None => target.pinhole,
             };
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole);
-            u.shutter = [
-                (t - slice / 2.0) as f32,
-                (t + slice / 2.0) as f32,
-                shot.exposure.exposure_s as f32,
-                shot.rolling_shutter_s as f32,
-            ];
+            u.slice_start_s = (t - slice / 2.0) as f32;
+            u.slice_end_s = (t + slice / 2.0) as f32;
+            u.exposure_s = shot.exposure.exposure_s as f32;
+            u.readout_s = shot.rolling_shutter_s as f32;
             if k == reference {
                 bg = u.background;
-                sun_lux = u.sun[3];
+                sun_lux = u.sun_lux;
             }
             let mut put = |slot: usize, u: &FrameUniforms| {
                 let at = slot * FRAME_UNIFORM_STRIDE as usize;
@@ -193,7 +188,10 @@ impl Renderer {
             if coarse && k == reference {
                 let mut fine =
                     self.frame_uniforms(scene, target, &pose, shadow_cell, &target.pinhole);
-                fine.shutter = u.shutter;
+                fine.slice_start_s = u.slice_start_s;
+                fine.slice_end_s = u.slice_end_s;
+                fine.exposure_s = u.exposure_s;
+                fine.readout_s = u.readout_s;
                 put(surface_slot, &fine);
             }
         }
@@ -209,19 +207,16 @@ impl Renderer {
             &target.sensor_uniforms,
             0,
             bytemuck::bytes_of(&SensorUniforms {
-                chain: [
-                    sensor.electrons_per_nit(&shot.exposure) as f32,
-                    sensor.full_well_e as f32,
-                    sensor.read_noise_e as f32,
-                    shot.exposure.gain as f32,
-                ],
-                noise: [
-                    sensor.output_noise_stddev as f32,
-                    if sensor.shot_noise { 1.0 } else { 0.0 },
-                    if sensor.vignetting { 1.0 } else { 0.0 },
-                    sensor.veiling_glare as f32,
-                ],
-                seed: [shot.seed as u32, (shot.seed >> 32) as u32, 0, 0],
+                electrons_per_nit: sensor.electrons_per_nit(&shot.exposure) as f32,
+                full_well_e: sensor.full_well_e as f32,
+                read_noise_e: sensor.read_noise_e as f32,
+                gain: shot.exposure.gain as f32,
+                output_noise: sensor.output_noise_stddev as f32,
+                shot_noise: u32::from(sensor.shot_noise),
+                vignetting: u32::from(sensor.vignetting),
+                veiling_glare: sensor.veiling_glare as f32,
+                seed_lo: shot.seed as u32,
+                seed_hi: (shot.seed >> 32) as u32,
             }),
         );
         let mut enc = self
@@ -377,28 +372,23 @@ impl Renderer {
                 ((t % c) as u32 * tw, (t / c) as u32 * th)
             };
             let mut u = CoarseBatchUniforms {
-                params: [
-                    batch.len() as f32,
-                    COARSE_SCALE as f32,
-                    shot.exposure.exposure_s as f32,
-                    shot.rolling_shutter_s as f32,
-                ],
-                tile: [tw as f32, th as f32, 0.0, 0.0],
-                tiles: [[0.0; 8]; shaders::COARSE_TILES as usize],
+                tile_count: batch.len() as u32,
+                coarse_scale: COARSE_SCALE as f32,
+                exposure_s: shot.exposure.exposure_s as f32,
+                readout_s: shot.rolling_shutter_s as f32,
+                tile_size_px: [tw as f32, th as f32],
+                _pad: [0.0; 2],
+                tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
             };
             for (t, (k, jitter)) in batch.iter().enumerate() {
                 let (x, y) = origin(t);
                 let (t0, t1) = (times[*k] - slice / 2.0, times[*k] + slice / 2.0);
-                u.tiles[t] = [
-                    jitter.x as f32,
-                    jitter.y as f32,
-                    x as f32,
-                    y as f32,
-                    t0 as f32,
-                    t1 as f32,
-                    0.0,
-                    0.0,
-                ];
+                u.tiles[t] = CoarseTileUniforms {
+                    jitter_px: [jitter.x as f32, jitter.y as f32],
+                    origin_px: [x as f32, y as f32],
+                    slice_s: [t0 as f32, t1 as f32],
+                    _pad: [0.0; 2],
+                };
             }
             let at = b * COARSE_BATCH_STRIDE as usize;
             batches[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
@@ -639,10 +629,12 @@ fn attachment(
 /// The image through a JPEG encoder at `quality` and back (what an MJPEG webcam delivers).
 fn jpeg_round_trip(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
     let mut buf = Vec::new();
-    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, quality.clamp(1, 100))
-        .encode(rgb, w, h, image::ExtendedColorType::Rgb8)
-        .map_err(|e| RenderError::Gpu(format!("JPEG encoding: {e}")))?;
-    let img = image::load_from_memory_with_format(&buf, image::ImageFormat::Jpeg)
-        .map_err(|e| RenderError::Gpu(format!("JPEG decoding: {e}")))?;
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, quality.clamp(1, 100)).encode(
+        rgb,
+        w,
+        h,
+        image::ExtendedColorType::Rgb8,
+    )?;
+    let img = image::load_from_memory_with_format(&buf, image::ImageFormat::Jpeg)?;
     Ok(img.to_rgb8().into_raw())
 }

@@ -43,7 +43,7 @@ pub struct Shot {
 impl Shot {
     /// A still frame: the camera's sensor at its auto-exposure for the scene, seed 0.
     pub fn still(scene: &swarmcam_core::Scene, camera: &CameraModel, pose: Pose2) -> Self {
-        let sensor = Sensor::for_camera(&camera.name);
+        let sensor = Sensor::of(camera.sensor);
         let exposure = sensor.auto_exposure(scene.horizontal_illuminance_lux());
         Shot {
             pose,
@@ -145,6 +145,104 @@ impl Shot {
             Some(m) => (m, true),
             None => (n, false),
         }
+    }
+}
+
+/// The longest rolling-shutter read-out a shot takes, ms: a whole second.
+pub const MAX_ROLLING_SHUTTER_MS: f64 = 1000.0;
+
+/// What a user asks of a shot, as every front end takes it (the CLI's flags, a dataset
+/// frame's scenario, the bridge's and the Python package's arguments): how it differs from a
+/// still at the camera's auto-exposure. [`Shot::from_spec`] turns it into a [`Shot`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShotSpec {
+    /// The sensor's random noise on.
+    pub noise: bool,
+    /// Through a linear polariser.
+    pub polarizer: bool,
+    /// Forward speed during the exposure.
+    pub speed_mps: f64,
+    /// Turn rate during the exposure, deg/s counter-clockwise.
+    pub turn_degps: f64,
+    /// A fixed exposure; `None` for the auto-exposure.
+    pub exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure; `None` for its own.
+    pub min_exposure_ms: Option<f64>,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Rolling-shutter read-out time (0: global shutter), 0 to [`MAX_ROLLING_SHUTTER_MS`].
+    pub rolling_shutter_ms: f64,
+    /// JPEG quality (1 to 100), if compressed.
+    pub jpeg_quality: Option<u8>,
+    /// Also read back the HDR radiance and instance ids.
+    pub hdr: bool,
+}
+
+impl Default for ShotSpec {
+    /// A still with noise, seed 0, at the auto-exposure.
+    fn default() -> Self {
+        ShotSpec {
+            noise: true,
+            polarizer: false,
+            speed_mps: 0.0,
+            turn_degps: 0.0,
+            exposure_ms: None,
+            min_exposure_ms: None,
+            seed: 0,
+            rolling_shutter_ms: 0.0,
+            jpeg_quality: None,
+            hdr: false,
+        }
+    }
+}
+
+impl Shot {
+    /// The shot of `spec` from `pose`, built in one order for every front end: the polariser
+    /// (whose darker view the auto-exposure meters), then the sensor's shortest exposure,
+    /// before a fixed exposure (whose gain follows it, and which must lie within the sensor's
+    /// range). A value out of range is an error naming its flag.
+    pub fn from_spec(
+        scene: &swarmcam_core::Scene,
+        camera: &CameraModel,
+        pose: Pose2,
+        spec: &ShotSpec,
+    ) -> swarmcam_core::Result<Self> {
+        let rolling_ms = spec.rolling_shutter_ms;
+        if !(rolling_ms.is_finite() && (0.0..=MAX_ROLLING_SHUTTER_MS).contains(&rolling_ms)) {
+            return Err(swarmcam_core::Error::invalid(
+                "shot",
+                "--rolling-shutter-ms",
+                rolling_ms,
+                format!("use 0 (global shutter) to {MAX_ROLLING_SHUTTER_MS} ms"),
+            ));
+        }
+        if let Some(q) = spec.jpeg_quality.filter(|q| !(1..=100).contains(q)) {
+            return Err(swarmcam_core::Error::invalid(
+                "shot",
+                "--jpeg-quality",
+                q,
+                "use 1 to 100",
+            ));
+        }
+        let mut shot = Shot::still(scene, camera, pose);
+        if !spec.noise {
+            shot.sensor = shot.sensor.noise_free();
+        }
+        if spec.polarizer {
+            shot = shot.with_polarizer(scene);
+        }
+        shot.motion = Motion::new(spec.speed_mps, spec.turn_degps)?;
+        if let Some(ms) = spec.min_exposure_ms {
+            shot.set_min_exposure(scene, ms / 1e3)?;
+        }
+        if let Some(ms) = spec.exposure_ms {
+            shot.set_manual_exposure(scene, ms / 1e3)?;
+        }
+        shot.seed = spec.seed;
+        shot.rolling_shutter_s = rolling_ms / 1e3;
+        shot.jpeg_quality = spec.jpeg_quality;
+        shot.hdr = spec.hdr;
+        Ok(shot)
     }
 }
 

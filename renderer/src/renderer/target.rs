@@ -61,12 +61,13 @@ struct Luts {
 fn build_luts(cam: &CameraModel) -> Result<Luts> {
     let (w, h) = (cam.resolution.width, cam.resolution.height);
     let undist = |px: DVec2| {
-        cam.undistort(px).map_err(|e| {
-            RenderError::Gpu(format!(
-                "camera `{}`: pixel ({:.1}, {:.1}) cannot be undistorted: {e}",
-                cam.name, px.x, px.y
-            ))
-        })
+        cam.undistort(px)
+            .map_err(|source| RenderError::Undistortion {
+                camera: cam.name.clone(),
+                x_px: px.x,
+                y_px: px.y,
+                source,
+            })
     };
     let mut centre = Vec::with_capacity((w * h) as usize);
     for y in 0..h {

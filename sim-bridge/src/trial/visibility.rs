@@ -376,12 +376,13 @@ impl Camera for VisibilityModel {
         turn_radps: f64,
         cubes: &[DVec2],
         rng: &mut ChaCha8Rng,
-    ) -> Vec<(usize, DVec2)> {
-        self.candidates(pose, cubes)
+    ) -> Result<Vec<(usize, DVec2)>, crate::BoxError> {
+        Ok(self
+            .candidates(pose, cubes)
             .into_iter()
             .filter(|c| rng.random::<f64>() < self.read_chance(c, turn_radps))
             .map(|c| (c.index, pose.to_local(cubes[c.index])))
-            .collect()
+            .collect())
     }
 }
 

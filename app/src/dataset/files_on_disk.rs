@@ -5,7 +5,6 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -14,7 +13,8 @@ use swarmcam_core::dataset::{DatasetConfig, DatasetFile, Scenario};
 use swarmcam_core::labels::FrameLabels;
 
 use super::Run;
-use crate::output;
+use crate::error::{Error, Result};
+use crate::files::write_all_or_nothing;
 
 /// What a dataset's files are: the same for every frame, whatever made it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,11 +116,10 @@ pub(super) fn remove_temporaries(dir: &Path) -> Result<usize> {
         return Ok(0);
     };
     for e in it {
-        let e = e.with_context(|| format!("cannot read {}", dir.display()))?;
+        let e = e.map_err(Error::io("read", dir))?;
         let name = e.file_name().to_string_lossy().into_owned();
         if name.starts_with('.') && name.contains(".tmp") {
-            std::fs::remove_file(e.path())
-                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+            std::fs::remove_file(e.path()).map_err(Error::io("remove", e.path()))?;
             n += 1;
         }
     }
@@ -141,17 +140,18 @@ pub(super) fn read_labels(
     let bytes = match std::fs::read(&label_path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", label_path.display())),
+        Err(e) => return Err(Error::io("read", label_path)(e)),
     };
     let Ok(labels) = serde_json::from_slice::<DatasetLabels>(&bytes) else {
         return Ok(None);
     };
     if labels.frame.identity != identity {
-        bail!(
-            "{}: this frame was made from another config, seed or swarmcam version; \
-             resume with the same --config and --seed, or write to a new folder",
-            label_path.display()
-        );
+        return Err(Error::Folder {
+            path: label_path,
+            message: "this frame was made from another config, seed or swarmcam version; \
+                      resume with the same --config and --seed, or write to a new folder"
+                .into(),
+        });
     }
     Ok(Some((labels, bytes)))
 }
@@ -193,22 +193,29 @@ pub(super) fn finish(
     let mut adapters = BTreeSet::new();
     let mut images = Vec::new();
     let mut next_id = 1u64;
+    let cannot_write = |reason| Error::Io {
+        action: "write",
+        path: coco_path.clone(),
+        reason,
+    };
     let written = (|| -> Result<()> {
-        let file = std::fs::File::create(&coco_tmp)
-            .with_context(|| format!("cannot write {}", coco_path.display()))?;
+        let file = std::fs::File::create(&coco_tmp).map_err(cannot_write)?;
         let mut w = std::io::BufWriter::new(file);
         write!(
             w,
             "{{\"info\":{},\"categories\":{},\"annotations\":[",
             serde_json::to_string(&skeleton.info)?,
             serde_json::to_string(&skeleton.categories)?
-        )?;
+        )
+        .map_err(cannot_write)?;
         for i in range {
             // Every frame here was just written with these hashes, verified by the resume, or
             // checked against its shard's manifest by the merge: only its labels are read.
-            let (labels, label_bytes) =
-                read_labels(out, i, &identity(config_json, run.seed, i))?
-                    .ok_or_else(|| anyhow!("frame {i} is missing or damaged after writing it"))?;
+            let (labels, label_bytes) = read_labels(out, i, &identity(config_json, run.seed, i))?
+                .ok_or_else(|| Error::Folder {
+                path: out.to_path_buf(),
+                message: format!("frame {i} is missing or damaged after writing it"),
+            })?;
             let label_rel = format!("labels/{}.json", frame_name(i));
             adapters.insert(labels.labels.adapter.clone());
             let image = Image {
@@ -219,7 +226,7 @@ pub(super) fn finish(
             };
             for a in coco::annotations(&image, &labels.labels.tags, next_id) {
                 if next_id > 1 {
-                    w.write_all(b",")?;
+                    w.write_all(b",").map_err(cannot_write)?;
                 }
                 serde_json::to_writer(&mut w, &a)?;
                 next_id += 1;
@@ -235,13 +242,12 @@ pub(super) fn finish(
                 exr_sha256: labels.frame.exr_sha256,
             });
         }
-        writeln!(w, "],\"images\":{}}}", serde_json::to_string(&images)?)?;
+        writeln!(w, "],\"images\":{}}}", serde_json::to_string(&images)?).map_err(cannot_write)?;
         w.into_inner()
             .map_err(|e| e.into_error())
             .and_then(|f| f.sync_all())
-            .with_context(|| format!("cannot write {}", coco_path.display()))?;
-        std::fs::rename(&coco_tmp, &coco_path)
-            .with_context(|| format!("cannot write {}", coco_path.display()))?;
+            .map_err(cannot_write)?;
+        std::fs::rename(&coco_tmp, &coco_path).map_err(cannot_write)?;
         Ok(())
     })();
     if let Err(e) = written {
@@ -260,6 +266,6 @@ pub(super) fn finish(
     };
     let mut manifest_json = serde_json::to_vec_pretty(&manifest)?;
     manifest_json.push(b'\n');
-    output::write_all_or_nothing(&[(out.join("manifest.json"), manifest_json)])?;
+    write_all_or_nothing(&[(out.join("manifest.json"), manifest_json)])?;
     Ok(next_id - 1)
 }

@@ -1,43 +1,22 @@
-//! `swarmcam detect`, `swarmcam map` and `swarmcam fov`: the detection and mapping core on the
-//! command line.
+//! `swarmcam detect`, `map` and `fov`: the detection core on an image, the mapping models on
+//! a pixel, and the visible ground measured from a render.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 use glam::DVec2;
 use serde_json::json;
 
+use swarmcam_app::vision::{read_gray, render_ground_points};
+use swarmcam_app::{files, plot};
 use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
 use swarmcam_core::fov::{self, Trapezoid};
-use swarmcam_core::frames::world_from_robot;
-use swarmcam_core::gray::GrayImage;
-use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, PaperModel};
-use swarmcam_core::{CameraModel, Pose2, Scene, SceneFile};
-use swarmcam_renderer::{assets, Gpu, Renderer, SurfaceOutput};
+use swarmcam_core::map::{self, MapModel, Observation};
+use swarmcam_core::{CameraModel, Pose2};
+use swarmcam_renderer::{assets, Gpu, Renderer};
 
-use crate::output;
-
-/// Reads an image file as grayscale.
-pub fn read_gray(path: &Path) -> Result<GrayImage> {
-    let img = image::ImageReader::open(path)
-        .with_context(|| format!("{}: cannot open", path.display()))?
-        .with_guessed_format()
-        .with_context(|| format!("{}: cannot read", path.display()))?
-        .decode()
-        .map_err(|e| {
-            anyhow!(
-                "{}: not a readable image ({e}); give a PNG or JPEG file",
-                path.display()
-            )
-        })?;
-    let rgb = img.to_rgb8();
-    Ok(GrayImage::from_rgb(
-        rgb.width(),
-        rgb.height(),
-        rgb.as_raw(),
-    )?)
-}
+use crate::args::{check_extension, parse_pose, GpuArgs};
 
 /// Arguments of `swarmcam detect`.
 #[derive(Args)]
@@ -98,8 +77,8 @@ pub struct MapArgs {
     #[arg(long, value_name = "ROW,COL")]
     pixel: String,
     /// `paper` (the report's eq. 9-12) or `camera` (the inverse of the real camera model).
-    #[arg(long, default_value = "paper")]
-    model: String,
+    #[arg(long, value_enum, default_value_t = MapModel::Paper)]
+    model: MapModel,
     /// Rover pose for the world position (default: the origin facing +x).
     #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
     pose: Option<String>,
@@ -115,24 +94,13 @@ pub struct MapArgs {
     json: bool,
 }
 
-/// The mapper a `--model` value names.
-pub fn mapper(model: &str, cam: &CameraModel) -> Result<Box<dyn GroundMapper>> {
-    match model {
-        "paper" => Ok(Box::new(PaperModel::default())),
-        "camera" => Ok(Box::new(CameraMapper {
-            camera: cam.clone(),
-        })),
-        other => bail!("--model `{other}`: unknown model; use `paper` or `camera`"),
-    }
-}
-
 /// A pixel to the robot frame and the world.
 pub fn map_pixel(args: &MapArgs) -> Result<()> {
     let (row, col) = parse_pair("--pixel", &args.pixel, "ROW,COL")?;
     let cam = CameraModel::from_name_or_file(&args.camera)?;
-    let m = mapper(&args.model, &cam)?;
+    let m = args.model.mapper(&cam);
     let pose = match &args.pose {
-        Some(p) => crate::parse_pose(p)?,
+        Some(p) => parse_pose(p)?,
         None => Pose2::new_deg(0.0, 0.0, 0.0),
     };
     if !args.height_m.is_finite() || args.height_m < 0.0 {
@@ -184,30 +152,7 @@ pub struct FovArgs {
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
     #[command(flatten)]
-    gpu: crate::GpuArgs,
-}
-
-/// The ground seen at each pixel centre of a render of bare ground (robot frame, as the
-/// rasteriser found it; `None` where no ground is seen).
-pub fn render_ground_points(renderer: &Renderer, cam: &CameraModel) -> Result<Vec<Option<DVec2>>> {
-    let scene: Scene = SceneFile::default().validate("bare ground")?;
-    let gpu_scene = renderer.upload_scene(&scene)?;
-    let target = renderer.target_with(cam, SurfaceOutput::World)?;
-    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
-    let frame = renderer.render(&gpu_scene, &target, &pose)?;
-    let robot_from_world = world_from_robot(&pose, &cam.mount).inverse();
-    let world = frame
-        .world_m
-        .ok_or_else(|| anyhow!("the renderer returned no world positions"))?;
-    Ok(world
-        .iter()
-        .map(|p| {
-            let v = glam::DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            // Ground only: anything else (nothing, here) is not a ground point.
-            (v.is_finite() && v.z.abs() < 1e-3)
-                .then(|| robot_from_world.transform_point3(v).truncate())
-        })
-        .collect())
+    gpu: GpuArgs,
 }
 
 fn trapezoid_json(t: &Trapezoid) -> serde_json::Value {
@@ -229,10 +174,10 @@ fn diff(a: &Trapezoid, b: &Trapezoid) -> serde_json::Value {
 }
 
 /// The visible ground, measured from a render.
-pub fn fov_cmd(args: &FovArgs) -> Result<()> {
+pub fn fov(args: &FovArgs) -> Result<()> {
     let cam = CameraModel::from_name_or_file(&args.camera)?;
     if let Some(p) = &args.plot {
-        output::check_extension(p, "png", "--plot")?;
+        check_extension(p, "png", "--plot")?;
     }
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
@@ -255,8 +200,8 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
         "render_minus_analytic": diff(&measured, &analytic),
     });
     if let Some(p) = &args.plot {
-        let png = plot(&pts, w, h, &measured)?;
-        output::write_all_or_nothing(&[(p.clone(), png)])?;
+        let png = plot::fov(&pts, w, h, &measured)?;
+        files::write_all_or_nothing(&[(p.clone(), png)])?;
     }
     if args.json {
         crate::say!("{}", serde_json::to_string_pretty(&v)?);
@@ -286,88 +231,4 @@ pub fn fov_cmd(args: &FovArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// The view from above: the rendered footprint (the image border's ground points) in blue,
-/// the measured trapezoid's points in green, the report's tape-measure points and trapezoid in
-/// red, a 0.1 m grid in grey. x^r runs right, y^r up; 1 px = 2.5 mm.
-fn plot(pts: &[Option<DVec2>], w: u32, h: u32, t: &Trapezoid) -> Result<Vec<u8>> {
-    use image::{Rgb, RgbImage};
-    use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
-    const SIZE: u32 = 640;
-    const M_PER_PX: f64 = 0.0025;
-    let mut img = RgbImage::from_pixel(SIZE, SIZE, Rgb([255, 255, 255]));
-    let to_px = |p: DVec2| {
-        (
-            (SIZE as f64 / 2.0 + p.x / M_PER_PX) as f32,
-            (SIZE as f64 - 20.0 - p.y / M_PER_PX) as f32,
-        )
-    };
-    let grey = Rgb([220, 220, 220]);
-    for i in -8..=8 {
-        let x = i as f64 * 0.1;
-        draw_line_segment_mut(
-            &mut img,
-            to_px(DVec2::new(x, 0.0)),
-            to_px(DVec2::new(x, 1.6)),
-            grey,
-        );
-    }
-    for i in 0..=16 {
-        let y = i as f64 * 0.1;
-        draw_line_segment_mut(
-            &mut img,
-            to_px(DVec2::new(-0.8, y)),
-            to_px(DVec2::new(0.8, y)),
-            grey,
-        );
-    }
-    // Footprint: the pixel-centre ground points along the image border.
-    let idx = |x: u32, y: u32| pts[(y * w + x) as usize];
-    let mut border: Vec<DVec2> = Vec::new();
-    border.extend((0..w).filter_map(|x| idx(x, h - 1)));
-    border.extend((0..h).rev().filter_map(|y| idx(w - 1, y)));
-    border.extend((0..w).rev().filter_map(|x| idx(x, 0)));
-    border.extend((0..h).filter_map(|y| idx(0, y)));
-    let blue = Rgb([30, 90, 220]);
-    for pair in border.windows(2) {
-        draw_line_segment_mut(&mut img, to_px(pair[0]), to_px(pair[1]), blue);
-    }
-    let red = Rgb([220, 30, 30]);
-    let r = fov::REPORT;
-    let hw = r.half_width_at_1_27_m.unwrap_or(0.56);
-    let report_pts = [
-        DVec2::new(-r.half_width_near_m, r.near_m),
-        DVec2::new(r.half_width_near_m, r.near_m),
-        DVec2::new(hw, 1.27),
-        DVec2::new(-hw, 1.27),
-    ];
-    for i in 0..4 {
-        draw_line_segment_mut(
-            &mut img,
-            to_px(report_pts[i]),
-            to_px(report_pts[(i + 1) % 4]),
-            red,
-        );
-        let (x, y) = to_px(report_pts[i]);
-        draw_filled_circle_mut(&mut img, (x as i32, y as i32), 4, red);
-    }
-    let (x, y) = to_px(DVec2::new(0.0, r.far_m));
-    draw_filled_circle_mut(&mut img, (x as i32, y as i32), 4, red);
-    let green = Rgb([20, 160, 60]);
-    let mut ours = vec![
-        DVec2::new(0.0, t.near_m),
-        DVec2::new(0.0, t.far_m),
-        DVec2::new(-t.half_width_near_m, t.near_m),
-        DVec2::new(t.half_width_near_m, t.near_m),
-    ];
-    if let Some(hw) = t.half_width_at_1_27_m {
-        ours.push(DVec2::new(-hw, 1.27));
-        ours.push(DVec2::new(hw, 1.27));
-    }
-    for p in ours {
-        let (x, y) = to_px(p);
-        draw_filled_circle_mut(&mut img, (x as i32, y as i32), 3, green);
-    }
-    output::encode_png(&img)
 }

@@ -1,13 +1,12 @@
 //! What a rendered frame becomes on disk: its labels (the same for `swarmcam render --labels`
 //! and every dataset frame) and its OpenEXR file.
 
-use anyhow::Result;
-
 use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
 use swarmcam_core::{CameraModel, Scene};
 use swarmcam_renderer::{Frame, Shot};
 
-use crate::output;
+use crate::error::Result;
+use crate::files;
 
 /// The labels of a frame rendered from `shot`: pose, camera, shot and every tag face in view
 /// with its blur.
@@ -51,6 +50,14 @@ pub fn labels(
     }
 }
 
+/// The labels as the JSON file `render --labels` and `replay` write: pretty, one newline at
+/// the end.
+pub fn labels_json(labels: &FrameLabels) -> Result<Vec<u8>> {
+    let mut json = serde_json::to_vec_pretty(labels)?;
+    json.push(b'\n');
+    Ok(json)
+}
+
 /// The frame's HDR output as OpenEXR, if it was rendered with `hdr`.
 pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
     let Some(hdr) = &frame.hdr else {
@@ -70,7 +77,7 @@ pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
             }
         })
         .collect();
-    Ok(Some(output::encode_exr(
+    Ok(Some(files::encode_exr(
         frame.width,
         frame.height,
         &hdr.radiance,

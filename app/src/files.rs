@@ -1,50 +1,23 @@
-//! Writing output files: never a half-written file, never one of two files without the other.
+//! Writing output files: never a half-written file, never one of two files without the other;
+//! PNG and OpenEXR in memory.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
-
-/// Writes a line to standard output; a closed pipe (`swarmcam ... | head`) is not an error.
-pub fn say(args: std::fmt::Arguments<'_>) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stdout().lock(), "{args}");
-}
-
-/// `println!` that never panics on a closed standard output.
-#[macro_export]
-macro_rules! say {
-    ($($t:tt)*) => { $crate::output::say(format_args!($($t)*)) };
-}
+use crate::error::{Error, Result};
 
 /// Whether `dir` exists and holds anything.
 pub fn non_empty(dir: &Path) -> Result<bool> {
     match std::fs::read_dir(dir) {
         Ok(mut it) => Ok(it.next().is_some()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
-        Err(e) => Err(e).with_context(|| format!("cannot read {}", dir.display())),
+        Err(e) => Err(Error::io("read", dir)(e)),
     }
-}
-
-/// Refuses a path without the expected extension.
-pub fn check_extension(path: &Path, ext: &str, flag: &str) -> Result<()> {
-    let ok = path
-        .extension()
-        .map(|e| e.eq_ignore_ascii_case(ext))
-        .unwrap_or(false);
-    if !ok {
-        bail!(
-            "{flag} {}: the file name must end in .{ext}",
-            path.display()
-        );
-    }
-    Ok(())
 }
 
 /// A PNG in memory.
 pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
     let mut buf = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut buf, image::ImageFormat::Png)
-        .context("encoding PNG")?;
+    img.write_to(&mut buf, image::ImageFormat::Png)?;
     Ok(buf.into_inner())
 }
 
@@ -65,8 +38,7 @@ pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             let tmp = temp_name(path);
             // Listed first, so that a write failing part-way (a full disk) is removed too.
             temps.push((tmp.clone(), path.clone()));
-            std::fs::write(&tmp, data)
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            std::fs::write(&tmp, data).map_err(Error::io("write", path))?;
         }
         Ok(())
     })();
@@ -81,7 +53,7 @@ pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             for (t, _) in &temps {
                 let _ = std::fs::remove_file(t);
             }
-            return Err(e).with_context(|| format!("cannot write {}", path.display()));
+            return Err(Error::io("write", path)(e));
         }
     }
     Ok(())
@@ -119,10 +91,7 @@ pub fn encode_exr(
         channels,
     );
     let mut buf = std::io::Cursor::new(Vec::new());
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(&mut buf)
-        .context("encoding EXR")?;
+    Image::from_layer(layer).write().to_buffered(&mut buf)?;
     Ok(buf.into_inner())
 }
 

@@ -1,0 +1,447 @@
+//! The trial's cameras: the renderer and the detection core in the loop
+//! ([`RenderedCamera`]), and the check of the visibility model against it ([`ModelCheck`]);
+//! the report's comparison table ([`report`]). The trial itself is
+//! `swarmcam-sim-bridge::trial`.
+
+use glam::DVec2;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::fov;
+use swarmcam_core::labels::{detection_of, set_blur, tag_labels};
+use swarmcam_core::layout::Distribution;
+use swarmcam_core::map::CameraMapper;
+use swarmcam_core::scene::{
+    ArenaFile, CubeFile, Face as CubeFace, HomeFile, SceneFile, TagObject, RESOURCE_TAG_ID,
+};
+use swarmcam_core::{CameraModel, Pose2, Scene};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
+use swarmcam_sim_bridge::trial::{
+    self, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult, VisibilityModel,
+};
+use swarmcam_sim_bridge::BoxError;
+
+use crate::error::Result;
+use crate::sighting::{detect_frame, map_detections};
+
+/// The visibility model of the real camera: its trapezoid of visible ground.
+pub fn visibility_model() -> Result<VisibilityModel> {
+    let camera = CameraModel::swarmie();
+    let trapezoid = fov::analytic(&camera)?;
+    Ok(VisibilityModel::of_camera(trapezoid, &camera))
+}
+
+/// Cubes farther than this from a rover are left out of its frame's scene, metres.
+const NEAR_M: f64 = 2.0;
+/// A detection mapped within this of a cube is that cube, metres.
+const MATCH_M: f64 = 0.1;
+
+/// The camera in the loop: each frame rendered from the rover's pose with the cubes still in
+/// the arena, detected, and each detection mapped to the ground and matched to the nearest cube.
+pub struct RenderedCamera {
+    renderer: Renderer,
+    target: swarmcam_renderer::RenderTarget,
+    detector: Detector,
+    mapper: CameraMapper,
+    camera: CameraModel,
+    arena_m: f64,
+}
+
+/// What one rendered frame showed.
+#[derive(Default)]
+struct Look {
+    /// As the rover sees it: each detection mapped to the ground and matched to the nearest
+    /// cube (index into the trial's cubes, and its position in the rover's frame).
+    seen: Vec<(usize, DVec2)>,
+    /// Exactly, when asked: each detection matched to the labelled tag it reads (see
+    /// [`detection_of`]), as (cube index, whether it was the cube's top tag).
+    read: Vec<(usize, bool)>,
+}
+
+impl RenderedCamera {
+    /// The real camera (`swarmie`) on the adapter whose name contains `adapter` (any, if
+    /// `None`), for a trial in an arena `arena_m` across.
+    pub fn new(adapter: Option<&str>, arena_m: f64) -> Result<Self> {
+        let camera = CameraModel::swarmie();
+        let gpu = Gpu::new(adapter)?;
+        let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+        let target = renderer.target(&camera)?;
+        Ok(RenderedCamera {
+            renderer,
+            target,
+            detector: Detector::new(&DetectorConfig::default())?,
+            mapper: CameraMapper {
+                camera: camera.clone(),
+            },
+            camera,
+            arena_m,
+        })
+    }
+
+    /// The scene a rover at `pose` can see: the arena, home and the cubes within 2 m (a small
+    /// scene renders fast), and which of `cubes` those are; `None` when no cube is near.
+    fn near_scene(&self, pose: &Pose2, cubes: &[DVec2]) -> Result<Option<(Scene, Vec<usize>)>> {
+        let near: Vec<usize> = (0..cubes.len())
+            .filter(|&i| cubes[i].distance(pose.position()) < NEAR_M)
+            .collect();
+        if near.is_empty() {
+            return Ok(None);
+        }
+        let file = SceneFile {
+            arena: Some(ArenaFile {
+                size_m: self.arena_m,
+                wall_height_m: swarmcam_core::scene::WALL_HEIGHT_M,
+            }),
+            home: Some(HomeFile {
+                center_m: [0.0, 0.0],
+            }),
+            sun: None,
+            ambient: None,
+            cubes: near
+                .iter()
+                .map(|&i| CubeFile {
+                    position_m: cubes[i].to_array(),
+                    yaw_deg: 0.0,
+                    tag_id: None,
+                })
+                .collect(),
+        };
+        Ok(Some((file.validate("trial frame")?, near)))
+    }
+
+    /// Renders the frame of a rover at `pose`, detects and maps it; with `exact`, also
+    /// which cube and face each detection read, from the frame's labels.
+    fn look(
+        &mut self,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        exact: bool,
+    ) -> Result<Look> {
+        let Some((scene, near)) = self.near_scene(pose, cubes)? else {
+            return Ok(Look::default());
+        };
+        let gpu_scene = self.renderer.upload_scene(&scene)?;
+        let spec = ShotSpec {
+            speed_mps,
+            turn_degps: turn_radps.to_degrees(),
+            ..ShotSpec::default()
+        };
+        let shot = Shot::from_spec(&scene, &self.camera, *pose, &spec)?;
+        let frame = self.renderer.render_shot(&gpu_scene, &self.target, &shot)?;
+        let found = detect_frame(&mut self.detector, &frame)?;
+        let mut read = Vec::new();
+        if exact {
+            let mut labels = tag_labels(&scene, &self.camera, pose, &frame.range);
+            let exposure_s = shot.exposure.exposure_s;
+            set_blur(
+                &mut labels,
+                &scene,
+                &self.camera,
+                pose,
+                &shot.motion,
+                exposure_s,
+            );
+            for l in &labels {
+                if let (TagObject::Cube { index }, Some(_)) = (l.object, detection_of(l, &found)) {
+                    read.push((near[index], l.face == CubeFace::PlusZ));
+                }
+            }
+        }
+        let mut seen: Vec<(usize, DVec2)> = Vec::new();
+        for m in map_detections(&self.mapper, pose, &found) {
+            if m.id != RESOURCE_TAG_ID {
+                continue;
+            }
+            let nearest = near.iter().copied().min_by(|&a, &b| {
+                cubes[a]
+                    .distance(m.world_m)
+                    .total_cmp(&cubes[b].distance(m.world_m))
+            });
+            if let Some(i) = nearest {
+                if cubes[i].distance(m.world_m) < MATCH_M && !seen.iter().any(|(j, _)| *j == i) {
+                    seen.push((i, pose.to_local(cubes[i])));
+                }
+            }
+        }
+        Ok(Look { seen, read })
+    }
+}
+
+impl Camera for RenderedCamera {
+    fn see(
+        &mut self,
+        _robot: usize,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<(usize, DVec2)>, BoxError> {
+        Ok(self.look(pose, speed_mps, turn_radps, cubes, false)?.seen)
+    }
+}
+
+/// A trial's result, and the model check where asked for (`trial --json` writes it).
+#[derive(Serialize)]
+pub struct TrialOutput {
+    /// What the trial did.
+    #[serde(flatten)]
+    pub result: TrialResult,
+    /// With [`TrialCamera::CompareModel`]: the model against the camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_check: Option<CheckSummary>,
+}
+
+/// What the rovers see with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrialCamera {
+    /// The visibility model (fast).
+    Model,
+    /// The renderer and the detector on every frame ([`RenderedCamera`]).
+    Rendered,
+    /// The rendered camera, with the visibility model checked against it ([`ModelCheck`]).
+    CompareModel,
+}
+
+/// Runs a trial with `camera` (a rendered one on the adapter matching `adapter`).
+pub fn run(
+    config: &TrialConfig,
+    camera: TrialCamera,
+    adapter: Option<&str>,
+) -> Result<TrialOutput> {
+    let (result, model_check) = match camera {
+        TrialCamera::Model => (trial::run(config, &mut visibility_model()?)?, None),
+        TrialCamera::Rendered => {
+            let mut cam = RenderedCamera::new(adapter, config.arena_m)?;
+            (trial::run(config, &mut cam)?, None)
+        }
+        TrialCamera::CompareModel => {
+            let cam = RenderedCamera::new(adapter, config.arena_m)?;
+            let mut check = ModelCheck::new(cam, visibility_model()?);
+            let result = trial::run(config, &mut check)?;
+            (result, Some(check.summary()))
+        }
+    };
+    Ok(TrialOutput {
+        result,
+        model_check,
+    })
+}
+
+/// Bounds of the turn-rate bins of the model check, deg/s (the last is open).
+const CHECK_TURN_BINS: [f64; 7] = [0.0, 10.0, 20.0, 40.0, 50.0, 70.0, 180.0];
+
+/// `--compare-model`: the camera in the loop decides what rovers see; the visibility model is
+/// asked about the same frames, and each of its candidates is tallied against what the camera
+/// read, by the frame's labels (which cube, which face), not by where the rover mapped it.
+pub struct ModelCheck {
+    camera: RenderedCamera,
+    model: VisibilityModel,
+    frames: usize,
+    camera_reads: usize,
+    reads_outside_model: usize,
+    /// [face][turn bin].
+    tally: [[Tally; CHECK_TURN_BINS.len() - 1]; 2],
+}
+
+/// One bin's counts.
+#[derive(Clone, Copy, Default)]
+struct Tally {
+    candidates: usize,
+    /// Candidates of which the camera read some tag.
+    read: usize,
+    /// Candidates whose tag the model offered (side or top) the camera read.
+    read_offered: usize,
+    /// Sum of the model's chances.
+    chance: f64,
+}
+
+/// One bin of the model check.
+#[derive(Serialize)]
+pub struct CheckBin {
+    /// `side` or `top`.
+    pub tag: &'static str,
+    /// Turn rates from, to.
+    pub turn_degps: [f64; 2],
+    /// Cubes the model offered.
+    pub candidates: usize,
+    /// Share of the candidates the camera read (any of the cube's tags).
+    pub camera_fraction: f64,
+    /// Share of the candidates whose offered tag (side or top) the camera read.
+    pub camera_fraction_offered_tag: f64,
+    /// The model's mean chance of reading them.
+    pub model_chance: f64,
+}
+
+/// The model check's totals.
+#[derive(Serialize)]
+pub struct CheckSummary {
+    /// Camera frames rendered.
+    pub frames: usize,
+    /// Cubes the camera read, a frame at a time.
+    pub camera_reads: usize,
+    /// Of them, cubes the model did not offer.
+    pub reads_outside_model: usize,
+    /// By tag and turn rate.
+    pub bins: Vec<CheckBin>,
+}
+
+impl ModelCheck {
+    /// The check of `model` against `camera`.
+    pub fn new(camera: RenderedCamera, model: VisibilityModel) -> Self {
+        ModelCheck {
+            camera,
+            model,
+            frames: 0,
+            camera_reads: 0,
+            reads_outside_model: 0,
+            tally: Default::default(),
+        }
+    }
+
+    /// The tallies so far.
+    pub fn summary(&self) -> CheckSummary {
+        let mut bins = Vec::new();
+        for (f, tag) in ["side", "top"].into_iter().enumerate() {
+            for (k, t) in self.tally[f].iter().enumerate() {
+                if t.candidates == 0 {
+                    continue;
+                }
+                let n = t.candidates as f64;
+                bins.push(CheckBin {
+                    tag,
+                    turn_degps: [CHECK_TURN_BINS[k], CHECK_TURN_BINS[k + 1]],
+                    candidates: t.candidates,
+                    camera_fraction: t.read as f64 / n,
+                    camera_fraction_offered_tag: t.read_offered as f64 / n,
+                    model_chance: t.chance / n,
+                });
+            }
+        }
+        CheckSummary {
+            frames: self.frames,
+            camera_reads: self.camera_reads,
+            reads_outside_model: self.reads_outside_model,
+            bins,
+        }
+    }
+}
+
+impl Camera for ModelCheck {
+    fn see(
+        &mut self,
+        _robot: usize,
+        pose: &Pose2,
+        speed_mps: f64,
+        turn_radps: f64,
+        cubes: &[DVec2],
+        _rng: &mut ChaCha8Rng,
+    ) -> Result<Vec<(usize, DVec2)>, BoxError> {
+        let look = self.camera.look(pose, speed_mps, turn_radps, cubes, true)?;
+        let offered = self.model.candidates(pose, cubes);
+        let w = turn_radps.abs().to_degrees();
+        let bin = CHECK_TURN_BINS[1..]
+            .iter()
+            .position(|&hi| w < hi)
+            .unwrap_or(CHECK_TURN_BINS.len() - 2);
+        for c in &offered {
+            let top = c.face == Face::Top;
+            let t = &mut self.tally[usize::from(top)][bin];
+            t.candidates += 1;
+            t.read += usize::from(look.read.iter().any(|(j, _)| *j == c.index));
+            t.read_offered += usize::from(look.read.contains(&(c.index, top)));
+            t.chance += self.model.read_chance(c, turn_radps);
+        }
+        let mut read: Vec<usize> = look.read.iter().map(|(j, _)| *j).collect();
+        read.sort_unstable();
+        read.dedup();
+        self.frames += 1;
+        self.camera_reads += read.len();
+        self.reads_outside_model += read
+            .iter()
+            .filter(|j| !offered.iter().any(|c| c.index == **j))
+            .count();
+        Ok(look.seen)
+    }
+}
+
+/// One row of the report's comparison: a search on a layout, over [`REPORT_SEEDS`] seeds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReportRow {
+    /// The search.
+    pub search: Search,
+    /// The layout.
+    pub distribution: Distribution,
+    /// Cubes retrieved: mean and sample standard deviation over the seeds.
+    pub tags_retrieved_mean: f64,
+    /// Their standard deviation.
+    pub tags_retrieved_sd: f64,
+    /// Cubes detected: mean.
+    pub tags_detected_mean: f64,
+    /// Their standard deviation.
+    pub tags_detected_sd: f64,
+    /// The report's retrieved count.
+    pub report_tags_retrieved: f64,
+    /// The report's detected count, where it gives one.
+    pub report_tags_detected: Option<f64>,
+}
+
+/// Seeds a row of the report's comparison averages over.
+pub const REPORT_SEEDS: u64 = 10;
+
+/// The report's results (3 rovers, 30 simulated minutes): search, layout, retrieved,
+/// detected (REFERENCE.md, "Base code behaviour").
+const REPORT_RESULTS: [(Search, Distribution, f64, Option<f64>); 4] = [
+    (Search::Weighted, Distribution::Clustered, 60.7, Some(61.7)),
+    (Search::Weighted, Distribution::PowerLaw, 62.6, Some(63.3)),
+    (Search::Random, Distribution::Clustered, 7.2, None),
+    (Search::Random, Distribution::PowerLaw, 10.0, None),
+];
+
+/// Mean and sample standard deviation.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt();
+    (m, s)
+}
+
+/// The report's comparison: 3 rovers, 30 minutes, [`REPORT_SEEDS`] seeds from `seed`, both
+/// searches on clustered and power-law layouts, with the visibility model as the camera.
+pub fn report(seed: u64, magnetometer: Magnetometer) -> Result<Vec<ReportRow>> {
+    let mut model = visibility_model()?;
+    let mut rows = Vec::new();
+    for (search, distribution, report_retrieved, report_detected) in REPORT_RESULTS {
+        let mut retrieved = Vec::new();
+        let mut detected = Vec::new();
+        for k in 0..REPORT_SEEDS {
+            let config = TrialConfig {
+                robots: 3,
+                minutes: 30.0,
+                search,
+                distribution,
+                seed: seed.wrapping_add(k),
+                arena_m: 15.0,
+                magnetometer,
+            };
+            let r = trial::run(&config, &mut model)?;
+            retrieved.push(r.tags_retrieved as f64);
+            detected.push(r.tags_detected as f64);
+        }
+        let (rm, rs) = mean_sd(&retrieved);
+        let (dm, ds) = mean_sd(&detected);
+        rows.push(ReportRow {
+            search,
+            distribution,
+            tags_retrieved_mean: rm,
+            tags_retrieved_sd: rs,
+            tags_detected_mean: dm,
+            tags_detected_sd: ds,
+            report_tags_retrieved: report_retrieved,
+            report_tags_detected: report_detected,
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,232 @@
+//! `swarmcam dataset`: synthetic detection datasets ([`swarmcam_app::dataset`]) from the
+//! command line, with a progress bar; `dataset merge` combines shards.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, bail, Result};
+use clap::{Args, Subcommand};
+
+use swarmcam_app::dataset::{self, Run, MAX_COUNT};
+use swarmcam_core::dataset::{DatasetConfig, DatasetFile};
+
+use crate::args::GpuArgs;
+
+/// Seconds between progress lines when standard error is not a terminal.
+const PLAIN_PROGRESS_S: f64 = 5.0;
+
+/// Arguments of `swarmcam dataset`.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct DatasetArgs {
+    #[command(subcommand)]
+    command: Option<DatasetCommand>,
+    /// The dataset folder (created; must be empty unless --resume).
+    #[arg(long, required = true, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Frames in the whole dataset (all shards together).
+    #[arg(long, required = true)]
+    count: Option<u64>,
+    /// Seed of every scenario and all noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Dataset config (TOML; see `swarmcam dataset print-config`). Default: the built-in one.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Frames in flight at once, each job with its own device and renderer.
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
+    /// Make only shard I of N (a contiguous share of the indices), e.g. `--shard 0/4`.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Finish a dataset in --out: keep its complete, verified frames, make the rest.
+    #[arg(long)]
+    resume: bool,
+    /// Also write `exr/frame_NNNNNN.exr` (as `[output] exr = true`).
+    #[arg(long)]
+    exr: bool,
+    /// No progress and no summary.
+    #[arg(long)]
+    quiet: bool,
+    #[command(flatten)]
+    gpu: GpuArgs,
+}
+
+#[derive(Subcommand)]
+enum DatasetCommand {
+    /// Combine shard folders into one dataset with a single COCO file and manifest.
+    Merge(MergeArgs),
+    /// Print the built-in dataset config, every key with its default.
+    PrintConfig,
+}
+
+/// Arguments of `swarmcam dataset merge`.
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Shard folders, each made by `swarmcam dataset --shard I/N`.
+    #[arg(required = true, value_name = "DIR")]
+    shards: Vec<PathBuf>,
+    /// The merged folder (created; must be empty).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// No summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(u64, u64)> {
+    let bad = || anyhow!("--shard `{s}`: use I/N with 0 <= I < N, for example --shard 0/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (u64, u64) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Runs `swarmcam dataset`.
+pub fn run(args: &DatasetArgs) -> Result<()> {
+    match &args.command {
+        Some(DatasetCommand::Merge(m)) => return merge_cmd(m),
+        Some(DatasetCommand::PrintConfig) => {
+            crate::say!("{}", DatasetConfig::default().file().to_toml().trim_end());
+            return Ok(());
+        }
+        None => {}
+    }
+    let (Some(out), Some(count)) = (args.out.clone(), args.count) else {
+        bail!("give --out DIR and --count N");
+    };
+    if count == 0 || count > MAX_COUNT {
+        bail!("--count {count}: use 1 to {MAX_COUNT}");
+    }
+    if args.jobs == 0 || args.jobs > 64 {
+        bail!("--jobs {}: use 1 to 64", args.jobs);
+    }
+    let mut file = match &args.config {
+        Some(p) => DatasetFile::from_file(p)?,
+        None => DatasetFile::default(),
+    };
+    if args.exr {
+        file.output.exr = true;
+    }
+    let ctx = args
+        .config
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "built-in dataset config".into());
+    let config = file.validate(&ctx)?;
+    let mut progress = Progress::new(count, args.quiet);
+    let summary = dataset::make(
+        &Run {
+            out: out.clone(),
+            count,
+            seed: args.seed,
+            config,
+            jobs: args.jobs,
+            shard: args.shard.as_deref().map(parse_shard).transpose()?,
+            resume: args.resume,
+            adapter: args.gpu.adapter.clone(),
+        },
+        &mut |done, total| progress.tick(done, total),
+    );
+    progress.finish();
+    let summary = summary?;
+    if !args.quiet {
+        crate::say!(
+            "dataset: {} frames ({} made, {} kept), {} tags, {:.1} s, {:.1} frames/s -> {}",
+            summary.frames,
+            summary.made,
+            summary.kept,
+            summary.tags,
+            summary.seconds,
+            summary.made as f64 / summary.seconds.max(1e-9),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Progress on standard error: an indicatif bar on a terminal, plain lines every few seconds
+/// elsewhere, nothing when quiet.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    plain: bool,
+    total: u64,
+    done: u64,
+    start: Instant,
+    last_line: Instant,
+}
+
+impl Progress {
+    fn new(total: u64, quiet: bool) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (!quiet && terminal).then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Progress {
+            bar,
+            plain: !quiet && !terminal,
+            total,
+            done: 0,
+            start: Instant::now(),
+            last_line: Instant::now(),
+        }
+    }
+
+    /// `done` of `total` frames made.
+    fn tick(&mut self, done: u64, total: u64) {
+        self.done = done;
+        self.total = total;
+        if let Some(b) = &self.bar {
+            b.set_length(total);
+            b.set_position(done);
+        }
+        if self.plain
+            && (self.last_line.elapsed().as_secs_f64() >= PLAIN_PROGRESS_S
+                || self.done == self.total)
+        {
+            self.last_line = Instant::now();
+            let s = self.start.elapsed().as_secs_f64();
+            let rate = self.done as f64 / s.max(1e-9);
+            let eta = (self.total - self.done) as f64 / rate.max(1e-9);
+            eprintln!(
+                "dataset: {}/{} frames, {rate:.1} frames/s, ETA {eta:.0} s",
+                self.done, self.total
+            );
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// `swarmcam dataset merge`.
+fn merge_cmd(args: &MergeArgs) -> Result<()> {
+    let summary = dataset::merge(&args.shards, &args.out)?;
+    if !args.quiet {
+        crate::say!(
+            "dataset merge: {} frames from {} folders, {} tags, {:.1} s -> {}",
+            summary.frames,
+            args.shards.len(),
+            summary.tags,
+            summary.seconds,
+            args.out.display()
+        );
+    }
+    Ok(())
+}

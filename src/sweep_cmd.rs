@@ -1,0 +1,181 @@
+//! `swarmcam sweep`: the sweep experiment ([`swarmcam_app::sweep`]) from the command line,
+//! its table and its plot.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+
+use swarmcam_app::sweep::{Param, Sweep};
+use swarmcam_app::{files, plot};
+use swarmcam_core::scene::Lighting;
+use swarmcam_core::CameraModel;
+
+use crate::args::{check_extension, parse_numbers, GpuArgs};
+
+/// Arguments of `swarmcam sweep`.
+#[derive(Args)]
+pub struct SweepArgs {
+    /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms), `sun-elevation`
+    /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg) or `sun-bearing`
+    /// (deg: the sun's azimuth from the rover's heading, counter-clockwise; 0 is straight ahead)
+    /// or `distance` (m: every cube that far ahead of the lens, instead of 0.3 to 1.2 m).
+    #[arg(long, value_enum)]
+    param: Param,
+    /// Comma-separated values of the parameter.
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
+    values: String,
+    /// Frames a value.
+    #[arg(long, default_value_t = 20)]
+    frames: u32,
+    /// Seed of the poses, layouts and noise (each value sees the same frames).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Forward speed where it is not the swept parameter, m/s.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    speed: f64,
+    /// Turn rate where it is not the swept parameter, deg/s.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    turn: f64,
+    /// Exposure where it is not the swept parameter, ms (default: auto-exposure).
+    #[arg(long)]
+    exposure_ms: Option<f64>,
+    /// The sensor's shortest exposure, ms, where its auto-exposure stops (default: its own).
+    #[arg(long, value_name = "MS", allow_hyphen_values = true)]
+    min_exposure_ms: Option<f64>,
+    /// Sun elevation where it is not the swept parameter, degrees (default: the lighting's).
+    #[arg(long, allow_hyphen_values = true)]
+    sun_elevation: Option<f64>,
+    /// Lighting of every frame: `indoor` (default), `overcast` or `midday-sun`.
+    #[arg(long, value_name = "PRESET", value_enum, default_value_t = Lighting::Indoor)]
+    lighting: Lighting,
+    /// Camera preset or ROS camera_info file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
+    camera: String,
+    /// A linear polariser in front of the lens.
+    #[arg(long)]
+    polarizer: bool,
+    /// The detector's Gaussian blur before quad detection, pixels (0, the default; the base
+    /// code's AprilTags port used a segmentation sigma of 0.8).
+    #[arg(long, default_value_t = 0.0)]
+    quad_sigma: f32,
+    /// Also tally, over all values, the side tags read by how far the exposure smears them in
+    /// units of their cells (the black square is 8 cells), against the trial's visibility
+    /// model: each cube's side tag most squarely turned to the lens.
+    #[arg(long)]
+    by_smear: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Plot the fraction of labelled tags read against the value.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
+    /// Also write every rendered frame as DIR/VALUE_FRAME.png (the folder is created).
+    #[arg(long, value_name = "DIR")]
+    frames_out: Option<PathBuf>,
+    #[command(flatten)]
+    gpu: GpuArgs,
+}
+
+/// The name `--lighting` takes.
+fn lighting_name(l: Lighting) -> String {
+    l.to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_default()
+}
+
+/// Runs a sweep.
+pub fn run(args: &SweepArgs) -> Result<()> {
+    let values = parse_numbers("--values", &args.values)?;
+    if let Some(p) = &args.plot {
+        check_extension(p, "png", "--plot")?;
+    }
+    let sweep = Sweep {
+        param: args.param,
+        values,
+        frames: args.frames,
+        seed: args.seed,
+        speed_mps: args.speed,
+        turn_degps: args.turn,
+        exposure_ms: args.exposure_ms,
+        min_exposure_ms: args.min_exposure_ms,
+        sun_elevation_deg: args.sun_elevation,
+        lighting: args.lighting,
+        camera: CameraModel::from_name_or_file(&args.camera)?,
+        polarizer: args.polarizer,
+        quad_sigma: args.quad_sigma,
+        by_smear: args.by_smear,
+        frames_out: args.frames_out.clone(),
+    };
+    let cam = &sweep.camera;
+    let result = sweep.run(args.gpu.adapter.as_deref())?;
+    if let Some(p) = &args.plot {
+        files::write_all_or_nothing(&[(p.clone(), plot::sweep(&result.points)?)])?;
+    }
+    if args.json {
+        let mut v = serde_json::json!({
+            "param": args.param.name(),
+            "camera": cam.name,
+            "adapter": result.adapter,
+            "seed": args.seed,
+            "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
+                "min_exposure_ms": args.min_exposure_ms, "lighting": lighting_name(args.lighting), "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
+            "points": result.points,
+        });
+        if let Some(rows) = &result.by_smear {
+            v["by_smear"] = serde_json::to_value(rows)?;
+        }
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        crate::say!(
+            "{:>10} {:>9} {:>9} {:>9} {:>9} {:>12} {:>12}",
+            args.param.name(),
+            "labelled",
+            "read",
+            "fraction",
+            "blur_px",
+            "error_m",
+            "exposure_ms"
+        );
+        for p in &result.points {
+            crate::say!(
+                "{:>10} {:>9} {:>9} {:>9.3} {:>9.2} {:>12} {:>12.3}",
+                p.value,
+                p.labelled,
+                p.detected,
+                p.fraction_read,
+                p.mean_blur_px,
+                p.mean_world_error_m
+                    .map(|e| format!("{e:.4}"))
+                    .unwrap_or_else(|| "-".into()),
+                p.mean_exposure_ms
+            );
+        }
+        if let Some(rows) = &result.by_smear {
+            crate::say!(
+                "\n{:>11} {:>9} {:>9} {:>9} {:>9}",
+                "smear_cells",
+                "labelled",
+                "read",
+                "fraction",
+                "model"
+            );
+            for b in rows {
+                let cells = match b.cells {
+                    [Some(lo), Some(hi)] => format!("{lo}-{hi}"),
+                    [Some(lo), None] => format!("> {lo}"),
+                    _ => "-".into(),
+                };
+                crate::say!(
+                    "{:>11} {:>9} {:>9} {:>9.3} {:>9.3}",
+                    cells,
+                    b.labelled,
+                    b.read,
+                    b.fraction_read,
+                    b.model
+                );
+            }
+        }
+    }
+    Ok(())
+}
