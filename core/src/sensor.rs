@@ -188,7 +188,7 @@ impl Sensor {
 
     /// The same sensor with a longer shortest exposure (`--min-exposure-ms`): a webcam whose
     /// auto-exposure stops at `min_s` rather than at one row, which over-exposes sunlit scenes
-    /// (see the README's sun-glare tables). It must lie within the sensor's range.
+    /// (docs/camera-realism.md, the noon wash-out). It must lie within the sensor's range.
     pub fn with_min_exposure(&self, min_s: f64) -> Result<Self> {
         let [lo, hi] = self.exposure_range_s;
         if !(min_s.is_finite() && min_s > 0.0) || min_s < lo * (1.0 - 1e-9) || min_s > hi {

@@ -20,31 +20,20 @@ use crate::gpu_scene::{mip_chain_srgb, GpuScene, Instance};
 use crate::shaders;
 use pipelines::{Lighting, ScenePass, ScenePipelines};
 
-/// Pinhole render's pixels per output pixel at the image centre: with the lens pass's 2 x 2
-/// taps a pixel, the supersampling that anti-aliases the image. (Supersampling rather than
-/// MSAA: on lavapipe 4x MSAA cost 6 ms a frame more than this whole pipeline without it. A box
-/// filter to half size and one tap was 1.5 ms faster but blurred tag edges enough to move the
-/// detector's corners 0.6 px.)
+/// Pinhole pixels per output pixel at the image centre: with the lens pass's 2 x 2 taps, the
+/// supersampling that anti-aliases the image (cheaper than MSAA on lavapipe; BENCHMARKS.md).
 pub const PINHOLE_SCALE: f64 = 2.0;
 pub use crate::shaders::DISTORT_TAPS;
-/// A coarse sub-frame's pinhole pixels per fine pinhole pixel: about one an output pixel.
-/// A motion-blurred exposure draws its sub-frames' radiance coarse (the middle one's surface
-/// outputs still at 2x), each shifted by its own sub-pixel jitter (see `coarse.wgsl`), when that is the cheaper way to a smooth blur
-/// (see [`COARSE_SAMPLES`]): the jitter then anti-aliases as the supersampling does, at a
-/// quarter of the pixels a sub-frame. (scene.wgsl's coarse texture lookups are biased by its
-/// log2, -1.)
+/// A coarse sub-frame's pinhole pixels per fine pinhole pixel (about one an output pixel): its
+/// jitter anti-aliases instead (`coarse.wgsl`; docs/camera-realism.md#motion-blur-by-shutter-integration).
 pub const COARSE_SCALE: f64 = 1.0 / PINHOLE_SCALE;
 /// Tiles a row of the coarse sub-frames' atlas (of `COARSE_TILES`, 20, a batch).
 pub const COARSE_ATLAS_COLUMNS: u32 = 5;
-/// Coarse sub-frames every row must see. Each is one point sample of the pixel (where a
-/// supersampled sub-frame filters over it), so a sharp edge's blur is a staircase with a step
-/// per sample: 16 make it smooth to 6 %. With 5 (a 2.4 px blur), the detector read 0.50 of the
-/// `sweep --param turn` tags at 30 deg/s against 0.63 supersampled.
+/// Coarse sub-frames (point samples) every row must see: 16 make an edge's blur smooth to 6 %
+/// (fewer read fewer tags in `sweep --param turn`).
 pub const COARSE_SAMPLES: usize = 16;
-/// The supersampled sub-frame count (every row seeing this many) from which the coarse way is
-/// cheaper: a coarse sub-frame costs about a quarter of a supersampled one (3.4 against 14 ms
-/// on lavapipe), so 17 coarse ones and the middle one's surface outputs cost about 5
-/// supersampled ones.
+/// The supersampled sub-frame count from which coarse ones are cheaper: each costs about a
+/// quarter of a supersampled one on lavapipe (BENCHMARKS.md).
 pub const COARSE_FROM: usize = 7;
 /// Extra pinhole pixels around the warped image's footprint (bilinear support).
 const PINHOLE_MARGIN_PX: f64 = 2.0;

@@ -14,63 +14,34 @@ use swarmcam_core::Pose2;
 
 use super::Camera;
 
-/// The chance the camera reads a cube's side tag that the model finds in view (clear of the
-/// view's sides: [`LATERAL_MARGIN_M`]) and unoccluded, with the image still: as `swarmcam
-/// sweep` reads cubes standing alone in the middle of the view (0.97), and as the camera in the
-/// loop reads them (`swarmcam trial --camera-in-the-loop --compare-model`, indoors, driving
-/// straight, less than 1 m ahead: 0.98 of 3,759, fitted with the margin; README).
+/// The chance a side tag in view, clear of the sides and unoccluded, reads with the image still;
+/// measured by `sweep --by-smear` and `trial --compare-model`: docs/trials.md#still-chance.
 pub const READ_CHANCE_STILL: f64 = 0.97;
-/// How far inside the visible ground's side edges a cube must stand for its tag to read: from
-/// none at the first margin to [`READ_CHANCE_STILL`] at the second, linearly (the tag, up to
-/// 0.05 m up and 0.05 m wide, must be wholly in the image, with some white around it). The
-/// edges are the trapezoid's, centred on the lens, which sits 0.03 m right of the rover's
-/// centre line. Fitted by maximum likelihood with the camera in the loop (`trial
-/// --compare-model`, 3 rovers, 4 minutes, power-law seeds 3 and 5, clustered 3 and 7: 3,759
-/// side tags less than 1 m ahead, driving straight): read 0.02 at 0.03 to 0.045 m inside the
-/// edge, 0.18 and 0.07 (left and right) at 0.045 to 0.06 m, 0.75 and 0.76 at 0.06 to 0.075 m,
-/// 0.96 and 0.96 at 0.075 to 0.09 m, all beyond. (Measured from the rover's centre line, as
-/// the model first did, the two sides disagreed: at 0.04 to 0.07 m the left read none, the
-/// right 0.96.)
+/// How far inside the visible ground's side edges (from the line ahead of the lens) the read
+/// chance rises from none to [`READ_CHANCE_STILL`]; fitted by `trial --compare-model`:
+/// docs/trials.md#side-margins.
 pub const LATERAL_MARGIN_M: [f64; 2] = [0.045, 0.075];
-/// Turning smears a tag across the image by |turn rate| x exposure x its distance from the turn
-/// centre (the base link, 0.12 m behind the lens, so a near tag smears more than the turn alone
-/// would), in units of its cells (the black square is 8 cells across; a tag seen obliquely has
-/// smaller cells). The image has a blur of its own besides ([`IMAGE_BLUR_PX`]), which matters
-/// where a cell is only a pixel or two, and the two add in quadrature (as the widths of two
-/// blurs do). Measured on rendered frames with `swarmcam sweep --by-smear` (cubes 0.3 to 1.2 m
-/// ahead, 0 to 120 deg/s, 0 and 0.25 m/s, and far cubes turning 20 to 50 deg/s: 4,360 side
-/// tags; README): the read chance is unchanged up to 1.35 cells of that combined blur and
-/// none from 1.7, linearly between.
+/// Up to this combined blur (a turn's smear and the image's own), in tag cells, a tag reads with
+/// the still chance; fitted by `sweep --by-smear`: docs/trials.md#smear.
 pub const BLUR_CELLS_READ: f64 = 1.35;
-/// See [`BLUR_CELLS_READ`].
+/// From this combined blur, in tag cells, no tag reads (linear from [`BLUR_CELLS_READ`]);
+/// fitted by `sweep --by-smear`: docs/trials.md#smear.
 pub const BLUR_CELLS_UNREAD: f64 = 1.7;
-/// The image's own blur, as a width in pixels: the pixel's footprint and the renderer's
-/// anti-aliasing (and the real lens's), added in quadrature to a turn's smear. Fitted with
-/// [`BLUR_CELLS_READ`] and [`BLUR_CELLS_UNREAD`] by maximum likelihood on the same 4,360 tags:
-/// with it, a far tag (1.5 to 2 px a cell) smeared 1 to 1.6 cells reads 0.46 of the time and
-/// a near one (3 to 5 px a cell) 0.76, where smear alone gave both about 0.62.
+/// The image's own blur (pixel footprint, anti-aliasing), px, added in quadrature to a turn's
+/// smear; fitted by `sweep --by-smear`: docs/trials.md#smear.
 pub const IMAGE_BLUR_PX: f64 = 1.5;
-/// A cube's top tag, seen at a slant, reads only this near (ahead of the lens), measured with
-/// the camera in the loop: of cubes whose side tag is cut by a nearer cube, 57 to 60 % were read
-/// 0.2 to 0.5 m ahead, 15 % at 0.5 to 0.6 m, 6 % at 0.6 to 0.7 m, 3 % or fewer beyond.
+/// A cube's top tag, seen at a slant, reads only this near ahead of the lens; measured by
+/// `trial --compare-model`: docs/trials.md#top-tags.
 pub const TOP_TAG_RANGE_AHEAD_OF_LENS_M: f64 = 0.5;
-/// The chance the camera reads such a cube (by any of its tags), relative to a side tag's
-/// chance there: measured with `trial --camera-in-the-loop --compare-model` (3 rovers, 4
-/// minutes, power-law seeds 3 and 5, clustered seeds 3 and 7: 1,455 such candidates driving
-/// straight, with the side and far margins), the camera read 0.54 of them, half of that by the
-/// top tag and half by the side tag the occlusion test counts as cut (a tag with one corner
-/// behind a nearer cube can still read).
+/// The chance a cube offered by its top tag reads, relative to a side tag's there; measured by
+/// `trial --compare-model`: docs/trials.md#top-tags.
 pub const TOP_TAG_READ_FRACTION: f64 = 0.67;
-/// How far ahead of the lens a cube's tag is wholly in the real camera's view (and at least
-/// 10 px): measured on rendered frames with `swarmcam sweep --param distance` (tags read at
-/// 0.2 to 1.05 m, a quarter of them at 1.1 m, none at 0.15 or 1.15 m). The ground trapezoid
-/// reaches farther than the tags: a tag 0.025 m up near its far edge is cut by the image's top.
+/// How far ahead of the lens a cube's tag is wholly in view and at least 10 px; measured by
+/// `sweep --param distance`: docs/trials.md#far-margin.
 pub const TAG_RANGE_AHEAD_OF_LENS_M: [f64; 2] = [0.2, 1.1];
-/// Up to this far ahead of the lens a tag reads with the full chance; beyond, the chance falls
-/// linearly to nothing at the far end of [`TAG_RANGE_AHEAD_OF_LENS_M`] (with the camera in the
-/// loop, clustered seed 7, side tags clear of the view's sides, driving straight: read 0.98 at
-/// 1.00 to 1.03 m, 0.94 at 1.03 to 1.06 m, 0.40 at 1.06 to 1.10 m). A turning rover's cubes
-/// are mostly this far: it turns towards far targets.
+/// Up to this far ahead of the lens a tag reads with the full chance, falling linearly to the
+/// far end of [`TAG_RANGE_AHEAD_OF_LENS_M`]; measured by `trial --compare-model`:
+/// docs/trials.md#far-margin.
 pub const TAG_FULL_RANGE_AHEAD_OF_LENS_M: f64 = 1.05;
 /// The visibility model: cubes on the visible ground trapezoid, not hidden behind a nearer
 /// cube, are read with the measured chance for how far the rover's turn smears their tag.
