@@ -110,7 +110,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let cam = &sweep.camera;
     let result = sweep.run(args.gpu.adapter.as_deref())?;
     if let Some(p) = &args.plot {
-        files::write_all_or_nothing(&[(p.clone(), plot::sweep(&result.points)?)])?;
+        files::write_all_or_nothing(&[(p.clone(), plot::sweep(args.param, &result.points)?)])?;
     }
     if args.json {
         let mut v = serde_json::json!({

@@ -363,8 +363,9 @@ fn issue_3_validate_projection_and_fov() {
         assert!(b["camera"]["n"].as_u64().unwrap() > 0, "{b}");
     }
     for f in ["paper_error.png", "fitted_error.png"] {
+        // The 320 x 240 map at 2x, its axes, title and colour bar.
         let img = image::open(out.join(f)).unwrap();
-        assert_eq!((img.width(), img.height()), (320, 240));
+        assert_eq!((img.width(), img.height()), (960, 590));
     }
     let back: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("validate.json")).unwrap()).unwrap();

@@ -52,6 +52,9 @@ pub enum Error {
     /// The camera's visible ground could not be measured.
     #[error("the camera's visible ground: {0}")]
     Fov(#[from] swarmcam_core::fov::FovError),
+    /// Drawing a plot.
+    #[error("drawing the plot: {0}")]
+    Plot(String),
     /// Encoding or decoding a PNG.
     #[error("PNG: {0}")]
     Png(#[from] image::ImageError),

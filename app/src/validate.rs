@@ -180,11 +180,23 @@ impl Validation {
         Ok(vec![
             (
                 "paper_error.png",
-                plot::heat_map(w, h, &per_pixel(&PaperModel::default()), scale)?,
+                plot::heat_map(
+                    "Ground error of the report's equations 9-12",
+                    w,
+                    h,
+                    &per_pixel(&PaperModel::default()),
+                    scale,
+                )?,
             ),
             (
                 "fitted_error.png",
-                plot::heat_map(w, h, &per_pixel(&self.fitted_model), scale)?,
+                plot::heat_map(
+                    "Ground error of the equations with fitted constants",
+                    w,
+                    h,
+                    &per_pixel(&self.fitted_model),
+                    scale,
+                )?,
             ),
         ])
     }
