@@ -221,6 +221,26 @@ pub enum ProjectionError {
     AboveHorizon,
 }
 
+/// The built-in cameras, by name (`swarmie`, `gazebo`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraPreset {
+    /// The real Swarmie camera ([`CameraModel::swarmie`]).
+    Swarmie,
+    /// The official simulator's ([`CameraModel::gazebo`]).
+    Gazebo,
+}
+
+impl CameraPreset {
+    /// The camera.
+    pub fn model(self) -> CameraModel {
+        match self {
+            CameraPreset::Swarmie => CameraModel::swarmie(),
+            CameraPreset::Gazebo => CameraModel::gazebo(),
+        }
+    }
+}
+
 /// One camera: calibration, image size and mount.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraModel {
@@ -244,8 +264,8 @@ impl CameraModel {
     /// A named preset: `swarmie` (the real camera, default) or `gazebo` (the official simulator).
     pub fn preset(name: &str) -> Result<Self> {
         match name {
-            "swarmie" => Ok(Self::swarmie()),
-            "gazebo" => Ok(Self::gazebo()),
+            "swarmie" => Ok(CameraPreset::Swarmie.model()),
+            "gazebo" => Ok(CameraPreset::Gazebo.model()),
             other => Err(Error::UnknownCamera(other.to_string())),
         }
     }

@@ -17,7 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::camera::CameraModel;
+use crate::camera::{CameraModel, CameraPreset};
 use crate::error::Result;
 use crate::frames::{standard_normal, wrap_angle, Pose2};
 use crate::layout::{layout, Distribution};
@@ -93,11 +93,11 @@ pub struct Scenario {
     /// Turn rate during the exposure, counter-clockwise.
     pub turn_degps: f64,
     /// Lighting preset.
-    pub lighting: String,
+    pub lighting: Lighting,
     /// The sun, if the preset has one.
     pub sun: Option<SunScenario>,
     /// Camera preset.
-    pub camera: String,
+    pub camera: CameraPreset,
     /// Fixed exposure, ms; `None`: auto-exposure.
     pub exposure_ms: Option<f64>,
     /// The sensor's shortest exposure, ms; `None`: its own.
@@ -136,11 +136,11 @@ pub struct PathWorld {
     /// Layout seed.
     pub layout_seed: u64,
     /// Lighting preset.
-    pub lighting: String,
+    pub lighting: Lighting,
     /// Sun.
     pub sun: Option<SunScenario>,
     /// Camera preset.
-    pub camera: String,
+    pub camera: CameraPreset,
     /// The scene to render.
     pub scene: Scene,
 }
@@ -182,14 +182,14 @@ impl DatasetConfig {
             _ => *pick(&mut rng, &f.resources.counts),
         };
         let layout_seed: u64 = rng.random();
-        let lighting = pick(&mut rng, &f.light.presets).clone();
+        let lighting = *pick(&mut rng, &f.light.presets);
         let sun_draw = SunScenario {
             elevation_deg: uniform(&mut rng, f.light.sun_elevation_deg),
             azimuth_deg: uniform(&mut rng, f.light.sun_azimuth_deg),
             lux: uniform(&mut rng, f.light.sun_lux),
         };
-        let camera = pick(&mut rng, &f.camera.presets).clone();
-        let preset = Lighting::from_name(&lighting)?;
+        let camera = *pick(&mut rng, &f.camera.presets);
+        let preset = lighting;
         let sun = (preset == Lighting::MiddaySun).then_some(sun_draw);
 
         let size = arena.size_m();
@@ -238,7 +238,7 @@ impl DatasetConfig {
         let f = &self.file;
         let (path, step) = self.path_of(index);
         debug_assert_eq!(path, world.path);
-        let cam = CameraModel::from_name_or_file(&world.camera)?;
+        let cam = world.camera.model();
         let size = world.arena.size_m();
         let cubes: Vec<DVec2> = world.scene.cubes.iter().map(|c| c.position_m).collect();
         let mut frame = stream(seed, FRAME_DOMAIN, index);
@@ -280,9 +280,9 @@ impl DatasetConfig {
             heading_deg: pose.heading_rad.to_degrees(),
             speed_mps,
             turn_degps,
-            lighting: world.lighting.clone(),
+            lighting: world.lighting,
             sun: world.sun,
-            camera: world.camera.clone(),
+            camera: world.camera,
             exposure_ms,
             min_exposure_ms: f.camera.min_exposure_ms,
             noise: f.camera.noise,
@@ -433,8 +433,8 @@ mod tests {
         assert_ne!(frame(8, 3), a[3]);
         // The default mixes conditions.
         let many: Vec<_> = (0..60).map(|i| frame(1, i)).collect();
-        for l in ["indoor", "overcast", "midday-sun"] {
-            assert!(many.iter().any(|s| s.lighting == l), "no {l}");
+        for l in [Lighting::Indoor, Lighting::Overcast, Lighting::MiddaySun] {
+            assert!(many.iter().any(|s| s.lighting == l), "no {l:?}");
         }
         assert!(many
             .iter()

@@ -298,6 +298,202 @@ fn full(size: (u32, u32)) -> Vec<[u32; 4]> {
     vec![[0, 0, size.0, size.1]]
 }
 
+/// The probe at the sizes the renderer draws the swarmie camera at, and the frames a case.
+struct Floor {
+    probe: Probe,
+    /// The renderer's pinhole image.
+    pinhole: swarmcam_renderer::renderer::Pinhole,
+    /// The output image's size.
+    out: (u32, u32),
+    /// The glare halo's size.
+    glare: (u32, u32),
+    frames: u32,
+}
+
+impl Probe {
+    /// A probe on `gpu` with the trivial shaders.
+    fn new(gpu: &Gpu) -> Self {
+        let module = gpu
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("floor"),
+                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+            });
+        let layout = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: None,
+                entries: &[wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                }],
+            });
+        let pipeline_layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: None,
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+        Probe {
+            device: gpu.device.clone(),
+            queue: gpu.queue.clone(),
+            module,
+            layout,
+            pipeline_layout,
+        }
+    }
+}
+
+impl Floor {
+    /// Every frame ends the same way: the lens's outputs (radiance, range, instance ids), the
+    /// glare halo's two textures, the sensor's 8-bit image. Returns the first's index.
+    fn tail(&self, texs: &mut Vec<Tex>) -> usize {
+        let first = texs.len();
+        for (size, format) in [
+            (self.out, F16),
+            (self.out, R32F),
+            (self.out, R32U),
+            (self.glare, F16),
+            (self.glare, F16),
+            (self.out, RGBA8),
+        ] {
+            texs.push(self.probe.tex(size, format));
+        }
+        first
+    }
+
+    /// The halo's three passes from the lens's radiance, and the sensor pass.
+    fn tail_passes(&self, texs: &[Tex], t: usize) -> Vec<Pass> {
+        let copy = |read: usize, scale: f32, write: usize, size: (u32, u32)| {
+            self.probe.pass(
+                texs,
+                "fs_copy",
+                (read, scale, 1),
+                &[Some(write)],
+                None,
+                full(size),
+            )
+        };
+        vec![
+            copy(t, 16.0, t + 3, self.glare),
+            copy(t + 3, 1.0, t + 4, self.glare),
+            copy(t + 4, 1.0, t + 3, self.glare),
+            copy(t, 1.0, t + 5, self.out),
+        ]
+    }
+
+    /// The still at `scale` pinhole pixels an output pixel (the renderer's is PINHOLE_SCALE),
+    /// with or without the surface outputs (range and instance ids) the labels are made from.
+    fn still(&self, scale: f64, surface: bool) -> f64 {
+        let s = scale / PINHOLE_SCALE;
+        let ph = (
+            (self.pinhole.width as f64 * s).ceil() as u32,
+            (self.pinhole.height as f64 * s).ceil() as u32,
+        );
+        // 0-3 the pinhole image (radiance, range, instance, depth), then the tail.
+        let mut texs: Vec<Tex> = [F16, R32F, R32U, DEPTH]
+            .into_iter()
+            .map(|f| self.probe.tex(ph, f))
+            .collect();
+        let t = self.tail(&mut texs);
+        let on = |i: usize| surface.then_some(i);
+        let mut passes = vec![
+            self.probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(0), on(1), on(2)],
+                Some(3),
+                full(ph),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_lens",
+                (0, scale as f32, 1),
+                &[Some(t), on(t + 1), on(t + 2)],
+                None,
+                full(self.out),
+            ),
+        ];
+        passes.extend(self.tail_passes(&texs, t));
+        let copies = [Some(t + 5), on(t + 1)];
+        self.probe.time(
+            &texs,
+            &passes,
+            &copies.into_iter().flatten().collect::<Vec<_>>(),
+            self.frames,
+        )
+    }
+
+    /// blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
+    /// resolve summing the tiles, then the same glare, sensor and copies.
+    fn blur16(&self) -> f64 {
+        let tile = (
+            self.pinhole.width.div_ceil(2) + 1,
+            self.pinhole.height.div_ceil(2) + 1,
+        );
+        let cols = COARSE_ATLAS_COLUMNS;
+        let atlas = (tile.0 * cols, tile.1 * COARSE_TILES.div_ceil(cols));
+        let ph = (self.pinhole.width, self.pinhole.height);
+        // 0-1 the atlas and its depth, 2-4 the 2x surface outputs and depth, then the tail.
+        let mut texs = vec![
+            self.probe.tex(atlas, F16),
+            self.probe.tex(atlas, DEPTH),
+            self.probe.tex(ph, R32F),
+            self.probe.tex(ph, R32U),
+            self.probe.tex(ph, DEPTH),
+        ];
+        let t = self.tail(&mut texs);
+        let tiles = (0..17)
+            .map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
+            .collect();
+        let mut passes = vec![
+            self.probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(0), None, None],
+                Some(1),
+                tiles,
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_surface",
+                (t, 1.0, 1),
+                &[None, Some(2), Some(3)],
+                Some(4),
+                full(ph),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_lens_surface",
+                (2, 2.0, 1),
+                &[None, Some(t + 1), Some(t + 2)],
+                None,
+                full(self.out),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_copy",
+                (0, 1.0, 17),
+                &[Some(t)],
+                None,
+                full(self.out),
+            ),
+        ];
+        passes.extend(self.tail_passes(&texs, t));
+        self.probe
+            .time(&texs, &passes, &[t + 5, t + 1], self.frames)
+    }
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: u32 = match std::env::args().nth(1) {
         Some(s) => s
@@ -311,185 +507,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The sizes the renderer draws the swarmie camera at.
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let camera = CameraModel::swarmie();
-    let pinhole = renderer.target(&camera)?.pinhole();
     let out = (camera.resolution.width, camera.resolution.height);
-    let glare = (out.0.div_ceil(16), out.1.div_ceil(16));
-    let module = gpu
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("floor"),
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-        });
-    let layout = gpu
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: None,
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-    let pipeline_layout = gpu
-        .device
-        .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: None,
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-    let probe = Probe {
-        device: gpu.device.clone(),
-        queue: gpu.queue.clone(),
-        module,
-        layout,
-        pipeline_layout,
+    let floor = Floor {
+        probe: Probe::new(&gpu),
+        pinhole: renderer.target(&camera)?.pinhole(),
+        out,
+        glare: (out.0.div_ceil(16), out.1.div_ceil(16)),
+        frames,
     };
     println!("adapter: {}", gpu.adapter_name);
     println!("frames timed a case: {frames}, after 20 of warm-up");
-
-    // Every frame ends the same way: the lens's outputs (radiance, range, instance ids), the
-    // glare halo's two textures, the sensor's 8-bit image; the halo's three passes from the
-    // lens's radiance, and the sensor pass.
-    let tail = |texs: &mut Vec<Tex>| -> usize {
-        let first = texs.len();
-        for (size, format) in [
-            (out, F16),
-            (out, R32F),
-            (out, R32U),
-            (glare, F16),
-            (glare, F16),
-            (out, RGBA8),
-        ] {
-            texs.push(probe.tex(size, format));
-        }
-        first
-    };
-    let tail_passes = |texs: &[Tex], t: usize| -> Vec<Pass> {
-        let copy = |read: usize, scale: f32, write: usize, size: (u32, u32)| {
-            probe.pass(
-                texs,
-                "fs_copy",
-                (read, scale, 1),
-                &[Some(write)],
-                None,
-                full(size),
-            )
-        };
-        vec![
-            copy(t, 16.0, t + 3, glare),
-            copy(t + 3, 1.0, t + 4, glare),
-            copy(t + 4, 1.0, t + 3, glare),
-            copy(t, 1.0, t + 5, out),
-        ]
-    };
-
-    // The still at `scale` pinhole pixels an output pixel (the renderer's is PINHOLE_SCALE),
-    // with or without the surface outputs (range and instance ids) the labels are made from.
-    let still = |scale: f64, surface: bool| -> f64 {
-        let s = scale / PINHOLE_SCALE;
-        let ph = (
-            (pinhole.width as f64 * s).ceil() as u32,
-            (pinhole.height as f64 * s).ceil() as u32,
-        );
-        // 0-3 the pinhole image (radiance, range, instance, depth), then the tail.
-        let mut texs: Vec<Tex> = [F16, R32F, R32U, DEPTH]
-            .into_iter()
-            .map(|f| probe.tex(ph, f))
-            .collect();
-        let t = tail(&mut texs);
-        let on = |i: usize| surface.then_some(i);
-        let mut passes = vec![
-            probe.pass(
-                &texs,
-                "fs_scene",
-                (t, 1.0, 1),
-                &[Some(0), on(1), on(2)],
-                Some(3),
-                full(ph),
-            ),
-            probe.pass(
-                &texs,
-                "fs_lens",
-                (0, scale as f32, 1),
-                &[Some(t), on(t + 1), on(t + 2)],
-                None,
-                full(out),
-            ),
-        ];
-        passes.extend(tail_passes(&texs, t));
-        let copies = [Some(t + 5), on(t + 1)];
-        probe.time(
-            &texs,
-            &passes,
-            &copies.into_iter().flatten().collect::<Vec<_>>(),
-            frames,
-        )
-    };
-    // blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
-    // resolve summing the tiles, then the same glare, sensor and copies.
-    let blur16 = || -> f64 {
-        let tile = (
-            pinhole.width.div_ceil(2) + 1,
-            pinhole.height.div_ceil(2) + 1,
-        );
-        let cols = COARSE_ATLAS_COLUMNS;
-        let atlas = (tile.0 * cols, tile.1 * COARSE_TILES.div_ceil(cols));
-        let ph = (pinhole.width, pinhole.height);
-        // 0-1 the atlas and its depth, 2-4 the 2x surface outputs and depth, then the tail.
-        let mut texs = vec![
-            probe.tex(atlas, F16),
-            probe.tex(atlas, DEPTH),
-            probe.tex(ph, R32F),
-            probe.tex(ph, R32U),
-            probe.tex(ph, DEPTH),
-        ];
-        let t = tail(&mut texs);
-        let tiles = (0..17)
-            .map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
-            .collect();
-        let mut passes = vec![
-            probe.pass(
-                &texs,
-                "fs_scene",
-                (t, 1.0, 1),
-                &[Some(0), None, None],
-                Some(1),
-                tiles,
-            ),
-            probe.pass(
-                &texs,
-                "fs_surface",
-                (t, 1.0, 1),
-                &[None, Some(2), Some(3)],
-                Some(4),
-                full(ph),
-            ),
-            probe.pass(
-                &texs,
-                "fs_lens_surface",
-                (2, 2.0, 1),
-                &[None, Some(t + 1), Some(t + 2)],
-                None,
-                full(out),
-            ),
-            probe.pass(&texs, "fs_copy", (0, 1.0, 17), &[Some(t)], None, full(out)),
-        ];
-        passes.extend(tail_passes(&texs, t));
-        probe.time(&texs, &passes, &[t + 5, t + 1], frames)
-    };
     println!("case                                  ms/frame   frames/s");
     for (name, ms) in [
-        ("still, 2x pinhole (the renderer's)", still(2.0, true)),
-        ("still, 2x, radiance alone", still(2.0, false)),
-        ("still, 1.5x pinhole", still(1.5, true)),
-        ("still, 1x pinhole (no anti-aliasing)", still(1.0, true)),
-        ("still, 1x, radiance alone", still(1.0, false)),
-        ("blur16 (17 coarse sub-frames)", blur16()),
+        ("still, 2x pinhole (the renderer's)", floor.still(2.0, true)),
+        ("still, 2x, radiance alone", floor.still(2.0, false)),
+        ("still, 1.5x pinhole", floor.still(1.5, true)),
+        (
+            "still, 1x pinhole (no anti-aliasing)",
+            floor.still(1.0, true),
+        ),
+        ("still, 1x, radiance alone", floor.still(1.0, false)),
+        ("blur16 (17 coarse sub-frames)", floor.blur16()),
     ] {
         println!("{name:37} {ms:9.3} {:10.1}", 1e3 / ms);
     }

@@ -11,6 +11,7 @@ pub mod assets;
 pub mod device;
 pub mod error;
 pub mod gpu_scene;
+mod passes;
 pub mod renderer;
 pub mod shaders;
 

@@ -239,8 +239,8 @@ impl Nodes {
     }
 }
 
-/// Runs a trial with `camera` as the rovers' detection.
-pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult> {
+/// Refuses a trial's settings out of range, naming the flag.
+fn check(config: &TrialConfig) -> Result<()> {
     let invalid = |key: &str, value: f64, hint: &str| -> Error {
         swarmcam_core::Error::invalid("trial", key, value, hint).into()
     };
@@ -257,17 +257,13 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
     if !(config.arena_m.is_finite() && (3.0..=100.0).contains(&config.arena_m)) {
         return Err(invalid("--arena-m", config.arena_m, "use 3 to 100 m"));
     }
-    let mut world_rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)?;
-    let total = cubes.len();
-    let mut alive = vec![true; total];
-    let mut detected = vec![false; total];
-    let inside = config.arena_m / 2.0 - 0.3;
-    let drive = DiffDrive::default();
+    Ok(())
+}
+
+/// The rovers at their start poses, each with its own random stream, magnetometer and sector.
+fn start_rovers(config: &TrialConfig) -> Vec<Rover> {
     let starts = rover_start_poses(config.robots.max(3))[..config.robots].to_vec();
-    let mut nodes = Nodes::new(config.arena_m);
-    let mut visited = vec![false; nodes.weights.len()];
-    let mut rovers: Vec<Rover> = starts
+    starts
         .iter()
         .enumerate()
         .map(|(i, s)| {
@@ -304,21 +300,115 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
                 calibration,
             }
         })
-        .collect();
-    let in_region = |r: &(DVec2, DVec2), p: DVec2, robots: usize| -> bool {
-        if robots == 1 {
-            return true;
+        .collect()
+}
+
+/// Whether `p` lies in a rover's sector `r` (between its two bounding directions,
+/// counter-clockwise); with one rover the whole arena.
+fn in_region(r: &(DVec2, DVec2), p: DVec2, robots: usize) -> bool {
+    if robots == 1 {
+        return true;
+    }
+    r.0.perp_dot(p) >= 0.0 && p.perp_dot(r.1) >= 0.0
+}
+
+/// A searching rover's next waypoint, on reaching `g`: the random walk's next step, or the
+/// heaviest node near it in its sector (the node it leaves lowered, nothing found there).
+fn next_waypoint(
+    r: &mut Rover,
+    g: DVec2,
+    heading_est: f64,
+    config: &TrialConfig,
+    nodes: &mut Nodes,
+    inside: f64,
+) -> DVec2 {
+    match config.search {
+        Search::Random => {
+            let mut n = g;
+            for _ in 0..20 {
+                let h = heading_est + standard_normal(&mut r.rng) * WALK_SIGMA_RAD;
+                n = r.believed + DVec2::from_angle(h) * WALK_STEP_M;
+                if n.abs().max_element() < inside {
+                    break;
+                }
+                n = DVec2::ZERO;
+            }
+            n
         }
-        // Between the sector's two bounding directions (counter-clockwise).
-        r.0.perp_dot(p) >= 0.0 && p.perp_dot(r.1) >= 0.0
-    };
+        Search::Weighted => {
+            if let Some(k) = r.node.take() {
+                // Visited: nothing found here lowers it.
+                nodes.weights[k] *= 0.5;
+            }
+            let here = r.believed;
+            let mut best: Option<(usize, f64)> = None;
+            for k in 0..nodes.weights.len() {
+                let c = nodes.centre(k, config.arena_m);
+                if !in_region(&r.region, c, config.robots) || c.abs().max_element() > inside {
+                    continue;
+                }
+                // Weight first, then nearness.
+                let score = nodes.weights[k] - 0.05 * c.distance(here);
+                if best.is_none_or(|b| score > b.1) {
+                    best = Some((k, score));
+                }
+            }
+            match best {
+                Some((k, _)) => {
+                    r.node = Some(k);
+                    nodes.centre(k, config.arena_m)
+                }
+                None => DVec2::ZERO,
+            }
+        }
+    }
+}
+
+/// A rover carrying a cube home: on the plate it drops it, the home tags put its estimate
+/// right, and it goes back to searching (true: a cube retrieved); believing itself home but not
+/// on the plate, it spirals out a little to look for the home tags.
+fn carry_home(r: &mut Rover, config: &TrialConfig, nodes: &Nodes) -> bool {
+    let home_half = HOME_SIZE_M / 2.0;
+    let p = r.pose.position();
+    if p.x.abs() < home_half && p.y.abs() < home_half {
+        // On the plate: drop, and the home tags put its estimate right.
+        r.carrying = false;
+        r.believed = p;
+        let back = match config.search {
+            Search::Weighted => r.node.map(|k| nodes.centre(k, config.arena_m)).unwrap_or(p),
+            Search::Random => p,
+        };
+        r.task = Task::Search(back);
+        return true;
+    }
+    if r.believed.length() < 0.1 {
+        // Believes it is home but is not: the home tags are not in view; spiral
+        // out a little and look for them.
+        r.task = Task::Search(
+            r.believed + DVec2::from_angle(r.rng.random_range(0.0..std::f64::consts::TAU)) * 0.5,
+        );
+    }
+    false
+}
+
+/// Runs a trial with `camera` as the rovers' detection.
+pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult> {
+    check(config)?;
+    let mut world_rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)?;
+    let total = cubes.len();
+    let mut alive = vec![true; total];
+    let mut detected = vec![false; total];
+    let inside = config.arena_m / 2.0 - 0.3;
+    let drive = DiffDrive::default();
+    let mut nodes = Nodes::new(config.arena_m);
+    let mut rovers = start_rovers(config);
     let steps = (config.minutes * 60.0 / STEP_S).round() as u64;
     let camera_every = (1.0 / (CAMERA_HZ * STEP_S)).round().max(1.0) as u64;
     let (mut retrieved, mut pos_err_sum, mut pos_err_n) = (0usize, 0.0, 0u64);
     let mut map_err: Vec<f64> = Vec::new();
     let mut heading_err2 = 0.0;
     let mut heading_n = 0u64;
-    let home_half = HOME_SIZE_M / 2.0;
     for step in 0..steps {
         for (ri, r) in rovers.iter_mut().enumerate() {
             let heading_est = match config.magnetometer {
@@ -403,28 +493,7 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
                     }
                 }
                 Task::Home => {
-                    let p = r.pose.position();
-                    if p.x.abs() < home_half && p.y.abs() < home_half {
-                        // On the plate: drop, and the home tags put its estimate right.
-                        retrieved += 1;
-                        r.carrying = false;
-                        r.believed = p;
-                        let back = match config.search {
-                            Search::Weighted => {
-                                r.node.map(|k| nodes.centre(k, config.arena_m)).unwrap_or(p)
-                            }
-                            Search::Random => p,
-                        };
-                        r.task = Task::Search(back);
-                    } else if r.believed.length() < 0.1 {
-                        // Believes it is home but is not: the home tags are not in view; spiral
-                        // out a little and look for them.
-                        r.task = Task::Search(
-                            r.believed
-                                + DVec2::from_angle(r.rng.random_range(0.0..std::f64::consts::TAU))
-                                    * 0.5,
-                        );
-                    }
+                    retrieved += usize::from(carry_home(r, config, &nodes));
                 }
                 Task::Search(g) => {
                     if (g - r.believed).length() < WAYPOINT_RADIUS_M {
@@ -432,57 +501,13 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
                             r.task = Task::Home;
                             continue;
                         }
-                        let next = match config.search {
-                            Search::Random => {
-                                let mut n = g;
-                                for _ in 0..20 {
-                                    let h =
-                                        heading_est + standard_normal(&mut r.rng) * WALK_SIGMA_RAD;
-                                    n = r.believed + DVec2::from_angle(h) * WALK_STEP_M;
-                                    if n.abs().max_element() < inside {
-                                        break;
-                                    }
-                                    n = DVec2::ZERO;
-                                }
-                                n
-                            }
-                            Search::Weighted => {
-                                if let Some(k) = r.node.take() {
-                                    // Visited: nothing found here lowers it.
-                                    visited[k] = true;
-                                    nodes.weights[k] *= 0.5;
-                                }
-                                let here = r.believed;
-                                let mut best: Option<(usize, f64)> = None;
-                                for k in 0..nodes.weights.len() {
-                                    let c = nodes.centre(k, config.arena_m);
-                                    if !in_region(&r.region, c, config.robots)
-                                        || c.abs().max_element() > inside
-                                    {
-                                        continue;
-                                    }
-                                    // Weight first, then nearness.
-                                    let score = nodes.weights[k] - 0.05 * c.distance(here);
-                                    if best.is_none_or(|b| score > b.1) {
-                                        best = Some((k, score));
-                                    }
-                                }
-                                match best {
-                                    Some((k, _)) => {
-                                        r.node = Some(k);
-                                        nodes.centre(k, config.arena_m)
-                                    }
-                                    None => DVec2::ZERO,
-                                }
-                            }
-                        };
+                        let next = next_waypoint(r, g, heading_est, config, &mut nodes, inside);
                         r.task = Task::Search(next);
                     }
                 }
             }
         }
     }
-    let _ = visited;
     Ok(TrialResult {
         tags_retrieved: retrieved,
         tags_detected: detected.iter().filter(|d| **d).count(),

@@ -1,6 +1,16 @@
 //! ROS `camera_info` YAML files (the base code's `head_camera.yaml` format), in and out.
 
-use super::*;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::sensor::SensorModel;
+
+use super::{
+    CameraModel, Distortion, Intrinsics, Mount, Resolution, SWARMIE_FORWARD_M, SWARMIE_HEIGHT_M,
+    SWARMIE_LEFT_M,
+};
 
 /// A ROS matrix block: `rows`, `cols`, `data`.
 #[derive(Debug, Serialize, Deserialize)]

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::camera::CameraModel;
+use crate::camera::CameraPreset;
 use crate::error::{Error, Result};
 use crate::layout::{Distribution, OFFICIAL_COUNTS};
 use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
@@ -142,7 +142,7 @@ impl Default for RoverSection {
 #[serde(default, deny_unknown_fields)]
 pub struct LightSection {
     /// Lighting presets drawn from, each as likely: `indoor`, `overcast`, `midday-sun`.
-    pub presets: Vec<String>,
+    pub presets: Vec<Lighting>,
     /// The sun's elevation in `midday-sun` frames, degrees.
     pub sun_elevation_deg: [f64; 2],
     /// The sun's azimuth, degrees compass-style from +x towards +y.
@@ -154,7 +154,7 @@ pub struct LightSection {
 impl Default for LightSection {
     fn default() -> Self {
         LightSection {
-            presets: vec!["indoor".into(), "overcast".into(), "midday-sun".into()],
+            presets: vec![Lighting::Indoor, Lighting::Overcast, Lighting::MiddaySun],
             sun_elevation_deg: [20.0, 75.0],
             sun_azimuth_deg: [0.0, 360.0],
             sun_lux: [100_000.0, 100_000.0],
@@ -167,7 +167,7 @@ impl Default for LightSection {
 #[serde(default, deny_unknown_fields)]
 pub struct CameraSection {
     /// Camera presets drawn from, each as likely: `swarmie`, `gazebo`.
-    pub presets: Vec<String>,
+    pub presets: Vec<CameraPreset>,
     /// A fixed exposure drawn from this range, ms; omitted: the sensor's auto-exposure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exposure_ms: Option<[f64; 2]>,
@@ -191,7 +191,7 @@ pub struct CameraSection {
 impl Default for CameraSection {
     fn default() -> Self {
         CameraSection {
-            presets: vec!["swarmie".into()],
+            presets: vec![CameraPreset::Swarmie],
             exposure_ms: None,
             min_exposure_ms: None,
             noise: true,
@@ -328,16 +328,6 @@ impl DatasetFile {
         )?;
         let l = &f.light;
         nonempty(ctx, "light.presets", &l.presets)?;
-        for p in &l.presets {
-            Lighting::from_name(p).map_err(|_| {
-                Error::invalid(
-                    ctx,
-                    "light.presets",
-                    p,
-                    "use indoor, overcast or midday-sun",
-                )
-            })?;
-        }
         range(
             ctx,
             "light.sun_elevation_deg",
@@ -356,15 +346,7 @@ impl DatasetFile {
         let c = &f.camera;
         nonempty(ctx, "camera.presets", &c.presets)?;
         for p in &c.presets {
-            let Ok(camera) = CameraModel::preset(p) else {
-                return Err(Error::invalid(
-                    ctx,
-                    "camera.presets",
-                    p,
-                    "use swarmie or gazebo",
-                ));
-            };
-            let mut sensor = Sensor::of(camera.sensor);
+            let mut sensor = Sensor::of(p.model().sensor);
             if let Some(ms) = c.min_exposure_ms {
                 sensor = sensor
                     .with_min_exposure(ms / 1e3)

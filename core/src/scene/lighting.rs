@@ -1,10 +1,16 @@
 //! Lighting presets and the sun from the command line.
 
-use super::*;
+use crate::error::{Error, Result};
+
+use super::{
+    Scene, SceneFile, Sun, SunFile, INDOOR_ILLUMINANCE_LUX, MIDDAY_SUN_AZIMUTH_DEG,
+    MIDDAY_SUN_ELEVATION_DEG, OVERCAST_ILLUMINANCE_LUX, SKY_ILLUMINANCE_LUX, SUN_ILLUMINANCE_LUX,
+};
 
 /// A lighting preset (`--lighting`), replacing a scene's `[sun]` and `[ambient]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum Lighting {
     /// Diffuse overhead light, 300 lux, no sun.
     Indoor,

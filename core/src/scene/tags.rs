@@ -1,6 +1,12 @@
 //! The tag faces every object carries: where each printed tag is and which way it reads.
 
-use super::*;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::{
+    Scene, CUBE_SIZE_M, HOME_SIZE_M, HOME_TAGS_PER_SIDE, HOME_TAG_ID, HOME_TAG_INSET_M,
+    HOME_TAG_SPACING_M, HOME_THICKNESS_M, TAG_SIZE_M,
+};
 
 /// What a tag face is on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,7 +1,26 @@
-//! One exposure: its sub-frames, the passes that draw them in one submission, and the
-//! readback.
+//! One exposure: its sub-frames' uniforms, the passes that draw them in one submission (a
+//! frame is the list of them), and the readback.
 
-use super::*;
+use glam::{DMat4, DVec2, DVec3, DVec4};
+
+use swarmcam_core::frames::{world_from_camera, Pose2};
+use swarmcam_core::labels::RangeImage;
+use swarmcam_core::motion::subframe_times;
+
+use crate::error::Result;
+use crate::gpu_scene::GpuScene;
+use crate::passes::lens::{CoarseBatchUniforms, CoarseTileUniforms, COARSE_BATCH_STRIDE};
+use crate::passes::scene::{CoarseTile, Lighting, SceneDraw};
+use crate::passes::{readback, subframe_offset, FrameUniforms, FRAME_UNIFORM_STRIDE};
+use crate::shaders;
+
+use super::shot::subframe_jitter;
+use super::target::Pinhole;
+use super::{
+    RenderTarget, Renderer, Shot, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO, SHADOW_AHEAD_M,
+    SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT,
+};
+
 /// A rendered frame, on the host.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
@@ -60,25 +79,6 @@ impl Renderer {
         ))
     }
 
-    /// Draws the scene into a scene pass with `pipelines`, with sub-frame uniforms at
-    /// `offset`.
-    fn draw_scene(
-        &self,
-        pass: &mut wgpu::RenderPass<'_>,
-        pipelines: &pipelines::Materials,
-        scene: &GpuScene,
-        target: &RenderTarget,
-        offset: u32,
-    ) {
-        pass.set_bind_group(0, &target.frame_bind_group, &[offset]);
-        pass.set_bind_group(1, &scene.tag_bind_group, &[]);
-        // Near things first (cubes and tags before the plate, the walls and the ground), so
-        // that the depth test rejects hidden fragments before shading.
-        for m in (0..MODELS.len()).rev() {
-            self.draw_model(pass, scene, m, Some(pipelines));
-        }
-    }
-
     /// A sub-frame's uniforms with the view of `pinhole`, its shadow map centred on `cell`.
     fn frame_uniforms(
         &self,
@@ -133,13 +133,72 @@ impl Renderer {
 
     /// Renders one exposure: the sub-frames along the rover's motion, averaged in linear
     /// radiance, then the sensor; reads back the 8-bit image and the surface output (of the
-    /// sub-frame at the frame's time, the exposure's middle). One submission.
+    /// sub-frame at the frame's time, the exposure's middle). One submission: shadow map,
+    /// scene and lens passes (supersampled, or the coarse atlas and its resolve), glare,
+    /// sensor, readback.
     pub fn render_shot(
         &self,
         scene: &GpuScene,
         target: &RenderTarget,
         shot: &Shot,
     ) -> Result<Frame> {
+        let plan = self.plan(scene, target, shot);
+        let models = &self.models;
+        let draw = SceneDraw {
+            target,
+            models,
+            scene,
+            lighting: plan.lighting,
+        };
+        self.sensor.write_uniforms(&self.queue, target, shot);
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        let reference = subframe_offset(plan.reference);
+        self.shadow
+            .record(&mut enc, target, models, scene, plan.shadow_key, reference);
+        // The supersampled sub-frames (none when they are coarse): the first starts the sum,
+        // every one adds its share, and only the reference writes the surface outputs.
+        for k in plan.supersampled() {
+            let offset = subframe_offset(k);
+            self.scene
+                .record_pinhole(&mut enc, &draw, offset, Some(plan.background));
+            self.lens
+                .record_subframe(&mut enc, target, offset, k == 0, k == plan.reference);
+        }
+        // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
+        if plan.coarse {
+            let offset = subframe_offset(plan.surface_slot);
+            self.scene.record_pinhole(&mut enc, &draw, offset, None);
+            self.lens.record_surface(&mut enc, target, offset);
+        }
+        // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass,
+        // then one pass that adds all their shares.
+        for (b, tiles) in plan.coarse_batches.iter().enumerate() {
+            self.scene
+                .record_coarse(&mut enc, &draw, tiles, plan.background);
+            let at = b as u32 * COARSE_BATCH_STRIDE;
+            self.lens
+                .record_coarse_resolve(&mut enc, target, b == 0, at);
+        }
+        if shot.sensor.veiling_glare > 0.0 {
+            self.glare.record(&mut enc, target);
+        }
+        self.sensor.record(&mut enc, target, shot);
+        readback::record(&mut enc, target, shot.hdr);
+        self.queue.submit([enc.finish()]);
+        let mut frame = readback::read(&self.device, || self.check(), target, shot.hdr)?;
+        if let Some(q) = shot.jpeg_quality {
+            frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
+        }
+        Ok(frame)
+    }
+
+    /// How `shot` is drawn: its sub-frames, their uniforms and the coarse batches' (both
+    /// written to the target's buffers here), the lighting and the shadow map's key.
+    fn plan(&self, scene: &GpuScene, target: &RenderTarget, shot: &Shot) -> Plan {
         let (n, coarse) = shot.sampling(&target.camera);
         // The sub-frames cover the exposure of every row: the exposure plus the read-out time.
         let span = shot.exposure.exposure_s + shot.rolling_shutter_s;
@@ -162,6 +221,11 @@ impl Renderer {
         } else {
             Vec::new()
         };
+        let mut put = |slot: usize, u: &FrameUniforms| {
+            let at = slot * FRAME_UNIFORM_STRIDE as usize;
+            data[at..at + std::mem::size_of::<FrameUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(u));
+        };
         for (k, t) in times.iter().enumerate() {
             let pose = shot.motion.pose_at(&shot.pose, *t);
             // A coarse sub-frame's view is its coarse pinhole, shifted by its jitter.
@@ -178,11 +242,6 @@ impl Renderer {
                 bg = u.background;
                 sun_lux = u.sun_lux;
             }
-            let mut put = |slot: usize, u: &FrameUniforms| {
-                let at = slot * FRAME_UNIFORM_STRIDE as usize;
-                data[at..at + std::mem::size_of::<FrameUniforms>()]
-                    .copy_from_slice(bytemuck::bytes_of(u));
-            };
             put(k, &u);
             // (Only an exposure drawn coarse uses the surface slot.)
             if coarse && k == reference {
@@ -196,393 +255,117 @@ impl Renderer {
             }
         }
         self.queue.write_buffer(&target.frame_uniforms, 0, &data);
-        // The pipelines' constants for what every sub-frame shares: the sun (the shader's test
-        // of its illuminance, here once) and the polariser.
-        let lighting = Lighting {
-            sun: sun_lux > 0.0,
-            polarized: shot.polarizer,
-        };
-        let sensor = &shot.sensor;
-        self.queue.write_buffer(
-            &target.sensor_uniforms,
-            0,
-            bytemuck::bytes_of(&SensorUniforms {
-                electrons_per_nit: sensor.electrons_per_nit(&shot.exposure) as f32,
-                full_well_e: sensor.full_well_e as f32,
-                read_noise_e: sensor.read_noise_e as f32,
-                gain: shot.exposure.gain as f32,
-                output_noise: sensor.output_noise_stddev as f32,
-                shot_noise: u32::from(sensor.shot_noise),
-                vignetting: u32::from(sensor.vignetting),
-                veiling_glare: sensor.veiling_glare as f32,
-                seed_lo: shot.seed as u32,
-                seed_hi: (shot.seed >> 32) as u32,
-            }),
-        );
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("frame"),
-            });
-        let offset = |k: usize| (k as u32) * FRAME_UNIFORM_STRIDE;
-        // The shadow map depends only on the scene and the shadow cell: redraw it when either
-        // changes.
-        let shadow_key = shadow_cell.map(|(x, y)| (scene.id, x, y));
-        if shadow_key.is_some() && target.shadow_key.get() != shadow_key {
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("shadow pass"),
-                color_attachments: &[],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &target.shadow_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
-                ..Default::default()
-            });
-            pass.set_pipeline(&self.shadow_pipeline);
-            pass.set_bind_group(0, &target.shadow_bind_group, &[offset(reference)]);
-            for (m, name) in MODELS.iter().enumerate() {
-                // Flat things on the ground cast no shadow worth a pass.
-                if matches!(*name, "ground" | "home_plate" | "home_tag") {
-                    continue;
-                }
-                self.draw_model(&mut pass, scene, m, None);
-            }
-            drop(pass);
-            target.shadow_key.set(shadow_key);
+        let coarse_batches = self.coarse_batches(target, shot, &coarse_subframes, &times, slice);
+        Plan {
+            n,
+            coarse,
+            reference,
+            surface_slot,
+            // The pipelines' constants for what every sub-frame shares: the sun (the shader's
+            // test of its illuminance, here once) and the polariser.
+            lighting: Lighting {
+                sun: sun_lux > 0.0,
+                polarized: shot.polarizer,
+            },
+            // The shadow map depends only on the scene and the shadow cell.
+            shadow_key: shadow_cell.map(|(x, y)| (scene.id, x, y)),
+            background: wgpu::Color {
+                r: bg[0] as f64,
+                g: bg[1] as f64,
+                b: bg[2] as f64,
+                a: 1.0,
+            },
+            coarse_batches,
         }
-        let clear_bg = wgpu::LoadOp::Clear(wgpu::Color {
-            r: bg[0] as f64,
-            g: bg[1] as f64,
-            b: bg[2] as f64,
-            a: 1.0,
-        });
-        let depth = |view| {
-            Some(wgpu::RenderPassDepthStencilAttachment {
-                view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            })
-        };
-        // The pinhole image's targets, cleared: radiance (if drawn), range, instance ids.
-        let pinhole_targets = |radiance: bool| {
-            let no_hit = wgpu::Color {
-                r: NO_HIT_CLEAR,
-                g: 0.0,
-                b: 0.0,
-                a: 0.0,
-            };
-            [
-                if radiance {
-                    attachment(&target.pinhole_view, clear_bg)
-                } else {
-                    None
-                },
-                attachment(&target.pinhole_range_view, wgpu::LoadOp::Clear(no_hit)),
-                attachment(
-                    &target.pinhole_instance_view,
-                    wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                ),
-            ]
-        };
-        // The supersampled sub-frames first (none when they are coarse):
-        // the first starts the sum, every one adds its share, and only the reference writes
-        // the surface outputs (every pixel of them).
-        let supersampled = if coarse { 0..0 } else { 0..n };
-        for k in supersampled {
-            {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("scene pass"),
-                    color_attachments: &pinhole_targets(true),
-                    depth_stencil_attachment: depth(&target.depth_view),
-                    ..Default::default()
-                });
-                let pipelines = self.scenes.get(ScenePass::Fine(target.surface), lighting);
-                self.draw_scene(&mut pass, pipelines, scene, target, offset(k));
-            }
-            let writes_surface = k == reference;
-            let load = |clear: bool| {
-                if clear {
-                    wgpu::LoadOp::Clear(wgpu::Color::BLACK)
-                } else {
-                    wgpu::LoadOp::Load
-                }
-            };
-            let surface_load = load(writes_surface || k == 0);
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("distort pass"),
-                color_attachments: &[
-                    attachment(&target.radiance_view, load(k == 0)),
-                    attachment(&target.range_view, surface_load),
-                    attachment(&target.instance_view, surface_load),
-                ],
-                ..Default::default()
-            });
-            pass.set_pipeline(
-                &self.distort_pipelines[target.surface.index()][usize::from(writes_surface)],
-            );
-            pass.set_bind_group(0, &target.distort_bind_group, &[offset(k)]);
-            pass.draw(0..3, 0..1);
-        }
-        // An exposure drawn coarse still takes its surface outputs from the reference at 2x,
-        // unshaded.
-        if coarse {
-            let s = target.surface.index();
-            {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("surface pass"),
-                    color_attachments: &pinhole_targets(false),
-                    depth_stencil_attachment: depth(&target.depth_view),
-                    ..Default::default()
-                });
-                let pipelines = self
-                    .scenes
-                    .get(ScenePass::Surface(target.surface), lighting);
-                self.draw_scene(&mut pass, pipelines, scene, target, offset(surface_slot));
-            }
-            let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("distort surface pass"),
-                color_attachments: &[
-                    None,
-                    attachment(&target.range_view, clear),
-                    attachment(&target.instance_view, clear),
-                ],
-                ..Default::default()
-            });
-            pass.set_pipeline(&self.distort_surface_pipelines[s]);
-            pass.set_bind_group(0, &target.distort_bind_group, &[offset(surface_slot)]);
-            pass.draw(0..3, 0..1);
-        }
-        // Then the coarse ones, a batch at a time: each into its tile of the atlas, all in one
-        // pass, then one pass that adds all their shares (the first starts the sum).
+    }
+
+    /// The coarse sub-frames' batches: each sub-frame's uniform slot and tile, and the batches'
+    /// uniforms written to the target's buffer.
+    fn coarse_batches(
+        &self,
+        target: &RenderTarget,
+        shot: &Shot,
+        coarse_subframes: &[(usize, DVec2)],
+        times: &[f64],
+        slice: f64,
+    ) -> Vec<Vec<CoarseTile>> {
         let (tw, th) = target.coarse_tile;
-        let tiles = shaders::COARSE_TILES as usize;
-        let mut batches =
-            vec![0u8; coarse_subframes.len().div_ceil(tiles) * COARSE_BATCH_STRIDE as usize];
-        for (b, batch) in coarse_subframes.chunks(tiles).enumerate() {
+        let per_batch = shaders::COARSE_TILES as usize;
+        let mut bytes =
+            vec![0u8; coarse_subframes.len().div_ceil(per_batch) * COARSE_BATCH_STRIDE as usize];
+        let mut batches = Vec::new();
+        for (b, batch) in coarse_subframes.chunks(per_batch).enumerate() {
             let origin = |t: usize| {
                 let c = COARSE_ATLAS_COLUMNS as usize;
                 ((t % c) as u32 * tw, (t / c) as u32 * th)
             };
-            let mut u = CoarseBatchUniforms {
-                tile_count: batch.len() as u32,
-                coarse_scale: COARSE_SCALE as f32,
-                exposure_s: shot.exposure.exposure_s as f32,
-                readout_s: shot.rolling_shutter_s as f32,
-                tile_size_px: [tw as f32, th as f32],
-                _pad: [0.0; 2],
-                tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
-            };
-            for (t, (k, jitter)) in batch.iter().enumerate() {
-                let (x, y) = origin(t);
-                let (t0, t1) = (times[*k] - slice / 2.0, times[*k] + slice / 2.0);
-                u.tiles[t] = CoarseTileUniforms {
-                    jitter_px: [jitter.x as f32, jitter.y as f32],
-                    origin_px: [x as f32, y as f32],
-                    slice_s: [t0 as f32, t1 as f32],
-                    _pad: [0.0; 2],
-                };
-            }
-            let at = b * COARSE_BATCH_STRIDE as usize;
-            batches[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
-                .copy_from_slice(bytemuck::bytes_of(&u));
-            {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("coarse scene pass"),
-                    color_attachments: &[attachment(&target.coarse_view, clear_bg), None, None],
-                    depth_stencil_attachment: depth(&target.coarse_depth_view),
-                    ..Default::default()
-                });
-                for (t, (k, _)) in batch.iter().enumerate() {
-                    let (x, y) = origin(t);
-                    pass.set_viewport(x as f32, y as f32, tw as f32, th as f32, 0.0, 1.0);
-                    pass.set_scissor_rect(x, y, tw, th);
-                    let pipelines = self.scenes.get(ScenePass::Coarse, lighting);
-                    self.draw_scene(&mut pass, pipelines, scene, target, offset(*k));
-                }
-            }
-            let load = if b == 0 {
-                wgpu::LoadOp::Clear(wgpu::Color::BLACK)
-            } else {
-                wgpu::LoadOp::Load
-            };
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("coarse resolve pass"),
-                color_attachments: &[attachment(&target.radiance_view, load)],
-                ..Default::default()
-            });
-            pass.set_pipeline(&self.coarse_resolve_pipeline);
-            pass.set_bind_group(0, &target.coarse_bind_group, &[at as u32]);
-            pass.draw(0..3, 0..1);
-        }
-        if !batches.is_empty() {
-            self.queue
-                .write_buffer(&target.coarse_uniforms, 0, &batches);
-        }
-        if sensor.veiling_glare > 0.0 {
-            // The halo: radiance to A (block means), A to B (across), B to A (down).
-            let targets = [0, 1, 0];
-            for (i, (pipeline, group)) in self
-                .glare_pipelines
+            let uniforms: Vec<CoarseTileUniforms> = batch
                 .iter()
-                .zip(&target.glare_bind_groups)
                 .enumerate()
-            {
-                let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("glare pass"),
-                    color_attachments: &[attachment(
-                        &target.glare_views[targets[i]],
-                        wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    )],
-                    ..Default::default()
-                });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, group, &[]);
-                pass.draw(0..3, 0..1);
-            }
-        }
-        {
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("sensor pass"),
-                color_attachments: &[attachment(
-                    &target.output_view,
-                    wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                )],
-                ..Default::default()
-            });
-            let variant = sensor_variant(
-                sensor.output_noise_stddev > 0.0,
-                sensor.shot_noise || sensor.read_noise_e > 0.0,
+                .map(|(t, (k, jitter))| {
+                    let (x, y) = origin(t);
+                    let (t0, t1) = (times[*k] - slice / 2.0, times[*k] + slice / 2.0);
+                    CoarseTileUniforms {
+                        jitter_px: [jitter.x as f32, jitter.y as f32],
+                        origin_px: [x as f32, y as f32],
+                        slice_s: [t0 as f32, t1 as f32],
+                        _pad: [0.0; 2],
+                    }
+                })
+                .collect();
+            let u = CoarseBatchUniforms::new(
+                &uniforms,
+                shot.exposure.exposure_s,
+                shot.rolling_shutter_s,
+                (tw, th),
             );
-            pass.set_pipeline(&self.sensor_pipelines[variant]);
-            pass.set_bind_group(0, &target.sensor_bind_group, &[]);
-            pass.draw(0..3, 0..1);
+            let at = b * COARSE_BATCH_STRIDE as usize;
+            bytes[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
+            batches.push(
+                batch
+                    .iter()
+                    .enumerate()
+                    .map(|(t, (k, _))| CoarseTile {
+                        offset: subframe_offset(*k),
+                        origin: origin(t),
+                    })
+                    .collect(),
+            );
         }
-        let (w, h) = (
-            target.camera.resolution.width,
-            target.camera.resolution.height,
-        );
-        let mut offsets = [0u64; 4];
-        for i in 1..4 {
-            offsets[i] = offsets[i - 1] + (target.row_bytes[i - 1] * h) as u64;
+        if !bytes.is_empty() {
+            self.queue.write_buffer(&target.coarse_uniforms, 0, &bytes);
         }
-        let copies: &[&wgpu::Texture] = if shot.hdr {
-            &[
-                &target.output,
-                &target.range,
-                &target.instance,
-                &target.radiance,
-            ]
+        batches
+    }
+}
+
+/// How one exposure is drawn (see [`Renderer::render_shot`]).
+struct Plan {
+    /// Sub-frames.
+    n: usize,
+    /// Drawn coarse.
+    coarse: bool,
+    /// The sub-frame at the frame's time.
+    reference: usize,
+    /// The uniform slot of the surface outputs of an exposure drawn coarse.
+    surface_slot: usize,
+    lighting: Lighting,
+    shadow_key: Option<(u64, i64, i64)>,
+    /// Where no surface is hit.
+    background: wgpu::Color,
+    /// The coarse sub-frames, a batch at a time.
+    coarse_batches: Vec<Vec<CoarseTile>>,
+}
+
+impl Plan {
+    /// The supersampled sub-frames: all, or none when they are coarse.
+    fn supersampled(&self) -> std::ops::Range<usize> {
+        if self.coarse {
+            0..0
         } else {
-            &[&target.output, &target.range]
-        };
-        for (i, texture) in copies.iter().enumerate() {
-            enc.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo {
-                    texture,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &target.readback,
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: offsets[i],
-                        bytes_per_row: Some(target.row_bytes[i]),
-                        rows_per_image: Some(h),
-                    },
-                },
-                wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-            );
+            0..self.n
         }
-        self.queue.submit([enc.finish()]);
-        let slice = target.readback.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        self.check()?;
-        rx.recv()
-            .map_err(|e| RenderError::Gpu(e.to_string()))?
-            .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let mut rgb = Vec::with_capacity((w * h * 3) as usize);
-        let mut range_m = Vec::with_capacity((w * h) as usize);
-        let world = target.surface == SurfaceOutput::World;
-        let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
-        let mut hdr = None;
-        {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Gpu(e.to_string()))?;
-            let [rb0, rb1, rb2, rb3] = target.row_bytes.map(|b| b as usize);
-            if shot.hdr {
-                let mut radiance = Vec::with_capacity((w * h) as usize);
-                let mut instance = Vec::with_capacity((w * h) as usize);
-                let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
-                for y in 0..h as usize {
-                    let off = offsets[2] as usize + y * rb2;
-                    for v in data[off..off + w as usize * 4].chunks_exact(4) {
-                        instance.push(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
-                    }
-                    let off = offsets[3] as usize + y * rb3;
-                    for v in data[off..off + w as usize * 8].chunks_exact(8) {
-                        radiance.push([half(&v[0..]), half(&v[2..]), half(&v[4..])]);
-                    }
-                }
-                hdr = Some(Hdr { radiance, instance });
-            }
-            let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-            for y in 0..h as usize {
-                let row = &data[y * rb0..y * rb0 + w as usize * 4];
-                for px in row.chunks_exact(4) {
-                    rgb.extend_from_slice(&px[..3]);
-                }
-                let off = offsets[1] as usize + y * rb1;
-                let texel = if world { 16 } else { 4 };
-                for v in data[off..off + w as usize * texel].chunks_exact(texel) {
-                    let r = f(v);
-                    let hit = r <= NO_HIT_M;
-                    range_m.push(if hit { r } else { f32::INFINITY });
-                    if world {
-                        world_m.push(if hit {
-                            [f(&v[4..]), f(&v[8..]), f(&v[12..])]
-                        } else {
-                            [f32::NAN; 3]
-                        });
-                    }
-                }
-            }
-        }
-        target.readback.unmap();
-        if let Some(q) = shot.jpeg_quality {
-            rgb = jpeg_round_trip(&rgb, w, h, q)?;
-        }
-        Ok(Frame {
-            width: w,
-            height: h,
-            rgb,
-            range: RangeImage {
-                width: w,
-                height: h,
-                range_m,
-            },
-            world_m: world.then_some(world_m),
-            hdr,
-        })
     }
 }
 
@@ -608,22 +391,6 @@ fn sun_clip_from_world(l: DVec3, focus: DVec3) -> DMat4 {
         [0.0, 0.0, 0.0, 1.0],
     ])
     .transpose()
-}
-
-/// A colour attachment that is stored, loaded as `load`.
-fn attachment(
-    view: &wgpu::TextureView,
-    load: wgpu::LoadOp<wgpu::Color>,
-) -> Option<wgpu::RenderPassColorAttachment<'_>> {
-    Some(wgpu::RenderPassColorAttachment {
-        view,
-        depth_slice: None,
-        resolve_target: None,
-        ops: wgpu::Operations {
-            load,
-            store: wgpu::StoreOp::Store,
-        },
-    })
 }
 
 /// The image through a JPEG encoder at `quality` and back (what an MJPEG webcam delivers).

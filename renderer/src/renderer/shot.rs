@@ -2,7 +2,13 @@
 //! noise seed; and how its shutter interval is sampled: how many sub-frames, drawn supersampled
 //! or coarse with their jitters.
 
-use super::*;
+use glam::DVec2;
+
+use swarmcam_core::motion::{subframe_count, Motion, MAX_SUBFRAMES};
+use swarmcam_core::sensor::{Exposure, Sensor};
+use swarmcam_core::{CameraModel, Pose2};
+
+use super::{COARSE_FROM, COARSE_SAMPLES};
 
 /// The share of unpolarised light a linear polariser passes (0.9 along its axis, halved); the
 /// shader's POLARIZER_T / 2.
@@ -120,7 +126,7 @@ impl Shot {
     }
 
     /// The sub-frame count and whether they are coarse.
-    pub(super) fn sampling(&self, camera: &CameraModel) -> (usize, bool) {
+    pub(crate) fn sampling(&self, camera: &CameraModel) -> (usize, bool) {
         let span = self.exposure.exposure_s + self.rolling_shutter_s;
         // Sub-frames a row's exposure sees of n.
         let per_row = |n: usize| (n as f64 * self.exposure.exposure_s / span).floor() as usize;

@@ -1,7 +1,24 @@
 //! The per-camera render target: the pinhole camera the scene is drawn with, the lens
 //! look-up tables, and every texture, buffer and bind group one camera needs.
 
-use super::*;
+use glam::{DMat4, DVec2, DVec4};
+
+use swarmcam_core::motion::MAX_SUBFRAMES;
+use swarmcam_core::CameraModel;
+
+use crate::error::{RenderError, Result};
+use crate::passes::lens::{CoarseBatchUniforms, COARSE_BATCH_STRIDE};
+use crate::passes::sensor::SensorUniforms;
+use crate::passes::{
+    entry, subframe_binding, DEPTH_FORMAT, FRAME_UNIFORM_STRIDE, INSTANCE_FORMAT, OUTPUT_FORMAT,
+    RADIANCE_FORMAT,
+};
+use crate::shaders::{self, DISTORT_TAPS};
+
+use super::{
+    Renderer, SurfaceOutput, COARSE_ATLAS_COLUMNS, COARSE_SCALE, FAR_M, NEAR_M, PINHOLE_MARGIN_PX,
+    PINHOLE_SCALE, SHADOW_MAP_TEXELS,
+};
 
 /// The pinhole camera the scene is first drawn with: wide enough to cover the lens's whole
 /// field once undistorted. Pixel coordinates in the corner convention.
@@ -35,7 +52,7 @@ impl Pinhole {
     }
 
     /// Clip from camera (OpenCV axes), depth 0 at [`NEAR_M`] and 1 at [`FAR_M`].
-    pub(super) fn clip_from_camera(&self) -> DMat4 {
+    pub(crate) fn clip_from_camera(&self) -> DMat4 {
         let (w, h) = (self.width as f64, self.height as f64);
         let (f, c) = (self.focal_px, self.centre_px);
         let a = FAR_M / (FAR_M - NEAR_M);
@@ -135,47 +152,47 @@ fn build_luts(cam: &CameraModel) -> Result<Luts> {
 
 /// Everything that belongs to one camera: its targets, look-up tables and readback buffers.
 pub struct RenderTarget {
-    pub(super) surface: SurfaceOutput,
-    pub(super) camera: CameraModel,
-    pub(super) pinhole: Pinhole,
-    pub(super) frame_uniforms: wgpu::Buffer,
-    pub(super) sensor_uniforms: wgpu::Buffer,
-    pub(super) shadow_view: wgpu::TextureView,
-    pub(super) shadow_bind_group: wgpu::BindGroup,
-    pub(super) frame_bind_group: wgpu::BindGroup,
+    pub(crate) surface: SurfaceOutput,
+    pub(crate) camera: CameraModel,
+    pub(crate) pinhole: Pinhole,
+    pub(crate) frame_uniforms: wgpu::Buffer,
+    pub(crate) sensor_uniforms: wgpu::Buffer,
+    pub(crate) shadow_view: wgpu::TextureView,
+    pub(crate) shadow_bind_group: wgpu::BindGroup,
+    pub(crate) frame_bind_group: wgpu::BindGroup,
     /// (scene id, shadow cell) the shadow map holds, so that a rover that stays put reuses it.
-    pub(super) shadow_key: std::cell::Cell<Option<(u64, i64, i64)>>,
-    pub(super) pinhole_view: wgpu::TextureView,
+    pub(crate) shadow_key: std::cell::Cell<Option<(u64, i64, i64)>>,
+    pub(crate) pinhole_view: wgpu::TextureView,
     /// The coarse sub-frames' atlas (radiance and depth; [`COARSE_ATLAS_COLUMNS`] tiles a row
     /// of one coarse pinhole image each), the size of a tile, their batches' uniforms (one slot
     /// of [`COARSE_BATCH_STRIDE`] bytes a batch) and their resolve's bind group.
-    pub(super) coarse_view: wgpu::TextureView,
-    pub(super) coarse_depth_view: wgpu::TextureView,
-    pub(super) coarse_tile: (u32, u32),
-    pub(super) coarse_uniforms: wgpu::Buffer,
-    pub(super) coarse_bind_group: wgpu::BindGroup,
-    pub(super) pinhole_range_view: wgpu::TextureView,
-    pub(super) depth_view: wgpu::TextureView,
-    pub(super) radiance_view: wgpu::TextureView,
-    pub(super) range: wgpu::Texture,
-    pub(super) range_view: wgpu::TextureView,
-    pub(super) output: wgpu::Texture,
-    pub(super) output_view: wgpu::TextureView,
-    pub(super) distort_bind_group: wgpu::BindGroup,
-    pub(super) sensor_bind_group: wgpu::BindGroup,
+    pub(crate) coarse_view: wgpu::TextureView,
+    pub(crate) coarse_depth_view: wgpu::TextureView,
+    pub(crate) coarse_tile: (u32, u32),
+    pub(crate) coarse_uniforms: wgpu::Buffer,
+    pub(crate) coarse_bind_group: wgpu::BindGroup,
+    pub(crate) pinhole_range_view: wgpu::TextureView,
+    pub(crate) depth_view: wgpu::TextureView,
+    pub(crate) radiance_view: wgpu::TextureView,
+    pub(crate) range: wgpu::Texture,
+    pub(crate) range_view: wgpu::TextureView,
+    pub(crate) output: wgpu::Texture,
+    pub(crate) output_view: wgpu::TextureView,
+    pub(crate) distort_bind_group: wgpu::BindGroup,
+    pub(crate) sensor_bind_group: wgpu::BindGroup,
     /// The veiling-glare halo's two textures (one texel a GLARE_BLOCK square) and the bind
     /// groups of its three passes: radiance to halo A, A to B, B to A.
-    pub(super) glare_views: [wgpu::TextureView; 2],
-    pub(super) glare_bind_groups: [wgpu::BindGroup; 3],
-    pub(super) readback: wgpu::Buffer,
+    pub(crate) glare_views: [wgpu::TextureView; 2],
+    pub(crate) glare_bind_groups: [wgpu::BindGroup; 3],
+    pub(crate) readback: wgpu::Buffer,
     /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
     /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
     /// instance ids, the radiance.
-    pub(super) row_bytes: [u32; 4],
-    pub(super) instance: wgpu::Texture,
-    pub(super) instance_view: wgpu::TextureView,
-    pub(super) pinhole_instance_view: wgpu::TextureView,
-    pub(super) radiance: wgpu::Texture,
+    pub(crate) row_bytes: [u32; 4],
+    pub(crate) instance: wgpu::Texture,
+    pub(crate) instance_view: wgpu::TextureView,
+    pub(crate) pinhole_instance_view: wgpu::TextureView,
+    pub(crate) radiance: wgpu::Texture,
 }
 
 impl RenderTarget {
@@ -207,26 +224,150 @@ impl Renderer {
         let d = &self.device;
         let (w, h) = (camera.resolution.width, camera.resolution.height);
         let p = luts.pinhole;
+        let pc = p.coarse(DVec2::ZERO);
+        let t = self.textures(camera, surface, &luts);
+        let frame_uniforms = uniform_buffer(
+            d,
+            "frame uniforms, one slot a sub-frame and one for the surface outputs",
+            (MAX_SUBFRAMES as u32 + 1) * FRAME_UNIFORM_STRIDE,
+        );
+        let sensor_uniforms = uniform_buffer(
+            d,
+            "sensor uniforms",
+            std::mem::size_of::<SensorUniforms>() as u32,
+        );
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let shadow_view = view(&t.shadow);
+        let pinhole_view = view(&t.pinhole);
+        let depth_view = view(&t.depth);
+        let pinhole_instance_view = view(&t.pinhole_instance);
+        let pinhole_range_view = view(&t.pinhole_range);
+        let radiance_view = view(&t.radiance);
+        let subpixel_view = view(&t.subpixel_lut);
+        let vignette_view = view(&t.vignette);
+        let centre_view = view(&t.centre_lut);
+        use wgpu::BindingResource as R;
+        let shadow_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow bind group"),
+            layout: &self.shadow.layout,
+            entries: &[entry(0, subframe_binding(&frame_uniforms))],
+        });
+        let frame_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame bind group"),
+            layout: &self.scene.frame_layout,
+            entries: &[
+                entry(0, subframe_binding(&frame_uniforms)),
+                entry(1, R::TextureView(&shadow_view)),
+                entry(2, R::Sampler(&self.shadow_sampler)),
+            ],
+        });
+        let distort_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("distort bind group"),
+            layout: &self.lens.layout,
+            entries: &[
+                entry(0, R::TextureView(&pinhole_view)),
+                entry(1, R::Sampler(&self.linear_clamp)),
+                entry(2, R::TextureView(&pinhole_range_view)),
+                entry(3, R::TextureView(&centre_view)),
+                entry(4, R::TextureView(&subpixel_view)),
+                entry(5, R::TextureView(&pinhole_instance_view)),
+                entry(6, subframe_binding(&frame_uniforms)),
+                entry(7, R::Sampler(&self.nearest_clamp)),
+            ],
+        });
+        let coarse_view = view(&t.coarse);
+        let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
+        let coarse_uniforms = uniform_buffer(
+            d,
+            "coarse batch uniforms, one slot a batch",
+            batches * COARSE_BATCH_STRIDE,
+        );
+        let coarse_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("coarse bind group"),
+            layout: &self.lens.coarse_layout,
+            entries: &[
+                entry(0, R::TextureView(&coarse_view)),
+                entry(1, R::TextureView(&centre_view)),
+                entry(
+                    2,
+                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &coarse_uniforms,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(
+                            std::mem::size_of::<CoarseBatchUniforms>() as u64
+                        ),
+                    }),
+                ),
+            ],
+        });
+        let glare_views = [view(&t.glare[0]), view(&t.glare[1])];
+        let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sensor bind group"),
+            layout: &self.sensor.layout,
+            entries: &[
+                entry(0, R::TextureView(&radiance_view)),
+                entry(1, sensor_uniforms.as_entire_binding()),
+                entry(2, R::TextureView(&vignette_view)),
+                entry(3, R::TextureView(&glare_views[0])),
+                entry(4, R::Sampler(&self.linear_clamp)),
+            ],
+        });
+        let glare_bind_groups = [&radiance_view, &glare_views[0], &glare_views[1]].map(|source| {
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("glare bind group"),
+                layout: &self.glare.layout,
+                entries: &[entry(0, R::TextureView(source))],
+            })
+        });
+        let (readback, row_bytes) = readback_buffer(d, surface, w, h);
+        self.check()?;
+        Ok(RenderTarget {
+            surface,
+            camera: camera.clone(),
+            pinhole: p,
+            frame_uniforms,
+            sensor_uniforms,
+            shadow_view,
+            shadow_bind_group,
+            frame_bind_group,
+            shadow_key: std::cell::Cell::new(None),
+            pinhole_view,
+            coarse_depth_view: view(&t.coarse_depth),
+            coarse_view,
+            coarse_tile: (pc.width, pc.height),
+            coarse_uniforms,
+            coarse_bind_group,
+            pinhole_range_view,
+            depth_view,
+            range_view: view(&t.range),
+            instance_view: view(&t.instance),
+            pinhole_instance_view,
+            instance: t.instance,
+            radiance: t.radiance,
+            output_view: view(&t.output),
+            radiance_view,
+            range: t.range,
+            output: t.output,
+            distort_bind_group,
+            sensor_bind_group,
+            glare_views,
+            glare_bind_groups,
+            readback,
+            row_bytes,
+        })
+    }
+
+    /// The textures of one camera's target, the look-up tables uploaded.
+    fn textures(&self, camera: &CameraModel, surface: SurfaceOutput, luts: &Luts) -> Textures {
+        let d = &self.device;
+        let (w, h) = (camera.resolution.width, camera.resolution.height);
+        let p = luts.pinhole;
         let tex = |label: &str,
                    width: u32,
                    height: u32,
                    format: wgpu::TextureFormat,
-                   samples: u32,
                    usage: wgpu::TextureUsages| {
-            d.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
+            texture(d, label, width, height, format, usage)
         };
         use wgpu::TextureUsages as U;
         let shadow = tex(
@@ -234,7 +375,6 @@ impl Renderer {
             SHADOW_MAP_TEXELS,
             SHADOW_MAP_TEXELS,
             DEPTH_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         let pinhole = tex(
@@ -242,7 +382,6 @@ impl Renderer {
             p.width,
             p.height,
             RADIANCE_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         // The coarse sub-frames' atlas.
@@ -254,14 +393,13 @@ impl Renderer {
         ]
         .map(|(format, usage)| {
             let (w, h) = (pc.width * COARSE_ATLAS_COLUMNS, pc.height * rows);
-            tex("coarse atlas", w, h, format, 1, usage)
+            tex("coarse atlas", w, h, format, usage)
         });
         let pinhole_range = tex(
             "pinhole range",
             p.width,
             p.height,
             surface.format(),
-            1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         let depth = tex(
@@ -269,7 +407,6 @@ impl Renderer {
             p.width,
             p.height,
             DEPTH_FORMAT,
-            1,
             U::RENDER_ATTACHMENT,
         );
         let radiance = tex(
@@ -277,7 +414,6 @@ impl Renderer {
             w,
             h,
             RADIANCE_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC,
         );
         let range = tex(
@@ -285,7 +421,6 @@ impl Renderer {
             w,
             h,
             surface.format(),
-            1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
         let instance = tex(
@@ -293,7 +428,6 @@ impl Renderer {
             w,
             h,
             INSTANCE_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
         let pinhole_instance = tex(
@@ -301,7 +435,6 @@ impl Renderer {
             p.width,
             p.height,
             INSTANCE_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         let output = tex(
@@ -309,7 +442,6 @@ impl Renderer {
             w,
             h,
             OUTPUT_FORMAT,
-            1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
         let gb = shaders::GLARE_BLOCK;
@@ -319,10 +451,38 @@ impl Renderer {
                 w.div_ceil(gb),
                 h.div_ceil(gb),
                 RADIANCE_FORMAT,
-                1,
                 U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
             )
         });
+        let (subpixel_lut, vignette, centre_lut) = self.upload_luts(luts, w, h);
+        Textures {
+            shadow,
+            pinhole,
+            coarse,
+            coarse_depth,
+            pinhole_range,
+            depth,
+            radiance,
+            range,
+            instance,
+            pinhole_instance,
+            output,
+            glare,
+            subpixel_lut,
+            vignette,
+            centre_lut,
+        }
+    }
+
+    /// The lens's look-up tables as textures: sub-pixel positions, vignetting, pixel centres.
+    fn upload_luts(
+        &self,
+        luts: &Luts,
+        w: u32,
+        h: u32,
+    ) -> (wgpu::Texture, wgpu::Texture, wgpu::Texture) {
+        use wgpu::TextureUsages as U;
+        let d = &self.device;
         // A look-up table of `N` floats a texel (2 or 4).
         let upload_lut = |label: &str, width: u32, height: u32, data: &[f32]| {
             let channels = data.len() as u32 / (width * height);
@@ -331,12 +491,12 @@ impl Renderer {
             } else {
                 wgpu::TextureFormat::Rg32Float
             };
-            let t = tex(
+            let t = texture(
+                d,
                 label,
                 width,
                 height,
                 format,
-                1,
                 U::TEXTURE_BINDING | U::COPY_DST,
             );
             self.queue.write_texture(
@@ -368,12 +528,12 @@ impl Renderer {
             h * s,
             bytemuck::cast_slice(&luts.subpixel),
         );
-        let vignette = tex(
+        let vignette = texture(
+            d,
             "vignetting",
             w,
             h,
             wgpu::TextureFormat::R32Float,
-            1,
             U::TEXTURE_BINDING | U::COPY_DST,
         );
         self.queue.write_texture(
@@ -395,150 +555,84 @@ impl Renderer {
                 depth_or_array_layers: 1,
             },
         );
-        let vignette_view = vignette.create_view(&Default::default());
         let centre_lut = upload_lut("centre lut", w, h, bytemuck::cast_slice(&luts.centre));
-
-        let frame_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("frame uniforms, one slot a sub-frame and one for the surface outputs"),
-            size: ((MAX_SUBFRAMES as u32 + 1) * FRAME_UNIFORM_STRIDE) as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let sensor_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("sensor uniforms"),
-            size: std::mem::size_of::<SensorUniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-        let shadow_view = view(&shadow);
-        let pinhole_view = view(&pinhole);
-        let depth_view = view(&depth);
-        let pinhole_instance_view = view(&pinhole_instance);
-        let pinhole_range_view = view(&pinhole_range);
-        let radiance_view = view(&radiance);
-        let subpixel_view = view(&subpixel_lut);
-        let centre_view = view(&centre_lut);
-        use wgpu::BindingResource as R;
-        let shadow_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shadow bind group"),
-            layout: &self.shadow_layout,
-            entries: &[entry(0, subframe_binding(&frame_uniforms))],
-        });
-        let frame_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame bind group"),
-            layout: &self.frame_layout,
-            entries: &[
-                entry(0, subframe_binding(&frame_uniforms)),
-                entry(1, R::TextureView(&shadow_view)),
-                entry(2, R::Sampler(&self.shadow_sampler)),
-            ],
-        });
-        let distort_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("distort bind group"),
-            layout: &self.distort_layout,
-            entries: &[
-                entry(0, R::TextureView(&pinhole_view)),
-                entry(1, R::Sampler(&self.linear_clamp)),
-                entry(2, R::TextureView(&pinhole_range_view)),
-                entry(3, R::TextureView(&centre_view)),
-                entry(4, R::TextureView(&subpixel_view)),
-                entry(5, R::TextureView(&pinhole_instance_view)),
-                entry(6, subframe_binding(&frame_uniforms)),
-                entry(7, R::Sampler(&self.nearest_clamp)),
-            ],
-        });
-        let coarse_view = view(&coarse);
-        let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
-        let coarse_uniforms = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("coarse batch uniforms, one slot a batch"),
-            size: (batches * COARSE_BATCH_STRIDE) as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let coarse_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("coarse bind group"),
-            layout: &self.coarse_layout,
-            entries: &[
-                entry(0, R::TextureView(&coarse_view)),
-                entry(1, R::TextureView(&centre_view)),
-                entry(
-                    2,
-                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: &coarse_uniforms,
-                        offset: 0,
-                        size: wgpu::BufferSize::new(
-                            std::mem::size_of::<CoarseBatchUniforms>() as u64
-                        ),
-                    }),
-                ),
-            ],
-        });
-        let glare_views = [view(&glare[0]), view(&glare[1])];
-        let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sensor bind group"),
-            layout: &self.sensor_layout,
-            entries: &[
-                entry(0, R::TextureView(&radiance_view)),
-                entry(1, sensor_uniforms.as_entire_binding()),
-                entry(2, R::TextureView(&vignette_view)),
-                entry(3, R::TextureView(&glare_views[0])),
-                entry(4, R::Sampler(&self.linear_clamp)),
-            ],
-        });
-        let glare_bind_groups = [&radiance_view, &glare_views[0], &glare_views[1]].map(|source| {
-            d.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("glare bind group"),
-                layout: &self.glare_layout,
-                entries: &[entry(0, R::TextureView(source))],
-            })
-        });
-        // Both read-backs (RGBA8 and R32F) have 4 bytes a pixel: one buffer, two halves.
-        let align = |b: u32| {
-            b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
-        };
-        let texel = surface.format().block_copy_size(None).unwrap_or(16);
-        let row_bytes = [align(w * 4), align(w * texel), align(w * 4), align(w * 8)];
-        let readback = d.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: (row_bytes.iter().sum::<u32>() * h) as u64,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        self.check()?;
-        Ok(RenderTarget {
-            surface,
-            camera: camera.clone(),
-            pinhole: p,
-            frame_uniforms,
-            sensor_uniforms,
-            shadow_view,
-            shadow_bind_group,
-            frame_bind_group,
-            shadow_key: std::cell::Cell::new(None),
-            pinhole_view,
-            coarse_depth_view: view(&coarse_depth),
-            coarse_view,
-            coarse_tile: (pc.width, pc.height),
-            coarse_uniforms,
-            coarse_bind_group,
-            pinhole_range_view,
-            depth_view,
-            range_view: view(&range),
-            instance_view: view(&instance),
-            pinhole_instance_view,
-            instance,
-            radiance,
-            output_view: view(&output),
-            radiance_view,
-            range,
-            output,
-            distort_bind_group,
-            sensor_bind_group,
-            glare_views,
-            glare_bind_groups,
-            readback,
-            row_bytes,
-        })
+        (subpixel_lut, vignette, centre_lut)
     }
+}
+
+/// One camera target's textures.
+struct Textures {
+    shadow: wgpu::Texture,
+    pinhole: wgpu::Texture,
+    coarse: wgpu::Texture,
+    coarse_depth: wgpu::Texture,
+    pinhole_range: wgpu::Texture,
+    depth: wgpu::Texture,
+    radiance: wgpu::Texture,
+    range: wgpu::Texture,
+    instance: wgpu::Texture,
+    pinhole_instance: wgpu::Texture,
+    output: wgpu::Texture,
+    glare: [wgpu::Texture; 2],
+    subpixel_lut: wgpu::Texture,
+    vignette: wgpu::Texture,
+    centre_lut: wgpu::Texture,
+}
+
+/// A 2-D texture of one level and one sample.
+fn texture(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// A uniform buffer of `size` bytes that the queue writes.
+fn uniform_buffer(device: &wgpu::Device, label: &str, size: u32) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// The readback buffer of a `w` x `h` target: the 8-bit image, the surface output, the
+/// instance ids and the radiance, one after the other, each row aligned for the copy; and the
+/// bytes a row of each.
+fn readback_buffer(
+    device: &wgpu::Device,
+    surface: SurfaceOutput,
+    w: u32,
+    h: u32,
+) -> (wgpu::Buffer, [u32; 4]) {
+    let align = |b: u32| {
+        b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+    };
+    let texel = surface.format().block_copy_size(None).unwrap_or(16);
+    let row_bytes = [align(w * 4), align(w * texel), align(w * 4), align(w * 8)];
+    let readback = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: (row_bytes.iter().sum::<u32>() * h) as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    (readback, row_bytes)
 }

@@ -1,0 +1,258 @@
+//! The lens pass: every output pixel averages bilinear taps of the pinhole image where the
+//! `plumb_bob` model maps its sub-pixels (look-up tables from `swarmcam-core`), adding its
+//! sub-frame's share of radiance; the middle sub-frame also writes the range and instance
+//! outputs. For an exposure drawn coarse, the surface outputs alone, and the resolve that adds
+//! a batch of coarse sub-frames' shares from their atlas in one pass (`coarse.wgsl`).
+
+use crate::renderer::{RenderTarget, SurfaceOutput, COARSE_SCALE};
+use crate::shaders;
+
+use super::{
+    attachment, bind_group_layout, clear_first, flag, fullscreen_draw, fullscreen_pipeline,
+    sampler_entry, shader_module, subframe_uniform_entry, texture_entry, ADD_SHARE, D2, FLOAT,
+    INSTANCE_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
+};
+
+/// One batch of coarse sub-frames, for their resolve (coarse.wgsl's `CoarseBatch`).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct CoarseBatchUniforms {
+    pub(crate) tile_count: u32,
+    pub(crate) coarse_scale: f32,
+    pub(crate) exposure_s: f32,
+    pub(crate) readout_s: f32,
+    pub(crate) tile_size_px: [f32; 2],
+    pub(crate) _pad: [f32; 2],
+    pub(crate) tiles: [CoarseTileUniforms; shaders::COARSE_TILES as usize],
+}
+
+/// One coarse sub-frame of a batch (coarse.wgsl's `CoarseTile`).
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct CoarseTileUniforms {
+    pub(crate) jitter_px: [f32; 2],
+    pub(crate) origin_px: [f32; 2],
+    pub(crate) slice_s: [f32; 2],
+    pub(crate) _pad: [f32; 2],
+}
+
+impl CoarseBatchUniforms {
+    /// A batch of `tiles` (each its jitter, atlas origin and slice of time) of an exposure of
+    /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels.
+    pub(crate) fn new(
+        tiles: &[CoarseTileUniforms],
+        exposure_s: f64,
+        readout_s: f64,
+        tile: (u32, u32),
+    ) -> Self {
+        let mut u = CoarseBatchUniforms {
+            tile_count: tiles.len() as u32,
+            coarse_scale: COARSE_SCALE as f32,
+            exposure_s: exposure_s as f32,
+            readout_s: readout_s as f32,
+            tile_size_px: [tile.0 as f32, tile.1 as f32],
+            _pad: [0.0; 2],
+            tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
+        };
+        u.tiles[..tiles.len()].copy_from_slice(tiles);
+        u
+    }
+}
+
+/// Bytes between batches' uniforms (a multiple of the dynamic-offset alignment).
+pub(crate) const COARSE_BATCH_STRIDE: u32 =
+    (std::mem::size_of::<CoarseBatchUniforms>() as u32).div_ceil(256) * 256;
+
+/// The lens pass's layouts and pipelines.
+pub(crate) struct LensPass {
+    /// The warp's bind group: pinhole radiance, its sampler, the look-up tables, the pinhole
+    /// range and ids, the sub-frame uniforms.
+    pub(crate) layout: wgpu::BindGroupLayout,
+    /// The coarse resolve's: the atlas, the centre look-up table, the batch uniforms.
+    pub(crate) coarse_layout: wgpu::BindGroupLayout,
+    /// By [`SurfaceOutput`], then by whether the sub-frame writes the surface output.
+    pipelines: [[wgpu::RenderPipeline; 2]; 2],
+    /// By [`SurfaceOutput`]: the surface outputs alone.
+    surface_pipelines: [wgpu::RenderPipeline; 2],
+    coarse_resolve: wgpu::RenderPipeline,
+}
+
+impl LensPass {
+    pub(crate) fn new(device: &wgpu::Device) -> Self {
+        let frag = wgpu::ShaderStages::FRAGMENT;
+        let layout = bind_group_layout(
+            device,
+            "distort layout",
+            &[
+                texture_entry(0, FLOAT, D2),
+                sampler_entry(1, wgpu::SamplerBindingType::Filtering),
+                texture_entry(2, UNFILTERABLE, D2),
+                texture_entry(3, UNFILTERABLE, D2),
+                texture_entry(4, UNFILTERABLE, D2),
+                texture_entry(5, wgpu::TextureSampleType::Uint, D2),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 6,
+                    ..subframe_uniform_entry(frag)
+                },
+                sampler_entry(7, wgpu::SamplerBindingType::NonFiltering),
+            ],
+        );
+        let coarse_layout = bind_group_layout(
+            device,
+            "coarse layout",
+            &[
+                texture_entry(0, UNFILTERABLE, D2),
+                texture_entry(1, UNFILTERABLE, D2),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: frag,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: true,
+                        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<
+                            CoarseBatchUniforms,
+                        >() as u64),
+                    },
+                    count: None,
+                },
+            ],
+        );
+        let distort = shader_module(device, "distort.wgsl", shaders::distort());
+        let pipeline = |surface: SurfaceOutput, writes_surface: bool| {
+            let surface_writes = if writes_surface {
+                wgpu::ColorWrites::ALL
+            } else {
+                wgpu::ColorWrites::empty()
+            };
+            fullscreen_pipeline(
+                device,
+                "distort pipeline",
+                &distort,
+                "fs_distort",
+                &layout,
+                &[
+                    Some(wgpu::ColorTargetState {
+                        format: RADIANCE_FORMAT,
+                        blend: Some(ADD_SHARE),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: surface.format(),
+                        blend: None,
+                        write_mask: surface_writes,
+                    }),
+                    Some(wgpu::ColorTargetState {
+                        format: INSTANCE_FORMAT,
+                        blend: None,
+                        write_mask: surface_writes,
+                    }),
+                ],
+                &[
+                    ("WORLD", flag(surface == SurfaceOutput::World)),
+                    ("SURFACE", flag(writes_surface)),
+                ],
+            )
+        };
+        let surfaces = [SurfaceOutput::Range, SurfaceOutput::World];
+        let pipelines = surfaces.map(|s| [pipeline(s, false), pipeline(s, true)]);
+        let surface_pipelines = surfaces.map(|s| {
+            fullscreen_pipeline(
+                device,
+                "distort surface pipeline",
+                &distort,
+                "fs_distort_surface",
+                &layout,
+                &[None, Some(s.format().into()), Some(INSTANCE_FORMAT.into())],
+                &[("WORLD", flag(s == SurfaceOutput::World))],
+            )
+        });
+        let coarse = shader_module(device, "coarse.wgsl", shaders::coarse());
+        let coarse_resolve = fullscreen_pipeline(
+            device,
+            "coarse resolve pipeline",
+            &coarse,
+            "fs_resolve_coarse",
+            &coarse_layout,
+            &[Some(wgpu::ColorTargetState {
+                format: RADIANCE_FORMAT,
+                blend: Some(ADD_SHARE),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+            &[],
+        );
+        LensPass {
+            layout,
+            coarse_layout,
+            pipelines,
+            surface_pipelines,
+            coarse_resolve,
+        }
+    }
+
+    /// A supersampled sub-frame through the lens (uniforms at `offset`), adding its share of
+    /// radiance; `first` starts the sum, and a sub-frame that `writes_surface` writes every
+    /// pixel of the range and instance outputs.
+    pub(crate) fn record_subframe(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        offset: u32,
+        first: bool,
+        writes_surface: bool,
+    ) {
+        let surface_load = clear_first(writes_surface || first);
+        fullscreen_draw(
+            enc,
+            "distort pass",
+            &[
+                attachment(&target.radiance_view, clear_first(first)),
+                attachment(&target.range_view, surface_load),
+                attachment(&target.instance_view, surface_load),
+            ],
+            &self.pipelines[target.surface.index()][usize::from(writes_surface)],
+            &target.distort_bind_group,
+            &[offset],
+        );
+    }
+
+    /// The surface outputs alone through the lens (uniforms at `offset`).
+    pub(crate) fn record_surface(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        offset: u32,
+    ) {
+        let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
+        fullscreen_draw(
+            enc,
+            "distort surface pass",
+            &[
+                None,
+                attachment(&target.range_view, clear),
+                attachment(&target.instance_view, clear),
+            ],
+            &self.surface_pipelines[target.surface.index()],
+            &target.distort_bind_group,
+            &[offset],
+        );
+    }
+
+    /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`); `first` starts
+    /// the sum.
+    pub(crate) fn record_coarse_resolve(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        first: bool,
+        at: u32,
+    ) {
+        fullscreen_draw(
+            enc,
+            "coarse resolve pass",
+            &[attachment(&target.radiance_view, clear_first(first))],
+            &self.coarse_resolve,
+            &target.coarse_bind_group,
+            &[at],
+        );
+    }
+}

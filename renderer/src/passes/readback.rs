@@ -1,0 +1,153 @@
+//! The readback: the 8-bit image and the surface output (and, for HDR, the instance ids and
+//! the radiance) copied into one buffer in the frame's submission, then mapped and unpacked
+//! into a [`Frame`] on the host.
+
+use swarmcam_core::labels::RangeImage;
+
+use crate::error::{RenderError, Result};
+use crate::renderer::{Frame, Hdr, RenderTarget, SurfaceOutput, NO_HIT_M};
+
+/// Byte offsets in the readback buffer of the image, the surface output, the instance ids and
+/// the radiance.
+fn offsets(target: &RenderTarget) -> [u64; 4] {
+    let h = target.camera.resolution.height;
+    let mut offsets = [0u64; 4];
+    for i in 1..4 {
+        offsets[i] = offsets[i - 1] + (target.row_bytes[i - 1] * h) as u64;
+    }
+    offsets
+}
+
+/// Records the copies of the frame's outputs into the readback buffer (with `hdr`, the ids and
+/// the radiance too).
+pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, hdr: bool) {
+    let (w, h) = (
+        target.camera.resolution.width,
+        target.camera.resolution.height,
+    );
+    let offsets = offsets(target);
+    let copies: &[&wgpu::Texture] = if hdr {
+        &[
+            &target.output,
+            &target.range,
+            &target.instance,
+            &target.radiance,
+        ]
+    } else {
+        &[&target.output, &target.range]
+    };
+    for (i, texture) in copies.iter().enumerate() {
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &target.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: offsets[i],
+                    bytes_per_row: Some(target.row_bytes[i]),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+}
+
+/// Waits for the submitted frame, maps the readback buffer and unpacks it; `check` reports
+/// the device's errors since the last check.
+pub(crate) fn read(
+    device: &wgpu::Device,
+    check: impl Fn() -> Result<()>,
+    target: &RenderTarget,
+    hdr: bool,
+) -> Result<Frame> {
+    let slice = target.readback.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    let gpu = |e: &dyn std::fmt::Display| RenderError::Gpu(e.to_string());
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| gpu(&e))?;
+    check()?;
+    rx.recv().map_err(|e| gpu(&e))?.map_err(|e| gpu(&e))?;
+    let frame = {
+        let data = slice.get_mapped_range().map_err(|e| gpu(&e))?;
+        unpack(&data, target, hdr)
+    };
+    target.readback.unmap();
+    Ok(frame)
+}
+
+/// The frame in the mapped readback buffer `data`.
+fn unpack(data: &[u8], target: &RenderTarget, hdr: bool) -> Frame {
+    let (w, h) = (
+        target.camera.resolution.width,
+        target.camera.resolution.height,
+    );
+    let offsets = offsets(target);
+    let [rb0, rb1, rb2, rb3] = target.row_bytes.map(|b| b as usize);
+    let world = target.surface == SurfaceOutput::World;
+    let mut rgb = Vec::with_capacity((w * h * 3) as usize);
+    let mut range_m = Vec::with_capacity((w * h) as usize);
+    let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
+    let mut hdr_out = None;
+    if hdr {
+        let mut radiance = Vec::with_capacity((w * h) as usize);
+        let mut instance = Vec::with_capacity((w * h) as usize);
+        let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
+        for y in 0..h as usize {
+            let off = offsets[2] as usize + y * rb2;
+            for v in data[off..off + w as usize * 4].chunks_exact(4) {
+                instance.push(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+            }
+            let off = offsets[3] as usize + y * rb3;
+            for v in data[off..off + w as usize * 8].chunks_exact(8) {
+                radiance.push([half(&v[0..]), half(&v[2..]), half(&v[4..])]);
+            }
+        }
+        hdr_out = Some(Hdr { radiance, instance });
+    }
+    let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    for y in 0..h as usize {
+        let row = &data[y * rb0..y * rb0 + w as usize * 4];
+        for px in row.chunks_exact(4) {
+            rgb.extend_from_slice(&px[..3]);
+        }
+        let off = offsets[1] as usize + y * rb1;
+        let texel = if world { 16 } else { 4 };
+        for v in data[off..off + w as usize * texel].chunks_exact(texel) {
+            let r = f(v);
+            let hit = r <= NO_HIT_M;
+            range_m.push(if hit { r } else { f32::INFINITY });
+            if world {
+                world_m.push(if hit {
+                    [f(&v[4..]), f(&v[8..]), f(&v[12..])]
+                } else {
+                    [f32::NAN; 3]
+                });
+            }
+        }
+    }
+    Frame {
+        width: w,
+        height: h,
+        rgb,
+        range: RangeImage {
+            width: w,
+            height: h,
+            range_m,
+        },
+        world_m: world.then_some(world_m),
+        hdr: hdr_out,
+    }
+}
