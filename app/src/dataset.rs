@@ -159,7 +159,7 @@ impl FrameMaker {
         gpu_scene: &GpuScene,
     ) -> Result<DatasetFrame> {
         let scenario = config.scenario(seed, index, world)?;
-        let camera = CameraModel::from_name_or_file(&scenario.camera)?;
+        let camera = scenario.camera.model();
         let ti = self.target_index(&camera)?;
         let target = &self.targets[ti].1;
         let scene = &world.scene;
@@ -190,36 +190,61 @@ impl FrameMaker {
     }
 }
 
+/// The label file of frame `index` made from `config_json` (the canonical config) and `seed`:
+/// its record (identity, files, hashes), scenario and labels.
+fn label_file(config_json: &str, seed: u64, index: u64, made: &DatasetFrame) -> DatasetLabels {
+    let name = frame_name(index);
+    DatasetLabels {
+        frame: FrameRecord {
+            index,
+            identity: identity(config_json, seed, index),
+            image: format!("images/{name}.png"),
+            image_sha256: sha256_hex(&made.png),
+            exr: made.exr.as_ref().map(|_| format!("exr/{name}.exr")),
+            exr_sha256: made.exr.as_deref().map(sha256_hex),
+        },
+        scenario: made.scenario.clone(),
+        labels: made.labels.clone(),
+    }
+}
+
+/// A label file's bytes: pretty JSON and a newline.
+fn label_bytes(labels: &DatasetLabels) -> Result<Vec<u8>> {
+    let mut json = serde_json::to_vec_pretty(labels)?;
+    json.push(b'\n');
+    Ok(json)
+}
+
+impl FrameMaker {
+    /// Frame `index` of the dataset of `config` and `seed` with its label file's bytes, as
+    /// `swarmcam dataset` writes `labels/frame_NNNNNN.json`.
+    pub fn labelled_frame(
+        &mut self,
+        config: &DatasetConfig,
+        seed: u64,
+        index: u64,
+    ) -> Result<(DatasetFrame, Vec<u8>)> {
+        let made = self.frame(config, seed, index)?;
+        let labels = label_file(&canonical_config(config)?, seed, index, &made);
+        Ok((made, label_bytes(&labels)?))
+    }
+}
+
 /// Makes frame `index` and writes its image, EXR and label file (last: it marks the frame
 /// complete).
 fn make_frame(maker: &mut FrameMaker, run: &Run, config_json: &str, index: u64) -> Result<()> {
     let made = maker.frame(&run.config, run.seed, index)?;
-    let name = frame_name(index);
-    let image_rel = format!("images/{name}.png");
+    let labels = label_file(config_json, run.seed, index, &made);
     let mut files = Vec::new();
-    let mut record = FrameRecord {
-        index,
-        identity: identity(config_json, run.seed, index),
-        image: image_rel.clone(),
-        image_sha256: sha256_hex(&made.png),
-        exr: None,
-        exr_sha256: None,
-    };
-    if let Some(bytes) = made.exr {
-        let rel = format!("exr/{name}.exr");
-        record.exr = Some(rel.clone());
-        record.exr_sha256 = Some(sha256_hex(&bytes));
+    if let (Some(rel), Some(bytes)) = (&labels.frame.exr, made.exr) {
         files.push((run.out.join(rel), bytes));
     }
-    files.push((run.out.join(&image_rel), made.png));
-    let dataset_labels = DatasetLabels {
-        frame: record,
-        scenario: made.scenario,
-        labels: made.labels,
-    };
-    let mut json = serde_json::to_vec_pretty(&dataset_labels)?;
-    json.push(b'\n');
-    files.push((run.out.join("labels").join(format!("{name}.json")), json));
+    files.push((run.out.join(&labels.frame.image), made.png));
+    let name = frame_name(index);
+    files.push((
+        run.out.join("labels").join(format!("{name}.json")),
+        label_bytes(&labels)?,
+    ));
     files::write_all_or_nothing(&files)
 }
 

@@ -34,7 +34,7 @@ pub struct Frame {
     pub range: RangeImage,
     /// World position of that surface point, metres, row-major; NaN where nothing was hit.
     /// Measured by the rasteriser, independently of the core camera model. Only from targets
-    /// made with [`SurfaceOutput::World`].
+    /// made with [`SurfaceOutput::World`](super::SurfaceOutput::World).
     pub world_m: Option<Vec<[f32; 3]>>,
     /// Linear radiance and instance ids, when the shot asked for them.
     pub hdr: Option<Hdr>,

@@ -30,7 +30,7 @@ pub struct Shot {
     pub seed: u64,
     /// Sub-frames; `None` for as many as the image motion needs.
     pub subframes: Option<usize>,
-    /// Also read back the linear radiance and the instance ids ([`Frame::hdr`]).
+    /// Also read back the linear radiance and the instance ids ([`Frame::hdr`](super::Frame::hdr)).
     pub hdr: bool,
     /// Compress the 8-bit image as the webcam's MJPEG stream does, at this JPEG quality (1 to
     /// 100), and decode it again; `None` for the raw image.
@@ -42,7 +42,7 @@ pub struct Shot {
     /// global shutter.
     pub rolling_shutter_s: f64,
     /// Draw every sub-frame supersampled, as a still, never coarse and jittered (see
-    /// [`COARSE_SCALE`]): about four times the work of a blurred frame, for reference.
+    /// [`COARSE_SCALE`](super::COARSE_SCALE)): about four times the work of a blurred frame, for reference.
     pub fine_subframes: bool,
 }
 
@@ -117,7 +117,7 @@ impl Shot {
         self.sampling(camera).0
     }
 
-    /// Whether the sub-frames are drawn coarse and jittered (see [`COARSE_SCALE`]; the middle
+    /// Whether the sub-frames are drawn coarse and jittered (see [`COARSE_SCALE`](super::COARSE_SCALE); the middle
     /// one's surface outputs are still drawn at 2x): where every row's exposure sees at least
     /// [`COARSE_SAMPLES`] coarse sub-frames, and, when the count is not given, where the image motion needs at least
     /// [`COARSE_FROM`] supersampled ones (the count is then raised to the coarse need).

@@ -1,0 +1,699 @@
+//! `swarmcam` for Python: the renderer, the detection core and datasets as numpy arrays, in the
+//! user's own process. A thin front end over `swarmcam-app`, as the command line is: the same
+//! shots, labels and dataset frames, byte for byte. The GIL is released while rendering and
+//! detecting; an error raises the Python exception that fits it with the line the command
+//! line prints.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use numpy::ndarray::{Array2, Array3};
+use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyFileNotFoundError, PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use swarmcam_app::dataset::FrameMaker;
+use swarmcam_app::{frame, Error};
+use swarmcam_core::dataset::{DatasetConfig, DatasetFile};
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::gray::GrayImage;
+use swarmcam_core::map::{self, MapModel, Observation};
+use swarmcam_core::scene::Lighting;
+use swarmcam_core::{CameraModel, Pose2, Scene, SceneFile};
+use swarmcam_renderer::{
+    assets, Gpu, GpuScene, RenderError, RenderTarget, Renderer, Shot, ShotSpec,
+};
+
+/// An error as the Python exception that fits it, with the one line the command line prints:
+/// a missing file `FileNotFoundError`, no usable GPU adapter `RuntimeError`, anything else a
+/// user gave `ValueError`.
+fn py_err(e: impl Into<Error>) -> PyErr {
+    let e: Error = e.into();
+    let message = swarmcam_core::error::compact_numbers(&e.to_string());
+    let not_found = |r: &std::io::Error| r.kind() == std::io::ErrorKind::NotFound;
+    match &e {
+        Error::Core(swarmcam_core::Error::Io { reason, .. })
+        | Error::Render(RenderError::Core(swarmcam_core::Error::Io { reason, .. }))
+            if not_found(reason) =>
+        {
+            PyFileNotFoundError::new_err(message)
+        }
+        Error::Io { reason, .. } if not_found(reason) => PyFileNotFoundError::new_err(message),
+        Error::Render(RenderError::AssetMissing { .. }) => PyFileNotFoundError::new_err(message),
+        Error::Render(
+            RenderError::NoAdapter
+            | RenderError::AdapterNotFound { .. }
+            | RenderError::Device { .. },
+        ) => PyRuntimeError::new_err(message),
+        Error::Render(RenderError::Gpu(_)) => PyRuntimeError::new_err(message),
+        _ => PyValueError::new_err(message),
+    }
+}
+
+/// A `ValueError` naming `key`.
+fn bad(key: &str, value: impl std::fmt::Display, hint: &str) -> PyErr {
+    PyValueError::new_err(format!("{key} {value}: {hint}"))
+}
+
+/// JSON text as Python objects, through Python's own `json` (so dicts, lists, floats and
+/// `inf` come out as `json.loads` of the command line's files gives them).
+fn json_to_py<'py>(py: Python<'py>, json: &[u8]) -> PyResult<Bound<'py, PyAny>> {
+    let text = std::str::from_utf8(json).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// A value serialised to JSON and loaded as Python objects.
+fn to_py<'py>(py: Python<'py>, v: &impl serde::Serialize) -> PyResult<Bound<'py, PyAny>> {
+    let json = serde_json::to_vec(v).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    json_to_py(py, &json)
+}
+
+/// A TOML source as the API takes it: `None`, the path of a file, or the TOML text itself.
+enum Source {
+    Default,
+    File(PathBuf),
+    Text(String),
+}
+
+impl Source {
+    /// A string is a file when one exists there or it looks like a path (no `=` or `[`);
+    /// TOML text otherwise.
+    fn of(arg: Option<String>) -> Source {
+        match arg {
+            None => Source::Default,
+            Some(s) if Path::new(&s).exists() || !(s.contains('=') || s.contains('[')) => {
+                Source::File(PathBuf::from(s))
+            }
+            Some(s) => Source::Text(s),
+        }
+    }
+
+    fn scene(&self) -> PyResult<Scene> {
+        match self {
+            Source::Default => Ok(Scene::default_arena()),
+            Source::File(p) => Scene::from_file(p).map_err(py_err),
+            Source::Text(t) => SceneFile::from_toml(t, Path::new("scene"))
+                .and_then(|f| f.validate("scene"))
+                .map_err(py_err),
+        }
+    }
+
+    fn dataset(&self) -> PyResult<DatasetConfig> {
+        let (file, ctx) = match self {
+            Source::Default => (
+                DatasetFile::default(),
+                "built-in dataset config".to_string(),
+            ),
+            Source::File(p) => (
+                DatasetFile::from_file(p).map_err(py_err)?,
+                p.display().to_string(),
+            ),
+            Source::Text(t) => (
+                DatasetFile::from_toml(t, Path::new("config")).map_err(py_err)?,
+                "config".to_string(),
+            ),
+        };
+        file.validate(&ctx).map_err(py_err)
+    }
+}
+
+/// A camera preset name or `camera_info` YAML path.
+fn camera(name: &str) -> PyResult<CameraModel> {
+    CameraModel::from_name_or_file(name).map_err(py_err)
+}
+
+/// One rendered frame: the 8-bit image, the range and instance ids, the radiance (with
+/// `exr=True`) and the labels, as numpy arrays and a dict.
+#[pyclass(module = "swarmcam", frozen)]
+struct Frame {
+    /// The 8-bit sRGB image, (rows, columns, 3) uint8: the bytes `swarmcam render` writes.
+    #[pyo3(get)]
+    image: Py<PyArray3<u8>>,
+    /// Range from the lens of the surface at each pixel centre, (rows, columns) float32
+    /// metres; inf where nothing was hit.
+    #[pyo3(get)]
+    range: Py<PyArray2<f32>>,
+    /// Instance id at each pixel centre, (rows, columns) uint32: (model + 1) << 24 | object
+    /// index, 0 for nothing (the EXR's `id`).
+    #[pyo3(get)]
+    ids: Py<PyArray2<u32>>,
+    /// Linear radiance before the sensor, (rows, columns, 3) float32 cd/m^2; None unless
+    /// rendered with `exr=True`.
+    #[pyo3(get)]
+    radiance: Option<Py<PyArray3<f32>>>,
+    /// The labels: exactly the JSON `swarmcam render --labels` writes, as a dict.
+    #[pyo3(get)]
+    labels: Py<PyAny>,
+}
+
+#[pymethods]
+impl Frame {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let shape = self.image.bind(py).shape().to_vec();
+        format!("<swarmcam.Frame {}x{}>", shape[1], shape[0])
+    }
+}
+
+/// What a rendered shot gives Python: the frame and its labels' JSON.
+struct Rendered {
+    frame: swarmcam_renderer::Frame,
+    labels_json: Vec<u8>,
+    exr: bool,
+}
+
+impl Rendered {
+    fn into_py(self, py: Python<'_>) -> PyResult<Frame> {
+        let f = self.frame;
+        let (w, h) = (f.width as usize, f.height as usize);
+        let shape_err = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(e.to_string());
+        let image = Array3::from_shape_vec((h, w, 3), f.rgb).map_err(shape_err)?;
+        let range = Array2::from_shape_vec((h, w), f.range.range_m).map_err(shape_err)?;
+        let hdr = f
+            .hdr
+            .ok_or_else(|| PyRuntimeError::new_err("the renderer returned no instance ids"))?;
+        let ids = Array2::from_shape_vec((h, w), hdr.instance).map_err(shape_err)?;
+        let radiance = if self.exr {
+            let flat: Vec<f32> = hdr.radiance.into_iter().flatten().collect();
+            let a = Array3::from_shape_vec((h, w, 3), flat).map_err(shape_err)?;
+            Some(a.into_pyarray(py).unbind())
+        } else {
+            None
+        };
+        Ok(Frame {
+            image: image.into_pyarray(py).unbind(),
+            range: range.into_pyarray(py).unbind(),
+            ids: ids.into_pyarray(py).unbind(),
+            radiance,
+            labels: json_to_py(py, &self.labels_json)?.unbind(),
+        })
+    }
+}
+
+/// The renderer's state: the device, the scene on it (with the lighting it was uploaded with)
+/// and the camera's target.
+struct State {
+    renderer: Renderer,
+    scene: Scene,
+    lit: Option<Lighting>,
+    gpu_scene: GpuScene,
+    camera: CameraModel,
+    target: RenderTarget,
+}
+
+/// A shot as `render` takes it, with the scene's lighting preset.
+struct Ask {
+    pose: Pose2,
+    spec: ShotSpec,
+    lighting: Option<Lighting>,
+    exr: bool,
+}
+
+impl State {
+    fn render(&mut self, ask: &Ask) -> Result<Rendered, Error> {
+        if ask.lighting != self.lit {
+            let mut scene = self.scene.clone();
+            if let Some(l) = ask.lighting {
+                scene.set_lighting(l);
+            }
+            self.gpu_scene = self.renderer.upload_scene(&scene)?;
+            self.lit = ask.lighting;
+        }
+        let scene = &self.gpu_scene.scene;
+        let mut shot = Shot::from_spec(scene, &self.camera, ask.pose, &ask.spec)?;
+        // The ids are read back with the radiance; only `exr=True` returns the radiance.
+        shot.hdr = true;
+        let f = self
+            .renderer
+            .render_shot(&self.gpu_scene, &self.target, &shot)?;
+        let labels = frame::labels(self.renderer.adapter_name(), scene, &self.camera, &shot, &f);
+        Ok(Rendered {
+            frame: f,
+            labels_json: frame::labels_json(&labels)?,
+            exr: ask.exr,
+        })
+    }
+}
+
+/// Renders what the Swarmie's camera sees.
+///
+/// Args:
+///     scene: None for the built-in default arena, the path of a TOML scene file, or the TOML
+///         text itself.
+///     camera: a camera preset (`"swarmie"`, `"gazebo"`) or a ROS camera_info YAML path.
+///     adapter: use the Vulkan adapter whose name contains this (default: a GPU if there is
+///         one, else lavapipe).
+///
+/// Raises:
+///     FileNotFoundError: a scene or camera file that does not exist.
+///     ValueError: a scene or camera file that is not valid (the line names the key).
+///     RuntimeError: no Vulkan adapter.
+#[pyclass(module = "swarmcam", name = "Renderer")]
+struct PyRenderer {
+    state: Mutex<State>,
+}
+
+/// Parses the `lighting` argument.
+fn lighting(name: Option<&str>) -> PyResult<Option<Lighting>> {
+    name.map(|n| Lighting::from_name(n).map_err(py_err))
+        .transpose()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn ask(
+    pose: (f64, f64, f64),
+    speed_mps: f64,
+    turn_degps: f64,
+    lighting_name: Option<&str>,
+    exposure_ms: Option<f64>,
+    min_exposure_ms: Option<f64>,
+    polarizer: bool,
+    seed: u64,
+    exr: bool,
+    jpeg_quality: Option<u8>,
+    rolling_shutter_ms: f64,
+) -> PyResult<Ask> {
+    let (x, y, heading) = pose;
+    if ![x, y, heading].iter().all(|v| v.is_finite()) || x.abs() > 1e4 || y.abs() > 1e4 {
+        return Err(bad(
+            "pose",
+            format!("({x}, {y}, {heading})"),
+            "give finite x_m, y_m (within 10 km of the origin) and heading_deg",
+        ));
+    }
+    Ok(Ask {
+        pose: Pose2::new_deg(x, y, heading),
+        spec: ShotSpec {
+            polarizer,
+            speed_mps,
+            turn_degps,
+            exposure_ms,
+            min_exposure_ms,
+            seed,
+            rolling_shutter_ms,
+            jpeg_quality,
+            ..ShotSpec::default()
+        },
+        lighting: lighting(lighting_name)?,
+        exr,
+    })
+}
+
+#[pymethods]
+impl PyRenderer {
+    #[new]
+    #[pyo3(signature = (scene=None, camera="swarmie", adapter=None))]
+    fn new(
+        py: Python<'_>,
+        scene: Option<String>,
+        camera: &str,
+        adapter: Option<String>,
+    ) -> PyResult<Self> {
+        let scene = Source::of(scene).scene()?;
+        let cam = crate::camera(camera)?;
+        let state = py
+            .detach(|| -> Result<State, Error> {
+                let gpu = Gpu::new(adapter.as_deref())?;
+                let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+                let gpu_scene = renderer.upload_scene(&scene)?;
+                let target = renderer.target(&cam)?;
+                Ok(State {
+                    renderer,
+                    scene,
+                    lit: None,
+                    gpu_scene,
+                    camera: cam,
+                    target,
+                })
+            })
+            .map_err(py_err)?;
+        Ok(PyRenderer {
+            state: Mutex::new(state),
+        })
+    }
+
+    /// The Vulkan adapter it renders with.
+    #[getter]
+    fn adapter(&self) -> String {
+        self.lock().renderer.adapter_name().to_string()
+    }
+
+    /// Renders one frame from `pose`.
+    ///
+    /// Args:
+    ///     pose: the rover's base link (x_m, y_m, heading_deg): metres in the arena frame,
+    ///         degrees counter-clockwise from +x.
+    ///     speed_mps: forward speed during the exposure, m/s (motion blur).
+    ///     turn_degps: turn rate during the exposure, deg/s counter-clockwise (motion blur).
+    ///     lighting: None for the scene's light, or a preset replacing it: "indoor",
+    ///         "overcast", "midday-sun".
+    ///     exposure_ms: a fixed exposure, ms; None for the sensor's auto-exposure.
+    ///     min_exposure_ms: the sensor's shortest exposure, ms, where its auto-exposure stops;
+    ///         None for the sensor's own (one row, 0.065 ms).
+    ///     polarizer: a linear polariser in front of the lens.
+    ///     seed: seed of the sensor noise (the same seed gives the same bytes).
+    ///     exr: also return the linear radiance (`Frame.radiance`).
+    ///     jpeg_quality: compress as the webcam's MJPEG stream does, 1 to 100; None: raw.
+    ///     rolling_shutter_ms: read-out time from the top row to the bottom, ms; 0: global.
+    ///
+    /// Returns:
+    ///     Frame: `image` (rows, cols, 3) uint8, `range` (rows, cols) float32 metres, `ids`
+    ///     (rows, cols) uint32, `radiance` (rows, cols, 3) float32 cd/m^2 or None, `labels`
+    ///     (dict, as `swarmcam render --labels`).
+    ///
+    /// Raises:
+    ///     ValueError: a value out of range (the message names it and what would do).
+    #[pyo3(signature = (pose, speed_mps=0.0, turn_degps=0.0, lighting=None, exposure_ms=None,
+        min_exposure_ms=None, polarizer=false, seed=0, exr=false, jpeg_quality=None,
+        rolling_shutter_ms=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn render(
+        &self,
+        py: Python<'_>,
+        pose: (f64, f64, f64),
+        speed_mps: f64,
+        turn_degps: f64,
+        lighting: Option<&str>,
+        exposure_ms: Option<f64>,
+        min_exposure_ms: Option<f64>,
+        polarizer: bool,
+        seed: u64,
+        exr: bool,
+        jpeg_quality: Option<u8>,
+        rolling_shutter_ms: f64,
+    ) -> PyResult<Frame> {
+        let a = ask(
+            pose,
+            speed_mps,
+            turn_degps,
+            lighting,
+            exposure_ms,
+            min_exposure_ms,
+            polarizer,
+            seed,
+            exr,
+            jpeg_quality,
+            rolling_shutter_ms,
+        )?;
+        let rendered = py.detach(|| self.lock().render(&a)).map_err(py_err)?;
+        rendered.into_py(py)
+    }
+
+    /// Renders one frame from each of `poses` with the same settings, in one call (a list of
+    /// Frames, each equal to `render` of its pose and seed). Takes the keyword arguments of
+    /// `render`; `seed` is the first frame's, the next frames' seed + 1, + 2, ... All settings
+    /// are checked before any frame is rendered.
+    #[pyo3(signature = (poses, speed_mps=0.0, turn_degps=0.0, lighting=None, exposure_ms=None,
+        min_exposure_ms=None, polarizer=false, seed=0, exr=false, jpeg_quality=None,
+        rolling_shutter_ms=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn render_many(
+        &self,
+        py: Python<'_>,
+        poses: Vec<(f64, f64, f64)>,
+        speed_mps: f64,
+        turn_degps: f64,
+        lighting: Option<&str>,
+        exposure_ms: Option<f64>,
+        min_exposure_ms: Option<f64>,
+        polarizer: bool,
+        seed: u64,
+        exr: bool,
+        jpeg_quality: Option<u8>,
+        rolling_shutter_ms: f64,
+    ) -> PyResult<Vec<Frame>> {
+        let asks = poses
+            .iter()
+            .enumerate()
+            .map(|(k, &pose)| {
+                ask(
+                    pose,
+                    speed_mps,
+                    turn_degps,
+                    lighting,
+                    exposure_ms,
+                    min_exposure_ms,
+                    polarizer,
+                    seed.wrapping_add(k as u64),
+                    exr,
+                    jpeg_quality,
+                    rolling_shutter_ms,
+                )
+            })
+            .collect::<PyResult<Vec<Ask>>>()?;
+        // Each frame converted as it is made, while its data is warm; the renderer batches no
+        // views into one submission yet, so this is as fast a view as `render`.
+        asks.iter()
+            .map(|a| {
+                let rendered = py.detach(|| self.lock().render(a)).map_err(py_err)?;
+                rendered.into_py(py)
+            })
+            .collect()
+    }
+}
+
+impl PyRenderer {
+    /// The state; a call that panicked part-way leaves it usable (the GPU work is whole).
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// Every tag36h11 tag the detection core finds in `image`, as `swarmcam detect --json`'s
+/// `detections`: a list of dicts with `id`, `hamming`, `decision_margin`, `center_px`,
+/// `corners_px` (AprilTag's order and pixel convention) and `homography`.
+///
+/// Args:
+///     image: a (rows, cols, 3) RGB or (rows, cols) grey uint8 array.
+#[pyfunction]
+fn detect<'py>(py: Python<'py>, image: PyReadonlyArrayDyn<'py, u8>) -> PyResult<Bound<'py, PyAny>> {
+    let shape = image.shape().to_vec();
+    let data = image
+        .as_slice()
+        .map(<[u8]>::to_vec)
+        .unwrap_or_else(|_| image.as_array().iter().copied().collect());
+    let found = py
+        .detach(|| -> Result<_, Error> {
+            let gray = match shape[..] {
+                [h, w, 3] => GrayImage::from_rgb(w as u32, h as u32, &data)?,
+                [h, w] => GrayImage::new(w as u32, h as u32, data)?,
+                _ => {
+                    return Err(Error::Core(swarmcam_core::Error::invalid(
+                        "detect",
+                        "image",
+                        format!("{shape:?}"),
+                        "give a (rows, cols, 3) RGB or (rows, cols) grey uint8 array",
+                    )))
+                }
+            };
+            Ok(Detector::new(&DetectorConfig::default())?.detect(&gray))
+        })
+        .map_err(py_err)?;
+    // Through a JSON value, as `swarmcam detect --json` writes them (f32 fields widened).
+    let value = serde_json::to_value(&found).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    to_py(py, &value)
+}
+
+/// A camera's ROS `sensor_msgs/CameraInfo` fields (`height`, `width`, `distortion_model`, `D`,
+/// `K`, `R`, `P`, `binning_x`, `binning_y`, `roi`) as a dict.
+///
+/// Args:
+///     camera: a preset name (`"swarmie"`, `"gazebo"`) or a camera_info YAML path.
+#[pyfunction]
+#[pyo3(signature = (camera="swarmie"))]
+fn camera_info<'py>(py: Python<'py>, camera: &str) -> PyResult<Bound<'py, PyAny>> {
+    let cam = crate::camera(camera)?;
+    to_py(py, &swarmcam_sim_bridge::bridge::camera_info(&cam))
+}
+
+/// A pixel to the ground, as `swarmcam map --json`: `{"model", "pixel": {"row", "col"},
+/// "robot": {"x_m", "y_m"}, "world": {"x_m", "y_m"}}`.
+///
+/// Args:
+///     row, col: the pixel, from the top and the left, AprilTag convention (centres at +0.5).
+///     model: "camera" (the inverse of the real camera model) or "paper" (the report's
+///         equations 9-12).
+///     pose: the rover (x_m, y_m, heading_deg) for the world position.
+///     camera: a preset name or camera_info YAML path.
+///     height_m: the height above the ground of the point seen (camera model only).
+#[pyfunction]
+#[pyo3(signature = (row, col, model="camera", pose=(0.0, 0.0, 0.0), camera="swarmie", height_m=0.0))]
+fn map_pixel<'py>(
+    py: Python<'py>,
+    row: f64,
+    col: f64,
+    model: &str,
+    pose: (f64, f64, f64),
+    camera: &str,
+    height_m: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let model: MapModel = serde_json::from_value(serde_json::Value::String(model.into()))
+        .map_err(|_| bad("model", model, "use \"camera\" or \"paper\""))?;
+    let cam = crate::camera(camera)?;
+    if !(height_m.is_finite() && height_m >= 0.0) {
+        return Err(bad(
+            "height_m",
+            height_m,
+            "use a height of 0 or more metres",
+        ));
+    }
+    let pose = Pose2::new_deg(pose.0, pose.1, pose.2);
+    let mapper = model.mapper(&cam);
+    let obs = Observation {
+        pixel: glam_pixel(row, col),
+        height_m,
+        corners_px: None,
+    };
+    let r = mapper
+        .robot_point(&obs)
+        .map_err(|e| PyValueError::new_err(format!("pixel ({row}, {col}): {e}")))?;
+    let w = map::world_point(&pose, &cam, r);
+    to_py(
+        py,
+        &serde_json::json!({
+            "model": mapper.name(),
+            "pixel": {"row": row, "col": col},
+            "robot": {"x_m": r.x, "y_m": r.y},
+            "world": {"x_m": w.x, "y_m": w.y},
+        }),
+    )
+}
+
+/// A pixel (row, col) as image coordinates (x right, y down).
+fn glam_pixel(row: f64, col: f64) -> glam::DVec2 {
+    glam::DVec2::new(col, row)
+}
+
+/// The frame maker of this process: made on first use, and again in a forked child (a GPU
+/// device does not survive a fork).
+struct Maker {
+    pid: u32,
+    maker: FrameMaker,
+}
+
+/// A synthetic detection dataset as a map-style sequence: `len(ds)` frames, `ds[i]` the image
+/// and labels of frame i of `swarmcam dataset --seed SEED --config CONFIG`, the same bytes, in
+/// any order. Picklable: each process makes its own renderer on first use, so a PyTorch
+/// `DataLoader(ds, num_workers=N)` works as it is.
+///
+/// Args:
+///     config: None for the built-in config, the path of a TOML dataset config, or its text.
+///     seed: the dataset's seed.
+///     count: frames in the dataset.
+///     adapter: use the Vulkan adapter whose name contains this.
+#[pyclass(module = "swarmcam")]
+struct Dataset {
+    config_arg: Option<String>,
+    config: DatasetConfig,
+    seed: u64,
+    count: u64,
+    adapter: Option<String>,
+    maker: Mutex<Option<Maker>>,
+}
+
+#[pymethods]
+impl Dataset {
+    #[new]
+    #[pyo3(signature = (config=None, seed=0, count=1000, adapter=None))]
+    fn new(
+        config: Option<String>,
+        seed: u64,
+        count: u64,
+        adapter: Option<String>,
+    ) -> PyResult<Self> {
+        if count == 0 || count > swarmcam_app::dataset::MAX_COUNT {
+            return Err(bad(
+                "count",
+                count,
+                &format!("use 1 to {}", swarmcam_app::dataset::MAX_COUNT),
+            ));
+        }
+        Ok(Dataset {
+            config: Source::of(config.clone()).dataset()?,
+            config_arg: config,
+            seed,
+            count,
+            adapter,
+            maker: Mutex::new(None),
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.count as usize
+    }
+
+    /// Frame `index` (negative counts from the end): `(image, labels)`, the image a (rows,
+    /// cols, 3) uint8 array, the labels the dict of its `labels/frame_NNNNNN.json`.
+    fn __getitem__<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
+        let i = if index < 0 {
+            index + self.count as i64
+        } else {
+            index
+        };
+        if i < 0 || i >= self.count as i64 {
+            return Err(PyIndexError::new_err(format!(
+                "frame {index}: the dataset has {} frames",
+                self.count
+            )));
+        }
+        let (made, labels) = py
+            .detach(|| -> Result<_, Error> {
+                let mut guard = self.maker.lock().unwrap_or_else(|p| p.into_inner());
+                let pid = std::process::id();
+                let fresh = || -> Result<Maker, Error> {
+                    Ok(Maker {
+                        pid,
+                        maker: FrameMaker::new(self.adapter.as_deref())?,
+                    })
+                };
+                let mut m = match guard.take() {
+                    Some(m) if m.pid == pid => m,
+                    Some(old) => {
+                        // Made before a fork: its device is the parent's; let it go unfreed.
+                        std::mem::forget(old);
+                        fresh()?
+                    }
+                    None => fresh()?,
+                };
+                let made = m.maker.labelled_frame(&self.config, self.seed, i as u64);
+                *guard = Some(m);
+                made
+            })
+            .map_err(py_err)?;
+        let f = made.frame;
+        let (w, h) = (f.width as usize, f.height as usize);
+        let image = Array3::from_shape_vec((h, w, 3), f.rgb)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let image = image.into_pyarray(py).into_any();
+        let labels = json_to_py(py, &labels)?;
+        PyTuple::new(py, [image, labels])
+    }
+
+    /// Pickles as its arguments: a copy makes its own renderer.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let d = slf.borrow();
+        let args = (d.config_arg.clone(), d.seed, d.count, d.adapter.clone()).into_pyobject(py)?;
+        PyTuple::new(py, [slf.get_type().into_any(), args.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<swarmcam.Dataset of {} frames, seed {}>",
+            self.count, self.seed
+        )
+    }
+}
+
+/// The extension module; `swarmcam/__init__.py` re-exports it.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyRenderer>()?;
+    m.add_class::<Frame>()?;
+    m.add_class::<Dataset>()?;
+    m.add_function(wrap_pyfunction!(detect, m)?)?;
+    m.add_function(wrap_pyfunction!(camera_info, m)?)?;
+    m.add_function(wrap_pyfunction!(map_pixel, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

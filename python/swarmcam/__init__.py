@@ -1,0 +1,15 @@
+"""swarmcam: the NASA Swarmathon Swarmie rover's camera, rendered, as numpy arrays.
+
+    import swarmcam
+    r = swarmcam.Renderer()                        # the default arena, the real camera
+    f = r.render(pose=(0.8, -3.05, 90.0), turn_degps=30.0)
+    f.image.shape, f.range.shape, len(f.labels["tags"])
+    swarmcam.detect(f.image)
+
+Everything here is the same code as the `swarmcam` command line: the same arguments give the
+same bytes. Rendering and detection release the GIL.
+"""
+
+from ._native import Dataset, Frame, Renderer, __version__, camera_info, detect, map_pixel
+
+__all__ = ["Dataset", "Frame", "Renderer", "camera_info", "detect", "map_pixel", "__version__"]

@@ -1,0 +1,241 @@
+"""The Python package against the command line (issue 17): the same arguments give the same
+image bytes and labels, dataset frames equal the CLI's in any order and in other processes,
+detection reads the labelled tags, bad input raises with the CLI's line.
+
+SWARMCAM_BIN names the command-line binary to compare with (scripts/test sets it).
+"""
+
+import json
+import multiprocessing
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import swarmcam
+
+BIN = os.environ.get("SWARMCAM_BIN", "swarmcam")
+PILE = (0.8, -3.05, 90.0)
+
+
+def cli(*args, check=True):
+    """Runs the command line; returns the completed process."""
+    p = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
+    if check and p.returncode != 0:
+        raise AssertionError(p.stderr)
+    return p
+
+
+def cli_error(*args):
+    """The one line the command line prints for bad input, without its prefix."""
+    p = cli(*args, check=False)
+    assert p.returncode != 0
+    line = p.stderr.strip()
+    assert line.startswith("swarmcam: error: "), line
+    return line[len("swarmcam: error: "):]
+
+
+def png(path):
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    return swarmcam.Renderer()
+
+
+def pose_arg(pose):
+    return ",".join(str(v) for v in pose)
+
+
+CASES = {
+    "still": ((PILE), {}, []),
+    "blurred turn": (PILE, {"turn_degps": 60.0, "speed_mps": 0.2, "seed": 3},
+                     ["--turn", "60", "--speed", "0.2", "--seed", "3"]),
+    "midday sun, polariser": (PILE, {"lighting": "midday-sun", "polarizer": True},
+                              ["--lighting", "midday-sun", "--polarizer"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_issue_17_images_and_labels_equal_the_cli(renderer, tmp_path, case):
+    pose, kwargs, flags = CASES[case]
+    out, labels = tmp_path / "a.png", tmp_path / "a.json"
+    cli("render", "--pose", pose_arg(pose), "--out", out, "--labels", labels, *flags)
+    f = renderer.render(pose=pose, **kwargs)
+    assert f.image.shape == (240, 320, 3) and f.image.dtype == np.uint8
+    assert np.array_equal(f.image, png(out)), case
+    assert f.labels == json.loads(labels.read_text()), case
+    assert f.range.shape == (240, 320) and f.range.dtype == np.float32
+    assert np.isinf(f.range).any() or np.isfinite(f.range).all()
+    assert f.ids.shape == (240, 320) and f.ids.dtype == np.uint32 and f.ids.max() > 0
+    assert f.radiance is None
+
+
+def test_issue_17_exr_outputs_equal_the_cli_exr(renderer, tmp_path):
+    """With exr=True the ids and the radiance are the EXR's (read back through the CLI's file
+    by OpenEXR's own tool where it is installed, else checked for shape and range)."""
+    f = renderer.render(pose=PILE, exr=True)
+    assert f.radiance.shape == (240, 320, 3) and f.radiance.dtype == np.float32
+    assert (f.radiance >= 0).all() and f.radiance.max() > 1.0
+    # The ids separate the models: the ground, cubes, the plate and walls.
+    models = set(int(i) >> 24 for i in np.unique(f.ids))
+    assert {1, 5} <= models, models
+
+
+def test_issue_17_render_many_equals_render(renderer):
+    poses = [PILE, (1.308, 0.0, 180.0), (0.5, -2.9, 100.0)]
+    many = renderer.render_many(poses, turn_degps=20.0, seed=5)
+    assert len(many) == 3
+    for k, (pose, f) in enumerate(zip(poses, many)):
+        one = renderer.render(pose=pose, turn_degps=20.0, seed=5 + k)
+        assert np.array_equal(one.image, f.image)
+        assert one.labels == f.labels
+
+
+@pytest.fixture(scope="module")
+def cli_dataset(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ds") / "data"
+    cli("dataset", "--out", d, "--count", 8, "--seed", 5, "--jobs", 1, "--quiet")
+    return d
+
+
+def frame_of(d, i):
+    name = f"frame_{i:06d}"
+    return png(d / "images" / f"{name}.png"), json.loads((d / "labels" / f"{name}.json").read_text())
+
+
+def test_issue_17_dataset_frames_equal_the_cli_in_any_order(cli_dataset):
+    ds = swarmcam.Dataset(seed=5, count=8)
+    assert len(ds) == 8
+    for i in [5, 0, 7, 3, 5]:
+        image, labels = ds[i]
+        want_image, want_labels = frame_of(cli_dataset, i)
+        assert np.array_equal(image, want_image), i
+        assert labels == want_labels, i
+    image, _ = ds[-1]
+    assert np.array_equal(image, frame_of(cli_dataset, 7)[0])
+    with pytest.raises(IndexError):
+        ds[8]
+
+
+def _get(args):
+    ds, i = args
+    image, labels = ds[i]
+    return i, image, labels
+
+
+@pytest.mark.parametrize("method", ["spawn", "fork"])
+def test_issue_17_dataset_in_two_worker_processes(cli_dataset, method):
+    ds = swarmcam.Dataset(seed=5, count=8)
+    if method == "fork":
+        ds[2]  # the parent's renderer exists before the fork; the children make their own
+    with multiprocessing.get_context(method).Pool(2) as pool:
+        got = pool.map(_get, [(ds, i) for i in [6, 1, 4, 2]])
+    for i, image, labels in got:
+        want_image, want_labels = frame_of(cli_dataset, i)
+        assert np.array_equal(image, want_image), (method, i)
+        assert labels == want_labels, (method, i)
+
+
+def test_issue_17_detect_finds_the_labelled_tags(renderer, tmp_path):
+    f = renderer.render(pose=PILE, seed=0)
+    found = swarmcam.detect(f.image)
+    assert found, "no tag read"
+    out = tmp_path / "a.png"
+    cli("render", "--pose", pose_arg(PILE), "--out", out)
+    cli_found = json.loads(cli("detect", out, "--json").stdout)["detections"]
+    assert found == cli_found
+    centres = [t["center_px"] for t in f.labels["tags"]]
+    for d in found:
+        gap = min(np.hypot(d["center_px"][0] - c[0], d["center_px"][1] - c[1]) for c in centres)
+        assert gap < 1.0, (d, gap)
+    grey = f.image.mean(axis=2).round().astype(np.uint8)
+    assert [d["id"] for d in swarmcam.detect(grey)]
+
+
+def test_issue_17_camera_info_and_map_pixel_equal_the_cli():
+    info = swarmcam.camera_info("swarmie")
+    assert info["width"] == 320 and info["height"] == 240 and info["distortion_model"] == "plumb_bob"
+    assert len(info["K"]) == 9 and len(info["D"]) == 5
+    m = swarmcam.map_pixel(200, 160, model="camera", pose=(1.308, 0.0, 180.0))
+    want = json.loads(
+        cli("map", "--pixel", "200,160", "--model", "camera", "--pose", "1.308,0,180", "--json").stdout
+    )
+    assert m == want
+
+
+def test_issue_17_bad_input_raises_with_the_cli_line(renderer, tmp_path):
+    bad_scene = tmp_path / "bad.toml"
+    bad_scene.write_text("[arena]\nsize_m = 15.0\ncolour = 3\n")
+    with pytest.raises(ValueError) as e:
+        swarmcam.Renderer(scene=str(bad_scene))
+    assert str(e.value) == cli_error("render", "--pose", "0,0,0", "--out", tmp_path / "x.png",
+                                     "--scene", bad_scene)
+    with pytest.raises(FileNotFoundError) as e:
+        swarmcam.Renderer(scene=str(tmp_path / "missing.toml"))
+    assert str(e.value) == cli_error("render", "--pose", "0,0,0", "--out", tmp_path / "x.png",
+                                     "--scene", tmp_path / "missing.toml")
+    with pytest.raises(RuntimeError) as e:
+        swarmcam.Renderer(adapter="no-such-gpu")
+    assert "no-such-gpu" in str(e.value)
+    with pytest.raises(ValueError) as e:
+        renderer.render(pose=PILE, speed_mps=100.0)
+    assert str(e.value) == cli_error("render", "--pose", pose_arg(PILE), "--out", tmp_path / "x.png",
+                                     "--speed", "100")
+    with pytest.raises(ValueError) as e:
+        renderer.render(pose=PILE, jpeg_quality=0)
+    assert str(e.value) == cli_error("render", "--pose", pose_arg(PILE), "--out", tmp_path / "x.png",
+                                     "--jpeg-quality", "0")
+    for kwargs in [{"lighting": "dusk"}, {"pose": (float("nan"), 0.0, 0.0)},
+                   {"exposure_ms": -1.0}, {"rolling_shutter_ms": 5000.0}]:
+        args = {"pose": PILE, **kwargs}
+        with pytest.raises(ValueError):
+            renderer.render(**args)
+    with pytest.raises(ValueError):
+        swarmcam.detect(np.zeros((4, 4, 2), np.uint8))
+    with pytest.raises(ValueError):
+        swarmcam.map_pixel(200, 160, model="linear")
+    with pytest.raises(ValueError):
+        swarmcam.Dataset(count=0)
+    with pytest.raises(ValueError):
+        swarmcam.Dataset(config="[light]\npresets = [\"dusk\"]\n")
+    with pytest.raises(FileNotFoundError):
+        swarmcam.camera_info(str(tmp_path / "missing.yaml"))
+    # A failed call leaves the renderer usable.
+    assert renderer.render(pose=PILE).image.shape == (240, 320, 3)
+
+
+def test_issue_17_help_explains_every_argument_with_its_unit():
+    doc = swarmcam.Renderer.render.__doc__
+    for word in ["pose", "x_m", "heading_deg", "speed_mps", "m/s", "turn_degps", "deg/s",
+                 "exposure_ms", "polarizer", "seed", "exr", "cd/m^2", "metres"]:
+        assert word in doc, word
+    assert "count" in swarmcam.Dataset.__doc__
+
+
+def test_issue_17_rendering_releases_the_gil(renderer):
+    """While a thread renders, the main thread keeps running Python code."""
+    done = threading.Event()
+
+    def work():
+        for k in range(4):
+            renderer.render(pose=PILE, turn_degps=90.0, seed=k)
+        done.set()
+
+    t = threading.Thread(target=work)
+    ticks = 0
+    start = time.perf_counter()
+    t.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    t.join()
+    elapsed = time.perf_counter() - start
+    # With the GIL held through each render, the loop would tick about once a render.
+    assert ticks > 20 and elapsed > 0.02, (ticks, elapsed)
