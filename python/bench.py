@@ -49,19 +49,21 @@ def python_still(r, frames):
 
 
 def many_vs_single(r, rounds):
-    """Views a second of render_many(16 poses) and of 16 render calls, alternated round by
-    round (so that neither gains from going second), medians over the rounds."""
+    """Views a second of render_many(16 poses) and of 16 render calls collected in a list (each
+    way ends holding the 16 frames a caller asked for), alternated round by round so that
+    neither gains from going second; medians over the rounds."""
     poses = [still_pose(7 * k) for k in range(16)]
     r.render_many(poses)
     many, single = [], []
     for _ in range(rounds):
         t = time.perf_counter()
-        for k, p in enumerate(poses):
-            r.render(pose=p, seed=k)
+        frames = [r.render(pose=p, seed=k) for k, p in enumerate(poses)]
         single.append(16 / (time.perf_counter() - t))
+        del frames
         t = time.perf_counter()
-        r.render_many(poses)
+        frames = r.render_many(poses)
         many.append(16 / (time.perf_counter() - t))
+        del frames
     return statistics.median(many), statistics.median(single)
 
 

@@ -60,7 +60,7 @@ pub fn labels_json(labels: &FrameLabels) -> Result<Vec<u8>> {
 
 /// The frame's HDR output as OpenEXR, if it was rendered with `hdr`.
 pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
-    let Some(hdr) = &frame.hdr else {
+    let (Some(hdr), Some(ids)) = (&frame.hdr, &frame.ids) else {
         return Ok(None);
     };
     // Depth along the optical axis: the range times the cosine of each pixel's ray.
@@ -82,6 +82,6 @@ pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
         frame.height,
         &hdr.radiance,
         z_m,
-        &hdr.instance,
+        ids,
     )?))
 }

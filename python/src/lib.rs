@@ -142,24 +142,34 @@ struct Frame {
     /// rendered with `exr=True`.
     #[pyo3(get)]
     radiance: Option<Py<PyArray3<f32>>>,
-    /// The labels: exactly the JSON `swarmcam render --labels` writes, as a dict.
-    #[pyo3(get)]
-    labels: Py<PyAny>,
+    /// The labels' JSON, made into a dict on first access (a caller who never reads them does
+    /// not pay for the conversion).
+    labels_json: Vec<u8>,
+    labels_dict: std::sync::OnceLock<Py<PyAny>>,
 }
 
 #[pymethods]
 impl Frame {
+    /// The labels: exactly the JSON `swarmcam render --labels` writes, as a dict.
+    #[getter]
+    fn labels(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        if let Some(v) = self.labels_dict.get() {
+            return Ok(v.clone_ref(py));
+        }
+        let v = json_to_py(py, &self.labels_json)?.unbind();
+        Ok(self.labels_dict.get_or_init(|| v).clone_ref(py))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         let shape = self.image.bind(py).shape().to_vec();
         format!("<swarmcam.Frame {}x{}>", shape[1], shape[0])
     }
 }
 
-/// What a rendered shot gives Python: the frame and its labels' JSON.
+/// What a rendered shot gives Python: the frame (with radiance when asked) and its labels' JSON.
 struct Rendered {
     frame: swarmcam_renderer::Frame,
     labels_json: Vec<u8>,
-    exr: bool,
 }
 
 impl Rendered {
@@ -169,23 +179,25 @@ impl Rendered {
         let shape_err = |e: numpy::ndarray::ShapeError| PyRuntimeError::new_err(e.to_string());
         let image = Array3::from_shape_vec((h, w, 3), f.rgb).map_err(shape_err)?;
         let range = Array2::from_shape_vec((h, w), f.range.range_m).map_err(shape_err)?;
-        let hdr = f
-            .hdr
+        let ids = f
+            .ids
             .ok_or_else(|| PyRuntimeError::new_err("the renderer returned no instance ids"))?;
-        let ids = Array2::from_shape_vec((h, w), hdr.instance).map_err(shape_err)?;
-        let radiance = if self.exr {
-            let flat: Vec<f32> = hdr.radiance.into_iter().flatten().collect();
-            let a = Array3::from_shape_vec((h, w, 3), flat).map_err(shape_err)?;
-            Some(a.into_pyarray(py).unbind())
-        } else {
-            None
+        let ids = Array2::from_shape_vec((h, w), ids).map_err(shape_err)?;
+        let radiance = match f.hdr {
+            Some(hdr) => {
+                let flat: Vec<f32> = hdr.radiance.into_iter().flatten().collect();
+                let a = Array3::from_shape_vec((h, w, 3), flat).map_err(shape_err)?;
+                Some(a.into_pyarray(py).unbind())
+            }
+            None => None,
         };
         Ok(Frame {
             image: image.into_pyarray(py).unbind(),
             range: range.into_pyarray(py).unbind(),
             ids: ids.into_pyarray(py).unbind(),
             radiance,
-            labels: json_to_py(py, &self.labels_json)?.unbind(),
+            labels_json: self.labels_json,
+            labels_dict: std::sync::OnceLock::new(),
         })
     }
 }
@@ -221,8 +233,8 @@ impl State {
         }
         let scene = &self.gpu_scene.scene;
         let mut shot = Shot::from_spec(scene, &self.camera, ask.pose, &ask.spec)?;
-        // The ids are read back with the radiance; only `exr=True` returns the radiance.
-        shot.hdr = true;
+        shot.ids = true;
+        shot.hdr = ask.exr;
         let f = self
             .renderer
             .render_shot(&self.gpu_scene, &self.target, &shot)?;
@@ -230,7 +242,6 @@ impl State {
         Ok(Rendered {
             frame: f,
             labels_json: frame::labels_json(&labels)?,
-            exr: ask.exr,
         })
     }
 }

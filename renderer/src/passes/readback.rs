@@ -18,25 +18,31 @@ fn offsets(target: &RenderTarget) -> [u64; 4] {
     offsets
 }
 
-/// Records the copies of the frame's outputs into the readback buffer (with `hdr`, the ids and
-/// the radiance too).
-pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, hdr: bool) {
+/// What a frame reads back beside its image and surface output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Wanted {
+    /// The instance ids.
+    pub(crate) ids: bool,
+    /// The linear radiance.
+    pub(crate) radiance: bool,
+}
+
+/// Records the copies of the frame's outputs into the readback buffer: the image, the surface
+/// output, and what is `wanted`.
+pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, wanted: Wanted) {
     let (w, h) = (
         target.camera.resolution.width,
         target.camera.resolution.height,
     );
     let offsets = offsets(target);
-    let copies: &[&wgpu::Texture] = if hdr {
-        &[
-            &target.output,
-            &target.range,
-            &target.instance,
-            &target.radiance,
-        ]
-    } else {
-        &[&target.output, &target.range]
-    };
+    let copies = [
+        Some(&target.output),
+        Some(&target.range),
+        wanted.ids.then_some(&target.instance),
+        wanted.radiance.then_some(&target.radiance),
+    ];
     for (i, texture) in copies.iter().enumerate() {
+        let Some(texture) = texture else { continue };
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture,
@@ -67,7 +73,7 @@ pub(crate) fn read(
     device: &wgpu::Device,
     check: impl Fn() -> Result<()>,
     target: &RenderTarget,
-    hdr: bool,
+    wanted: Wanted,
 ) -> Result<Frame> {
     let slice = target.readback.slice(..);
     let (tx, rx) = std::sync::mpsc::channel();
@@ -82,14 +88,14 @@ pub(crate) fn read(
     rx.recv().map_err(|e| gpu(&e))?.map_err(|e| gpu(&e))?;
     let frame = {
         let data = slice.get_mapped_range().map_err(|e| gpu(&e))?;
-        unpack(&data, target, hdr)
+        unpack(&data, target, wanted)
     };
     target.readback.unmap();
     Ok(frame)
 }
 
 /// The frame in the mapped readback buffer `data`.
-fn unpack(data: &[u8], target: &RenderTarget, hdr: bool) -> Frame {
+fn unpack(data: &[u8], target: &RenderTarget, wanted: Wanted) -> Frame {
     let (w, h) = (
         target.camera.resolution.width,
         target.camera.resolution.height,
@@ -100,23 +106,25 @@ fn unpack(data: &[u8], target: &RenderTarget, hdr: bool) -> Frame {
     let mut rgb = Vec::with_capacity((w * h * 3) as usize);
     let mut range_m = Vec::with_capacity((w * h) as usize);
     let mut world_m = Vec::with_capacity(if world { (w * h) as usize } else { 0 });
-    let mut hdr_out = None;
-    if hdr {
-        let mut radiance = Vec::with_capacity((w * h) as usize);
-        let mut instance = Vec::with_capacity((w * h) as usize);
+    let rows = |k: usize, bytes_a_row: usize, texel: usize| {
+        (0..h as usize).flat_map(move |y| {
+            let off = offsets[k] as usize + y * bytes_a_row;
+            data[off..off + w as usize * texel].chunks_exact(texel)
+        })
+    };
+    let ids = wanted.ids.then(|| {
+        rows(2, rb2, 4)
+            .map(|v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]))
+            .collect()
+    });
+    let hdr_out = wanted.radiance.then(|| {
         let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
-        for y in 0..h as usize {
-            let off = offsets[2] as usize + y * rb2;
-            for v in data[off..off + w as usize * 4].chunks_exact(4) {
-                instance.push(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
-            }
-            let off = offsets[3] as usize + y * rb3;
-            for v in data[off..off + w as usize * 8].chunks_exact(8) {
-                radiance.push([half(&v[0..]), half(&v[2..]), half(&v[4..])]);
-            }
+        Hdr {
+            radiance: rows(3, rb3, 8)
+                .map(|v| [half(&v[0..]), half(&v[2..]), half(&v[4..])])
+                .collect(),
         }
-        hdr_out = Some(Hdr { radiance, instance });
-    }
+    });
     let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     for y in 0..h as usize {
         let row = &data[y * rb0..y * rb0 + w as usize * 4];
@@ -149,5 +157,6 @@ fn unpack(data: &[u8], target: &RenderTarget, hdr: bool) -> Frame {
         },
         world_m: world.then_some(world_m),
         hdr: hdr_out,
+        ids,
     }
 }

@@ -36,8 +36,12 @@ pub struct Frame {
     /// Measured by the rasteriser, independently of the core camera model. Only from targets
     /// made with [`SurfaceOutput::World`](super::SurfaceOutput::World).
     pub world_m: Option<Vec<[f32; 3]>>,
-    /// Linear radiance and instance ids, when the shot asked for them.
+    /// Linear radiance, when the shot asked for it ([`Shot::hdr`]).
     pub hdr: Option<Hdr>,
+    /// Instance id of the surface at each pixel centre, row-major (see
+    /// `gpu_scene::instance_id`; 0 for nothing), when the shot asked for them ([`Shot::ids`] or
+    /// [`Shot::hdr`]).
+    pub ids: Option<Vec<u32>>,
 }
 
 /// The frame before the sensor, for HDR output.
@@ -45,9 +49,6 @@ pub struct Frame {
 pub struct Hdr {
     /// Linear radiance (cd/m^2) averaged over the exposure, RGB, row-major.
     pub radiance: Vec<[f32; 3]>,
-    /// Instance id of the surface at each pixel centre (see `gpu_scene::instance_id`); 0 for
-    /// nothing.
-    pub instance: Vec<u32>,
 }
 
 impl Frame {
@@ -187,9 +188,13 @@ impl Renderer {
             self.glare.record(&mut enc, target);
         }
         self.sensor.record(&mut enc, target, shot);
-        readback::record(&mut enc, target, shot.hdr);
+        let wanted = readback::Wanted {
+            ids: shot.ids || shot.hdr,
+            radiance: shot.hdr,
+        };
+        readback::record(&mut enc, target, wanted);
         self.queue.submit([enc.finish()]);
-        let mut frame = readback::read(&self.device, || self.check(), target, shot.hdr)?;
+        let mut frame = readback::read(&self.device, || self.check(), target, wanted)?;
         if let Some(q) = shot.jpeg_quality {
             frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
         }

@@ -30,8 +30,12 @@ pub struct Shot {
     pub seed: u64,
     /// Sub-frames; `None` for as many as the image motion needs.
     pub subframes: Option<usize>,
-    /// Also read back the linear radiance and the instance ids ([`Frame::hdr`](super::Frame::hdr)).
+    /// Also read back the linear radiance ([`Frame::hdr`](super::Frame::hdr)) and the instance
+    /// ids.
     pub hdr: bool,
+    /// Also read back the instance ids ([`Frame::ids`](super::Frame::ids)), without the
+    /// radiance.
+    pub ids: bool,
     /// Compress the 8-bit image as the webcam's MJPEG stream does, at this JPEG quality (1 to
     /// 100), and decode it again; `None` for the raw image.
     pub jpeg_quality: Option<u8>,
@@ -59,6 +63,7 @@ impl Shot {
             seed: 0,
             subframes: None,
             hdr: false,
+            ids: false,
             jpeg_quality: None,
             polarizer: false,
             rolling_shutter_s: 0.0,
