@@ -10,6 +10,14 @@ Everything here is the same code as the `swarmcam` command line: the same argume
 same bytes. Rendering and detection release the GIL.
 """
 
-from ._native import Dataset, Frame, Renderer, __version__, camera_info, detect, map_pixel
+import os as _os
+
+# The wheel carries the glTF models (swarmcam/assets, a link to the repository's assets/ in the
+# sources): use them unless SWARMCAM_ASSETS names others. Worker processes inherit the choice.
+_assets = _os.path.join(_os.path.dirname(__file__), "assets")
+if _os.path.isfile(_os.path.join(_assets, "cube.gltf")):
+    _os.environ.setdefault("SWARMCAM_ASSETS", _assets)
+
+from ._native import Dataset, Frame, Renderer, __version__, camera_info, detect, map_pixel  # noqa: E402
 
 __all__ = ["Dataset", "Frame", "Renderer", "camera_info", "detect", "map_pixel", "__version__"]

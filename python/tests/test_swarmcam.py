@@ -9,6 +9,7 @@ import json
 import multiprocessing
 import os
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -209,6 +210,18 @@ def test_issue_17_bad_input_raises_with_the_cli_line(renderer, tmp_path):
         swarmcam.camera_info(str(tmp_path / "missing.yaml"))
     # A failed call leaves the renderer usable.
     assert renderer.render(pose=PILE).image.shape == (240, 320, 3)
+
+
+def test_issue_17_the_wheel_carries_its_models(tmp_path):
+    """Without SWARMCAM_ASSETS the package renders with the models inside the wheel."""
+    bundled = Path(swarmcam.__file__).parent / "assets"
+    assert (bundled / "cube.gltf").is_file()
+    env = {k: v for k, v in os.environ.items() if k != "SWARMCAM_ASSETS"}
+    code = ("import os, swarmcam; f = swarmcam.Renderer().render(pose=(0.8, -3.05, 90.0)); "
+            "print(os.environ['SWARMCAM_ASSETS']); print(f.image.shape)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=tmp_path, check=True).stdout.split("\n")
+    assert Path(out[0]) == bundled and out[1] == "(240, 320, 3)", out
 
 
 def test_issue_17_help_explains_every_argument_with_its_unit():
