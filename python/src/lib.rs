@@ -270,37 +270,27 @@ fn lighting(name: Option<&str>) -> PyResult<Option<Lighting>> {
         .transpose()
 }
 
+/// The settings `render` and `render_many` share, checked once, for a pose still to come.
 #[allow(clippy::too_many_arguments)]
 fn ask(
-    pose: (f64, f64, f64),
     speed_mps: f64,
     turn_degps: f64,
     lighting_name: Option<&str>,
     exposure_ms: Option<f64>,
     min_exposure_ms: Option<f64>,
     polarizer: bool,
-    seed: u64,
     exr: bool,
     jpeg_quality: Option<u8>,
     rolling_shutter_ms: f64,
 ) -> PyResult<Ask> {
-    let (x, y, heading) = pose;
-    if ![x, y, heading].iter().all(|v| v.is_finite()) || x.abs() > 1e4 || y.abs() > 1e4 {
-        return Err(bad(
-            "pose",
-            format!("({x}, {y}, {heading})"),
-            "give finite x_m, y_m (within 10 km of the origin) and heading_deg",
-        ));
-    }
     Ok(Ask {
-        pose: Pose2::new_deg(x, y, heading),
+        pose: Pose2::new_deg(0.0, 0.0, 0.0),
         spec: ShotSpec {
             polarizer,
             speed_mps,
             turn_degps,
             exposure_ms,
             min_exposure_ms,
-            seed,
             rolling_shutter_ms,
             jpeg_quality,
             ..ShotSpec::default()
@@ -308,6 +298,29 @@ fn ask(
         lighting: lighting(lighting_name)?,
         exr,
     })
+}
+
+impl Ask {
+    /// These settings from `pose` (x_m, y_m, heading_deg) with noise seed `seed`.
+    fn at(&self, pose: (f64, f64, f64), seed: u64) -> PyResult<Ask> {
+        let (x, y, heading) = pose;
+        if ![x, y, heading].iter().all(|v| v.is_finite()) || x.abs() > 1e4 || y.abs() > 1e4 {
+            return Err(bad(
+                "pose",
+                format!("({x}, {y}, {heading})"),
+                "give finite x_m, y_m (within 10 km of the origin) and heading_deg",
+            ));
+        }
+        Ok(Ask {
+            pose: Pose2::new_deg(x, y, heading),
+            spec: ShotSpec {
+                seed,
+                ..self.spec.clone()
+            },
+            lighting: self.lighting,
+            exr: self.exr,
+        })
+    }
 }
 
 #[pymethods]
@@ -394,18 +407,17 @@ impl PyRenderer {
         rolling_shutter_ms: f64,
     ) -> PyResult<Frame> {
         let a = ask(
-            pose,
             speed_mps,
             turn_degps,
             lighting,
             exposure_ms,
             min_exposure_ms,
             polarizer,
-            seed,
             exr,
             jpeg_quality,
             rolling_shutter_ms,
-        )?;
+        )?
+        .at(pose, seed)?;
         let rendered = py.detach(|| self.lock().render(&a)).map_err(py_err)?;
         rendered.into_py(py)
     }
@@ -433,24 +445,21 @@ impl PyRenderer {
         jpeg_quality: Option<u8>,
         rolling_shutter_ms: f64,
     ) -> PyResult<Vec<Frame>> {
+        let settings = ask(
+            speed_mps,
+            turn_degps,
+            lighting,
+            exposure_ms,
+            min_exposure_ms,
+            polarizer,
+            exr,
+            jpeg_quality,
+            rolling_shutter_ms,
+        )?;
         let asks = poses
             .iter()
             .enumerate()
-            .map(|(k, &pose)| {
-                ask(
-                    pose,
-                    speed_mps,
-                    turn_degps,
-                    lighting,
-                    exposure_ms,
-                    min_exposure_ms,
-                    polarizer,
-                    seed.wrapping_add(k as u64),
-                    exr,
-                    jpeg_quality,
-                    rolling_shutter_ms,
-                )
-            })
+            .map(|(k, &pose)| settings.at(pose, seed.wrapping_add(k as u64)))
             .collect::<PyResult<Vec<Ask>>>()?;
         // Each frame converted as it is made, while its data is warm; the renderer batches no
         // views into one submission yet, so this is as fast a view as `render`.
