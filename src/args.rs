@@ -77,6 +77,13 @@ pub struct ShutterArgs {
         allow_hyphen_values = true
     )]
     pub turn: f64,
+    #[command(flatten)]
+    pub sensor: SensorArgs,
+}
+
+/// The exposure, the sensor's options and the noise seed: everything of a shot but the motion.
+#[derive(Args)]
+pub struct SensorArgs {
     /// Exposure time in milliseconds (default: the sensor's auto-exposure for the scene).
     #[arg(long, value_name = "MS", allow_hyphen_values = true)]
     pub exposure_ms: Option<f64>,
@@ -105,13 +112,13 @@ pub struct ShutterArgs {
     pub rolling_shutter_ms: f64,
 }
 
-impl ShutterArgs {
-    /// The shot spec these arguments describe.
-    pub fn spec(&self) -> ShotSpec {
+impl SensorArgs {
+    /// The shot spec of these arguments, moving at `speed_mps` and turning at `turn_degps`.
+    pub fn spec(&self, speed_mps: f64, turn_degps: f64) -> ShotSpec {
         ShotSpec {
             polarizer: self.polarizer,
-            speed_mps: self.speed,
-            turn_degps: self.turn,
+            speed_mps,
+            turn_degps,
             exposure_ms: self.exposure_ms,
             min_exposure_ms: self.min_exposure_ms,
             seed: self.seed,
@@ -120,11 +127,26 @@ impl ShutterArgs {
             ..ShotSpec::default()
         }
     }
+}
+
+impl ShutterArgs {
+    /// The shot spec these arguments describe.
+    pub fn spec(&self) -> ShotSpec {
+        self.sensor.spec(self.speed, self.turn)
+    }
 
     /// The shot these arguments describe.
     pub fn shot(&self, scene: &Scene, camera: &CameraModel, pose: Pose2) -> Result<Shot> {
         Ok(Shot::from_spec(scene, camera, pose, &self.spec())?)
     }
+}
+
+/// Refuses a rover name that ROS topics and frame ids cannot carry.
+pub fn check_rover_name(name: &str) -> Result<()> {
+    if !swarmcam_ros::convert::is_ros_name(name) {
+        bail!("--rover `{name}`: use letters, digits and _, starting with a letter (a ROS name)");
+    }
+    Ok(())
 }
 
 /// Poses farther out than this lose millimetres to single-precision GPU arithmetic.

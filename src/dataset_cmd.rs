@@ -2,16 +2,19 @@
 //! command line, with a progress bar; `dataset merge` combines shards.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
 
-use swarmcam_app::dataset::{self, Run, MAX_COUNT};
+use swarmcam_app::dataset::{self, DatasetLabels, Run, MAX_COUNT};
 use swarmcam_core::dataset::{DatasetConfig, DatasetFile};
 
-use crate::args::GpuArgs;
+use swarmcam_ros::convert;
+use swarmcam_ros::record::Recording;
+
+use crate::args::{check_extension, GpuArgs};
 
 /// Seconds between progress lines when standard error is not a terminal.
 const PLAIN_PROGRESS_S: f64 = 5.0;
@@ -46,12 +49,24 @@ pub struct DatasetArgs {
     /// Also write `exr/frame_NNNNNN.exr` (as `[output] exr = true`).
     #[arg(long)]
     exr: bool,
+    /// Also record the frames as MCAP (default `<out>/frames.mcap`): `/swarmie/camera/image`
+    /// and `/swarmie/camera/info` (ROS 1 messages) and each frame's label file as JSON on
+    /// `/swarmie/camera/labels`, frame N stamped at N/10 s.
+    #[arg(long, value_name = "FILE.mcap", num_args = 0..=1)]
+    #[allow(clippy::option_option)]
+    mcap: Option<Option<PathBuf>>,
     /// No progress and no summary.
     #[arg(long)]
     quiet: bool,
     #[command(flatten)]
     gpu: GpuArgs,
 }
+
+/// The rover name of a dataset's MCAP topics.
+const MCAP_ROVER: &str = "swarmie";
+
+/// Seconds between two dataset frames' stamps in the MCAP file.
+const MCAP_FRAME_S: f64 = 0.1;
 
 #[derive(Subcommand)]
 enum DatasetCommand {
@@ -120,6 +135,14 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "built-in dataset config".into());
     let config = file.validate(&ctx)?;
+    let mcap = args
+        .mcap
+        .as_ref()
+        .map(|p| p.clone().unwrap_or_else(|| out.join("frames.mcap")));
+    if let Some(m) = &mcap {
+        check_extension(m, "mcap", "--mcap")?;
+    }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let mut progress = Progress::new(count, args.quiet);
     let summary = dataset::make(
         &Run {
@@ -128,7 +151,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
             seed: args.seed,
             config,
             jobs: args.jobs,
-            shard: args.shard.as_deref().map(parse_shard).transpose()?,
+            shard,
             resume: args.resume,
             adapter: args.gpu.adapter.clone(),
         },
@@ -136,6 +159,9 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
     );
     progress.finish();
     let summary = summary?;
+    if let Some(m) = &mcap {
+        write_mcap(&out, dataset::shard_range(count, shard), m)?;
+    }
     if !args.quiet {
         crate::say!(
             "dataset: {} frames ({} made, {} kept), {} tags, {:.1} s, {:.1} frames/s -> {}",
@@ -148,6 +174,43 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
             out.display()
         );
     }
+    Ok(())
+}
+
+/// Records the dataset's frames `range` (their PNGs and label files in `out`) as MCAP.
+fn write_mcap(out: &Path, range: std::ops::Range<u64>, path: &Path) -> Result<()> {
+    let mut rec = Recording::create(path)?;
+    for index in range {
+        let name = format!("frame_{index:06}");
+        let label_path = out.join("labels").join(format!("{name}.json"));
+        let label_bytes = std::fs::read(&label_path)
+            .with_context(|| format!("cannot read {}", label_path.display()))?;
+        let labels: DatasetLabels = serde_json::from_slice(&label_bytes)
+            .with_context(|| format!("{}: not a dataset label file", label_path.display()))?;
+        let png = out.join(&labels.frame.image);
+        let img = image::open(&png)
+            .with_context(|| format!("cannot read {}", png.display()))?
+            .to_rgb8();
+        let camera = labels.scenario.camera.model();
+        let stamp = convert::time_from_secs(index as f64 * MCAP_FRAME_S);
+        let header = convert::header(
+            index as u32 + 1,
+            stamp,
+            &convert::camera_frame_id(MCAP_ROVER),
+        );
+        let image = swarmcam_ros::msgs::sensor_msgs::Image {
+            header: header.clone(),
+            height: img.height(),
+            width: img.width(),
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: img.width() * 3,
+            data: img.into_raw(),
+        };
+        let info = convert::camera_info_msg(&camera, header);
+        rec.camera_frame(MCAP_ROVER, &image, &info, &label_bytes)?;
+    }
+    rec.finish()?;
     Ok(())
 }
 

@@ -16,6 +16,7 @@ mod bench;
 mod bridge_cmd;
 mod dataset_cmd;
 mod replay_cmd;
+mod ros_cmd;
 mod sweep_cmd;
 mod trial_cmd;
 mod validate_cmd;
@@ -68,6 +69,9 @@ enum Command {
     Replay(replay_cmd::ReplayArgs),
     /// A swarm trial: rovers search, pick up cubes and bring them home.
     Trial(trial_cmd::TrialArgs),
+    /// A ROS 1 node: each rover's camera rendered from its odometry, published as Gazebo's
+    /// camera plugin does, with its tags.
+    Ros(ros_cmd::RosArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -155,6 +159,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bridge(args) => bridge_cmd::run(&args),
         Command::Trial(args) => trial_cmd::run(&args),
         Command::Replay(args) => replay_cmd::run(&args),
+        Command::Ros(args) => ros_cmd::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }
