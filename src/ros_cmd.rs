@@ -90,6 +90,11 @@ pub fn run(args: &RosArgs) -> Result<()> {
         adapter: args.gpu.adapter.clone(),
     };
     cfg.check()?;
+    if std::env::var_os("ROS_MASTER_URI").is_none() {
+        // Before any thread starts: the client library reads it (its own default would be
+        // localhost).
+        std::env::set_var("ROS_MASTER_URI", node::DEFAULT_MASTER_URI);
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))

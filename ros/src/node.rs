@@ -292,9 +292,16 @@ enum End {
     MasterLost(String),
 }
 
-/// The master the node talks to: `ROS_MASTER_URI`, else ROS's default.
+/// The master when neither `__master:=` nor `ROS_MASTER_URI` names one.
+pub const DEFAULT_MASTER_URI: &str = "http://127.0.0.1:11311";
+
+/// The master the node talks to, as the client library resolves it: a `__master:=` argument,
+/// else `ROS_MASTER_URI` (which the command line sets to [`DEFAULT_MASTER_URI`] when unset).
 pub fn master_uri() -> String {
-    std::env::var("ROS_MASTER_URI").unwrap_or_else(|_| "http://127.0.0.1:11311".into())
+    std::env::args()
+        .find_map(|a| a.strip_prefix("__master:=").map(str::to_string))
+        .or_else(|| std::env::var("ROS_MASTER_URI").ok())
+        .unwrap_or_else(|| DEFAULT_MASTER_URI.into())
 }
 
 /// Serves until `stop` is set: connects (retrying every second while the master is away),

@@ -42,7 +42,9 @@ impl Recording {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "recording.mcap".into());
-        let partial = path.with_file_name(format!(".{name}.partial{}", std::process::id()));
+        // Hidden and named as swarmcam's other temporaries (`.NAME.tmpPID`), which a dataset's
+        // `--resume` clears.
+        let partial = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
         let fail = |reason: String| Error::Mcap {
             path: path.to_path_buf(),
             reason,
