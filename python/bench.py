@@ -1,5 +1,5 @@
 """Benchmarks of the Python package against the command line, in one run on one machine
-(issue 17): a Python loop of `render` against `swarmcam bench --case still`, `render_many`
+(issue 17): a Python loop of `render` against `swarmcam bench --case still_start`, `render_many`
 of 16 poses against 16 `render` calls, and `Dataset` iteration against
 `swarmcam dataset --jobs 1`. Prints a table (or JSON with --json); BENCHMARKS.md keeps the
 results.
@@ -22,7 +22,8 @@ from pathlib import Path
 sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 import swarmcam  # noqa: E402
 
-# swarmcam bench's `still` case: the first rover's start pose, turning 0.01 rad a frame.
+# swarmcam bench's `still_start` case (its `still` before issue 19): the first rover's start
+# pose, turning 0.01 rad a frame.
 START = (1.308, 0.0, 180.0)
 
 
@@ -32,10 +33,10 @@ def still_pose(i):
 
 def cli_still(binary, frames):
     out = subprocess.run(
-        [binary, "bench", "--case", "still", "--json", "--frames", str(frames)],
+        [binary, "bench", "--case", "still_start", "--json", "--frames", str(frames)],
         capture_output=True, text=True, check=True,
     ).stdout
-    case = next(c for c in json.loads(out)["cases"] if c["name"] == "still")
+    case = next(c for c in json.loads(out)["cases"] if c["name"] == "still_start")
     return case["frames_per_s"]
 
 

@@ -70,8 +70,9 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 10] = [
+const CASES: [&str; 11] = [
     "still",
+    "still_start",
     "blur16",
     "detect",
     "detect_noisy",
@@ -101,7 +102,31 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let target = renderer.target(&CameraModel::swarmie())?;
     let mut cases = Vec::new();
     if wanted("still") {
-        cases.push(still_case(&renderer, &gpu_scene, &target, args.frames)?);
+        let views = still_views(&scene, STILL_VIEWS, 0);
+        cases.push(still_case(
+            "still",
+            &renderer,
+            &gpu_scene,
+            &target,
+            args.frames,
+            &|i| views[i as usize % views.len()],
+        )?);
+    }
+    if wanted("still_start") {
+        // A drive round the start circle: every frame a different view of the default arena.
+        let start = rover_start_poses(3)[0];
+        let pose = |i: u32| Pose2 {
+            heading_rad: start.heading_rad + i as f64 * 0.01,
+            ..start
+        };
+        cases.push(still_case(
+            "still_start",
+            &renderer,
+            &gpu_scene,
+            &target,
+            args.frames,
+            &pose,
+        )?);
     }
     if wanted("blur16") {
         cases.push(blur16_case(
@@ -144,7 +169,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     } else {
         crate::say!("adapter: {}", report.adapter);
         crate::say!(
-            "{:<10} {:>8} {:>12} {:>12}",
+            "{:<12} {:>8} {:>12} {:>12}",
             "case",
             "frames",
             "frames/s",
@@ -152,7 +177,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
         for c in &report.cases {
             crate::say!(
-                "{:<10} {:>8} {:>12.1} {:>12.3}",
+                "{:<12} {:>8} {:>12.1} {:>12.3}",
                 c.name,
                 c.frames,
                 c.frames_per_s,
@@ -166,20 +191,53 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// `still`: the default arena from the first rover's start pose, turning 0.01 rad a frame,
-/// after 10 warm-up frames (llvmpipe compiles shaders on first use).
+/// Views in the `still` case's set.
+const STILL_VIEWS: usize = 64;
+
+/// The `still` case's views of the default arena: the golden `cluster` view (its third pile
+/// from 0.3 m), then rovers whose lens is 0.2 to 0.75 m from a cube drawn with `seed` (the
+/// camera sees the ground from 0.12 to 0.82 m ahead), facing it within 15 degrees, clear of
+/// every cube and inside the walls: what a searching rover and the dataset's aimed frames see,
+/// tags in view.
+pub fn still_views(scene: &Scene, count: usize, seed: u64) -> Vec<Pose2> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let lens_ahead_m = CameraModel::swarmie().mount.forward_m;
+    let half = scene.arena.map_or(f64::INFINITY, |a| a.size_m / 2.0) - 0.3;
+    let mut views = vec![Pose2::new_deg(0.8, -3.05, 90.0)];
+    while views.len() < count && !scene.cubes.is_empty() {
+        let cube = scene.cubes[rng.random_range(0..scene.cubes.len())].position_m;
+        let away = rng.random_range(0.0..std::f64::consts::TAU);
+        let dist = lens_ahead_m + rng.random_range(0.2..0.75);
+        let base = cube + dist * glam::DVec2::new(away.cos(), away.sin());
+        let clear = scene
+            .cubes
+            .iter()
+            .all(|c| c.position_m.distance(base) > 0.25);
+        if clear && base.x.abs() < half && base.y.abs() < half {
+            let facing = (cube - base).to_angle() + rng.random_range(-0.26..0.26);
+            views.push(Pose2 {
+                x_m: base.x,
+                y_m: base.y,
+                heading_rad: facing,
+            });
+        }
+    }
+    views
+}
+
+/// A still case: `pose(i)` for frame `i`, after 10 warm-up frames (llvmpipe compiles shaders
+/// on first use). `still` cycles through [`still_views`]; `still_start` (the `still` of
+/// issues 2 to 17) is the default arena from the first rover's start pose, turning 0.01 rad a
+/// frame, which mostly sees the home plate's edge and bare ground.
 fn still_case(
+    name: &'static str,
     renderer: &Renderer,
     gpu_scene: &swarmcam_renderer::gpu_scene::GpuScene,
     target: &swarmcam_renderer::RenderTarget,
     frames: u32,
+    pose: &dyn Fn(u32) -> Pose2,
 ) -> Result<Case> {
-    // A drive round the start circle: every frame a different view of the default arena.
-    let start = rover_start_poses(3)[0];
-    let pose = |i: u32| Pose2 {
-        heading_rad: start.heading_rad + i as f64 * 0.01,
-        ..start
-    };
     for i in 0..10 {
         renderer.render(gpu_scene, target, &pose(i))?;
     }
@@ -189,7 +247,7 @@ fn still_case(
         std::hint::black_box(&frame);
     }
     let s = t0.elapsed().as_secs_f64();
-    Ok(Case::timed("still", frames, s))
+    Ok(Case::timed(name, frames, s))
 }
 
 /// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view
@@ -382,4 +440,34 @@ fn trial_case() -> Result<Case> {
     let s = t.elapsed().as_secs_f64();
     let simulated = 30 * 60;
     Ok(Case::timed("trial", simulated, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+    use swarmcam_core::frames::world_from_camera;
+
+    #[test]
+    fn still_views_are_seeded_and_see_a_cube() {
+        let scene = Scene::default_arena();
+        let views = still_views(&scene, STILL_VIEWS, 0);
+        assert_eq!(views.len(), STILL_VIEWS);
+        assert_eq!(views, still_views(&scene, STILL_VIEWS, 0));
+        assert_eq!(views[0], Pose2::new_deg(0.8, -3.05, 90.0));
+        // Each view has a cube's top centre (0.05 m up) in the image, by the core camera model.
+        let cam = CameraModel::swarmie();
+        for (k, v) in views.iter().enumerate() {
+            let cam_from_world = world_from_camera(v, &cam.mount).inverse();
+            let seen = scene.cubes.iter().any(|c| {
+                let p = cam_from_world.transform_point3(DVec3::new(
+                    c.position_m.x,
+                    c.position_m.y,
+                    0.05,
+                ));
+                cam.project_in_image(p).is_ok()
+            });
+            assert!(seen, "view {k} {v:?} sees no cube");
+        }
+    }
 }

@@ -525,7 +525,8 @@ fn under_sim_time_the_node_stamps_by_the_clock() {
     ros_env(&mut set, port, &dir);
     assert!(set.status().expect("set /use_sim_time").success());
     let log = dir.join("node.log");
-    let mut node = start_node(port, &dir, &["--rovers", "a", "--rate-hz", "5"], &log);
+    // Rover c never gets odometry: it publishes nothing.
+    let mut node = start_node(port, &dir, &["--rovers", "a,c", "--rate-hz", "5"], &log);
     let s = probe(
         port,
         &dir,
@@ -546,6 +547,8 @@ fn under_sim_time_the_node_stamps_by_the_clock() {
         "{}",
         read_to_string(&log)
     );
+    let closing = read_to_string(&log.with_extension("out"));
+    assert!(closing.contains(", c 0;"), "{closing}");
     let images = s["got"]["a"]["images"].as_array().expect("images");
     assert!(images.len() >= 5, "{} images", images.len());
     for im in images {
