@@ -296,93 +296,105 @@ fn the_node_serves_two_rovers_as_the_cli_renders_them() {
     assert!(closing.starts_with("ros: stopped after"), "{closing}");
 
     for (i, rover) in ["a", "b"].iter().enumerate() {
-        let got = &s["got"][rover];
-        let images = got["images"].as_array().expect("images");
-        assert!(
-            images.len() >= 20,
-            "{rover}: {} images in 6 s",
-            images.len()
-        );
-        let sent: Vec<u64> = s["sent_stamps"][rover]
-            .as_array()
-            .expect("stamps")
-            .iter()
-            .map(|v| v.as_u64().expect("stamp"))
-            .collect();
-        let infos = got["infos"].as_array().expect("infos");
-        for im in images {
-            assert_eq!(im["encoding"], "rgb8");
-            assert_eq!(
-                (im["width"].as_u64(), im["height"].as_u64()),
-                (Some(320), Some(240))
-            );
-            assert_eq!(im["step"].as_u64(), Some(960));
-            assert_eq!(im["bytes"].as_u64(), Some(320 * 240 * 3));
-            assert_eq!(im["frame_id"], format!("{rover}/camera_link"));
-            let stamp = im["stamp"].as_u64().expect("stamp");
-            assert!(
-                sent.contains(&stamp),
-                "{rover}: stamp {stamp} is no odometry's"
-            );
-            // Its camera info has the same stamp and frame.
-            let info = infos
-                .iter()
-                .find(|c| c["seq"] == im["seq"])
-                .unwrap_or_else(|| panic!("{rover}: no camera info for seq {}", im["seq"]));
-            assert_eq!(info["stamp"].as_u64(), Some(stamp));
-            assert_eq!(info["frame_id"], im["frame_id"]);
-        }
-        let info = &infos[0];
-        assert_eq!(info["distortion_model"], "plumb_bob");
-        assert_eq!(info["D"].as_array().map(Vec::len), Some(5));
-        // The rate: arrivals over the window, within 10 % of 5 Hz.
-        let t: Vec<f64> = images.iter().map(|im| f(&im["arrived"])).collect();
-        let rate = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
-        assert!(
-            (4.5..=5.5).contains(&rate),
-            "{rover}: {rate:.2} images/s at --rate-hz 5"
-        );
-
-        // Byte for byte what `swarmcam render` writes for the pose, motion and seed; the
-        // targets are labelled tags.
-        let pose = &s["poses"][rover];
-        let mut checked = 0;
-        for im in images.iter().take(3) {
-            let seq = im["seq"].as_u64().expect("seq");
-            let seed = seq * 2 + i as u64;
-            let got = std::fs::read(dir.join("probe").join(format!("{rover}_{seq}.rgb")))
-                .expect("kept image");
-            let (want, labels) = render_like_the_cli(&dir, pose, seed, &format!("{rover}_{seq}"));
-            assert!(
-                got == want,
-                "{rover} seq {seq}: the image differs from swarmcam render"
-            );
-            let labelled: Vec<u64> = labels["tags"]
-                .as_array()
-                .expect("tags")
-                .iter()
-                .map(|t| t["id"].as_u64().expect("id"))
-                .collect();
-            let targets = got_targets(&s, rover);
-            assert!(!targets.is_empty(), "{rover}: no tags detected");
-            for id in &targets {
-                assert!(
-                    labelled.contains(id),
-                    "{rover}: target {id} not among {labelled:?}"
-                );
-            }
-            checked += 1;
-        }
-        assert_eq!(checked, 3);
-        let t = &got["targets"][0];
-        assert_eq!(t["type"], "apriltags_ros/AprilTagDetectionArray");
-        assert_eq!(t["md5"], "93c0a301ed9e6633dc34b8117d49ebd4");
+        check_rover(&s, &dir, rover, i);
     }
     // Home plate tags ahead of a, resource cubes (id 0) ahead of b.
     assert!(got_targets(&s, "a").contains(&256));
     assert!(got_targets(&s, "b").contains(&0));
 
-    // The camera's transform on /tf: the lens 0.195 m up, the optical axis pitched down.
+    check_camera_tf(&s);
+    check_bag(&bag);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// One rover's images, camera infos and targets in the probe's summary `s`: layout, frames,
+/// stamps, the rate, the bytes of `swarmcam render` and the labelled tags.
+fn check_rover(s: &Value, dir: &Path, rover: &str, i: usize) {
+    let got = &s["got"][rover];
+    let images = got["images"].as_array().expect("images");
+    assert!(
+        images.len() >= 20,
+        "{rover}: {} images in 6 s",
+        images.len()
+    );
+    let sent: Vec<u64> = s["sent_stamps"][rover]
+        .as_array()
+        .expect("stamps")
+        .iter()
+        .map(|v| v.as_u64().expect("stamp"))
+        .collect();
+    let infos = got["infos"].as_array().expect("infos");
+    for im in images {
+        assert_eq!(im["encoding"], "rgb8");
+        assert_eq!(
+            (im["width"].as_u64(), im["height"].as_u64()),
+            (Some(320), Some(240))
+        );
+        assert_eq!(im["step"].as_u64(), Some(960));
+        assert_eq!(im["bytes"].as_u64(), Some(320 * 240 * 3));
+        assert_eq!(im["frame_id"], format!("{rover}/camera_link"));
+        let stamp = im["stamp"].as_u64().expect("stamp");
+        assert!(
+            sent.contains(&stamp),
+            "{rover}: stamp {stamp} is no odometry's"
+        );
+        // Its camera info has the same stamp and frame.
+        let info = infos
+            .iter()
+            .find(|c| c["seq"] == im["seq"])
+            .unwrap_or_else(|| panic!("{rover}: no camera info for seq {}", im["seq"]));
+        assert_eq!(info["stamp"].as_u64(), Some(stamp));
+        assert_eq!(info["frame_id"], im["frame_id"]);
+    }
+    let info = &infos[0];
+    assert_eq!(info["distortion_model"], "plumb_bob");
+    assert_eq!(info["D"].as_array().map(Vec::len), Some(5));
+    // The rate: arrivals over the window, within 10 % of 5 Hz.
+    let t: Vec<f64> = images.iter().map(|im| f(&im["arrived"])).collect();
+    let rate = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+    assert!(
+        (4.5..=5.5).contains(&rate),
+        "{rover}: {rate:.2} images/s at --rate-hz 5"
+    );
+
+    // Byte for byte what `swarmcam render` writes for the pose, motion and seed; the
+    // targets are labelled tags.
+    let pose = &s["poses"][rover];
+    let mut checked = 0;
+    for im in images.iter().take(3) {
+        let seq = im["seq"].as_u64().expect("seq");
+        let seed = seq * 2 + i as u64;
+        let got = std::fs::read(dir.join("probe").join(format!("{rover}_{seq}.rgb")))
+            .expect("kept image");
+        let (want, labels) = render_like_the_cli(dir, pose, seed, &format!("{rover}_{seq}"));
+        assert!(
+            got == want,
+            "{rover} seq {seq}: the image differs from swarmcam render"
+        );
+        let labelled: Vec<u64> = labels["tags"]
+            .as_array()
+            .expect("tags")
+            .iter()
+            .map(|t| t["id"].as_u64().expect("id"))
+            .collect();
+        let targets = got_targets(s, rover);
+        assert!(!targets.is_empty(), "{rover}: no tags detected");
+        for id in &targets {
+            assert!(
+                labelled.contains(id),
+                "{rover}: target {id} not among {labelled:?}"
+            );
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+    let t = &got["targets"][0];
+    assert_eq!(t["type"], "apriltags_ros/AprilTagDetectionArray");
+    assert_eq!(t["md5"], "93c0a301ed9e6633dc34b8117d49ebd4");
+}
+
+/// The camera's transform on /tf: the lens 0.195 m up, the optical axis pitched down.
+fn check_camera_tf(s: &Value) {
     let tf = s["tf"].as_array().expect("tf");
     let t = tf
         .iter()
@@ -412,11 +424,13 @@ fn the_node_serves_two_rovers_as_the_cli_renders_them() {
         (axis - glam::DVec3::new(p.cos(), 0.0, -p.sin())).length() < 1e-9,
         "{axis}"
     );
+}
 
-    // The bag, by ROS's own `rosbag info`.
+/// The bag, by ROS's own `rosbag info`: every recorded topic with its type and messages.
+fn check_bag(bag: &Path) {
     let info = Command::new("rosbag")
         .args(["info"])
-        .arg(&bag)
+        .arg(bag)
         .output()
         .expect("rosbag info");
     let text = String::from_utf8_lossy(&info.stdout);
@@ -442,7 +456,6 @@ fn the_node_serves_two_rovers_as_the_cli_renders_them() {
         assert!(count >= 5, "{topic}: {line}");
         assert!(line.contains(kind), "{line}");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Every tag id in a rover's targets.
