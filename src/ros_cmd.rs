@@ -90,10 +90,22 @@ pub fn run(args: &RosArgs) -> Result<()> {
         adapter: args.gpu.adapter.clone(),
     };
     cfg.check()?;
+    // Before any thread starts, the environment the client library reads: the master (its own
+    // default would be localhost), and, with a master on this machine's loopback and neither
+    // ROS_IP nor ROS_HOSTNAME set, the loopback address for this node too (ROS would advertise
+    // the host name, which a container often cannot resolve).
     if std::env::var_os("ROS_MASTER_URI").is_none() {
-        // Before any thread starts: the client library reads it (its own default would be
-        // localhost).
         std::env::set_var("ROS_MASTER_URI", node::DEFAULT_MASTER_URI);
+    }
+    let uri = node::master_uri();
+    let loopback = ["http://127.0.0.1:", "http://localhost:"]
+        .iter()
+        .any(|p| uri.starts_with(p));
+    if loopback
+        && std::env::var_os("ROS_IP").is_none()
+        && std::env::var_os("ROS_HOSTNAME").is_none()
+    {
+        std::env::set_var("ROS_IP", "127.0.0.1");
     }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
