@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use swarmcam_core::scene::rover_start_poses;
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
 
 /// Arguments of `swarmcam bench`.
 #[derive(Args)]
@@ -70,9 +70,10 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 11] = [
+const CASES: [&str; 12] = [
     "still",
     "still_start",
+    "batch16",
     "blur16",
     "detect",
     "detect_noisy",
@@ -127,6 +128,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             args.frames,
             &pose,
         )?);
+    }
+    if wanted("batch16") {
+        cases.push(batch16_case(&renderer, &gpu_scene, &scene, args.frames)?);
     }
     if wanted("blur16") {
         cases.push(blur16_case(
@@ -248,6 +252,40 @@ fn still_case(
     }
     let s = t0.elapsed().as_secs_f64();
     Ok(Case::timed(name, frames, s))
+}
+
+/// Views in a `batch16` submission.
+const BATCH: usize = 16;
+
+/// `batch16`: [`still_views`] 16 at a time, each batch one submission into 16 targets
+/// ([`Renderer::render_shots`]), after one warm-up batch; `frames` counts views.
+fn batch16_case(
+    renderer: &Renderer,
+    gpu_scene: &swarmcam_renderer::gpu_scene::GpuScene,
+    scene: &Scene,
+    frames: u32,
+) -> Result<Case> {
+    let cam = CameraModel::swarmie();
+    let views = still_views(scene, STILL_VIEWS, 0);
+    let targets = (0..BATCH)
+        .map(|_| renderer.target(&cam))
+        .collect::<Result<Vec<_>, _>>()?;
+    let batch = |b: usize| -> Result<()> {
+        let shots: Vec<Shot> = (0..BATCH)
+            .map(|k| Shot::still(scene, &cam, views[(b * BATCH + k) % views.len()]))
+            .collect();
+        let jobs: Vec<_> = targets.iter().zip(&shots).collect();
+        std::hint::black_box(renderer.render_shots(gpu_scene, &jobs)?);
+        Ok(())
+    };
+    batch(0)?;
+    let batches = (frames as usize).div_ceil(BATCH).max(1);
+    let t0 = Instant::now();
+    for b in 0..batches {
+        batch(b)?;
+    }
+    let s = t0.elapsed().as_secs_f64();
+    Ok(Case::timed("batch16", (batches * BATCH) as u32, s))
 }
 
 /// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view

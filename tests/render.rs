@@ -171,3 +171,72 @@ fn issue_2_shadow_reuse_does_not_change_the_image() {
     let b_again = r.render(&s, &reused, &b).unwrap();
     assert!(b_fresh == b_after_a && b_after_a == b_again);
 }
+
+#[test]
+fn issue_19_views_in_one_submission_have_the_bytes_of_each_alone() {
+    use swarmcam_renderer::{RenderError, Shot, ShotSpec};
+    let r = crate::common::renderer();
+    let scene = swarmcam_core::Scene::default_arena();
+    let gpu_scene = r.upload_scene(&scene).expect("upload scene");
+    let cam = CameraModel::swarmie();
+    // A still at a pile, a blurred turn, a drive with noise and ids, a JPEG one: each its own
+    // target in the batch; then each again alone, on a fresh target.
+    let specs = [
+        (Pose2::new_deg(0.8, -3.05, 90.0), ShotSpec::default()),
+        (
+            Pose2::new_deg(0.8, -3.05, 80.0),
+            ShotSpec {
+                turn_degps: 60.0,
+                seed: 3,
+                ..ShotSpec::default()
+            },
+        ),
+        (
+            Pose2::new_deg(1.308, 0.0, 180.0),
+            ShotSpec {
+                speed_mps: 0.3,
+                seed: 9,
+                ..ShotSpec::default()
+            },
+        ),
+        (
+            Pose2::new_deg(0.9, -3.1, 95.0),
+            ShotSpec {
+                jpeg_quality: Some(70),
+                ..ShotSpec::default()
+            },
+        ),
+    ];
+    let mut shots: Vec<Shot> = specs
+        .iter()
+        .map(|(pose, spec)| Shot::from_spec(&scene, &cam, *pose, spec).expect("shot"))
+        .collect();
+    shots[2].ids = true;
+    let targets: Vec<_> = shots
+        .iter()
+        .map(|_| r.target(&cam).expect("target"))
+        .collect();
+    let views: Vec<_> = targets.iter().zip(&shots).collect();
+    let batch = r.render_shots(&gpu_scene, &views).expect("batch");
+    assert_eq!(batch.len(), shots.len());
+    for (k, (frame, shot)) in batch.iter().zip(&shots).enumerate() {
+        let alone = r
+            .render_shot(&gpu_scene, &r.target(&cam).expect("target"), shot)
+            .expect("alone");
+        assert!(
+            frame.rgb == alone.rgb,
+            "view {k}: the image differs from its render alone"
+        );
+        assert_eq!(frame.range, alone.range, "view {k}: range");
+        assert_eq!(frame.ids, alone.ids, "view {k}: ids");
+    }
+    assert!(batch[2].ids.is_some());
+    // One target twice is refused, naming both views.
+    let twice = [(&targets[0], &shots[0]), (&targets[0], &shots[1])];
+    match r.render_shots(&gpu_scene, &twice) {
+        Err(e @ RenderError::SharedTarget { view: 1, other: 0 }) => {
+            assert!(e.to_string().contains("own target"), "{e}")
+        }
+        other => panic!("{:?}", other.map(|f| f.len())),
+    }
+}

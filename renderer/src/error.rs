@@ -44,6 +44,14 @@ pub enum RenderError {
     /// The GPU reported an error while rendering or reading back.
     #[error("GPU error: {0}")]
     Gpu(String),
+    /// Two views of one batch given the same render target.
+    #[error("render_shots: view {view} uses the render target of view {other}; give each view its own target")]
+    SharedTarget {
+        /// The later view.
+        view: usize,
+        /// The earlier view with the same target.
+        other: usize,
+    },
     /// The webcam's JPEG round trip failed (encoding or decoding the frame).
     #[error("JPEG round trip: {0}")]
     Jpeg(#[from] image::ImageError),

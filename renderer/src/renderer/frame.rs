@@ -7,7 +7,7 @@ use swarmcam_core::frames::{world_from_camera, Pose2};
 use swarmcam_core::labels::RangeImage;
 use swarmcam_core::motion::subframe_times;
 
-use crate::error::Result;
+use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
 use crate::passes::lens::{CoarseBatchUniforms, CoarseTileUniforms, COARSE_BATCH_STRIDE};
 use crate::passes::scene::{CoarseTile, Lighting, SceneDraw};
@@ -56,6 +56,14 @@ impl Frame {
     pub fn to_image(&self) -> image::RgbImage {
         image::RgbImage::from_raw(self.width, self.height, self.rgb.clone())
             .unwrap_or_else(|| image::RgbImage::new(self.width, self.height))
+    }
+}
+
+/// What a shot reads back beside its image and surface output.
+fn wanted(shot: &Shot) -> readback::Wanted {
+    readback::Wanted {
+        ids: shot.ids || shot.hdr,
+        radiance: shot.hdr,
     }
 }
 
@@ -143,6 +151,57 @@ impl Renderer {
         target: &RenderTarget,
         shot: &Shot,
     ) -> Result<Frame> {
+        let mut frames = self.render_shots(scene, &[(target, shot)])?;
+        frames
+            .pop()
+            .ok_or_else(|| RenderError::Gpu("a frame went missing".into()))
+    }
+
+    /// Renders several exposures of `scene` in one submission, each into its own target, and
+    /// reads them all back: the fixed cost of a submission and its wait is paid once for the
+    /// batch. Each frame has the bytes [`Self::render_shot`] gives for its view alone. A target
+    /// may appear once only (its uniforms and shadow map hold one view's).
+    pub fn render_shots(
+        &self,
+        scene: &GpuScene,
+        views: &[(&RenderTarget, &Shot)],
+    ) -> Result<Vec<Frame>> {
+        for (i, (t, _)) in views.iter().enumerate() {
+            if let Some(j) = views[..i].iter().position(|(u, _)| std::ptr::eq(*u, *t)) {
+                return Err(RenderError::SharedTarget { view: i, other: j });
+            }
+        }
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frames"),
+            });
+        for (target, shot) in views {
+            self.record_shot(&mut enc, scene, target, shot);
+        }
+        self.queue.submit([enc.finish()]);
+        views
+            .iter()
+            .map(|(target, shot)| {
+                let mut frame =
+                    readback::read(&self.device, || self.check(), target, wanted(shot))?;
+                if let Some(q) = shot.jpeg_quality {
+                    frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
+                }
+                Ok(frame)
+            })
+            .collect()
+    }
+
+    /// Records one exposure into `enc`: shadow map, scene and lens passes (supersampled, or the
+    /// coarse atlas and its resolve), glare, sensor, and the copies into the readback buffer.
+    fn record_shot(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        target: &RenderTarget,
+        shot: &Shot,
+    ) {
         let plan = self.plan(scene, target, shot);
         let models = &self.models;
         let draw = SceneDraw {
@@ -152,53 +211,36 @@ impl Renderer {
             lighting: plan.lighting,
         };
         self.sensor.write_uniforms(&self.queue, target, shot);
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("frame"),
-            });
         let reference = subframe_offset(plan.reference);
         self.shadow
-            .record(&mut enc, target, models, scene, plan.shadow_key, reference);
+            .record(enc, target, models, scene, plan.shadow_key, reference);
         // The supersampled sub-frames (none when they are coarse): the first starts the sum,
         // every one adds its share, and only the reference writes the surface outputs.
         for k in plan.supersampled() {
             let offset = subframe_offset(k);
             self.scene
-                .record_pinhole(&mut enc, &draw, offset, Some(plan.background));
+                .record_pinhole(enc, &draw, offset, Some(plan.background));
             self.lens
-                .record_subframe(&mut enc, target, offset, k == 0, k == plan.reference);
+                .record_subframe(enc, target, offset, k == 0, k == plan.reference);
         }
         // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
         if plan.coarse {
             let offset = subframe_offset(plan.surface_slot);
-            self.scene.record_pinhole(&mut enc, &draw, offset, None);
-            self.lens.record_surface(&mut enc, target, offset);
+            self.scene.record_pinhole(enc, &draw, offset, None);
+            self.lens.record_surface(enc, target, offset);
         }
         // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass,
         // then one pass that adds all their shares.
         for (b, tiles) in plan.coarse_batches.iter().enumerate() {
-            self.scene
-                .record_coarse(&mut enc, &draw, tiles, plan.background);
+            self.scene.record_coarse(enc, &draw, tiles, plan.background);
             let at = b as u32 * COARSE_BATCH_STRIDE;
-            self.lens
-                .record_coarse_resolve(&mut enc, target, b == 0, at);
+            self.lens.record_coarse_resolve(enc, target, b == 0, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
-            self.glare.record(&mut enc, target);
+            self.glare.record(enc, target);
         }
-        self.sensor.record(&mut enc, target, shot);
-        let wanted = readback::Wanted {
-            ids: shot.ids || shot.hdr,
-            radiance: shot.hdr,
-        };
-        readback::record(&mut enc, target, wanted);
-        self.queue.submit([enc.finish()]);
-        let mut frame = readback::read(&self.device, || self.check(), target, wanted)?;
-        if let Some(q) = shot.jpeg_quality {
-            frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
-        }
-        Ok(frame)
+        self.sensor.record(enc, target, shot);
+        readback::record(enc, target, wanted(shot));
     }
 
     /// How `shot` is drawn: its sub-frames, their uniforms and the coarse batches' (both
