@@ -198,15 +198,7 @@ fn write_mcap(out: &Path, range: std::ops::Range<u64>, path: &Path) -> Result<()
             stamp,
             &convert::camera_frame_id(MCAP_ROVER),
         );
-        let image = swarmcam_ros::msgs::sensor_msgs::Image {
-            header: header.clone(),
-            height: img.height(),
-            width: img.width(),
-            encoding: "rgb8".into(),
-            is_bigendian: 0,
-            step: img.width() * 3,
-            data: img.into_raw(),
-        };
+        let image = convert::image_msg(img.width(), img.height(), img.into_raw(), header.clone());
         let info = convert::camera_info_msg(&camera, header);
         rec.camera_frame(MCAP_ROVER, &image, &info, &label_bytes)?;
     }

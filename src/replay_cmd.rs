@@ -104,7 +104,12 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
                 convert::header(k as u32 + 1, stamp, &convert::camera_frame_id(&args.rover));
             rec.camera_frame(
                 &args.rover,
-                &convert::image_msg(&rendered, header.clone()),
+                &convert::image_msg(
+                    rendered.width,
+                    rendered.height,
+                    rendered.rgb.clone(),
+                    header.clone(),
+                ),
                 &convert::camera_info_msg(&camera, header),
                 &labels_json,
             )?;

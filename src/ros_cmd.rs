@@ -89,7 +89,6 @@ pub fn run(args: &RosArgs) -> Result<()> {
         spec: args.sensor.spec(0.0, 0.0),
         adapter: args.gpu.adapter.clone(),
     };
-    cfg.check()?;
     // Before any thread starts, the environment the client library reads: the master (its own
     // default would be localhost), and, with a master on this machine's loopback and neither
     // ROS_IP nor ROS_HOSTNAME set, the loopback address for this node too (ROS would advertise

@@ -12,7 +12,6 @@ use swarmcam_core::detect::Detection;
 use swarmcam_core::map::TagPose;
 use swarmcam_core::scene::TAG_SIZE_M;
 use swarmcam_core::{CameraModel, Pose2};
-use swarmcam_renderer::Frame;
 
 use crate::msgs::{apriltags_ros, geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
 
@@ -156,16 +155,22 @@ pub fn base_frame_id(rover: &str) -> String {
     format!("{rover}/base_link")
 }
 
-/// The frame as an `rgb8` image.
-pub fn image_msg(frame: &Frame, header: std_msgs::Header) -> sensor_msgs::Image {
+/// `rgb` (8-bit RGB, row-major, `width` x `height`, a frame's or a PNG's) as an `rgb8` image;
+/// it takes the pixels rather than copying them.
+pub fn image_msg(
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+    header: std_msgs::Header,
+) -> sensor_msgs::Image {
     sensor_msgs::Image {
         header,
-        height: frame.height,
-        width: frame.width,
+        height,
+        width,
         encoding: "rgb8".into(),
         is_bigendian: 0,
-        step: frame.width * 3,
-        data: frame.rgb.clone(),
+        step: width * 3,
+        data: rgb,
     }
 }
 

@@ -148,6 +148,22 @@ struct Slot {
     warned: Option<Instant>,
 }
 
+impl Slot {
+    /// Counts a skipped odometry message of `source` (the rover, and where it came from) and
+    /// says why: the first time, then at most every [`WARN_EVERY`].
+    fn skip(&mut self, source: &str, why: &str) {
+        self.skipped += 1;
+        if self.warned.is_none_or(|t| t.elapsed() >= WARN_EVERY) {
+            self.warned = Some(Instant::now());
+            eprintln!(
+                "swarmcam ros: skipped odometry of {source}: {why} ({} skipped so far; one warning every {} s at most)",
+                self.skipped,
+                WARN_EVERY.as_secs()
+            );
+        }
+    }
+}
+
 type Slots = Arc<Mutex<Vec<Slot>>>;
 
 /// The camera: renderer, scene, target, detector.
@@ -272,17 +288,7 @@ fn take_odometry(
     let slot = &mut slots[i];
     match parsed {
         Ok(o) => slot.latest = Some(o),
-        Err(why) => {
-            slot.skipped += 1;
-            if slot.warned.is_none_or(|t| t.elapsed() >= WARN_EVERY) {
-                slot.warned = Some(Instant::now());
-                eprintln!(
-                    "swarmcam ros: skipped odometry of {rover} on {topic}: {why} ({} skipped so far; one warning every {} s at most)",
-                    slot.skipped,
-                    WARN_EVERY.as_secs()
-                );
-            }
-        }
+        Err(why) => slot.skip(&format!("{rover} on {topic}"), &why),
     }
 }
 
@@ -422,15 +428,8 @@ fn serve(
 fn warn_shot(slots: &Slots, i: usize, rover: &str, why: &str) {
     let mut slots = slots.lock().unwrap_or_else(|e| e.into_inner());
     let slot = &mut slots[i];
-    slot.skipped += 1;
     slot.latest = None;
-    if slot.warned.is_none_or(|t| t.elapsed() >= WARN_EVERY) {
-        slot.warned = Some(Instant::now());
-        eprintln!(
-            "swarmcam ros: skipped odometry of {rover}: {why} ({} skipped so far)",
-            slot.skipped
-        );
-    }
+    slot.skip(rover, why);
 }
 
 enum FrameError {
@@ -493,7 +492,12 @@ fn publish_frame(
         .map_err(publish)?;
     topics
         .image
-        .send(convert::image_msg(&frame, header))
+        .send(convert::image_msg(
+            frame.width,
+            frame.height,
+            frame.rgb,
+            header,
+        ))
         .map_err(publish)?;
     Ok(())
 }
