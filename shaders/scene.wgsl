@@ -1,6 +1,6 @@
-// The scene in linear radiance (cd/m^2): Lambertian plus a glossy GGX lobe with exact Fresnel,
-// lit by the sun (a directional light with a shadow map), by diffuse light from above (sky or
-// ceiling) and from the lit ground, and mirroring that sky and ground in its glossy layer.
+// The scene in linear radiance (cd/m^2), every supersampled fragment shaded (how: lighting.wgsl),
+// and its surface outputs; visibility.wgsl adds the visibility pass's fragment stage, whose
+// surfaces shade.wgsl shades once per output pixel.
 
 @group(0) @binding(0) var<uniform> frame: FrameUniforms;
 @group(0) @binding(1) var shadow_map: texture_depth_2d;
@@ -15,6 +15,8 @@ struct Material {
     roughness: f32,
     // Specular reflectance at normal incidence.
     f0: f32,
+    // The primitive's slot in the models' tables (shade.wgsl's `prims`).
+    slot: u32,
 }
 @group(2) @binding(0) var<uniform> material: Material;
 @group(2) @binding(1) var base_texture: texture_2d<f32>;
@@ -23,7 +25,6 @@ struct Material {
 // Laminated printed tag: white paper and black toner albedo.
 const TAG_WHITE: f32 = 0.85;
 const TAG_BLACK: f32 = 0.04;
-const PI: f32 = 3.14159265;
 
 struct VertexInput {
     @location(0) position: vec3<f32>,
@@ -39,6 +40,8 @@ struct VertexOutput {
     @location(3) @interpolate(flat) tag_layer: i32,
     // (model + 1) << 24 | object index.
     @location(4) @interpolate(flat) instance: u32,
+    // The instance's index in the scene's instance table (shade.wgsl's `instances`).
+    @location(5) @interpolate(flat) table_index: u32,
 }
 
 @vertex
@@ -51,70 +54,8 @@ fn vs_scene(v: VertexInput, inst: InstanceInput) -> VertexOutput {
     out.uv = v.uv;
     out.tag_layer = i32(inst.params.x);
     out.instance = ((u32(inst.params.z) + 1u) << 24u) | u32(inst.params.y);
+    out.table_index = u32(inst.params.w);
     return out;
-}
-
-fn sun_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
-    if frame.sun_shadows == 0u {
-        return 1.0;
-    }
-    // Offset along the normal against acne; the comparison sampler's linear filter blends the
-    // 2x2 nearest texels' results (percentage-closer filtering).
-    let p = frame.sun_clip_from_world * vec4<f32>(world + n * 0.002, 1.0);
-    let uv = vec2<f32>(p.x * 0.5 + 0.5, 0.5 - p.y * 0.5);
-    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) {
-        return 1.0;
-    }
-    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, p.z - 0.0005);
-}
-
-// A linear polariser's transmission along its axis (a real film, not an ideal one): it passes
-// half of that, 0.45, of unpolarised light.
-const POLARIZER_T: f32 = 0.9;
-
-// Fresnel reflectance of a dielectric with reflectance f0 at normal incidence, for light
-// arriving at cos_i: unpolarised (s and p averaged), or what a polariser passes with its axis in
-// the plane of incidence (p only: it blocks the s-polarised glare).
-fn fresnel(cos_i: f32, f0: f32, polarized: bool) -> f32 {
-    let s0 = sqrt(clamp(f0, 0.0, 0.99));
-    let eta = (1.0 + s0) / (1.0 - s0);
-    let c = clamp(cos_i, 1e-4, 1.0);
-    let sin_t2 = (1.0 - c * c) / (eta * eta);
-    let cos_t = sqrt(max(1.0 - sin_t2, 0.0));
-    let rs = pow((c - eta * cos_t) / (c + eta * cos_t), 2.0);
-    let rp = pow((cos_t - eta * c) / (cos_t + eta * c), 2.0);
-    if polarized {
-        return 0.5 * POLARIZER_T * rp;
-    }
-    return 0.5 * (rs + rp);
-}
-
-fn ggx_specular(n: vec3<f32>, v: vec3<f32>, l: vec3<f32>, roughness: f32, f0: f32, polarized: bool) -> f32 {
-    let h = normalize(v + l);
-    let nl = max(dot(n, l), 0.0);
-    let nv = max(dot(n, v), 1e-4);
-    let nh = max(dot(n, h), 0.0);
-    let vh = max(dot(v, h), 0.0);
-    let a = roughness * roughness;
-    let a2 = a * a;
-    let q = nh * nh * (a2 - 1.0) + 1.0;
-    let d = a2 / (PI * q * q);
-    let k = a / 2.0;
-    let g = (nl / (nl * (1.0 - k) + k)) * (nv / (nv * (1.0 - k) + k));
-    let f = fresnel(vh, f0, polarized);
-    return d * g * f / max(4.0 * nl * nv, 1e-4);
-}
-
-// The glossy layer's reflection of uniform surroundings, integrated over its GGX lobe: the
-// split-sum environment BRDF in Karis's analytic fit ("Physically Based Shading on Mobile",
-// 2014), for reflectance f0 at normal incidence.
-fn env_brdf(nv: f32, roughness: f32, f0: f32) -> f32 {
-    let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
-    let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
-    let r = roughness * c0 + c1;
-    let a004 = min(r.x * r.x, exp2(-9.28 * nv)) * r.x + r.y;
-    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
-    return f0 * ab.x + ab.y;
 }
 
 // 1 in the coarse sub-frames' pipeline (see coarse.wgsl): their texture lookups are biased one
@@ -128,10 +69,6 @@ override COARSE: bool = false;
 // sides of a uniform branch, so a uniform cost every fragment both texture lookups.
 override TAG: bool = false;
 
-// Pipeline constants too, for the same reason: 1 with the sun up (its direct light, shadow and
-// glint; frame.sun_lux > 0), 1 with the polariser in front of the lens.
-override SUN: bool = true;
-override POLARIZED: bool = false;
 
 fn tag_albedo(uv: vec2<f32>, layer: i32) -> f32 {
     if COARSE {
@@ -165,40 +102,8 @@ fn fs_scene(in: VertexOutput) -> SceneOut {
         albedo = material.base_color.rgb * base_albedo(in.uv);
     }
     let n = normalize(in.normal);
-    let v = normalize(frame.lens_world - in.world);
-    let l = frame.sun_direction;
-    let roughness = material.roughness;
-    let f0 = material.f0;
-
-    // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
-    // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
-    let ambient = frame.sky_lux * 0.5 * (1.0 + n.z) + frame.ground_bounce_lux * 0.5 * (1.0 - n.z);
-    let polarized = POLARIZED;
-    // Diffuse light is unpolarised: a polariser passes half of what its axis passes.
-    let diffuse_t = select(1.0, 0.5 * POLARIZER_T, polarized);
-    var radiance = albedo / PI * ambient * diffuse_t;
-
-    if SUN {
-        let nl = dot(n, l);
-        if nl > 0.0 {
-            let e = frame.sun_lux * nl * sun_visibility(in.world, n);
-            let spec = ggx_specular(n, v, l, roughness, f0, polarized);
-            radiance += (albedo / PI * diffuse_t + vec3<f32>(spec)) * e;
-        }
-    }
-
-    // The sheen: the glossy layer mirrors the sky above the horizon and the lit ground below
-    // it; a rough lobe straddling the horizon sees both, over a band as wide as the lobe.
-    let nv = max(dot(n, v), 1e-4);
-    let r = reflect(-v, n);
-    let up = clamp(0.5 + 0.5 * r.z / max(roughness * roughness, 0.02), 0.0, 1.0);
-    let surroundings = mix(vec3<f32>(frame.ground_bounce_lux / PI), frame.background, up);
-    var sheen = env_brdf(nv, roughness, f0);
-    if polarized {
-        // What the polariser passes of the reflection at the mirror angle (mostly p).
-        sheen *= fresnel(nv, f0, true) / max(fresnel(nv, f0, false), 1e-6);
-    }
-    radiance += surroundings * sheen;
+    let light = surface_light(in.world, n, material.roughness, material.f0);
+    let radiance = lit(albedo, light);
 
     var out: SceneOut;
     // Half-float storage: only the sun's specular glints exceed this, far above full scale.

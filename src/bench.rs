@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use swarmcam_core::scene::rover_start_poses;
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shading, Shot};
 
 /// Arguments of `swarmcam bench`.
 #[derive(Args)]
@@ -70,9 +70,10 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 12] = [
+const CASES: [&str; 13] = [
     "still",
     "still_start",
+    "still_deferred",
     "batch16",
     "blur16",
     "detect",
@@ -97,7 +98,7 @@ fn peak_rss_mb() -> Option<f64> {
 pub fn run(args: &BenchArgs) -> Result<()> {
     let wanted = |name: &str| args.cases.is_empty() || args.cases.iter().any(|c| c == name);
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
-    let renderer = Renderer::new(&gpu, &assets::default_dir())?;
+    let mut renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let scene = Scene::default_arena();
     let gpu_scene = renderer.upload_scene(&scene)?;
     let target = renderer.target(&CameraModel::swarmie())?;
@@ -128,6 +129,22 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             args.frames,
             &pose,
         )?);
+    }
+    if wanted("still_deferred") {
+        // The views of `still`, shaded once per output pixel from the visibility buffer.
+        let views = still_views(&scene, STILL_VIEWS, 0);
+        let before = renderer.shading();
+        renderer.set_shading(Shading::Deferred);
+        let case = still_case(
+            "still_deferred",
+            &renderer,
+            &gpu_scene,
+            &target,
+            args.frames,
+            &|i| views[i as usize % views.len()],
+        );
+        renderer.set_shading(before);
+        cases.push(case?);
     }
     if wanted("batch16") {
         cases.push(batch16_case(&renderer, &gpu_scene, &scene, args.frames)?);
@@ -173,7 +190,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     } else {
         crate::say!("adapter: {}", report.adapter);
         crate::say!(
-            "{:<12} {:>8} {:>12} {:>12}",
+            "{:<14} {:>8} {:>12} {:>12}",
             "case",
             "frames",
             "frames/s",
@@ -181,7 +198,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
         for c in &report.cases {
             crate::say!(
-                "{:<12} {:>8} {:>12.1} {:>12.3}",
+                "{:<14} {:>8} {:>12.1} {:>12.3}",
                 c.name,
                 c.frames,
                 c.frames_per_s,

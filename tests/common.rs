@@ -15,6 +15,18 @@ pub fn renderer() -> &'static Renderer {
     })
 }
 
+/// A second renderer, for the tests that compare it with the first: it shades once per output
+/// pixel from the visibility buffer (`Shading::Deferred`, issue 19).
+pub fn deferred_renderer() -> &'static Renderer {
+    static R: OnceLock<Renderer> = OnceLock::new();
+    R.get_or_init(|| {
+        let gpu = Gpu::new(None).expect("a Vulkan adapter: apt-get install -y mesa-vulkan-drivers");
+        let mut r = Renderer::new(&gpu, &assets::default_dir()).expect("renderer");
+        r.set_shading(swarmcam_renderer::Shading::Deferred);
+        r
+    })
+}
+
 /// Renders one frame.
 pub fn render(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     let r = renderer();
@@ -40,7 +52,11 @@ pub fn data_scene(name: &str) -> Scene {
 
 /// Renders one clean frame: the camera's exposure without its sensor noise.
 pub fn render_clean(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
-    let r = renderer();
+    render_clean_on(renderer(), scene, cam, pose)
+}
+
+/// [`render_clean`] with renderer `r`.
+pub fn render_clean_on(r: &Renderer, scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     let s = r.upload_scene(scene).expect("upload scene");
     let t = r.target(cam).expect("target");
     let mut shot = swarmcam_renderer::Shot::still(scene, cam, *pose);

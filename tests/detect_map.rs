@@ -51,6 +51,30 @@ fn views() -> Vec<(Scene, Pose2)> {
 
 #[test]
 fn issue_3_detections_match_labels() {
+    detections_match_labels(&render, [0.5, 0.8]);
+}
+
+/// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
+/// default): the issue's 0.5 px for resolved tags, but 1.0 px for the small ones, whose one
+/// filtered texture sample a pixel moves their corners further than the scene pass's four
+/// supersampled ones (measured worst on these views, resolved and small: forward 0.29 and
+/// 0.76 px, deferred 0.36 and 0.89 px; BENCHMARKS.md, "Shading once per output pixel").
+#[test]
+fn issue_19_deferred_detections_match_labels() {
+    let r = crate::common::deferred_renderer();
+    detections_match_labels(
+        &|s, c, p| crate::common::render_clean_on(r, s, c, p),
+        [0.5, 1.0],
+    );
+}
+
+/// Every detection on the test views is its label's tag, its corners within `tolerance_px[0]`
+/// of the labels' (`tolerance_px[1]` for small tags), and indoors no large face-on tag is
+/// missed.
+fn detections_match_labels(
+    render: &dyn Fn(&Scene, &CameraModel, &Pose2) -> Frame,
+    tolerance_px: [f64; 2],
+) {
     let cam = CameraModel::swarmie();
     for (scene, pose) in views() {
         let frame = render(&scene, &cam, &pose);
@@ -67,7 +91,7 @@ fn issue_3_detections_match_labels() {
             // detector's corners sit inside the true square there because the sRGB curve
             // makes a blurred edge's mid-grey lie on its dark side (and the laminate's sheen
             // and the lens's veiling glare, lifting the black, move that grey a little).
-            let tolerance = if short >= 16.0 { 0.5 } else { 0.8 };
+            let tolerance = tolerance_px[usize::from(short < 16.0)];
             for k in 0..4 {
                 let e = DVec2::from(l.corners_px[k]).distance(DVec2::from(d.corners_px[k]));
                 assert!(

@@ -33,6 +33,19 @@ struct Case {
     polarizer: bool,
 }
 
+impl Case {
+    /// The case's exposure: a still at the camera's auto-exposure, moving and through the
+    /// polariser as the case says, noise seed 0.
+    fn shot(&self) -> Shot {
+        let mut shot = Shot::still(&self.scene, &self.camera, self.pose);
+        shot.motion = self.motion;
+        if self.polarizer {
+            shot = shot.with_polarizer(&self.scene);
+        }
+        shot
+    }
+}
+
 fn cases() -> Vec<Case> {
     let arena = Scene::default_arena();
     let mut midday = data_scene("cube_cluster.toml");
@@ -138,12 +151,7 @@ fn issue_2_golden_images() {
         let r = crate::common::renderer();
         let g = r.upload_scene(&case.scene).unwrap();
         let t = r.target(&case.camera).unwrap();
-        let mut shot = Shot::still(&case.scene, &case.camera, case.pose);
-        shot.motion = case.motion;
-        if case.polarizer {
-            shot = shot.with_polarizer(&case.scene);
-        }
-        let frame = r.render_shot(&g, &t, &shot).unwrap();
+        let frame = r.render_shot(&g, &t, &case.shot()).unwrap();
         let actual = frame.to_image();
         let path = dir.join(format!("{}.png", case.name));
         if bless {
@@ -221,5 +229,65 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
     assert!(
         mean > MAX_FLIP_MEAN || p99 > MAX_FLIP_P99,
         "undistorted: mean {mean}, p99 {p99}"
+    );
+}
+
+/// FLIP mean allowed for a golden view shaded once per output pixel (issue 19's deferred
+/// shading, not the default) against the golden, which the scene pass shaded fragment by
+/// fragment. Deferred shading does not meet [`MAX_FLIP_MEAN`]: its worst view, `cluster`
+/// (tag and geometry edges everywhere), scores mean 0.049 and p99 0.32 (the others 0.009 to
+/// 0.023 and 0.09 to 0.21; BENCHMARKS.md, "Shading once per output pixel"). This bound is that
+/// worst case with a margin, so that the mode cannot get worse unnoticed.
+const DEFERRED_MAX_FLIP_MEAN: f32 = 0.06;
+/// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
+const DEFERRED_MAX_FLIP_P99: f32 = 0.4;
+
+/// Every golden view shaded once per output pixel: the same range and instance ids as the
+/// scene pass's (both come from the same supersampled surface), and an image within
+/// [`DEFERRED_MAX_FLIP_MEAN`] of the golden; an exposure drawn coarse (the blurred turn) does
+/// not use the visibility buffer and keeps the golden's bytes.
+#[test]
+fn issue_19_deferred_shading_against_the_goldens() {
+    let dir = golden_dir();
+    let (forward, deferred) = (
+        crate::common::renderer(),
+        crate::common::deferred_renderer(),
+    );
+    let mut worst = (0.0f32, 0.0f32);
+    for case in cases() {
+        let frames = [forward, deferred].map(|r| {
+            let g = r.upload_scene(&case.scene).unwrap();
+            let t = r.target(&case.camera).unwrap();
+            let mut shot = case.shot();
+            shot.ids = true;
+            let coarse = shot.coarse_subframes(&case.camera);
+            (r.render_shot(&g, &t, &shot).unwrap(), coarse)
+        });
+        let [(f, coarse), (d, _)] = frames;
+        assert!(f.range == d.range, "{}: range differs", case.name);
+        assert!(f.ids == d.ids, "{}: instance ids differ", case.name);
+        if coarse {
+            assert!(
+                f.rgb == d.rgb,
+                "{}: drawn coarse, yet it differs",
+                case.name
+            );
+            continue;
+        }
+        let golden = image::open(dir.join(format!("{}.png", case.name)))
+            .unwrap()
+            .to_rgb8();
+        let (_, mean, p99) = flip(&golden, &d.to_image());
+        eprintln!("{} deferred: FLIP mean {mean:.5}, p99 {p99:.5}", case.name);
+        worst = (worst.0.max(mean), worst.1.max(p99));
+        assert!(
+            mean <= DEFERRED_MAX_FLIP_MEAN && p99 <= DEFERRED_MAX_FLIP_P99,
+            "{}: deferred FLIP mean {mean:.4} (max {DEFERRED_MAX_FLIP_MEAN}), p99 {p99:.4} (max {DEFERRED_MAX_FLIP_P99})",
+            case.name
+        );
+    }
+    eprintln!(
+        "deferred worst: FLIP mean {:.5}, p99 {:.5}",
+        worst.0, worst.1
     );
 }

@@ -131,6 +131,23 @@ fn issue_2_same_inputs_give_the_same_bytes() {
 }
 
 #[test]
+fn issue_19_deferred_shading_gives_the_same_bytes_twice() {
+    let r = crate::common::deferred_renderer();
+    let s = swarmcam_core::Scene::default_arena();
+    let g = r.upload_scene(&s).expect("upload scene");
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(0.8, -3.05, 90.0);
+    let (t1, t2) = (
+        r.target(&cam).expect("target"),
+        r.target(&cam).expect("target"),
+    );
+    let a = r.render(&g, &t1, &pose).expect("render");
+    let b = r.render(&g, &t2, &pose).expect("render");
+    let c = r.render(&g, &t1, &pose).expect("render");
+    assert!(a == b && b == c, "deferred renders of the same view differ");
+}
+
+#[test]
 fn issue_2_a_cube_behind_another_is_partly_hidden() {
     // The rear cube sits behind the front one, offset sideways by 3 cm.
     let s = scene("[[cube]]\nposition_m = [0.45, -0.03]\n[[cube]]\nposition_m = [0.53, 0.0]\n");

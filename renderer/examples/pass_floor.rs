@@ -63,6 +63,24 @@ struct Two {
     let c = at(p.xy);
     return Two(c.g, u32(c.r));
 }
+// The visibility pass (issue 19's deferred shading): range, surface id and texture coordinates.
+struct Visibility {
+    @location(1) range: f32,
+    @location(3) id: vec2<u32>,
+    @location(4) uv: u32,
+}
+@fragment fn fs_visibility(@builtin(position) p: vec4<f32>) -> Visibility {
+    return Visibility(p.x, vec2<u32>(u32(p.x), u32(p.y)), u32(p.x + p.y));
+}
+// The shading pass: TAPS texels of the pinhole image, scattered (each a random fetch, as the
+// visibility buffer's surfaces and tables are read), for each output.
+@fragment fn fs_shade(@builtin(position) p: vec4<f32>) -> Three {
+    var sum = vec4<f32>(0.0);
+    for (var t = 0u; t < TAPS; t++) {
+        sum += at(p.xy + vec2<f32>(f32(t % 3u), f32(t / 3u)));
+    }
+    return Three(sum, sum.g, u32(sum.r));
+}
 // A copy (glare passes, sensor) or, with TAPS > 1, the coarse resolve's sum over the tiles.
 @fragment fn fs_copy(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
     var sum = vec4<f32>(0.0);
@@ -76,6 +94,7 @@ struct Two {
 const F16: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 const R32F: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const R32U: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+const RG32U: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
 const RGBA8: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -432,6 +451,60 @@ impl Floor {
         )
     }
 
+    /// The still drawn as issue 19's deferred shading does: the visibility pass at 2x (range,
+    /// surface id, texture coordinates), then a shading pass at the output's size that reads
+    /// `fetches` texels a pixel and an edge pass that reads `edge_fetches`, then the same tail.
+    fn still_deferred(&self, fetches: u32, edge_fetches: u32) -> f64 {
+        let ph = (self.pinhole.width, self.pinhole.height);
+        // 0-3 the visibility pass's targets (range, id, texture coordinates, depth), then the
+        // tail.
+        let mut texs: Vec<Tex> = [R32F, RG32U, R32U, DEPTH]
+            .into_iter()
+            .map(|f| self.probe.tex(ph, f))
+            .collect();
+        let t = self.tail(&mut texs);
+        let mut passes = vec![
+            self.probe.pass(
+                &texs,
+                "fs_visibility",
+                (t, 1.0, 1),
+                &[None, Some(0), None, Some(1), Some(2)],
+                Some(3),
+                full(ph),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_shade",
+                (0, PINHOLE_SCALE as f32, fetches),
+                &[Some(t), Some(t + 1), Some(t + 2)],
+                None,
+                full(self.out),
+            ),
+        ];
+        if edge_fetches > 0 {
+            passes.push(self.sum_into_radiance(&texs, t, PINHOLE_SCALE as f32, edge_fetches));
+        }
+        self.time_with_tail(&texs, passes, t)
+    }
+
+    /// A pass that sums `taps` texels of texture 0 into the lens radiance (texture `t`).
+    fn sum_into_radiance(&self, texs: &[Tex], t: usize, scale: f32, taps: u32) -> Pass {
+        self.probe.pass(
+            texs,
+            "fs_copy",
+            (0, scale, taps),
+            &[Some(t)],
+            None,
+            full(self.out),
+        )
+    }
+
+    /// The frame of `passes` and the tail (glare, sensor, copies of the image and range).
+    fn time_with_tail(&self, texs: &[Tex], mut passes: Vec<Pass>, t: usize) -> f64 {
+        passes.extend(self.tail_passes(texs, t));
+        self.probe.time(texs, &passes, &[t + 5, t + 1], self.frames)
+    }
+
     /// blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
     /// resolve summing the tiles, then the same glare, sensor and copies.
     fn blur16(&self) -> f64 {
@@ -454,7 +527,7 @@ impl Floor {
         let tiles = (0..17)
             .map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
             .collect();
-        let mut passes = vec![
+        let passes = vec![
             self.probe.pass(
                 &texs,
                 "fs_scene",
@@ -479,18 +552,9 @@ impl Floor {
                 None,
                 full(self.out),
             ),
-            self.probe.pass(
-                &texs,
-                "fs_copy",
-                (0, 1.0, 17),
-                &[Some(t)],
-                None,
-                full(self.out),
-            ),
+            self.sum_into_radiance(&texs, t, 1.0, 17),
         ];
-        passes.extend(self.tail_passes(&texs, t));
-        self.probe
-            .time(&texs, &passes, &[t + 5, t + 1], self.frames)
+        self.time_with_tail(&texs, passes, t)
     }
 }
 
@@ -527,6 +591,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             floor.still(1.0, true),
         ),
         ("still, 1x, radiance alone", floor.still(1.0, false)),
+        (
+            "still deferred, 4 fetches a pixel",
+            floor.still_deferred(4, 0),
+        ),
+        (
+            "still deferred, 16 + 6 fetches",
+            floor.still_deferred(16, 6),
+        ),
         ("blur16 (17 coarse sub-frames)", floor.blur16()),
     ] {
         println!("{name:37} {ms:9.3} {:10.1}", 1e3 / ms);

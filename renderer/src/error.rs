@@ -44,6 +44,23 @@ pub enum RenderError {
     /// The GPU reported an error while rendering or reading back.
     #[error("GPU error: {0}")]
     Gpu(String),
+    /// `SWARMCAM_SHADING` names no shading.
+    #[error(
+        "{}={value:?}: use `forward` (the default) or `deferred`",
+        crate::renderer::SHADING_ENV
+    )]
+    Shading {
+        /// The variable's value.
+        value: String,
+    },
+    /// More primitives in the models than the visibility buffer can name.
+    #[error("{count} primitives in the models: the visibility buffer names at most {max}; merge primitives that share a material")]
+    TooManyPrimitives {
+        /// Primitives in the models.
+        count: usize,
+        /// The most it names.
+        max: usize,
+    },
     /// Two views of one batch given the same render target.
     #[error("render_shots: view {view} uses the render target of view {other}; give each view its own target")]
     SharedTarget {

@@ -10,6 +10,7 @@ use swarmcam_core::tag36h11;
 
 use crate::assets::{TextureData, MODELS};
 use crate::error::Result;
+use crate::shaders;
 
 /// Texels per tag cell in the tag texture (a 10-cell tag is 160 texels across).
 pub const TAG_CELL_TEXELS: usize = 16;
@@ -22,7 +23,8 @@ pub struct Instance {
     pub model: [[f32; 4]; 4],
     /// Normal matrix (inverse transpose of the model's 3x3), columns padded to vec4.
     pub normal: [[f32; 4]; 3],
-    /// x: tag texture layer or -1; y: object index; z: model (index into [`MODELS`]); w: unused.
+    /// x: tag texture layer or -1; y: object index; z: model (index into [`MODELS`]); w: the
+    /// instance's index in the scene's instance table (every model's, in [`MODELS`] order).
     pub params: [f32; 4],
 }
 
@@ -112,6 +114,11 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
             DVec3::new(c.position_m.x, c.position_m.y, 0.0),
         );
         out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], slot("cube"), i as u32));
+    }
+    let mut index = 0.0;
+    for inst in out.iter_mut().flatten() {
+        inst.params[3] = index;
+        index += 1.0;
     }
     (out, ids)
 }
@@ -210,6 +217,8 @@ pub struct GpuScene {
     pub tag_ids: Vec<u32>,
     /// Tag texture array and sampler (group 1 of the scene pass).
     pub tag_bind_group: wgpu::BindGroup,
+    /// The shading pass's scene group: the tag images, their sampler and the instance table.
+    pub(crate) shade_bind_group: wgpu::BindGroup,
 }
 
 impl GpuScene {
@@ -218,6 +227,7 @@ impl GpuScene {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         tag_layout: &wgpu::BindGroupLayout,
+        shade_layout: &wgpu::BindGroupLayout,
         scene: &Scene,
     ) -> Result<Self> {
         let (per_model, mut tag_ids) = build_instances(scene);
@@ -258,28 +268,13 @@ impl GpuScene {
         for (layer, &id) in tag_ids.iter().enumerate() {
             let img = tag36h11::image(id, TAG_CELL_TEXELS)?;
             for (level, (s, data)) in mip_chain_r8(img, side).into_iter().enumerate() {
-                queue.write_texture(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: &texture,
-                        mip_level: level as u32,
-                        origin: wgpu::Origin3d {
-                            x: 0,
-                            y: 0,
-                            z: layer as u32,
-                        },
-                        aspect: wgpu::TextureAspect::All,
-                    },
+                write_level(
+                    queue,
+                    &texture,
+                    (level, layer),
                     &data,
-                    wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(s as u32),
-                        rows_per_image: Some(s as u32),
-                    },
-                    wgpu::Extent3d {
-                        width: s as u32,
-                        height: s as u32,
-                        depth_or_array_layers: 1,
-                    },
+                    (s as u32, s as u32),
+                    1,
                 );
             }
         }
@@ -298,17 +293,42 @@ impl GpuScene {
             anisotropy_clamp: 1,
             ..Default::default()
         });
+        let tag_entries = [
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(&sampler),
+            },
+        ];
         let tag_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tag bind group"),
             layout: tag_layout,
+            entries: &tag_entries,
+        });
+        // What the shading passes need of every instance, in one table: its label id and tag
+        // layer.
+        let table: Vec<[u32; 2]> = per_model
+            .iter()
+            .flatten()
+            .map(|i| {
+                let id = instance_id(i.params[2] as usize, i.params[1] as u32);
+                [id, (i.params[0] as i32) as u32]
+            })
+            .collect();
+        let table_view = upload_instance_table(device, queue, &table);
+        let [tag_view, tag_sampler] = tag_entries;
+        let shade_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shade scene bind group"),
+            layout: shade_layout,
             entries: &[
+                tag_view,
+                tag_sampler,
                 wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&table_view),
                 },
             ],
         });
@@ -319,8 +339,87 @@ impl GpuScene {
             instances,
             tag_ids,
             tag_bind_group,
+            shade_bind_group,
         })
     }
+}
+
+/// Writes mip `level` of array layer `layer` of `texture`: `data`, `size` texels, `texel_bytes`
+/// each.
+pub(crate) fn write_level(
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+    (level, layer): (usize, usize),
+    data: &[u8],
+    size: (u32, u32),
+    texel_bytes: u32,
+) {
+    queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: level as u32,
+            origin: wgpu::Origin3d {
+                x: 0,
+                y: 0,
+                z: layer as u32,
+            },
+            aspect: wgpu::TextureAspect::All,
+        },
+        data,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(size.0 * texel_bytes),
+            rows_per_image: Some(size.1),
+        },
+        wgpu::Extent3d {
+            width: size.0,
+            height: size.1,
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
+/// The instance table as a texture of [`shaders::INSTANCE_ROW`]-texel rows (one texel at least).
+fn upload_instance_table(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    table: &[[u32; 2]],
+) -> wgpu::TextureView {
+    let row = shaders::INSTANCE_ROW as usize;
+    let (width, height) = (table.len().clamp(1, row), table.len().div_ceil(row).max(1));
+    let mut texels = table.to_vec();
+    texels.resize(width * height, [0, 0]);
+    table_texture(
+        device,
+        queue,
+        "instance table",
+        (width as u32, height as u32),
+        wgpu::TextureFormat::Rg32Uint,
+        bytemuck::cast_slice(&texels),
+    )
+}
+
+/// A table as a texture of one level: `size` texels of `format`, from `bytes`.
+pub(crate) fn table_texture(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    bytes: &[u8],
+) -> wgpu::TextureView {
+    let texture = device.create_texture_with_data(
+        queue,
+        &crate::passes::texture_2d(
+            label,
+            (width, height),
+            format,
+            wgpu::TextureUsages::TEXTURE_BINDING,
+        ),
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytes,
+    );
+    texture.create_view(&Default::default())
 }
 
 #[cfg(test)]
@@ -335,6 +434,9 @@ mod tests {
         assert_eq!(count("wall"), 4);
         assert_eq!(count("home_tag"), 28);
         assert_eq!(ids, vec![0, 256]);
+        // Each instance knows its index in the table of all.
+        let table: Vec<f32> = inst.iter().flatten().map(|i| i.params[3]).collect();
+        assert!(table.iter().enumerate().all(|(k, &w)| w == k as f32));
     }
 
     #[test]

@@ -19,5 +19,5 @@ pub use device::Gpu;
 pub use error::{RenderError, Result};
 pub use gpu_scene::GpuScene;
 pub use renderer::{
-    Frame, RenderTarget, Renderer, Shot, ShotSpec, SurfaceOutput, POLARIZER_UNPOLARISED_T,
+    Frame, RenderTarget, Renderer, Shading, Shot, ShotSpec, SurfaceOutput, POLARIZER_UNPOLARISED_T,
 };

@@ -12,6 +12,7 @@ use crate::passes::glare::GlarePass;
 use crate::passes::lens::LensPass;
 use crate::passes::scene::{GpuPrimitive, ScenePasses};
 use crate::passes::sensor::SensorPass;
+use crate::passes::shade::ShadePass;
 use crate::passes::shadow::ShadowPass;
 
 /// Pinhole pixels per output pixel at the image centre: with the lens pass's 2 x 2 taps, the
@@ -79,6 +80,36 @@ impl SurfaceOutput {
 /// Ranges above this in the range output mean "no surface".
 pub(crate) const NO_HIT_M: f32 = 1.0e30;
 
+/// The environment variable that picks the renderer's [`Shading`]: `forward` (the default) or
+/// `deferred`, for every front end at once.
+pub const SHADING_ENV: &str = "SWARMCAM_SHADING";
+
+/// How the supersampled sub-frames (a still's one, a lightly blurred exposure's few) are shaded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shading {
+    /// Every supersampled pinhole fragment shaded by the scene pass, then warped through the
+    /// lens (the renderer before issue 19).
+    Forward,
+    /// The visibility pass writes what identifies each supersampled fragment's surface, and the
+    /// shading pass shades each surface once per output pixel, through the lens.
+    Deferred,
+}
+
+impl Shading {
+    /// The shading [`SHADING_ENV`] names, [`Shading::Forward`] where it is unset.
+    pub fn from_env() -> Result<Self> {
+        match std::env::var(SHADING_ENV) {
+            Err(std::env::VarError::NotPresent) => Ok(Shading::Forward),
+            Ok(v) if v == "forward" => Ok(Shading::Forward),
+            Ok(v) if v == "deferred" => Ok(Shading::Deferred),
+            Ok(value) => Err(RenderError::Shading { value }),
+            Err(std::env::VarError::NotUnicode(v)) => Err(RenderError::Shading {
+                value: v.to_string_lossy().into_owned(),
+            }),
+        }
+    }
+}
+
 /// The long-lived renderer: the device, the models, and each pass's pipelines and layouts,
 /// built once.
 pub struct Renderer {
@@ -90,6 +121,11 @@ pub struct Renderer {
     pub(crate) shadow: ShadowPass,
     pub(crate) scene: ScenePasses,
     pub(crate) lens: LensPass,
+    pub(crate) shade: ShadePass,
+    /// The shading pass's materials (its group 2).
+    pub(crate) materials: wgpu::BindGroup,
+    /// How supersampled sub-frames are shaded.
+    pub(crate) shading: Shading,
     pub(crate) glare: GlarePass,
     pub(crate) sensor: SensorPass,
     pub(crate) shadow_sampler: wgpu::Sampler,
@@ -104,12 +140,15 @@ impl Renderer {
         Self::with_models(gpu, &models)
     }
 
-    /// Builds pipelines and uploads already loaded models (in [`assets::MODELS`] order).
+    /// Builds pipelines and uploads already loaded models (in [`assets::MODELS`] order). Its
+    /// shading is the one [`SHADING_ENV`] names (forward where unset).
     pub fn with_models(gpu: &Gpu, models: &[Model]) -> Result<Self> {
         let device = gpu.device.clone();
         let queue = gpu.queue.clone();
         let scene = ScenePasses::new(&device);
         let gpu_models = scene.upload_models(&device, &queue, models)?;
+        let shade = ShadePass::new(&device, &scene.frame_layout);
+        let materials = shade.materials(&device, &queue, models)?;
         let sampler = |label: &str, filter: wgpu::FilterMode, compare| {
             device.create_sampler(&wgpu::SamplerDescriptor {
                 label: Some(label),
@@ -124,6 +163,9 @@ impl Renderer {
             shadow: ShadowPass::new(&device),
             scene,
             lens: LensPass::new(&device),
+            shade,
+            materials,
+            shading: Shading::from_env()?,
             glare: GlarePass::new(&device),
             sensor: SensorPass::new(&device),
             shadow_sampler: sampler(
@@ -159,7 +201,23 @@ impl Renderer {
 
     /// Uploads a scene.
     pub fn upload_scene(&self, scene: &swarmcam_core::Scene) -> Result<GpuScene> {
-        GpuScene::new(&self.device, &self.queue, &self.scene.tag_layout, scene)
+        GpuScene::new(
+            &self.device,
+            &self.queue,
+            &self.scene.tag_layout,
+            &self.shade.scene_layout,
+            scene,
+        )
+    }
+
+    /// How supersampled sub-frames are shaded now.
+    pub fn shading(&self) -> Shading {
+        self.shading
+    }
+
+    /// Shades supersampled sub-frames as `shading` says.
+    pub fn set_shading(&mut self, shading: Shading) {
+        self.shading = shading;
     }
 }
 

@@ -8,6 +8,13 @@ const FRAME: &str = include_str!("../../shaders/common/frame.wgsl");
 const FULLSCREEN: &str = include_str!("../../shaders/common/fullscreen.wgsl");
 /// The rolling shutter's share of each row.
 const SHUTTER: &str = include_str!("../../shaders/common/shutter.wgsl");
+/// How a surface point is lit (the scene and shading passes).
+const LIGHTING: &str = include_str!("../../shaders/common/lighting.wgsl");
+/// A sub-frame's share of a row, and the surface at a pinhole position (the lens and shading
+/// passes).
+const SURFACE: &str = include_str!("../../shaders/common/surface.wgsl");
+/// The scene pass's vertex stage and fragment stages.
+const SCENE: &str = include_str!("../../shaders/scene.wgsl");
 
 /// The sun's shadow map pass.
 pub fn shadow() -> String {
@@ -16,7 +23,48 @@ pub fn shadow() -> String {
 
 /// The scene pass: linear radiance.
 pub fn scene() -> String {
-    [FRAME, include_str!("../../shaders/scene.wgsl")].concat()
+    [FRAME, LIGHTING, SCENE].concat()
+}
+
+/// Bits of the visibility buffer's second word that hold the surface normal (the rest hold the
+/// primitive's slot: up to 2^12 primitives).
+pub const NORMAL_BITS: u32 = 20;
+
+fn normal_bits() -> String {
+    format!("const NORMAL_BITS: u32 = {NORMAL_BITS}u;\n")
+}
+
+/// Instances a row of the shading passes' instance table (a texture).
+pub const INSTANCE_ROW: u32 = 1024;
+
+/// The visibility pass: the scene pass's vertex stage, and a fragment stage that writes what
+/// identifies and describes each pixel's surface.
+pub fn visibility() -> String {
+    [
+        FRAME,
+        LIGHTING,
+        SCENE,
+        &normal_bits(),
+        include_str!("../../shaders/visibility.wgsl"),
+    ]
+    .concat()
+}
+
+/// The shading passes: the visibility buffer's surfaces shaded once per output pixel, through
+/// the lens (written for 2 x 2 sub-pixels a pixel).
+pub fn shade() -> String {
+    const _: () = assert!(DISTORT_TAPS == 2, "shade.wgsl takes 2 x 2 sub-pixels");
+    [
+        FRAME,
+        FULLSCREEN,
+        SHUTTER,
+        LIGHTING,
+        SURFACE,
+        &normal_bits(),
+        &format!("const INSTANCE_ROW: u32 = {INSTANCE_ROW}u;\n"),
+        include_str!("../../shaders/shade.wgsl"),
+    ]
+    .concat()
 }
 
 /// Bilinear taps a side that the lens pass averages into each output pixel (even: the look-up
@@ -31,6 +79,7 @@ pub fn distort() -> String {
         FRAME,
         FULLSCREEN,
         SHUTTER,
+        SURFACE,
         &taps,
         include_str!("../../shaders/distort.wgsl"),
     ]
@@ -97,6 +146,8 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("sensor", sensor()),
         ("glare", glare()),
         ("coarse", coarse()),
+        ("visibility", visibility()),
+        ("shade", shade()),
     ]
 }
 

@@ -27,6 +27,14 @@ struct FrameUniforms {
     // The rolling shutter's read-out time from the top row to the bottom, seconds; 0 for a
     // global shutter.
     readout_s: f32,
+    // The pinhole view as rays (shade.wgsl): focal length and principal point, pixels (corner
+    // convention), and the camera's axes in the world (OpenCV: x right, y down, z forward).
+    pinhole_focal_px: f32,
+    pinhole_cx: f32,
+    pinhole_cy: f32,
+    camera_x: vec3<f32>,
+    camera_y: vec3<f32>,
+    camera_z: vec3<f32>,
 }
 
 struct InstanceInput {
@@ -37,7 +45,8 @@ struct InstanceInput {
     @location(7) normal_0: vec4<f32>,
     @location(8) normal_1: vec4<f32>,
     @location(9) normal_2: vec4<f32>,
-    // x: tag texture layer (or -1); y: object id.
+    // x: tag texture layer (or -1); y: object index; z: model; w: index in the scene's instance
+    // table.
     @location(10) params: vec4<f32>,
 }
 

@@ -1,7 +1,9 @@
 //! The passes of a frame, one type each: [`shadow`] (the sun's depth map), [`scene`] (the
 //! models' radiance and surface outputs through the pinhole), [`lens`] (the warp through the
 //! distortion, and the coarse sub-frames' resolve), [`glare`] (the lens's halo), [`sensor`]
-//! (radiance to 8-bit codes) and [`readback`] (to the host). Each is built once from a device
+//! (radiance to 8-bit codes) and [`readback`] (to the host); where the device has the
+//! primitive index, the scene pass's visibility variant and [`shade`] (its surfaces shaded once
+//! per output pixel, through the lens) take the place of the shaded scene and lens passes. Each is built once from a device
 //! (`new`: its bind group layouts and pipelines) and records its work into a frame's command
 //! encoder (`record`); `Renderer::render_shot` is the list of them. What this module holds is
 //! what several passes share: formats, the per-sub-frame uniforms, and pipeline helpers.
@@ -11,6 +13,7 @@ pub(crate) mod lens;
 pub(crate) mod readback;
 pub(crate) mod scene;
 pub(crate) mod sensor;
+pub(crate) mod shade;
 pub(crate) mod shadow;
 
 use crate::gpu_scene::GpuScene;
@@ -46,7 +49,15 @@ pub(crate) struct FrameUniforms {
     pub(crate) slice_end_s: f32,
     pub(crate) exposure_s: f32,
     pub(crate) readout_s: f32,
-    pub(crate) _pad: [f32; 3],
+    pub(crate) pinhole_focal_px: f32,
+    pub(crate) pinhole_cx: f32,
+    pub(crate) pinhole_cy: f32,
+    pub(crate) camera_x: [f32; 3],
+    pub(crate) _pad_x: f32,
+    pub(crate) camera_y: [f32; 3],
+    pub(crate) _pad_y: f32,
+    pub(crate) camera_z: [f32; 3],
+    pub(crate) _pad_z: f32,
 }
 
 /// The byte offset of sub-frame slot `k` in the frame uniform buffer.
@@ -129,6 +140,29 @@ pub(crate) const UNFILTERABLE: wgpu::TextureSampleType =
     wgpu::TextureSampleType::Float { filterable: false };
 pub(crate) const D2: wgpu::TextureViewDimension = wgpu::TextureViewDimension::D2;
 
+/// A 2-D texture of one level and one sample.
+pub(crate) fn texture_2d<'a>(
+    label: &'a str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::TextureDescriptor<'a> {
+    wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    }
+}
+
 /// A bind group layout.
 pub(crate) fn bind_group_layout(
     device: &wgpu::Device,
@@ -182,9 +216,23 @@ pub(crate) fn fullscreen_pipeline(
     targets: &[Option<wgpu::ColorTargetState>],
     constants: &[(&str, f64)],
 ) -> wgpu::RenderPipeline {
+    let layout = pipeline_layout(device, label, &[Some(bgl)]);
+    fullscreen_pipeline_with(device, label, module, entry, &layout, targets, constants)
+}
+
+/// [`fullscreen_pipeline`] with a pipeline layout of several groups.
+pub(crate) fn fullscreen_pipeline_with(
+    device: &wgpu::Device,
+    label: &str,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    layout: &wgpu::PipelineLayout,
+    targets: &[Option<wgpu::ColorTargetState>],
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
-        layout: Some(&pipeline_layout(device, label, &[Some(bgl)])),
+        layout: Some(layout),
         vertex: wgpu::VertexState {
             module,
             entry_point: Some("vs_fullscreen"),
@@ -376,7 +424,15 @@ mod uniform_layout_tests {
                 slice_end_s,
                 exposure_s,
                 readout_s,
-                _pad,
+                pinhole_focal_px,
+                pinhole_cx,
+                pinhole_cy,
+                camera_x,
+                _pad_x,
+                camera_y,
+                _pad_y,
+                camera_z,
+                _pad_z,
             }),
         );
         check(
@@ -387,6 +443,7 @@ mod uniform_layout_tests {
                 base_color,
                 roughness,
                 f0,
+                slot,
                 _pad,
             }),
         );

@@ -13,7 +13,7 @@ use wgpu::util::DeviceExt;
 
 use crate::assets::{Model, TextureData, Vertex, MODELS};
 use crate::error::{RenderError, Result};
-use crate::gpu_scene::{mip_chain_srgb, GpuScene, Instance};
+use crate::gpu_scene::{mip_chain_srgb, write_level, GpuScene, Instance};
 use crate::renderer::{RenderTarget, SurfaceOutput, NO_HIT_CLEAR};
 use crate::shaders;
 
@@ -24,7 +24,27 @@ use super::{
 };
 
 /// Specular reflectance at normal incidence of a dielectric with n = 1.5 (laminate, paint).
-const DIELECTRIC_F0: f32 = 0.04;
+pub(crate) const DIELECTRIC_F0: f32 = 0.04;
+
+/// A material's GGX roughness as drawn (a mirror-smooth lobe would alias).
+pub(crate) fn roughness(m: &crate::assets::MaterialData) -> f32 {
+    m.roughness.clamp(0.02, 1.0)
+}
+
+/// The models in [`MODELS`] order, the order of their primitives' slots.
+pub(crate) fn in_order(models: &[Model]) -> Result<Vec<&Model>> {
+    MODELS
+        .iter()
+        .map(|name| {
+            models
+                .iter()
+                .find(|m| m.name == *name)
+                .ok_or_else(|| RenderError::AssetMissing {
+                    path: format!("{name}.gltf").into(),
+                })
+        })
+        .collect()
+}
 
 /// A scene pass's pipelines by material: `[0]` for a base-coloured (textured) one, `[1]` for a
 /// tag (the shader's `TAG`).
@@ -39,19 +59,27 @@ pub(crate) enum ScenePass {
     Coarse,
     /// The surface outputs alone, unshaded (lighting plays no part).
     Surface(SurfaceOutput),
+    /// The visibility buffer and the surface outputs, unshaded (visibility.wgsl).
+    Visibility(SurfaceOutput),
 }
 
 impl ScenePass {
-    const COUNT: usize = 5;
+    const COUNT: usize = 7;
 
     fn index(self) -> usize {
         match self {
             ScenePass::Fine(s) => s.index(),
             ScenePass::Coarse => 2,
             ScenePass::Surface(s) => 3 + s.index(),
+            ScenePass::Visibility(s) => 5 + s.index(),
         }
     }
 }
+
+/// The visibility buffer's format: (instance table index + 1, slot << 20 | octahedral normal).
+pub(crate) const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Uint;
+/// The visibility pass's texture coordinates, 16 bits each.
+pub(crate) const TEXTURE_COORDS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 
 /// The lighting a scene pipeline is built for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -63,7 +91,7 @@ pub(crate) struct Lighting {
 }
 
 impl Lighting {
-    fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         usize::from(self.sun) + 2 * usize::from(self.polarized)
     }
 }
@@ -106,6 +134,8 @@ pub(crate) fn depth_less(bias: wgpu::DepthBiasState) -> Option<wgpu::DepthStenci
 pub(crate) struct ScenePipelines {
     device: wgpu::Device,
     module: wgpu::ShaderModule,
+    /// visibility.wgsl.
+    visibility: wgpu::ShaderModule,
     layout: wgpu::PipelineLayout,
     built: [[OnceLock<Materials>; 4]; ScenePass::COUNT],
 }
@@ -116,9 +146,11 @@ impl ScenePipelines {
         module: wgpu::ShaderModule,
         layout: wgpu::PipelineLayout,
     ) -> Self {
+        let visibility = shader_module(device, "visibility.wgsl", shaders::visibility());
         ScenePipelines {
             device: device.clone(),
             module,
+            visibility,
             layout,
             built: Default::default(),
         }
@@ -128,29 +160,42 @@ impl ScenePipelines {
     pub(crate) fn get(&self, pass: ScenePass, lighting: Lighting) -> &Materials {
         // The surface outputs take no light: one set serves every lighting.
         let l = match pass {
-            ScenePass::Surface(_) => 0,
+            ScenePass::Surface(_) | ScenePass::Visibility(_) => 0,
             _ => lighting.index(),
         };
         self.built[pass.index()][l].get_or_init(|| self.build(pass, lighting))
     }
 
     fn build(&self, pass: ScenePass, lighting: Lighting) -> Materials {
-        let (entry, targets, coarse): (_, [Option<wgpu::ColorTargetState>; 3], _) = match pass {
+        let radiance = Some(RADIANCE_FORMAT.into());
+        let instance = Some(INSTANCE_FORMAT.into());
+        let (entry, targets, coarse): (_, Vec<Option<wgpu::ColorTargetState>>, _) = match pass {
             ScenePass::Fine(s) => (
                 "fs_scene",
-                [
-                    Some(RADIANCE_FORMAT.into()),
+                vec![radiance, Some(s.format().into()), instance],
+                false,
+            ),
+            ScenePass::Coarse => ("fs_scene", vec![radiance, None, None], true),
+            ScenePass::Surface(s) => (
+                "fs_surface",
+                vec![None, Some(s.format().into()), instance],
+                false,
+            ),
+            ScenePass::Visibility(s) => (
+                "fs_visibility",
+                vec![
+                    None,
                     Some(s.format().into()),
-                    Some(INSTANCE_FORMAT.into()),
+                    None,
+                    Some(VISIBILITY_FORMAT.into()),
+                    Some(TEXTURE_COORDS_FORMAT.into()),
                 ],
                 false,
             ),
-            ScenePass::Coarse => ("fs_scene", [Some(RADIANCE_FORMAT.into()), None, None], true),
-            ScenePass::Surface(s) => (
-                "fs_surface",
-                [None, Some(s.format().into()), Some(INSTANCE_FORMAT.into())],
-                false,
-            ),
+        };
+        let module = match pass {
+            ScenePass::Visibility(_) => &self.visibility,
+            _ => &self.module,
         };
         let buffers = vertex_layouts();
         [false, true].map(|tag| {
@@ -165,7 +210,7 @@ impl ScenePipelines {
                     label: Some("scene pipeline"),
                     layout: Some(&self.layout),
                     vertex: wgpu::VertexState {
-                        module: &self.module,
+                        module,
                         entry_point: Some("vs_scene"),
                         compilation_options: Default::default(),
                         buffers: &buffers,
@@ -174,7 +219,7 @@ impl ScenePipelines {
                     depth_stencil: depth_less(Default::default()),
                     multisample: Default::default(),
                     fragment: Some(wgpu::FragmentState {
-                        module: &self.module,
+                        module,
                         entry_point: Some(entry),
                         compilation_options: wgpu::PipelineCompilationOptions {
                             constants: &constants,
@@ -196,7 +241,9 @@ pub(crate) struct MaterialUniforms {
     pub(crate) base_color: [f32; 4],
     pub(crate) roughness: f32,
     pub(crate) f0: f32,
-    pub(crate) _pad: [f32; 2],
+    /// The primitive's slot in the models' tables (the visibility buffer's).
+    pub(crate) slot: u32,
+    pub(crate) _pad: f32,
 }
 
 /// One uploaded primitive of a model: its buffers and its material's bind group.
@@ -285,18 +332,14 @@ impl ScenePasses {
         models: &[Model],
     ) -> Result<Vec<Vec<GpuPrimitive>>> {
         let mut gpu_models = Vec::new();
-        for name in MODELS {
-            let model = models.iter().find(|m| m.name == name).ok_or_else(|| {
-                RenderError::AssetMissing {
-                    path: format!("{name}.gltf").into(),
-                }
-            })?;
-            let prims = model
-                .primitives
-                .iter()
-                .enumerate()
-                .map(|(i, p)| self.upload_primitive(device, queue, &format!("{name}[{i}]"), p))
-                .collect();
+        let mut slot = 0;
+        for model in in_order(models)? {
+            let mut prims = Vec::new();
+            for (i, p) in model.primitives.iter().enumerate() {
+                let label = format!("{}[{i}]", model.name);
+                prims.push(self.upload_primitive(device, queue, &label, p, slot));
+                slot += 1;
+            }
             gpu_models.push(prims);
         }
         Ok(gpu_models)
@@ -308,6 +351,7 @@ impl ScenePasses {
         queue: &wgpu::Queue,
         label: &str,
         p: &crate::assets::Primitive,
+        slot: u32,
     ) -> GpuPrimitive {
         let white = TextureData {
             width: 1,
@@ -319,9 +363,10 @@ impl ScenePasses {
         let (view, sampler) = upload_texture(device, queue, label, tex_data);
         let uniforms = MaterialUniforms {
             base_color: p.material.base_color,
-            roughness: p.material.roughness.clamp(0.02, 1.0),
+            roughness: roughness(&p.material),
             f0: DIELECTRIC_F0,
-            _pad: [0.0; 2],
+            slot,
+            _pad: 0.0,
         };
         let ub = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(&format!("{label} material")),
@@ -401,6 +446,34 @@ impl ScenePasses {
             ..Default::default()
         });
         let pipelines = self.pipelines.get(pass, at.lighting);
+        Self::draw(&mut render, pipelines, at, offset);
+    }
+
+    /// One sub-frame's visibility buffer and surface outputs at the fine pinhole (uniforms at
+    /// `offset`), cleared first.
+    pub(crate) fn record_visibility(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        at: &SceneDraw<'_>,
+        offset: u32,
+    ) {
+        let [_, range, _] = pinhole_targets(at.target, None);
+        let zero = wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT);
+        let mut render = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("visibility pass"),
+            color_attachments: &[
+                None,
+                range,
+                None,
+                attachment(&at.target.pinhole_vis_view, zero),
+                attachment(&at.target.pinhole_uv_view, zero),
+            ],
+            depth_stencil_attachment: depth(&at.target.depth_view),
+            ..Default::default()
+        });
+        let pipelines = self
+            .pipelines
+            .get(ScenePass::Visibility(at.target.surface), at.lighting);
         Self::draw(&mut render, pipelines, at, offset);
     }
 
@@ -500,25 +573,7 @@ fn upload_texture(
         view_formats: &[],
     });
     for (level, (w, h, data)) in levels.iter().enumerate() {
-        queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &texture,
-                mip_level: level as u32,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            data,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(w * 4),
-                rows_per_image: Some(*h),
-            },
-            wgpu::Extent3d {
-                width: *w,
-                height: *h,
-                depth_or_array_layers: 1,
-            },
-        );
+        write_level(queue, &texture, (level, 0), data, (*w, *h), 4);
     }
     let address = if tex_data.repeat {
         wgpu::AddressMode::Repeat

@@ -11,13 +11,14 @@ use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
 use crate::passes::lens::{CoarseBatchUniforms, CoarseTileUniforms, COARSE_BATCH_STRIDE};
 use crate::passes::scene::{CoarseTile, Lighting, SceneDraw};
+use crate::passes::shade::ShadeAt;
 use crate::passes::{readback, subframe_offset, FrameUniforms, FRAME_UNIFORM_STRIDE};
 use crate::shaders;
 
 use super::shot::subframe_jitter;
 use super::target::Pinhole;
 use super::{
-    RenderTarget, Renderer, Shot, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO, SHADOW_AHEAD_M,
+    RenderTarget, Renderer, Shading, Shot, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO, SHADOW_AHEAD_M,
     SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT,
 };
 
@@ -114,6 +115,7 @@ impl Renderer {
         let tint = if s.sun.is_some() { SKY_TINT } else { [1.0; 3] };
         let bg = |k: usize| (amb / std::f64::consts::PI * tint[k]) as f32;
         let lens = world_from_cam.translation;
+        let axis = |a: DVec3| world_from_cam.transform_vector3(a).as_vec3().to_array();
         FrameUniforms {
             clip_from_world: clip_from_world.as_mat4().to_cols_array_2d(),
             sun_clip_from_world: sun_clip.as_mat4().to_cols_array_2d(),
@@ -129,7 +131,15 @@ impl Renderer {
             slice_end_s: 0.5,
             exposure_s: 1.0,
             readout_s: 0.0,
-            _pad: [0.0; 3],
+            pinhole_focal_px: pinhole.focal_px as f32,
+            pinhole_cx: pinhole.centre_px.x as f32,
+            pinhole_cy: pinhole.centre_px.y as f32,
+            camera_x: axis(DVec3::X),
+            _pad_x: 0.0,
+            camera_y: axis(DVec3::Y),
+            _pad_y: 0.0,
+            camera_z: axis(DVec3::Z),
+            _pad_z: 0.0,
         }
     }
 
@@ -218,10 +228,22 @@ impl Renderer {
         // every one adds its share, and only the reference writes the surface outputs.
         for k in plan.supersampled() {
             let offset = subframe_offset(k);
-            self.scene
-                .record_pinhole(enc, &draw, offset, Some(plan.background));
-            self.lens
-                .record_subframe(enc, target, offset, k == 0, k == plan.reference);
+            let (first, writes_surface) = (k == 0, k == plan.reference);
+            if self.shading == Shading::Deferred {
+                self.scene.record_visibility(enc, &draw, offset);
+                let at = ShadeAt {
+                    target,
+                    scene,
+                    materials: &self.materials,
+                    lighting: plan.lighting,
+                };
+                self.shade.record(enc, &at, offset, first, writes_surface);
+            } else {
+                self.scene
+                    .record_pinhole(enc, &draw, offset, Some(plan.background));
+                self.lens
+                    .record_subframe(enc, target, offset, first, writes_surface);
+            }
         }
         // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
         if plan.coarse {

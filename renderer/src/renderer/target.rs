@@ -8,7 +8,9 @@ use swarmcam_core::CameraModel;
 
 use crate::error::{RenderError, Result};
 use crate::passes::lens::{CoarseBatchUniforms, COARSE_BATCH_STRIDE};
+use crate::passes::scene::{TEXTURE_COORDS_FORMAT, VISIBILITY_FORMAT};
 use crate::passes::sensor::SensorUniforms;
+use crate::passes::shade::EDGE_MASK_FORMAT;
 use crate::passes::{
     entry, subframe_binding, DEPTH_FORMAT, FRAME_UNIFORM_STRIDE, INSTANCE_FORMAT, OUTPUT_FORMAT,
     RADIANCE_FORMAT,
@@ -192,6 +194,14 @@ pub struct RenderTarget {
     pub(crate) instance: wgpu::Texture,
     pub(crate) instance_view: wgpu::TextureView,
     pub(crate) pinhole_instance_view: wgpu::TextureView,
+    /// The visibility buffer at the pinhole (the visibility pass's), and the shading pass's
+    /// target group.
+    pub(crate) pinhole_vis_view: wgpu::TextureView,
+    pub(crate) pinhole_uv_view: wgpu::TextureView,
+    pub(crate) shade_bind_group: wgpu::BindGroup,
+    /// The first shading pass's edge mask, and the edge pass's target group (which reads it).
+    pub(crate) edge_mask_view: wgpu::TextureView,
+    pub(crate) shade_edge_bind_group: wgpu::BindGroup,
     pub(crate) radiance: wgpu::Texture,
 }
 
@@ -275,6 +285,28 @@ impl Renderer {
                 entry(7, R::Sampler(&self.nearest_clamp)),
             ],
         });
+        let pinhole_vis_view = view(&t.pinhole_vis);
+        let pinhole_uv_view = view(&t.pinhole_uv);
+        let edge_mask_view = view(&t.edge_mask);
+        let shade_entries = [
+            entry(0, R::TextureView(&pinhole_vis_view)),
+            entry(1, R::TextureView(&pinhole_range_view)),
+            entry(2, R::TextureView(&centre_view)),
+            entry(3, R::TextureView(&subpixel_view)),
+            entry(4, R::Sampler(&self.nearest_clamp)),
+            entry(5, R::TextureView(&pinhole_uv_view)),
+            entry(6, R::TextureView(&edge_mask_view)),
+        ];
+        let shade_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shade target bind group"),
+            layout: &self.shade.target_layout,
+            entries: &shade_entries[..6],
+        });
+        let shade_edge_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shade edge bind group"),
+            layout: &self.shade.edge_layout,
+            entries: &shade_entries,
+        });
         let coarse_view = view(&t.coarse);
         let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
         let coarse_uniforms = uniform_buffer(
@@ -342,6 +374,11 @@ impl Renderer {
             range_view: view(&t.range),
             instance_view: view(&t.instance),
             pinhole_instance_view,
+            pinhole_vis_view,
+            pinhole_uv_view,
+            shade_bind_group,
+            edge_mask_view,
+            shade_edge_bind_group,
             instance: t.instance,
             radiance: t.radiance,
             output_view: view(&t.output),
@@ -430,11 +467,26 @@ impl Renderer {
             INSTANCE_FORMAT,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
-        let pinhole_instance = tex(
-            "pinhole instance ids",
-            p.width,
-            p.height,
-            INSTANCE_FORMAT,
+        // The scene and visibility passes' integer targets.
+        let [pinhole_instance, pinhole_vis, pinhole_uv] = [
+            ("pinhole instance ids", INSTANCE_FORMAT),
+            ("pinhole visibility buffer", VISIBILITY_FORMAT),
+            ("pinhole texture coordinates", TEXTURE_COORDS_FORMAT),
+        ]
+        .map(|(label, format)| {
+            tex(
+                label,
+                p.width,
+                p.height,
+                format,
+                U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            )
+        });
+        let edge_mask = tex(
+            "edge mask",
+            w,
+            h,
+            EDGE_MASK_FORMAT,
             U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         let output = tex(
@@ -466,6 +518,9 @@ impl Renderer {
             range,
             instance,
             pinhole_instance,
+            pinhole_vis,
+            pinhole_uv,
+            edge_mask,
             output,
             glare,
             subpixel_lut,
@@ -572,6 +627,9 @@ struct Textures {
     range: wgpu::Texture,
     instance: wgpu::Texture,
     pinhole_instance: wgpu::Texture,
+    pinhole_vis: wgpu::Texture,
+    pinhole_uv: wgpu::Texture,
+    edge_mask: wgpu::Texture,
     output: wgpu::Texture,
     glare: [wgpu::Texture; 2],
     subpixel_lut: wgpu::Texture,
@@ -588,20 +646,12 @@ fn texture(
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    device.create_texture(&crate::passes::texture_2d(
+        label,
+        (width, height),
         format,
         usage,
-        view_formats: &[],
-    })
+    ))
 }
 
 /// A uniform buffer of `size` bytes that the queue writes.

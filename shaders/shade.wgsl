@@ -1,0 +1,268 @@
+// The shading passes: the visibility buffer's surfaces (visibility.wgsl) shaded once per output
+// pixel, through the lens. Each output pixel's 2 x 2 sub-pixels map (look-up table) to pinhole
+// positions, and each takes the surface of the visibility texel it falls in. The sub-pixels that
+// see the first one's surface (same instance, primitive and normal) are shaded together, once
+// (fs_shade): lit where that texel's ray meets the surface (lighting.wgsl), the albedo filtered
+// over the pixel's footprint on the texture (its texture coordinates' change per pinhole pixel,
+// from the other sub-pixels' texels). Pixels on a geometry edge, whose sub-pixels see more than
+// one surface, are shaded a second time for the others (fs_shade_edge, a pass of its own that
+// discards every pixel the first pass did not mark: llvmpipe runs both sides of a branch, but
+// skips a block whose pixels are all discarded). So each pixel's geometry keeps the coverage of
+// its sub-pixels. Every texel read costs llvmpipe about half a millisecond a frame at this
+// size, so the passes read as few as they can.
+
+@group(0) @binding(0) var<uniform> frame: FrameUniforms;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+
+// The scene: its tag images, and what the shading needs of its instances, a texel each (in
+// rows of INSTANCE_ROW): the instance id of the labels ((model + 1) << 24 | object index) and
+// the tag layer (or -1). Tables are textures, not storage buffers: llvmpipe loads a texel for
+// each pixel far faster than a storage buffer's struct (6 ms a still).
+@group(1) @binding(0) var tag_textures: texture_2d_array<f32>;
+@group(1) @binding(1) var tag_sampler: sampler;
+@group(1) @binding(2) var instances: texture_2d<u32>;
+
+// The models' primitives' materials, a column a slot: row 0 the base colour; row 1 the GGX
+// roughness, the reflectance at normal incidence, flags (1: a tag material, its albedo from the
+// instance's tag layer; 2: its texture repeats, else it clamps to the edge), and the base
+// texture's layer in base_textures (a white one where it has none).
+@group(2) @binding(0) var materials: texture_2d<f32>;
+@group(2) @binding(1) var base_textures: texture_2d_array<f32>;
+@group(2) @binding(2) var base_sampler: sampler;
+
+// The target: the visibility, texture coordinate and surface textures at the pinhole, the
+// lens's look-up tables.
+@group(3) @binding(0) var visibility: texture_2d<u32>;
+@group(3) @binding(5) var texture_coords: texture_2d<u32>;
+@group(3) @binding(1) var pinhole_surface: texture_2d<f32>;
+// Pinhole pixel position (corner convention) of each output pixel's centre.
+@group(3) @binding(2) var centre_lut: texture_2d<f32>;
+// Two sub-pixels a texel (xy and zw: horizontal neighbours, left first).
+@group(3) @binding(3) var subpixel_lut: texture_2d<f32>;
+@group(3) @binding(4) var surface_sampler: sampler;
+// The edge pass's: how many of each output pixel's sub-pixels the first pass left (a quarter
+// each).
+@group(3) @binding(6) var edge_mask: texture_2d<f32>;
+
+// Laminated printed tag: white paper and black toner albedo (as scene.wgsl).
+const TAG_WHITE: f32 = 0.85;
+const TAG_BLACK: f32 = 0.04;
+
+// 1 in the pipeline of the sub-frame that writes the surface outputs.
+override SURFACE: bool = true;
+
+// The ray from the lens through pinhole position p (not unit length).
+fn ray(p: vec2<f32>) -> vec3<f32> {
+    let n = (p - vec2<f32>(frame.pinhole_cx, frame.pinhole_cy)) / frame.pinhole_focal_px;
+    return frame.camera_x * n.x + frame.camera_y * n.y + frame.camera_z;
+}
+
+fn unoctahedral(q: u32) -> vec3<f32> {
+    let p = vec2<f32>(f32(q & 1023u), f32((q >> 10u) & 1023u)) / 1023.0 * 2.0 - 1.0;
+    var n = vec3<f32>(p, 1.0 - abs(p.x) - abs(p.y));
+    if n.z < 0.0 {
+        n = vec3<f32>((1.0 - abs(n.yx)) * select(vec2<f32>(-1.0), vec2<f32>(1.0), n.xy >= vec2<f32>(0.0)), n.z);
+    }
+    return normalize(n);
+}
+
+// Instance `key - 1`'s label id and tag layer (key 0: nothing hit).
+fn instance(key: u32) -> vec2<u32> {
+    let i = max(key, 1u) - 1u;
+    return textureLoad(instances, vec2<u32>(i % INSTANCE_ROW, i / INSTANCE_ROW), 0).xy;
+}
+
+fn texel_of(p: vec2<f32>) -> vec2<i32> {
+    return clamp(vec2<i32>(floor(p)), vec2<i32>(0), vec2<i32>(textureDimensions(visibility)) - 1);
+}
+
+fn key_at(texel: vec2<i32>) -> vec2<u32> {
+    return textureLoad(visibility, texel, 0).xy;
+}
+
+// Whether two visibility texels see the same surface.
+fn same(a: vec2<u32>, b: vec2<u32>) -> bool {
+    return all(a == b);
+}
+
+fn uv_at(texel: vec2<i32>) -> vec2<f32> {
+    return unpack2x16unorm(textureLoad(texture_coords, texel, 0).x);
+}
+
+// The change of texture coordinates from a to b, over less than half a period.
+fn uv_change(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    let d = b - a;
+    return d - round(d);
+}
+
+// The change of the texture coordinates per pinhole pixel along `step` at `texel` (of key k,
+// coordinates uv): from the neighbour ahead where it sees the same surface, else the one
+// behind, else none.
+fn uv_step(k: vec2<u32>, uv: vec2<f32>, texel: vec2<i32>, step: vec2<i32>) -> vec2<f32> {
+    let ahead = texel_of(vec2<f32>(texel + step) + 0.5);
+    let behind = texel_of(vec2<f32>(texel - step) + 0.5);
+    let ahead_same = same(key_at(ahead), k);
+    let behind_same = same(key_at(behind), k);
+    let d_ahead = select(vec2<f32>(0.0), uv_change(uv, uv_at(ahead)), ahead_same);
+    return select(d_ahead, uv_change(uv_at(behind), uv), behind_same && !ahead_same);
+}
+
+// The radiance of surface k, seen in the visibility texel at pinhole position p (whose texture
+// coordinates are uv_texel and change by du and dv per pinhole pixel across and down), its
+// albedo filtered around pinhole position `at` (the mean of the sub-pixels that see it) over a
+// pixel whose footprint is dx, dy (pinhole pixels per output pixel across and down).
+fn shade_surface(k: vec2<u32>, p: vec2<f32>, at: vec2<f32>, uv_texel: vec2<f32>, du: vec2<f32>, dv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> vec3<f32> {
+    let texel = texel_of(p);
+    let centre = vec2<f32>(texel) + 0.5;
+    let inst = instance(k.x);
+    let slot = i32(k.y >> NORMAL_BITS);
+    let base_color = textureLoad(materials, vec2<i32>(slot, 0), 0);
+    let m = textureLoad(materials, vec2<i32>(slot, 1), 0);
+    let flags = u32(m.z);
+    let n = unoctahedral(k.y);
+    // Lit where the texel's ray meets the surface.
+    let range = textureLoad(pinhole_surface, texel, 0).x;
+    let world = frame.lens_world + normalize(ray(centre)) * range;
+    let light = surface_light(world, n, m.x, m.y);
+    // The albedo at `at`, filtered over the pixel's footprint.
+    let d = at - centre;
+    var uv = uv_texel + du * d.x + dv * d.y;
+    let gx = du * dx.x + dv * dx.y;
+    let gy = du * dy.x + dv * dy.y;
+    let tag = textureSampleGrad(tag_textures, tag_sampler, uv, bitcast<i32>(inst.y), gx, gy).r;
+    // One sampler, repeating: a clamped texture's coordinates stay half a texel inside.
+    let edge = 0.5 / f32(textureDimensions(base_textures).x);
+    uv = select(clamp(uv, vec2<f32>(edge), vec2<f32>(1.0 - edge)), uv, (flags & 2u) != 0u);
+    let base = textureSampleGrad(base_textures, base_sampler, uv, i32(m.w), gx, gy).rgb;
+    let albedo = select(base_color.rgb * base, vec3<f32>(mix(TAG_BLACK, TAG_WHITE, tag)), (flags & 1u) != 0u);
+    // Half-float storage, as the scene pass: only the sun's glints exceed this.
+    let radiance = min(lit(albedo, light), vec3<f32>(65000.0));
+    return select(radiance, frame.background, k.x == 0u);
+}
+
+// One output pixel's sub-pixels: their pinhole positions and surfaces.
+struct Pixel {
+    p0: vec2<f32>,
+    p1: vec2<f32>,
+    p2: vec2<f32>,
+    p3: vec2<f32>,
+    k0: vec2<u32>,
+    k1: vec2<u32>,
+    k2: vec2<u32>,
+    k3: vec2<u32>,
+    // The pixel's footprint: pinhole pixels per output pixel, across and down.
+    dx: vec2<f32>,
+    dy: vec2<f32>,
+    // Sub-pixels that see the first one's surface, and their mean position; the mean position
+    // of the others.
+    first_count: f32,
+    first_mean: vec2<f32>,
+    other_mean: vec2<f32>,
+}
+
+fn pixel(px: vec2<i32>) -> Pixel {
+    var out: Pixel;
+    let top = textureLoad(subpixel_lut, vec2<i32>(px.x, px.y * 2), 0);
+    let bottom = textureLoad(subpixel_lut, vec2<i32>(px.x, px.y * 2 + 1), 0);
+    out.p0 = top.xy;
+    out.p1 = top.zw;
+    out.p2 = bottom.xy;
+    out.p3 = bottom.zw;
+    out.k0 = key_at(texel_of(out.p0));
+    out.k1 = key_at(texel_of(out.p1));
+    out.k2 = key_at(texel_of(out.p2));
+    out.k3 = key_at(texel_of(out.p3));
+    // The sub-pixels are half an output pixel apart.
+    out.dx = 2.0 * (out.p1 - out.p0);
+    out.dy = 2.0 * (out.p2 - out.p0);
+    let w = vec3<f32>(f32(same(out.k1, out.k0)), f32(same(out.k2, out.k0)), f32(same(out.k3, out.k0)));
+    out.first_count = 1.0 + w.x + w.y + w.z;
+    let all = out.p0 + out.p1 + out.p2 + out.p3;
+    let first = out.p0 + out.p1 * w.x + out.p2 * w.y + out.p3 * w.z;
+    out.first_mean = first / out.first_count;
+    out.other_mean = (all - first) / max(4.0 - out.first_count, 1.0);
+    return out;
+}
+
+// The first sub-pixel's texture coordinates and their change per pinhole pixel (du, dv), from
+// the sub-pixels across and below it (half an output pixel away: in other texels) where they
+// see the same surface; none (the finest level) where they do not.
+struct Coords {
+    uv: vec2<f32>,
+    du: vec2<f32>,
+    dv: vec2<f32>,
+}
+
+fn first_coords(s: Pixel) -> Coords {
+    let t0 = texel_of(s.p0);
+    let t1 = texel_of(s.p1);
+    let t2 = texel_of(s.p2);
+    var out: Coords;
+    out.uv = uv_at(t0);
+    let d1 = uv_change(out.uv, uv_at(t1));
+    let d2 = uv_change(out.uv, uv_at(t2));
+    // The texel steps e1, e2 saw the changes d1, d2: [du dv] [e1 e2] = [d1 d2].
+    let e1 = vec2<f32>(t1 - t0);
+    let e2 = vec2<f32>(t2 - t0);
+    let det = e1.x * e2.y - e2.x * e1.y;
+    let valid = det != 0.0 && same(s.k1, s.k0) && same(s.k2, s.k0);
+    let inv = mat2x2<f32>(vec2<f32>(e2.y, -e1.y), vec2<f32>(-e2.x, e1.x)) * (1.0 / select(1.0, det, valid));
+    let j = mat2x2<f32>(d1, d2) * inv;
+    out.du = select(vec2<f32>(0.0), j[0], valid);
+    out.dv = select(vec2<f32>(0.0), j[1], valid);
+    return out;
+}
+
+fn share(y: f32) -> f32 {
+    return row_weight(y, f32(textureDimensions(centre_lut).y)) / 4.0;
+}
+
+struct ShadeOut {
+    @location(0) radiance: vec4<f32>,
+    @location(1) surface: vec4<f32>,
+    @location(2) instance: u32,
+    // The sub-pixels left to the edge pass, a quarter each.
+    @location(3) edge: f32,
+}
+
+// The first sub-pixel's surface, for every sub-pixel that sees it; and the surface outputs.
+@fragment
+fn fs_shade(in: FullscreenOut) -> ShadeOut {
+    let px = vec2<i32>(floor(in.position.xy));
+    let s = pixel(px);
+    var out: ShadeOut;
+    let c = first_coords(s);
+    let radiance = shade_surface(s.k0, s.p0, s.first_mean, c.uv, c.du, c.dv, s.dx, s.dy) * s.first_count;
+    out.radiance = vec4<f32>(radiance * share(in.position.y), 1.0);
+    out.edge = 1.0 - s.first_count / 4.0;
+    if SURFACE {
+        let centre = textureLoad(centre_lut, px, 0).xy;
+        out.surface = surface_at(centre);
+        let key = key_at(texel_of(centre)).x;
+        out.instance = select(instance(key).x, 0u, key == 0u);
+    }
+    return out;
+}
+
+// On a geometry edge, the other sub-pixels: the surface of the first of them that sees another
+// one, for all of them (a third surface in one pixel is rare, and takes the second's light).
+@fragment
+fn fs_shade_edge(in: FullscreenOut) -> @location(0) vec4<f32> {
+    let px = vec2<i32>(floor(in.position.xy));
+    // One load for every pixel; the rest only in blocks with an edge.
+    if textureLoad(edge_mask, px, 0).x == 0.0 {
+        discard;
+    }
+    let s = pixel(px);
+    let other1 = !same(s.k1, s.k0);
+    let other2 = !same(s.k2, s.k0);
+    let k = select(select(s.k3, s.k2, other2), s.k1, other1);
+    let p = select(select(s.p3, s.p2, other2), s.p1, other1);
+    let texel = texel_of(p);
+    let uv = uv_at(texel);
+    let du = uv_step(k, uv, texel, vec2<i32>(1, 0));
+    let dv = uv_step(k, uv, texel, vec2<i32>(0, 1));
+    let radiance = shade_surface(k, p, s.other_mean, uv, du, dv, s.dx, s.dy) * (4.0 - s.first_count);
+    return vec4<f32>(radiance * share(in.position.y), 1.0);
+}
