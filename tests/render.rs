@@ -147,6 +147,49 @@ fn issue_19_deferred_shading_gives_the_same_bytes_twice() {
     assert!(a == b && b == c, "deferred renders of the same view differ");
 }
 
+/// A lightly blurred exposure (a few supersampled sub-frames, not coarse), with and without a
+/// rolling shutter: deferred shading adds each sub-frame's share as the lens pass does, so the
+/// range and ids are the forward path's bytes and the image is close to its (FLIP, and the
+/// mean level within 1 %).
+#[test]
+fn issue_19_deferred_shading_of_a_lightly_blurred_exposure() {
+    use swarmcam_renderer::Shot;
+    let s = crate::common::data_scene("cube_cluster.toml");
+    let cam = CameraModel::swarmie();
+    let mut shot = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));
+    shot.motion = swarmcam_core::motion::Motion::new(0.05, 30.0).expect("motion");
+    shot.sensor = shot.sensor.noise_free();
+    shot.ids = true;
+    let mut rolling = shot.clone();
+    rolling.rolling_shutter_s = 0.02;
+    for shot in [shot, rolling] {
+        let n = shot.subframes(&cam);
+        assert!(n > 1 && !shot.coarse_subframes(&cam), "{n} sub-frames");
+        let [f, d] = [
+            crate::common::renderer(),
+            crate::common::deferred_renderer(),
+        ]
+        .map(|r| {
+            let g = r.upload_scene(&s).expect("upload scene");
+            let t = r.target(&cam).expect("target");
+            r.render_shot(&g, &t, &shot).expect("render")
+        });
+        assert!(
+            f.range == d.range && f.ids == d.ids,
+            "surface outputs differ"
+        );
+        let (_, flip_mean, _) = crate::golden::flip(&f.to_image(), &d.to_image());
+        let level = |rgb: &[u8]| rgb.iter().map(|&v| v as f64).sum::<f64>() / rgb.len() as f64;
+        let (lf, ld) = (level(&f.rgb), level(&d.rgb));
+        eprintln!("{n} sub-frames: FLIP mean {flip_mean:.4}, mean level {lf:.2} and {ld:.2}");
+        assert!(
+            flip_mean < 0.06 && (ld / lf - 1.0).abs() < 0.01,
+            "{n} sub-frames, read-out {} s: FLIP mean {flip_mean}, mean level {lf} and {ld}",
+            shot.rolling_shutter_s
+        );
+    }
+}
+
 #[test]
 fn issue_2_a_cube_behind_another_is_partly_hidden() {
     // The rear cube sits behind the front one, offset sideways by 3 cm.
