@@ -288,50 +288,17 @@ impl Renderer {
         let pinhole_vis_view = view(&t.pinhole_vis);
         let pinhole_uv_view = view(&t.pinhole_uv);
         let edge_mask_view = view(&t.edge_mask);
-        let shade_entries = [
-            entry(0, R::TextureView(&pinhole_vis_view)),
-            entry(1, R::TextureView(&pinhole_range_view)),
-            entry(2, R::TextureView(&centre_view)),
-            entry(3, R::TextureView(&subpixel_view)),
-            entry(4, R::Sampler(&self.nearest_clamp)),
-            entry(5, R::TextureView(&pinhole_uv_view)),
-            entry(6, R::TextureView(&edge_mask_view)),
-        ];
-        let shade_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shade target bind group"),
-            layout: &self.shade.target_layout,
-            entries: &shade_entries[..6],
-        });
-        let shade_edge_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("shade edge bind group"),
-            layout: &self.shade.edge_layout,
-            entries: &shade_entries,
-        });
+        let (shade_bind_group, shade_edge_bind_group) = self.shade_bind_groups([
+            &pinhole_vis_view,
+            &pinhole_range_view,
+            &centre_view,
+            &subpixel_view,
+            &pinhole_uv_view,
+            &edge_mask_view,
+        ]);
         let coarse_view = view(&t.coarse);
-        let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
-        let coarse_uniforms = uniform_buffer(
-            d,
-            "coarse batch uniforms, one slot a batch",
-            batches * COARSE_BATCH_STRIDE,
-        );
-        let coarse_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("coarse bind group"),
-            layout: &self.lens.coarse_layout,
-            entries: &[
-                entry(0, R::TextureView(&coarse_view)),
-                entry(1, R::TextureView(&centre_view)),
-                entry(
-                    2,
-                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: &coarse_uniforms,
-                        offset: 0,
-                        size: wgpu::BufferSize::new(
-                            std::mem::size_of::<CoarseBatchUniforms>() as u64
-                        ),
-                    }),
-                ),
-            ],
-        });
+        let (coarse_uniforms, coarse_bind_group) =
+            self.coarse_bind_group(&coarse_view, &centre_view);
         let glare_views = [view(&t.glare[0]), view(&t.glare[1])];
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sensor bind group"),
@@ -392,6 +359,73 @@ impl Renderer {
             readback,
             row_bytes,
         })
+    }
+
+    /// The coarse resolve's batch uniforms (one slot a batch) and its group: the atlas, the
+    /// centre look-up table, the batch's uniforms.
+    fn coarse_bind_group(
+        &self,
+        atlas: &wgpu::TextureView,
+        centre: &wgpu::TextureView,
+    ) -> (wgpu::Buffer, wgpu::BindGroup) {
+        let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
+        let uniforms = uniform_buffer(
+            &self.device,
+            "coarse batch uniforms, one slot a batch",
+            batches * COARSE_BATCH_STRIDE,
+        );
+        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("coarse bind group"),
+            layout: &self.lens.coarse_layout,
+            entries: &[
+                entry(0, wgpu::BindingResource::TextureView(atlas)),
+                entry(1, wgpu::BindingResource::TextureView(centre)),
+                entry(
+                    2,
+                    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &uniforms,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(
+                            std::mem::size_of::<CoarseBatchUniforms>() as u64
+                        ),
+                    }),
+                ),
+            ],
+        });
+        (uniforms, group)
+    }
+
+    /// The shading passes' target groups: the first pass's (visibility, range, centre and
+    /// sub-pixel tables, texture coordinates) and the edge pass's (the same and the edge mask).
+    fn shade_bind_groups(
+        &self,
+        [vis, range, centre, subpixel, uv, edge_mask]: [&wgpu::TextureView; 6],
+    ) -> (wgpu::BindGroup, wgpu::BindGroup) {
+        use wgpu::BindingResource as R;
+        let entries = [
+            entry(0, R::TextureView(vis)),
+            entry(1, R::TextureView(range)),
+            entry(2, R::TextureView(centre)),
+            entry(3, R::TextureView(subpixel)),
+            entry(4, R::Sampler(&self.nearest_clamp)),
+            entry(5, R::TextureView(uv)),
+            entry(6, R::TextureView(edge_mask)),
+        ];
+        let group = |label, layout, entries: &[wgpu::BindGroupEntry<'_>]| {
+            self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout,
+                entries,
+            })
+        };
+        (
+            group(
+                "shade target bind group",
+                &self.shade.target_layout,
+                &entries[..6],
+            ),
+            group("shade edge bind group", &self.shade.edge_layout, &entries),
+        )
     }
 
     /// The textures of one camera's target, the look-up tables uploaded.
