@@ -9,7 +9,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Subcommand};
 
 use swarmcam_app::dataset::{self, DatasetLabels, Run, MAX_COUNT};
-use swarmcam_core::dataset::{DatasetConfig, DatasetFile};
+use swarmcam_core::dataset::{DatasetConfig, DatasetFile, Format};
 
 use swarmcam_ros::convert;
 use swarmcam_ros::record::Recording;
@@ -40,15 +40,27 @@ pub struct DatasetArgs {
     /// Frames in flight at once, each job with its own device and renderer.
     #[arg(long, default_value_t = 2)]
     jobs: usize,
-    /// Make only shard I of N (a contiguous share of the indices), e.g. `--shard 0/4`.
-    #[arg(long, value_name = "I/N")]
+    /// Make only shard I of N (a contiguous share of the indices), e.g. `--shard 0/4`; or
+    /// `--shard auto`: the scheduler's task, from a Slurm job array's `SLURM_ARRAY_TASK_ID`
+    /// and `SLURM_ARRAY_TASK_COUNT`, or a Kubernetes Indexed Job's `JOB_COMPLETION_INDEX` with
+    /// `--shards N`.
+    #[arg(long, value_name = "I/N|auto")]
     shard: Option<String>,
+    /// The number of shards for `--shard auto` where the scheduler does not say (Kubernetes:
+    /// the Job's completions).
+    #[arg(long, value_name = "N")]
+    shards: Option<u64>,
     /// Finish a dataset in --out: keep its complete, verified frames, make the rest.
     #[arg(long)]
     resume: bool,
     /// Also write `exr/frame_NNNNNN.exr` (as `[output] exr = true`).
     #[arg(long)]
     exr: bool,
+    /// The label formats, comma-separated: `coco` (coco.json), `yolo` (yolo/: detection and
+    /// pose labels, data.yaml), `bop` (bop/: 6-DoF ground truth, masks, depth, models); as
+    /// `[output] formats`. Default: the config's, `coco` in the built-in one.
+    #[arg(long, value_delimiter = ',', value_name = "FORMATS")]
+    formats: Option<Vec<Format>>,
     /// Also record the frames as MCAP (default `<out>/frames.mcap`): `/swarmie/camera/image`
     /// and `/swarmie/camera/info` (ROS 1 messages) and each frame's label file as JSON on
     /// `/swarmie/camera/labels`, frame N stamped at N/10 s.
@@ -90,6 +102,49 @@ pub struct MergeArgs {
     quiet: bool,
 }
 
+/// `--shard auto`: the shard (I, N) of this task from the scheduler's environment (`env`
+/// looks a variable up): a Slurm job array's task (its index counted from the array's first,
+/// in its steps, of `SLURM_ARRAY_TASK_COUNT`), or a Kubernetes Indexed Job's
+/// `JOB_COMPLETION_INDEX` of `shards`.
+fn shard_from_env(shards: Option<u64>, env: impl Fn(&str) -> Option<String>) -> Result<(u64, u64)> {
+    let number = |name: &str| -> Result<Option<u64>> {
+        env(name)
+            .map(|v| {
+                v.trim()
+                    .parse::<u64>()
+                    .map_err(|_| anyhow!("--shard auto: {name}=`{v}` is not a whole number"))
+            })
+            .transpose()
+    };
+    let (index, count, source) = if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
+        let count = number("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+            anyhow!("--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: run it as a job array (sbatch --array=0-N)")
+        })?;
+        let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+        let step = number("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+        if id < min || (id - min) % step != 0 {
+            bail!("--shard auto: SLURM_ARRAY_TASK_ID={id} is not in the array from {min} in steps of {step}");
+        }
+        if let Some(n) = shards.filter(|&n| n != count) {
+            bail!(
+                "--shard auto --shards {n}: the Slurm array has {count} tasks; leave --shards out"
+            );
+        }
+        ((id - min) / step, count, "the Slurm array")
+    } else if let Some(index) = number("JOB_COMPLETION_INDEX")? {
+        let count = shards.ok_or_else(|| {
+            anyhow!("--shard auto: under Kubernetes (JOB_COMPLETION_INDEX={index}) give --shards N, the Job's completions")
+        })?;
+        (index, count, "JOB_COMPLETION_INDEX")
+    } else {
+        bail!("--shard auto: neither SLURM_ARRAY_TASK_ID (a Slurm job array) nor JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) is set; give --shard I/N");
+    };
+    if count == 0 || index >= count {
+        bail!("--shard auto: task {index} of {count} from {source} is not a shard; use 0 <= I < N");
+    }
+    Ok((index, count))
+}
+
 fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let bad = || anyhow!("--shard `{s}`: use I/N with 0 <= I < N, for example --shard 0/4");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
@@ -129,6 +184,9 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
     if args.exr {
         file.output.exr = true;
     }
+    if let Some(f) = &args.formats {
+        file.output.formats = f.clone();
+    }
     let ctx = args
         .config
         .as_ref()
@@ -142,7 +200,17 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
     if let Some(m) = &mcap {
         check_extension(m, "mcap", "--mcap")?;
     }
-    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = match args.shard.as_deref() {
+        Some("auto") => Some(shard_from_env(args.shards, |v| std::env::var(v).ok())?),
+        Some(s) => {
+            if args.shards.is_some() {
+                bail!("--shards N goes with --shard auto; --shard {s} says the shard itself");
+            }
+            Some(parse_shard(s)?)
+        }
+        None if args.shards.is_some() => bail!("--shards N goes with --shard auto"),
+        None => None,
+    };
     let mut progress = Progress::new(count, args.quiet);
     let summary = dataset::make(
         &Run {
@@ -284,4 +352,54 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env<'a>(vars: &'a [(&str, &str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |name| {
+            vars.iter()
+                .find(|(k, _)| *k == name)
+                .map(|(_, v)| v.to_string())
+        }
+    }
+
+    #[test]
+    fn shard_auto_from_slurm_and_kubernetes() {
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert_eq!(shard_from_env(None, env(&slurm)).unwrap(), (2, 4));
+        assert_eq!(shard_from_env(Some(4), env(&slurm)).unwrap(), (2, 4));
+        assert!(shard_from_env(Some(3), env(&slurm)).is_err());
+        // --array=1-7:2 is tasks 1, 3, 5, 7.
+        let stepped = [
+            ("SLURM_ARRAY_TASK_ID", "5"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+        ];
+        assert_eq!(shard_from_env(None, env(&stepped)).unwrap(), (2, 4));
+        let k8s = [("JOB_COMPLETION_INDEX", "15")];
+        assert_eq!(shard_from_env(Some(16), env(&k8s)).unwrap(), (15, 16));
+        let e = shard_from_env(None, env(&k8s)).unwrap_err().to_string();
+        assert!(e.contains("--shards N"), "{e}");
+        assert!(shard_from_env(Some(15), env(&k8s)).is_err());
+        let e = shard_from_env(None, env(&[])).unwrap_err().to_string();
+        assert!(
+            e.contains("SLURM_ARRAY_TASK_ID") && e.contains("JOB_COMPLETION_INDEX"),
+            "{e}"
+        );
+        let bad = [
+            ("SLURM_ARRAY_TASK_ID", "x"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert!(shard_from_env(None, env(&bad))
+            .unwrap_err()
+            .to_string()
+            .contains("`x`"));
+    }
 }

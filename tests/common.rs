@@ -76,3 +76,51 @@ pub fn temp_dir(group: &str, name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).expect("temp dir");
     d
 }
+
+/// Runs `cmd`, which must succeed: its standard output.
+pub fn run_ok(cmd: &mut std::process::Command) -> String {
+    let o = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "{cmd:?} failed: {stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    stdout
+}
+
+/// Every file under `dir` (links followed), by its path relative to `dir`.
+pub fn files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// The Python with the reference readers (pycocotools, OpenCV) that `scripts/test` installs in
+/// `target/coco-venv`, or `SWARMCAM_COCO_PYTHON`.
+pub fn reference_python() -> std::path::PathBuf {
+    let python = std::env::var_os("SWARMCAM_COCO_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/coco-venv/bin/python")
+        });
+    assert!(
+        python.exists(),
+        "{}: no Python with pycocotools and OpenCV; run scripts/test (it installs one) or set SWARMCAM_COCO_PYTHON",
+        python.display()
+    );
+    python
+}

@@ -2,45 +2,16 @@
 //! killed run resumed to the same dataset, a COCO file that pycocotools reads and agrees with
 //! the label files, and bad input refused.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::common::swarmcam;
+use crate::common::{files, reference_python, run_ok, swarmcam};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("swarmcam-ds-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn run_ok(cmd: &mut Command) -> String {
-    let o = cmd.output().expect("run swarmcam");
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Every file under `dir` (relative path -> bytes).
-fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
 }
 
 fn dataset(out: &Path, count: u32, extra: &[&str]) -> Command {
@@ -271,16 +242,7 @@ fn issue_5_full_disk() {
 /// the progress lines when standard error is not a terminal.
 #[test]
 fn issue_5_coco_reads_in_pycocotools() {
-    let python = std::env::var_os("SWARMCAM_COCO_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("target/coco-venv/bin/python")
-        });
-    assert!(
-        python.exists(),
-        "{}: no Python with pycocotools; run scripts/test (it installs one) or set SWARMCAM_COCO_PYTHON",
-        python.display()
-    );
+    let python = reference_python();
     let dir = temp_dir("coco");
     let config = dir.with_extension("toml");
     // Aim every pose at cubes and use the home plate's arena centre often: plenty of tags. A

@@ -12,6 +12,8 @@ mod cli;
 mod dataset;
 /// Detection and mapping on rendered frames (issue 3).
 mod detect_map;
+/// Fiducial-grade ground truth: tag poses through OpenCV, corner visibility (issue 20).
+mod fiducial;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
 /// The house (issue 16): typed choices, the sensor in the camera file, errors that never hide.
@@ -20,3 +22,5 @@ mod house;
 mod realism;
 /// The rendered image against the core camera model and the detector.
 mod render;
+/// The dataset's Slurm job array on a real single-node Slurm (issue 20).
+mod slurm;

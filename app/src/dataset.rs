@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use swarmcam_core::dataset::{DatasetConfig, PathWorld};
+use swarmcam_core::dataset::{bop, yolo, DatasetConfig, Format, PathWorld};
 use swarmcam_core::CameraModel;
 use swarmcam_renderer::{assets, Frame, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
 
@@ -29,7 +29,7 @@ use files_on_disk::{
     canonical_config, finish, frame_name, identity, remove_temporaries, sha256_hex, verify_frame,
     Manifest,
 };
-pub use files_on_disk::{DatasetLabels, FrameRecord};
+pub use files_on_disk::{DatasetLabels, FileRecord, FrameRecord};
 pub use merge::merge;
 
 /// Frames a job takes from the queue at a time (consecutive, so that a random-walk path's
@@ -105,6 +105,10 @@ pub struct DatasetFrame {
     pub png: Vec<u8>,
     /// The OpenEXR file, when the config asks for one.
     pub exr: Option<Vec<u8>>,
+    /// The frame's files in the export formats, each with its path in the dataset folder.
+    pub exports: Vec<(String, Vec<u8>)>,
+    /// Its BOP records, when BOP is among the formats.
+    pub bop: Option<bop::BopFrame>,
 }
 
 impl FrameMaker {
@@ -173,21 +177,105 @@ impl FrameMaker {
             seed: scenario.noise_seed,
             rolling_shutter_ms: scenario.rolling_shutter_ms,
             jpeg_quality: scenario.jpeg_quality,
-            hdr: config.file().output.exr,
+            // BOP's masks come from the instance ids, which come with the HDR output.
+            hdr: config.file().output.exr || config.file().output.has(Format::Bop),
         };
         let shot = Shot::from_spec(scene, &camera, scenario.pose(), &spec)?;
         let frame = self.renderer.render_shot(gpu_scene, target, &shot)?;
         let labels = frame::labels(self.renderer.adapter_name(), scene, &camera, &shot, &frame);
         let png = files::encode_png(&frame.to_image())?;
-        let exr = frame::exr(&camera, &frame)?;
+        let exr = match config.file().output.exr {
+            true => frame::exr(&camera, &frame)?,
+            false => None,
+        };
+        let mut exports = exports(config, index, &labels);
+        let bop = match config.file().output.has(Format::Bop) {
+            true => Some(bop_exports(
+                scene,
+                &camera,
+                &shot,
+                &frame,
+                &labels,
+                index,
+                &mut exports,
+            )?),
+            false => None,
+        };
         Ok(DatasetFrame {
             scenario,
             frame,
             labels,
             png,
             exr,
+            exports,
+            bop,
         })
     }
+}
+
+/// Frame `index`'s BOP records, adding its depth PNG and visible masks to `exports`.
+fn bop_exports(
+    scene: &swarmcam_core::Scene,
+    camera: &CameraModel,
+    shot: &Shot,
+    frame: &Frame,
+    labels: &swarmcam_core::labels::FrameLabels,
+    index: u64,
+    exports: &mut Vec<(String, Vec<u8>)>,
+) -> Result<bop::BopFrame> {
+    let ids = frame.ids.as_deref().unwrap_or_default();
+    let shows: Vec<bop::Shows> = ids
+        .iter()
+        .map(
+            |&id| match swarmcam_renderer::gpu_scene::decode_instance_id(id) {
+                Some(("cube", i)) => bop::Shows::Cube(i as usize),
+                Some(("home_tag", i)) => bop::Shows::HomeTag(i as usize),
+                _ => bop::Shows::Other,
+            },
+        )
+        .collect();
+    let (records, masks) = bop::frame(
+        scene,
+        camera,
+        &shot.pose,
+        &labels.tags,
+        &frame.range,
+        &shows,
+    );
+    let (w, h) = (frame.width, frame.height);
+    let depth = frame::depth_m(camera, frame)
+        .into_iter()
+        .map(|z| bop::depth_units(z as f64))
+        .collect();
+    exports.push((
+        format!("bop/depth/{index:06}.png"),
+        files::encode_gray_png::<image::Luma<u16>>(w, h, depth)?,
+    ));
+    for (k, m) in masks.into_iter().enumerate() {
+        exports.push((
+            format!("bop/mask_visib/{index:06}_{k:06}.png"),
+            files::encode_gray_png::<image::Luma<u8>>(w, h, m)?,
+        ));
+    }
+    Ok(records)
+}
+
+/// Frame `index`'s files in the config's export formats: its YOLO label file.
+fn exports(
+    config: &DatasetConfig,
+    index: u64,
+    labels: &swarmcam_core::labels::FrameLabels,
+) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let name = frame_name(index);
+    if config.file().output.has(Format::Yolo) {
+        let (w, h) = (labels.camera.width, labels.camera.height);
+        out.push((
+            format!("yolo/labels/{name}.txt"),
+            yolo::label_file(&labels.tags, w, h).into_bytes(),
+        ));
+    }
+    out
 }
 
 /// The label file of frame `index` made from `config_json` (the canonical config) and `seed`:
@@ -202,9 +290,18 @@ fn label_file(config_json: &str, seed: u64, index: u64, made: &DatasetFrame) -> 
             image_sha256: sha256_hex(&made.png),
             exr: made.exr.as_ref().map(|_| format!("exr/{name}.exr")),
             exr_sha256: made.exr.as_deref().map(sha256_hex),
+            exports: made
+                .exports
+                .iter()
+                .map(|(path, bytes)| FileRecord {
+                    path: path.clone(),
+                    sha256: sha256_hex(bytes),
+                })
+                .collect(),
         },
         scenario: made.scenario.clone(),
         labels: made.labels.clone(),
+        bop: made.bop.clone(),
     }
 }
 
@@ -239,6 +336,9 @@ fn make_frame(maker: &mut FrameMaker, run: &Run, config_json: &str, index: u64) 
     if let (Some(rel), Some(bytes)) = (&labels.frame.exr, made.exr) {
         files.push((run.out.join(rel), bytes));
     }
+    for (rel, bytes) in made.exports {
+        files.push((run.out.join(rel), bytes));
+    }
     files.push((run.out.join(&labels.frame.image), made.png));
     let name = frame_name(index);
     files.push((
@@ -261,10 +361,7 @@ pub fn make(run: &Run, progress: &mut dyn FnMut(u64, u64)) -> Result<Summary> {
         });
     }
     let exr = run.config.file().output.exr;
-    let mut dirs = vec![out.join("images"), out.join("labels")];
-    if exr {
-        dirs.push(out.join("exr"));
-    }
+    let dirs = folders(out, &run.config);
     for d in &dirs {
         std::fs::create_dir_all(d).map_err(Error::io("create", d))?;
     }
@@ -317,6 +414,24 @@ pub fn make(run: &Run, progress: &mut dyn FnMut(u64, u64)) -> Result<Summary> {
         tags,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The folders a dataset of `config` writes its files in.
+fn folders(out: &std::path::Path, config: &DatasetConfig) -> Vec<PathBuf> {
+    let output = &config.file().output;
+    let mut dirs = vec![out.join("images"), out.join("labels")];
+    if output.exr {
+        dirs.push(out.join("exr"));
+    }
+    if output.has(Format::Yolo) {
+        dirs.extend([out.join("yolo"), out.join("yolo/labels")]);
+    }
+    if output.has(Format::Bop) {
+        for d in ["bop", "bop/depth", "bop/mask_visib", "bop/models"] {
+            dirs.push(out.join(d));
+        }
+    }
+    dirs
 }
 
 /// Renders and writes `todo` with `run.jobs` jobs.

@@ -21,7 +21,21 @@ pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
     Ok(buf.into_inner())
 }
 
-fn temp_name(path: &Path) -> PathBuf {
+/// A grey image (8 or 16 bits a pixel, as `P` is) as PNG.
+pub fn encode_gray_png<P>(width: u32, height: u32, pixels: Vec<P::Subpixel>) -> Result<Vec<u8>>
+where
+    P: image::Pixel + image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let img = image::ImageBuffer::<P, Vec<P::Subpixel>>::from_raw(width, height, pixels)
+        .expect("a pixel a value");
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png)?;
+    Ok(buf.into_inner())
+}
+
+/// The hidden temporary name a file is written to before it is renamed into place.
+pub(crate) fn temp_name(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

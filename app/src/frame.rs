@@ -63,8 +63,19 @@ pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
     let (Some(hdr), Some(ids)) = (&frame.hdr, &frame.ids) else {
         return Ok(None);
     };
-    // Depth along the optical axis: the range times the cosine of each pixel's ray.
-    let z_m = (0..frame.width * frame.height)
+    Ok(Some(files::encode_exr(
+        frame.width,
+        frame.height,
+        &hdr.radiance,
+        depth_m(camera, frame),
+        ids,
+    )?))
+}
+
+/// Depth along the optical axis at each pixel: the range times the cosine of the pixel's ray;
+/// infinity where nothing was hit.
+pub fn depth_m(camera: &CameraModel, frame: &Frame) -> Vec<f32> {
+    (0..frame.width * frame.height)
         .map(|i| {
             let px = glam::DVec2::new(
                 (i % frame.width) as f64 + 0.5,
@@ -76,12 +87,5 @@ pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
                 _ => f32::INFINITY,
             }
         })
-        .collect();
-    Ok(Some(files::encode_exr(
-        frame.width,
-        frame.height,
-        &hdr.radiance,
-        z_m,
-        ids,
-    )?))
+        .collect()
 }

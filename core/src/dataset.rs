@@ -7,8 +7,10 @@
 //! random pose, exposure, noise seed, polariser, compression). With `path = "random"` every
 //! frame is its own path.
 
+pub mod bop;
 pub mod coco;
 mod config;
+pub mod yolo;
 
 pub use config::*;
 

@@ -1,12 +1,15 @@
 //! Ground-truth labels for a rendered frame: every tag face in view, with its corners in the
 //! C AprilTag library's order and pixel convention, and how much of it the render shows.
 
-use glam::{DVec2, DVec3};
+use glam::{DAffine3, DMat3, DQuat, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraModel, Distortion, Intrinsics};
 use crate::frames::{world_from_camera, Pose2};
-use crate::scene::{Face, Scene, TagObject};
+use crate::scene::{Face, Scene, TagFace, TagObject, TAG_SIZE_M};
+
+/// The family of every tag swarmcam prints.
+pub const TAG_FAMILY: &str = "tag36h11";
 
 /// Samples across each side of a tag's black square for [`TagLabel::visible_fraction`].
 pub const VISIBILITY_SAMPLES: usize = 8;
@@ -60,6 +63,79 @@ pub struct TagLabel {
     /// length), pixels; 0 for a still rover.
     #[serde(default)]
     pub blur_px: f64,
+    /// The tag family, [`TAG_FAMILY`].
+    pub family: String,
+    /// The side of the tag's black square (the size AprilTag's pose estimate takes).
+    pub size_m: f64,
+    /// The tag's pose in the camera frame at the frame's time (the middle of the exposure).
+    pub pose_camera: TagPose,
+    /// Per corner, in `corners_px`'s order: inside the image and not behind a nearer surface
+    /// in the depth output (the test `visible_fraction` applies to its samples).
+    pub corners_visible: [bool; 4],
+    /// x, y, width, height of the black square clipped to the image, pixels: the COCO box.
+    pub bbox_px: [f64; 4],
+}
+
+/// A tag's pose in the OpenCV camera frame (x right, y down, z forward from the lens), of the
+/// tag frame AprilTag's pose estimate uses: origin at the tag's centre, x along the tag
+/// image's rows (to the right on the page), y down its columns, z = x cross y, into the tag
+/// (away from a camera that reads it). The black square's corners, in `corners_px`'s order,
+/// are at (-s/2, s/2, 0), (s/2, s/2, 0), (s/2, -s/2, 0), (-s/2, -s/2, 0) for s = `size_m`, the
+/// object points OpenCV's `SOLVEPNP_IPPE_SQUARE` takes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TagPose {
+    /// The rotation from the tag frame to the camera frame, row-major: a point p in the tag
+    /// frame is at `R p + t_m` in the camera frame.
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    /// The same rotation as a Rodrigues vector (axis times angle in radians, the angle in
+    /// 0..=pi), as `cv2.Rodrigues` and `cv2.solvePnP` give it.
+    pub rvec: [f64; 3],
+    /// The tag's centre in the camera frame.
+    pub t_m: [f64; 3],
+}
+
+impl TagPose {
+    /// The pose of `face` in the camera frame of `cam_from_world`.
+    pub fn of(face: &TagFace, cam_from_world: &DAffine3) -> Self {
+        let tag_to_world = DMat3::from_cols(face.right, face.down, face.right.cross(face.down));
+        let m = cam_from_world.matrix3 * tag_to_world;
+        let q = DQuat::from_mat3(&m).normalize();
+        // The same rotation with w >= 0 has its angle in 0..=pi.
+        let q = if q.w < 0.0 { -q } else { q };
+        TagPose {
+            r: [0, 1, 2].map(|i| [m.x_axis[i], m.y_axis[i], m.z_axis[i]]),
+            rvec: q.to_scaled_axis().to_array(),
+            t_m: cam_from_world.transform_point3(face.center).to_array(),
+        }
+    }
+}
+
+impl TagLabel {
+    /// A label of a cube's tag `id` with only its corners and their visibility known (the
+    /// rest made up): for tests of what is made from corners.
+    #[cfg(test)]
+    pub(crate) fn with_corners(id: u32, corners_px: [[f64; 2]; 4], visible: [bool; 4]) -> Self {
+        TagLabel {
+            id,
+            object: TagObject::Cube { index: 0 },
+            face: Face::PlusX,
+            corners_px,
+            center_px: [0.0, 0.0],
+            distance_m: 1.0,
+            visible_fraction: 1.0,
+            blur_px: 0.0,
+            family: TAG_FAMILY.into(),
+            size_m: TAG_SIZE_M,
+            pose_camera: TagPose {
+                r: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                rvec: [0.0; 3],
+                t_m: [0.0, 0.0, 1.0],
+            },
+            corners_visible: visible,
+            bbox_px: [0.0; 4],
+        }
+    }
 }
 
 /// The rover pose as labels record it.
@@ -202,18 +278,38 @@ pub fn tag_labels(
         let Ok(center) = cam.project(p_cam) else {
             continue;
         };
+        let corners_px = [0, 1, 2, 3].map(|i| corners[i]);
         out.push(TagLabel {
             id: face.id,
             object: face.object,
             face: face.face,
-            corners_px: [0, 1, 2, 3].map(|i| corners[i].to_array()),
+            corners_px: corners_px.map(|c| c.to_array()),
             center_px: center.to_array(),
             distance_m: lens.distance(face.center),
             visible_fraction,
             blur_px: 0.0,
+            family: TAG_FAMILY.to_string(),
+            size_m: TAG_SIZE_M,
+            pose_camera: TagPose::of(&face, &cam_from_world),
+            corners_visible: face
+                .corners()
+                .map(|c| seen(cam, &cam_from_world, lens, c, range)),
+            bbox_px: clipped_box(&corners_px, size.x, size.y).unwrap_or([0.0; 4]),
         });
     }
     out
+}
+
+/// x, y, width, height of the polygon `corners` clipped to a `w` x `h` image, if any of it is
+/// inside.
+pub fn clipped_box(corners: &[DVec2], w: f64, h: f64) -> Option<[f64; 4]> {
+    let clipped = clip_to_rect(corners, w, h);
+    if clipped.len() < 3 || polygon_area(&clipped) <= 0.0 {
+        return None;
+    }
+    let lo = clipped.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
+    let hi = clipped.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
+    Some([lo.x, lo.y, hi.x - lo.x, hi.y - lo.y])
 }
 
 /// The detection of `found` that reads `label`'s tag: the same id, its centre within 3 px of
@@ -264,30 +360,94 @@ pub fn set_blur(
 
 fn visible_fraction(
     cam: &CameraModel,
-    cam_from_world: &glam::DAffine3,
+    cam_from_world: &DAffine3,
     lens: DVec3,
-    face: &crate::scene::TagFace,
+    face: &TagFace,
     range: &RangeImage,
 ) -> f64 {
     let n = VISIBILITY_SAMPLES;
-    let mut seen = 0;
+    let mut count = 0;
     for j in 0..n {
         for i in 0..n {
             let u = -1.0 + (2.0 * i as f64 + 1.0) / n as f64;
             let v = -1.0 + (2.0 * j as f64 + 1.0) / n as f64;
-            let p = face.point(u, v);
-            let Ok(px) = cam.project_in_image(cam_from_world.transform_point3(p)) else {
-                continue;
-            };
-            let Some(r_img) = range.at(px) else { continue };
-            let r = lens.distance(p);
-            let tol = VISIBILITY_TOLERANCE_M + VISIBILITY_TOLERANCE_FRACTION * r;
-            if r_img as f64 >= r - tol {
-                seen += 1;
+            if seen(cam, cam_from_world, lens, face.point(u, v), range) {
+                count += 1;
             }
         }
     }
-    seen as f64 / (n * n) as f64
+    count as f64 / (n * n) as f64
+}
+
+/// Whether the world point `p` (on a tag) shows in the render: inside the image and not behind
+/// a nearer surface in `range`, within the visibility tolerances.
+fn seen(
+    cam: &CameraModel,
+    cam_from_world: &DAffine3,
+    lens: DVec3,
+    p: DVec3,
+    range: &RangeImage,
+) -> bool {
+    let Ok(px) = cam.project_in_image(cam_from_world.transform_point3(p)) else {
+        return false;
+    };
+    let Some(r_img) = range.at(px) else {
+        return false;
+    };
+    let r = lens.distance(p);
+    r_img as f64 >= r - (VISIBILITY_TOLERANCE_M + VISIBILITY_TOLERANCE_FRACTION * r)
+}
+
+/// Shoelace area of a polygon.
+pub fn polygon_area(p: &[DVec2]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| p[i].perp_dot(p[(i + 1) % n]))
+        .sum::<f64>()
+        .abs()
+        / 2.0
+}
+
+/// Sutherland-Hodgman: the part of a convex or simple polygon inside [0, w] x [0, h].
+pub fn clip_to_rect(poly: &[DVec2], w: f64, h: f64) -> Vec<DVec2> {
+    // Each edge as (inside test, intersection with the boundary line).
+    type Inside = fn(DVec2, f64, f64) -> bool;
+    let edges: [(Inside, usize, bool); 4] = [
+        (|p, _, _| p.x >= 0.0, 0, false),
+        (|p, w, _| p.x <= w, 0, true),
+        (|p, _, _| p.y >= 0.0, 1, false),
+        (|p, _, h| p.y <= h, 1, true),
+    ];
+    let mut out = poly.to_vec();
+    for (inside, axis, far) in edges {
+        let bound = match (axis, far) {
+            (0, true) => w,
+            (1, true) => h,
+            _ => 0.0,
+        };
+        let input = std::mem::take(&mut out);
+        let n = input.len();
+        for i in 0..n {
+            let (a, b) = (input[i], input[(i + 1) % n]);
+            let (ia, ib) = (inside(a, w, h), inside(b, w, h));
+            let cross = || {
+                let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                let mut p = a + (b - a) * t;
+                // Exactly on the edge, not a rounding error outside it.
+                p[axis] = bound;
+                p
+            };
+            if ia {
+                out.push(a);
+                if !ib {
+                    out.push(cross());
+                }
+            } else if ib {
+                out.push(cross());
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -349,6 +509,55 @@ mod tests {
             (front.distance_m - ((0.475f64 - 0.12).powi(2) + 0.17f64.powi(2)).sqrt()).abs() < 1e-9
         );
         assert_eq!(front.visible_fraction, 1.0);
+        assert_eq!(front.corners_visible, [true; 4]);
+        // Facing the camera, upright: the tag's x is the camera's x, its z (into the tag)
+        // about the camera's z, tilted by the camera's pitch.
+        let p = front.pose_camera;
+        let r = DMat3::from_cols_array_2d(&p.r).transpose();
+        assert!((r.x_axis - DVec3::X).length() < 1e-9, "{r}");
+        let pitch = cam.mount.pitch_rad;
+        assert!((r.z_axis - DVec3::new(0.0, -pitch.sin(), pitch.cos())).length() < 1e-9);
+        assert!((DVec3::from(p.t_m).length() - front.distance_m).abs() < 1e-9);
+        // The Rodrigues vector: the rotation about the camera's x by the pitch.
+        assert!((DVec3::from(p.rvec) - DVec3::new(pitch, 0.0, 0.0)).length() < 1e-9);
+        // R p + t of the object corners projects onto the labelled corners.
+        let s = front.size_m / 2.0;
+        for (k, [u, v]) in [[-s, s], [s, s], [s, -s], [-s, -s]].into_iter().enumerate() {
+            let c = cam
+                .project(r * DVec3::new(u, v, 0.0) + DVec3::from(p.t_m))
+                .unwrap();
+            assert!((c - DVec2::from(front.corners_px[k])).length() < 1e-9);
+        }
+        // Inside the image: the box is the corners' box.
+        let [x, y, w, h] = front.bbox_px;
+        let c = front.corners_px.map(DVec2::from);
+        let lo = c.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
+        let hi = c.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
+        let got = DVec2::new(x, y).extend(x + w).extend(y + h);
+        assert!((got - DVec2::new(lo.x, lo.y).extend(hi.x).extend(hi.y)).length() < 1e-9);
+    }
+
+    #[test]
+    fn a_rotation_of_pi_has_a_rodrigues_vector_of_length_pi() {
+        // A tag upside down and facing the other way: 180 deg about the camera's y.
+        let face = TagFace {
+            id: 0,
+            object: TagObject::Cube { index: 0 },
+            face: Face::PlusX,
+            center: DVec3::new(0.0, 0.0, 1.0),
+            right: -DVec3::X,
+            down: DVec3::Y,
+        };
+        let p = TagPose::of(&face, &DAffine3::IDENTITY);
+        let rvec = DVec3::from(p.rvec);
+        assert!(
+            (rvec.length() - std::f64::consts::PI).abs() < 1e-9,
+            "{rvec}"
+        );
+        assert!(
+            (rvec.normalize().abs() - DVec3::Y).length() < 1e-9,
+            "{rvec}"
+        );
     }
 
     #[test]

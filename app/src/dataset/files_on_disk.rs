@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use swarmcam_core::dataset::coco::{self, Coco, Image};
-use swarmcam_core::dataset::{DatasetConfig, DatasetFile, Scenario};
+use swarmcam_core::dataset::{DatasetConfig, DatasetFile, Format, Scenario};
 use swarmcam_core::labels::FrameLabels;
 
 use super::Run;
@@ -33,6 +33,19 @@ pub struct FrameRecord {
     /// SHA-256 of the EXR file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exr_sha256: Option<String>,
+    /// The frame's files in the export formats (`yolo/labels/...`, `bop/...`), written before
+    /// the label file.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exports: Vec<FileRecord>,
+}
+
+/// A file of a dataset and its SHA-256.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FileRecord {
+    /// Relative to the dataset folder.
+    pub path: String,
+    /// SHA-256 of its bytes.
+    pub sha256: String,
 }
 
 /// A dataset frame's label file: the frame record, the scenario that made it, and the labels
@@ -46,6 +59,10 @@ pub struct DatasetLabels {
     /// Pose, camera, shot, tags.
     #[serde(flatten)]
     pub labels: FrameLabels,
+    /// The frame's BOP records (`bop/scene_*.json` are made from them), when BOP is among the
+    /// formats.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bop: Option<swarmcam_core::dataset::bop::BopFrame>,
 }
 
 /// One frame in the manifest.
@@ -60,6 +77,8 @@ pub(super) struct ManifestFrame {
     pub(super) exr: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) exr_sha256: Option<String>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub(super) exports: Vec<FileRecord>,
 }
 
 /// A shard of a dataset.
@@ -82,12 +101,14 @@ pub(super) struct Manifest {
     pub(super) shard: Option<Shard>,
     pub(super) config_sha256: String,
     pub(super) config: DatasetFile,
+    /// The dataset's own export files (`coco.json`, `yolo/data.yaml`, `bop/*.json`, ...).
+    #[serde(default)]
+    pub(super) files: Vec<FileRecord>,
     pub(super) frames: Vec<ManifestFrame>,
 }
 
 pub(super) fn sha256_hex(data: &[u8]) -> String {
-    let digest = Sha256::digest(data);
-    digest.iter().map(|b| format!("{b:02x}")).collect()
+    hex(&Sha256::digest(data))
 }
 
 pub(super) fn canonical_config(config: &DatasetConfig) -> Result<String> {
@@ -172,42 +193,336 @@ pub(super) fn verify_frame(out: &Path, index: u64, identity: &str, exr: bool) ->
         (Some(r), Some(h)) => matches(r, h),
         _ => !exr,
     };
-    Ok(matches(&f.image, &f.image_sha256) && exr_ok)
+    // The identity covers the formats, so the recorded exports are the ones the config asks for.
+    let exports_ok = f.exports.iter().all(|e| matches(&e.path, &e.sha256));
+    Ok(matches(&f.image, &f.image_sha256) && exr_ok && exports_ok)
 }
 
-/// Writes `coco.json` and `manifest.json` from the label files of `range` on disk (every frame
-/// verified); returns the number of annotations. The COCO file is streamed (annotations as
-/// each label file is read), so memory stays flat however many frames there are; the manifest
-/// goes last, marking the dataset complete.
+/// A writer that hashes what it writes.
+struct Hashing<W> {
+    inner: W,
+    hash: Sha256,
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// A dataset file streamed to a temporary name (so that memory stays flat however many frames
+/// there are), hashed as it goes, and renamed into place by [`Self::finish`].
+struct Streamed {
+    rel: String,
+    path: std::path::PathBuf,
+    tmp: std::path::PathBuf,
+    w: Hashing<std::io::BufWriter<std::fs::File>>,
+}
+
+impl Streamed {
+    fn create(out: &Path, rel: &str) -> Result<Self> {
+        let path = out.join(rel);
+        let tmp = crate::files::temp_name(&path);
+        let file = std::fs::File::create(&tmp).map_err(Error::io("write", &path))?;
+        Ok(Streamed {
+            rel: rel.to_string(),
+            path,
+            tmp,
+            w: Hashing {
+                inner: std::io::BufWriter::new(file),
+                hash: Sha256::new(),
+            },
+        })
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> Result<()> {
+        use std::io::Write;
+        let r = self.w.write_all(bytes);
+        r.map_err(Error::io("write", &self.path))
+    }
+
+    /// Syncs and renames the file into place: its record. On failure the temporary file is
+    /// removed.
+    fn finish(self) -> Result<FileRecord> {
+        let Streamed { rel, path, tmp, w } = self;
+        let Hashing { inner, hash } = w;
+        let synced = inner
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .and_then(|_| std::fs::rename(&tmp, &path));
+        if let Err(reason) = synced {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(Error::Io {
+                action: "write",
+                path,
+                reason,
+            });
+        }
+        Ok(FileRecord {
+            path: rel,
+            sha256: hex(&hash.finalize()),
+        })
+    }
+
+    /// Removes the temporary file.
+    fn abandon(self) {
+        let _ = std::fs::remove_file(&self.tmp);
+    }
+}
+
+/// `coco.json`, streamed: annotations as each label file is read.
+struct CocoWriter {
+    file: Streamed,
+    images: Vec<Image>,
+    next_id: u64,
+}
+
+impl CocoWriter {
+    fn create(out: &Path) -> Result<Self> {
+        let mut file = Streamed::create(out, "coco.json")?;
+        let skeleton = Coco::new(env!("CARGO_PKG_VERSION"));
+        let head = format!(
+            "{{\"info\":{},\"categories\":{},\"annotations\":[",
+            serde_json::to_string(&skeleton.info)?,
+            serde_json::to_string(&skeleton.categories)?
+        );
+        file.write(head.as_bytes())?;
+        Ok(CocoWriter {
+            file,
+            images: Vec::new(),
+            next_id: 1,
+        })
+    }
+
+    /// Adds a frame's image and annotations.
+    fn add(&mut self, image: Image, tags: &[swarmcam_core::labels::TagLabel]) -> Result<()> {
+        for a in coco::annotations(&image, tags, self.next_id) {
+            let mut json = if self.next_id > 1 {
+                vec![b',']
+            } else {
+                Vec::new()
+            };
+            serde_json::to_writer(&mut json, &a)?;
+            self.file.write(&json)?;
+            self.next_id += 1;
+        }
+        self.images.push(image);
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<FileRecord> {
+        let tail = format!("],\"images\":{}}}\n", serde_json::to_string(&self.images)?);
+        match self.file.write(tail.as_bytes()) {
+            Ok(()) => self.file.finish(),
+            Err(e) => {
+                self.file.abandon();
+                Err(e)
+            }
+        }
+    }
+}
+
+/// BOP's scene files, streamed: `bop/scene_camera.json`, `bop/scene_gt.json` and
+/// `bop/scene_gt_info.json`, each an object keyed by the image id (the frame's index).
+struct BopWriter {
+    files: [Streamed; 3],
+    frames: u64,
+}
+
+impl BopWriter {
+    fn create(out: &Path) -> Result<Self> {
+        let mut files = Vec::new();
+        for name in ["scene_camera", "scene_gt", "scene_gt_info"] {
+            match Streamed::create(out, &format!("bop/{name}.json")) {
+                Ok(f) => files.push(f),
+                Err(e) => {
+                    files.into_iter().for_each(Streamed::abandon);
+                    return Err(e);
+                }
+            }
+        }
+        let files: [Streamed; 3] = files.try_into().ok().expect("three files");
+        Ok(BopWriter { files, frames: 0 })
+    }
+
+    /// Adds frame `index`'s records.
+    fn add(&mut self, index: u64, frame: &swarmcam_core::dataset::bop::BopFrame) -> Result<()> {
+        let sep = if self.frames == 0 { "{" } else { "," };
+        let parts = [
+            serde_json::to_string(&frame.camera)?,
+            serde_json::to_string(&frame.gt)?,
+            serde_json::to_string(&frame.gt_info)?,
+        ];
+        for (f, json) in self.files.iter_mut().zip(parts) {
+            f.write(format!("{sep}\n\"{index}\":{json}").as_bytes())?;
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Vec<FileRecord>> {
+        let close: &[u8] = if self.frames == 0 { b"{}\n" } else { b"\n}\n" };
+        let mut records = Vec::new();
+        let mut files = self.files.into_iter();
+        for mut f in files.by_ref() {
+            if let Err(e) = f
+                .write(close)
+                .and_then(|_| f.finish())
+                .map(|r| records.push(r))
+            {
+                files.for_each(Streamed::abandon);
+                return Err(e);
+            }
+        }
+        Ok(records)
+    }
+
+    fn abandon(self) {
+        self.files.into_iter().for_each(Streamed::abandon);
+    }
+}
+
+/// The BOP models: `bop/models/obj_NNNNNN.ply` and `models_info.json`.
+fn write_bop_models(out: &Path) -> Result<Vec<FileRecord>> {
+    let mut files = swarmcam_core::dataset::bop::models()
+        .into_iter()
+        .map(|(name, ply)| (format!("bop/models/{name}"), ply.into_bytes()))
+        .collect::<Vec<_>>();
+    let mut info = serde_json::to_vec_pretty(&swarmcam_core::dataset::bop::models_info())?;
+    info.push(b'\n');
+    files.push(("bop/models/models_info.json".into(), info));
+    let records = files
+        .iter()
+        .map(|(rel, bytes)| FileRecord {
+            path: rel.clone(),
+            sha256: sha256_hex(bytes),
+        })
+        .collect();
+    let files: Vec<_> = files
+        .into_iter()
+        .map(|(rel, b)| (out.join(rel), b))
+        .collect();
+    write_all_or_nothing(&files)?;
+    Ok(records)
+}
+
+/// Lower-case hexadecimal.
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The YOLO dataset files: `yolo/data.yaml` and the link `yolo/images` to `images/` (so that
+/// Ultralytics, which finds a label by swapping `images` for `labels` in an image's path, finds
+/// `yolo/labels/`). Returns the records of the files.
+fn write_yolo(out: &Path) -> Result<Vec<FileRecord>> {
+    let yaml = swarmcam_core::dataset::yolo::data_yaml().into_bytes();
+    let record = FileRecord {
+        path: "yolo/data.yaml".into(),
+        sha256: sha256_hex(&yaml),
+    };
+    write_all_or_nothing(&[(out.join(&record.path), yaml)])?;
+    let link = out.join("yolo/images");
+    if std::fs::symlink_metadata(&link).is_err() {
+        #[cfg(unix)]
+        std::os::unix::fs::symlink("../images", &link).map_err(Error::io("write", &link))?;
+    }
+    Ok(vec![record])
+}
+
+/// The dataset files streamed from the label files: `coco.json` and BOP's scene files, each
+/// when its format is asked for.
+struct Streams {
+    coco: Option<CocoWriter>,
+    bop: Option<BopWriter>,
+}
+
+impl Streams {
+    fn create(out: &Path, output: &swarmcam_core::dataset::OutputSection) -> Result<Self> {
+        let mut s = Streams {
+            coco: None,
+            bop: None,
+        };
+        if output.has(Format::Coco) {
+            s.coco = Some(CocoWriter::create(out)?);
+        }
+        if output.has(Format::Bop) {
+            match BopWriter::create(out) {
+                Ok(b) => s.bop = Some(b),
+                Err(e) => {
+                    s.abandon();
+                    return Err(e);
+                }
+            }
+        }
+        Ok(s)
+    }
+
+    /// Adds frame `i`.
+    fn add(&mut self, out: &Path, i: u64, image: Image, labels: &DatasetLabels) -> Result<()> {
+        if let Some(c) = self.coco.as_mut() {
+            c.add(image, &labels.labels.tags)?;
+        }
+        if let Some(b) = self.bop.as_mut() {
+            let frame = labels.bop.as_ref().ok_or_else(|| Error::Folder {
+                path: out.to_path_buf(),
+                message: format!("frame {i}'s label file has no BOP records"),
+            })?;
+            b.add(i, frame)?;
+        }
+        Ok(())
+    }
+
+    /// Puts every file in place: their records.
+    fn finish(mut self) -> Result<Vec<FileRecord>> {
+        let mut files = Vec::new();
+        if let Some(c) = self.coco.take() {
+            match c.finish() {
+                Ok(r) => files.push(r),
+                Err(e) => {
+                    self.abandon();
+                    return Err(e);
+                }
+            }
+        }
+        if let Some(b) = self.bop.take() {
+            files.extend(b.finish()?);
+        }
+        Ok(files)
+    }
+
+    /// Removes the temporary files.
+    fn abandon(self) {
+        if let Some(c) = self.coco {
+            c.file.abandon();
+        }
+        if let Some(b) = self.bop {
+            b.abandon();
+        }
+    }
+}
+
+/// Writes the dataset's own files from the label files of `range` on disk (every frame
+/// verified): `coco.json` when COCO is among the formats, the YOLO and BOP files when they
+/// are, then `manifest.json` last, marking the dataset complete. Returns the number of
+/// labelled tags that show in their images (the COCO annotations).
 pub(super) fn finish(
     out: &Path,
     run: &Run,
     config_json: &str,
     range: std::ops::Range<u64>,
 ) -> Result<u64> {
-    use std::io::Write;
-    let skeleton = Coco::new(env!("CARGO_PKG_VERSION"));
-    let coco_path = out.join("coco.json");
-    let coco_tmp = out.join(format!(".coco.json.tmp{}", std::process::id()));
+    let output = &run.config.file().output;
+    let mut streams = Streams::create(out, output)?;
     let mut frames = Vec::new();
     let mut adapters = BTreeSet::new();
-    let mut images = Vec::new();
-    let mut next_id = 1u64;
-    let cannot_write = |reason| Error::Io {
-        action: "write",
-        path: coco_path.clone(),
-        reason,
-    };
-    let written = (|| -> Result<()> {
-        let file = std::fs::File::create(&coco_tmp).map_err(cannot_write)?;
-        let mut w = std::io::BufWriter::new(file);
-        write!(
-            w,
-            "{{\"info\":{},\"categories\":{},\"annotations\":[",
-            serde_json::to_string(&skeleton.info)?,
-            serde_json::to_string(&skeleton.categories)?
-        )
-        .map_err(cannot_write)?;
+    let mut tags = 0;
+    let read = (|| -> Result<()> {
         for i in range {
             // Every frame here was just written with these hashes, verified by the resume, or
             // checked against its shard's manifest by the merge: only its labels are read.
@@ -216,7 +531,6 @@ pub(super) fn finish(
                 path: out.to_path_buf(),
                 message: format!("frame {i} is missing or damaged after writing it"),
             })?;
-            let label_rel = format!("labels/{}.json", frame_name(i));
             adapters.insert(labels.labels.adapter.clone());
             let image = Image {
                 id: i,
@@ -224,35 +538,32 @@ pub(super) fn finish(
                 width: labels.labels.camera.width,
                 height: labels.labels.camera.height,
             };
-            for a in coco::annotations(&image, &labels.labels.tags, next_id) {
-                if next_id > 1 {
-                    w.write_all(b",").map_err(cannot_write)?;
-                }
-                serde_json::to_writer(&mut w, &a)?;
-                next_id += 1;
-            }
-            images.push(image);
+            tags += coco::annotations(&image, &labels.labels.tags, 1).len() as u64;
+            streams.add(out, i, image, &labels)?;
+            let f = labels.frame;
             frames.push(ManifestFrame {
                 index: i,
-                image: labels.frame.image,
-                image_sha256: labels.frame.image_sha256,
-                labels: label_rel,
+                image: f.image,
+                image_sha256: f.image_sha256,
+                labels: format!("labels/{}.json", frame_name(i)),
                 labels_sha256: sha256_hex(&label_bytes),
-                exr: labels.frame.exr,
-                exr_sha256: labels.frame.exr_sha256,
+                exr: f.exr,
+                exr_sha256: f.exr_sha256,
+                exports: f.exports,
             });
         }
-        writeln!(w, "],\"images\":{}}}", serde_json::to_string(&images)?).map_err(cannot_write)?;
-        w.into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
-            .map_err(cannot_write)?;
-        std::fs::rename(&coco_tmp, &coco_path).map_err(cannot_write)?;
         Ok(())
     })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&coco_tmp);
+    if let Err(e) = read {
+        streams.abandon();
         return Err(e);
+    }
+    let mut files = streams.finish()?;
+    if output.has(Format::Bop) {
+        files.extend(write_bop_models(out)?);
+    }
+    if output.has(Format::Yolo) {
+        files.extend(write_yolo(out)?);
     }
     let manifest = Manifest {
         swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -262,10 +573,11 @@ pub(super) fn finish(
         shard: run.shard.map(|(index, of)| Shard { index, of }),
         config_sha256: sha256_hex(config_json.as_bytes()),
         config: run.config.file().clone(),
+        files,
         frames,
     };
     let mut manifest_json = serde_json::to_vec_pretty(&manifest)?;
     manifest_json.push(b'\n');
     write_all_or_nothing(&[(out.join("manifest.json"), manifest_json)])?;
-    Ok(next_id - 1)
+    Ok(tags)
 }

@@ -90,12 +90,8 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Summary> {
             ),
         ));
     }
-    let exr = first.config.output.exr;
-    let mut dirs = vec![out.join("images"), out.join("labels")];
-    if exr {
-        dirs.push(out.join("exr"));
-    }
-    for d in &dirs {
+    let config = first.config.clone().validate("merged manifest")?;
+    for d in &super::folders(out, &config) {
         std::fs::create_dir_all(d).map_err(Error::io("create", d))?;
     }
     for (dir, m) in &manifests {
@@ -106,6 +102,9 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Summary> {
             ];
             if let (Some(e), Some(h)) = (&f.exr, &f.exr_sha256) {
                 files.insert(0, (e, Some(h)));
+            }
+            for (k, e) in f.exports.iter().enumerate() {
+                files.insert(k, (&e.path, Some(&e.sha256)));
             }
             let mut copies = Vec::new();
             for (rel, hash) in files {
@@ -125,7 +124,6 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Summary> {
             write_all_or_nothing(&copies)?;
         }
     }
-    let config = first.config.clone().validate("merged manifest")?;
     let run = Run {
         out: out.to_path_buf(),
         count,

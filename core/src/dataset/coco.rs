@@ -7,6 +7,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::labels::TagLabel;
+pub use crate::labels::{clip_to_rect, polygon_area};
 use crate::scene::{Face, HOME_TAG_ID, RESOURCE_TAG_ID};
 
 /// The arena boundary markers' tag id: `shared/REFERENCE.md`.
@@ -190,74 +191,12 @@ pub fn annotations(image: &Image, tags: &[TagLabel], first_id: u64) -> Vec<Annot
     out
 }
 
-/// Shoelace area of a polygon.
-pub fn polygon_area(p: &[DVec2]) -> f64 {
-    let n = p.len();
-    (0..n)
-        .map(|i| p[i].perp_dot(p[(i + 1) % n]))
-        .sum::<f64>()
-        .abs()
-        / 2.0
-}
-
-/// Sutherland-Hodgman: the part of a convex or simple polygon inside [0, w] x [0, h].
-pub fn clip_to_rect(poly: &[DVec2], w: f64, h: f64) -> Vec<DVec2> {
-    // Each edge as (inside test, intersection with the boundary line).
-    type Inside = fn(DVec2, f64, f64) -> bool;
-    let edges: [(Inside, usize, bool); 4] = [
-        (|p, _, _| p.x >= 0.0, 0, false),
-        (|p, w, _| p.x <= w, 0, true),
-        (|p, _, _| p.y >= 0.0, 1, false),
-        (|p, _, h| p.y <= h, 1, true),
-    ];
-    let mut out = poly.to_vec();
-    for (inside, axis, far) in edges {
-        let bound = match (axis, far) {
-            (0, true) => w,
-            (1, true) => h,
-            _ => 0.0,
-        };
-        let input = std::mem::take(&mut out);
-        let n = input.len();
-        for i in 0..n {
-            let (a, b) = (input[i], input[(i + 1) % n]);
-            let (ia, ib) = (inside(a, w, h), inside(b, w, h));
-            let cross = || {
-                let t = (bound - a[axis]) / (b[axis] - a[axis]);
-                let mut p = a + (b - a) * t;
-                // Exactly on the edge, not a rounding error outside it.
-                p[axis] = bound;
-                p
-            };
-            if ia {
-                out.push(a);
-                if !ib {
-                    out.push(cross());
-                }
-            } else if ib {
-                out.push(cross());
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::TagObject;
 
     fn tag(corners: [[f64; 2]; 4]) -> TagLabel {
-        TagLabel {
-            id: 0,
-            object: TagObject::Cube { index: 0 },
-            face: Face::PlusX,
-            corners_px: corners,
-            center_px: [0.0, 0.0],
-            distance_m: 1.0,
-            visible_fraction: 1.0,
-            blur_px: 0.0,
-        }
+        TagLabel::with_corners(0, corners, [true; 4])
     }
 
     #[test]

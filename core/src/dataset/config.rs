@@ -203,12 +203,54 @@ impl Default for CameraSection {
     }
 }
 
+/// A label format a dataset is exported in (`[output] formats`, `dataset --formats`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Format {
+    /// `coco.json`: boxes, outlines and corners as keypoints.
+    Coco,
+    /// `yolo/`: YOLO detection and pose labels, a text file a frame, and `data.yaml`.
+    Yolo,
+    /// `bop/`: BOP-style 6-DoF ground truth, visible masks, depth and the models.
+    Bop,
+}
+
+impl Format {
+    /// The name config files and `--formats` use.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Format::Coco => "coco",
+            Format::Yolo => "yolo",
+            Format::Bop => "bop",
+        }
+    }
+}
+
 /// `[output]`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputSection {
     /// Also write `exr/frame_NNNNNN.exr` (linear radiance, depth, instance ids).
     pub exr: bool,
+    /// The label formats written besides each frame's label file: `coco`, `yolo`, `bop`.
+    pub formats: Vec<Format>,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            exr: false,
+            formats: vec![Format::Coco],
+        }
+    }
+}
+
+impl OutputSection {
+    /// Whether `format` is among the formats.
+    pub fn has(&self, format: Format) -> bool {
+        self.formats.contains(&format)
+    }
 }
 
 /// A dataset config file; every key optional, every range with a default.
@@ -374,6 +416,15 @@ impl DatasetFile {
                 "camera.rolling_shutter_ms",
                 c.rolling_shutter_ms,
                 "use 0 (global shutter) to 1000 ms",
+            ));
+        }
+        let formats = &f.output.formats;
+        if let Some(k) = (1..formats.len()).find(|&k| formats[..k].contains(&formats[k])) {
+            return Err(Error::invalid(
+                ctx,
+                "output.formats",
+                formats[k].as_str(),
+                "list each format once",
             ));
         }
         Ok(DatasetConfig { file: self })
