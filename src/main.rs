@@ -125,7 +125,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let frame = renderer.render_shot(&gpu_scene, &target, &shot)?;
     let png = files::encode_png(&frame.to_image())?;
     let mut out = vec![(args.out.clone(), png)];
-    if let (Some(path), Some(exr)) = (&args.exr, frame::exr(&camera, &frame)?) {
+    if let (Some(path), Some(exr)) = (&args.exr, frame::exr(&camera.pixel_rays(), &frame)?) {
         out.push((path.clone(), exr));
     }
     if let Some(path) = &args.labels {

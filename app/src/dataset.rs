@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
+use swarmcam_core::camera::PixelRays;
 use swarmcam_core::dataset::{bop, yolo, DatasetConfig, Format, PathWorld};
 use swarmcam_core::CameraModel;
 use swarmcam_renderer::{assets, Frame, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
@@ -89,7 +90,8 @@ pub fn shard_range(count: u64, shard: Option<(u64, u64)>) -> std::ops::Range<u64
 /// frame depends only on (config, seed, index), whatever came before.
 pub struct FrameMaker {
     renderer: Renderer,
-    targets: Vec<(String, RenderTarget)>,
+    /// Each camera's render target and pixel rays, by camera name.
+    targets: Vec<(String, RenderTarget, PixelRays)>,
     world: Option<(u64, PathWorld, GpuScene)>,
 }
 
@@ -129,11 +131,12 @@ impl FrameMaker {
 
     /// The index in `targets` of the camera's render target, made on first use.
     fn target_index(&mut self, camera: &CameraModel) -> Result<usize> {
-        if let Some(i) = self.targets.iter().position(|(n, _)| *n == camera.name) {
+        if let Some(i) = self.targets.iter().position(|(n, ..)| *n == camera.name) {
             return Ok(i);
         }
         let t = self.renderer.target(camera)?;
-        self.targets.push((camera.name.clone(), t));
+        self.targets
+            .push((camera.name.clone(), t, camera.pixel_rays()));
         Ok(self.targets.len() - 1)
     }
 
@@ -165,7 +168,7 @@ impl FrameMaker {
         let scenario = config.scenario(seed, index, world)?;
         let camera = scenario.camera.model();
         let ti = self.target_index(&camera)?;
-        let target = &self.targets[ti].1;
+        let (_, target, rays) = &self.targets[ti];
         let scene = &world.scene;
         let spec = ShotSpec {
             noise: scenario.noise,
@@ -185,17 +188,16 @@ impl FrameMaker {
         let labels = frame::labels(self.renderer.adapter_name(), scene, &camera, &shot, &frame);
         let png = files::encode_png(&frame.to_image())?;
         let exr = match config.file().output.exr {
-            true => frame::exr(&camera, &frame)?,
+            true => frame::exr(rays, &frame)?,
             false => None,
         };
         let mut exports = exports(config, index, &labels);
         let bop = match config.file().output.has(Format::Bop) {
             true => Some(bop_exports(
                 scene,
-                &camera,
+                (&camera, rays),
                 &shot,
-                &frame,
-                &labels,
+                (&frame, &labels),
                 index,
                 &mut exports,
             )?),
@@ -216,10 +218,9 @@ impl FrameMaker {
 /// Frame `index`'s BOP records, adding its depth PNG and visible masks to `exports`.
 fn bop_exports(
     scene: &swarmcam_core::Scene,
-    camera: &CameraModel,
+    (camera, rays): (&CameraModel, &PixelRays),
     shot: &Shot,
-    frame: &Frame,
-    labels: &swarmcam_core::labels::FrameLabels,
+    (frame, labels): (&Frame, &swarmcam_core::labels::FrameLabels),
     index: u64,
     exports: &mut Vec<(String, Vec<u8>)>,
 ) -> Result<bop::BopFrame> {
@@ -237,13 +238,12 @@ fn bop_exports(
     let (records, masks) = bop::frame(
         scene,
         camera,
+        rays,
         &shot.pose,
-        &labels.tags,
-        &frame.range,
-        &shows,
+        (&labels.tags, &frame.range, &shows),
     );
     let (w, h) = (frame.width, frame.height);
-    let depth = frame::depth_m(camera, frame)
+    let depth = frame::depth_m(rays, frame)
         .into_iter()
         .map(|z| bop::depth_units(z as f64))
         .collect();

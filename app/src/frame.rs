@@ -1,6 +1,7 @@
 //! What a rendered frame becomes on disk: its labels (the same for `swarmcam render --labels`
 //! and every dataset frame) and its OpenEXR file.
 
+use swarmcam_core::camera::PixelRays;
 use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
 use swarmcam_core::{CameraModel, Scene};
 use swarmcam_renderer::{Frame, Shot};
@@ -58,8 +59,9 @@ pub fn labels_json(labels: &FrameLabels) -> Result<Vec<u8>> {
     Ok(json)
 }
 
-/// The frame's HDR output as OpenEXR, if it was rendered with `hdr`.
-pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
+/// The frame's HDR output as OpenEXR, if it was rendered with `hdr`; `rays` are its camera's
+/// ([`CameraModel::pixel_rays`]).
+pub fn exr(rays: &PixelRays, frame: &Frame) -> Result<Option<Vec<u8>>> {
     let (Some(hdr), Some(ids)) = (&frame.hdr, &frame.ids) else {
         return Ok(None);
     };
@@ -67,25 +69,22 @@ pub fn exr(camera: &CameraModel, frame: &Frame) -> Result<Option<Vec<u8>>> {
         frame.width,
         frame.height,
         &hdr.radiance,
-        depth_m(camera, frame),
+        depth_m(rays, frame),
         ids,
     )?))
 }
 
-/// Depth along the optical axis at each pixel: the range times the cosine of the pixel's ray;
-/// infinity where nothing was hit.
-pub fn depth_m(camera: &CameraModel, frame: &Frame) -> Vec<f32> {
-    (0..frame.width * frame.height)
-        .map(|i| {
-            let px = glam::DVec2::new(
-                (i % frame.width) as f64 + 0.5,
-                (i / frame.width) as f64 + 0.5,
-            );
-            let r = frame.range.range_m[i as usize];
-            match camera.ray(px) {
-                Ok(ray) if r.is_finite() => (r as f64 * ray.z) as f32,
-                _ => f32::INFINITY,
-            }
+/// Depth along the optical axis at each pixel: the range times the cosine of the pixel's ray
+/// (`rays`, its camera's); infinity where nothing was hit.
+pub fn depth_m(rays: &PixelRays, frame: &Frame) -> Vec<f32> {
+    frame
+        .range
+        .range_m
+        .iter()
+        .zip(&rays.rays)
+        .map(|(&r, ray)| match ray {
+            Some(ray) if r.is_finite() => (r as f64 * ray.z) as f32,
+            _ => f32::INFINITY,
         })
         .collect()
 }

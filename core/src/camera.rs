@@ -434,6 +434,23 @@ impl CameraModel {
         Ok(DVec3::new(u.x, u.y, 1.0).normalize())
     }
 
+    /// [`CameraModel::ray`] through the centre of every pixel of the image, row-major (`None`
+    /// where the lens model has none): made once for a camera, used for every frame.
+    pub fn pixel_rays(&self) -> PixelRays {
+        let (w, h) = (self.resolution.width, self.resolution.height);
+        let rays = (0..w * h)
+            .map(|i| {
+                let px = DVec2::new((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
+                self.ray(px).ok()
+            })
+            .collect();
+        PixelRays {
+            width: w,
+            height: h,
+            rays,
+        }
+    }
+
     /// Forward ground distance (from the point under the lens) seen through a pixel, for a
     /// camera at `height_m` pitched down `pitch_rad`, on the principal column.
     fn ground_distance(&self, px: DVec2, pitch_rad: f64) -> Result<f64, ProjectionError> {
@@ -580,9 +597,37 @@ impl CameraModel {
 
 mod camera_info;
 
+/// The unit ray of every pixel's centre in the camera frame: [`CameraModel::pixel_rays`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelRays {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Row-major rays, `None` past the lens model.
+    pub rays: Vec<Option<DVec3>>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pixel_rays_are_each_pixel_centres_ray() {
+        let cam = CameraModel::swarmie();
+        let rays = cam.pixel_rays();
+        assert_eq!(
+            (rays.width, rays.height, rays.rays.len()),
+            (320, 240, 320 * 240)
+        );
+        for (x, y) in [(0, 0), (319, 0), (160, 120), (7, 233), (319, 239)] {
+            let want = cam.ray(DVec2::new(x as f64 + 0.5, y as f64 + 0.5)).ok();
+            assert_eq!(rays.rays[y * 320 + x], want, "({x}, {y})");
+        }
+        // The centre pixel looks along the optical axis, to within its offset from cx, cy.
+        let r = rays.rays[120 * 320 + 160].unwrap();
+        assert!(r.z > 0.999 && (r.length() - 1.0).abs() < 1e-12, "{r}");
+    }
 
     /// Issue 16: the sensor belongs to the camera file, not to its name: the gazebo preset
     /// written out and read back under another name keeps the gazebo sensor, and a plain ROS

@@ -11,7 +11,7 @@
 use glam::{DAffine3, DMat3, DQuat, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::camera::CameraModel;
+use crate::camera::{CameraModel, PixelRays};
 use crate::frames::{world_from_camera, Pose2};
 use crate::labels::{RangeImage, TagLabel, VISIBILITY_TOLERANCE_FRACTION, VISIBILITY_TOLERANCE_M};
 use crate::scene::{Scene, TagFace, TagObject, CUBE_SIZE_M, TAG_SIZE_M};
@@ -103,16 +103,16 @@ fn rows(m: DMat3) -> [f64; 9] {
 }
 
 /// A frame's BOP records and each instance's visible mask (0 or 255 a pixel, row-major):
-/// `tags` are the frame's labels, `range` its range image, `shows` what each pixel's instance
-/// id is.
+/// `rays` are the camera's ([`CameraModel::pixel_rays`]), `tags` the frame's labels, `range`
+/// its range image, `shows` what each pixel's instance id is.
 pub fn frame(
     scene: &Scene,
     cam: &CameraModel,
+    rays: &PixelRays,
     pose: &Pose2,
-    tags: &[TagLabel],
-    range: &RangeImage,
-    shows: &[Shows],
+    frame: (&[TagLabel], &RangeImage, &[Shows]),
 ) -> (BopFrame, Vec<Vec<u8>>) {
+    let (tags, range, shows) = frame;
     let world_from_cam = world_from_camera(pose, &cam.mount);
     let cam_from_world = world_from_cam.inverse();
     let k = &cam.intrinsics;
@@ -124,7 +124,13 @@ pub fn frame(
         cam_t_w2c: (cam_from_world.translation * 1000.0).to_array(),
         cam_d: [d.k1, d.k2, d.p1, d.p2, d.k3],
     };
-    let view = View::new(cam, world_from_cam, range, shows);
+    let view = View {
+        cam,
+        world_from_cam,
+        rays,
+        range,
+        shows,
+    };
     let (mut gt, mut gt_info, mut masks) = (Vec::new(), Vec::new(), Vec::new());
     let faces = scene.tag_faces();
     for t in tags {
@@ -241,48 +247,24 @@ fn box_hit(o: DVec3, r: DVec3, h: f64) -> Option<f64> {
 struct View<'a> {
     cam: &'a CameraModel,
     world_from_cam: DAffine3,
-    /// World ray of each image pixel's centre (`None` past the lens model).
-    rays: Vec<Option<DVec3>>,
+    /// Each image pixel's ray in the camera frame.
+    rays: &'a PixelRays,
     range: &'a RangeImage,
     shows: &'a [Shows],
 }
 
-impl<'a> View<'a> {
-    fn new(
-        cam: &'a CameraModel,
-        world_from_cam: DAffine3,
-        range: &'a RangeImage,
-        shows: &'a [Shows],
-    ) -> Self {
-        let (w, h) = (range.width as usize, range.height as usize);
-        let rays = (0..w * h)
-            .map(|i| {
-                let px = DVec2::new((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
-                cam.ray(px)
-                    .ok()
-                    .map(|r| world_from_cam.transform_vector3(r))
-            })
-            .collect();
-        View {
-            cam,
-            world_from_cam,
-            rays,
-            range,
-            shows,
-        }
-    }
-
+impl View<'_> {
     /// The world ray through pixel (x, y), inside the image or beyond it.
     fn ray(&self, x: i64, y: i64) -> Option<DVec3> {
         let (w, h) = (self.range.width as i64, self.range.height as i64);
-        if (0..w).contains(&x) && (0..h).contains(&y) {
-            return self.rays[(y * w + x) as usize];
-        }
-        let px = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-        self.cam
-            .ray(px)
-            .ok()
-            .map(|r| self.world_from_cam.transform_vector3(r))
+        let r = if (0..w).contains(&x) && (0..h).contains(&y) {
+            self.rays.rays[(y * w + x) as usize]
+        } else {
+            self.cam
+                .ray(DVec2::new(x as f64 + 0.5, y as f64 + 0.5))
+                .ok()
+        };
+        r.map(|r| self.world_from_cam.transform_vector3(r))
     }
 
     /// The silhouette of an object whose outline projects inside the box of `outline` (with a
@@ -317,7 +299,8 @@ impl<'a> View<'a> {
                 }
                 let i = (y * w + x) as usize;
                 let r = self.range.range_m[i] as f64;
-                if r.is_finite() && depth_units(r * self.cam_ray_z(i)) != 0 {
+                let z = self.rays.rays[i].map_or(0.0, |ray| ray.z);
+                if r.is_finite() && depth_units(r * z) != 0 {
                     valid += 1;
                 }
                 let tol = VISIBILITY_TOLERANCE_M + VISIBILITY_TOLERANCE_FRACTION * t;
@@ -340,13 +323,6 @@ impl<'a> View<'a> {
             },
         };
         (info, mask)
-    }
-
-    /// The camera-frame z of pixel `i`'s unit ray (depth = range times it).
-    fn cam_ray_z(&self, i: usize) -> f64 {
-        self.rays[i].map_or(0.0, |r| {
-            self.world_from_cam.matrix3.transpose().mul_vec3(r).z
-        })
     }
 }
 
