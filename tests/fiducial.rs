@@ -279,6 +279,11 @@ fn issue_20_yolo_and_bop_exports() {
     check_yolo(&ds);
     let last = reference_check("bop_check.py", &ds);
     assert!(last.starts_with("bop ok: 6 frames"), "{last}");
+    // bop/rgb leads to the images.
+    assert_eq!(
+        std::fs::read(ds.join("bop/rgb/000005.png")).unwrap(),
+        std::fs::read(ds.join("images/frame_000005.png")).unwrap()
+    );
 
     // The manifest lists every file with its hash.
     let all = files(&ds);
@@ -310,7 +315,7 @@ fn issue_20_yolo_and_bop_exports() {
         }
     }
     for rel in all.keys() {
-        let linked = rel.starts_with("yolo/images/");
+        let linked = rel.starts_with("yolo/images/") || rel.starts_with("bop/rgb/");
         assert!(
             linked || rel == "manifest.json" || listed.contains(rel),
             "{rel} is not in the manifest"

@@ -388,6 +388,22 @@ impl BopWriter {
     }
 }
 
+/// BOP's `rgb/NNNNNN.png`: a link to each frame's image, so that `bop/` is a whole BOP scene
+/// folder (`rgb`, `depth`, `mask_visib` and the scene files) for the BOP toolkit.
+fn link_bop_images(out: &Path, frames: &[ManifestFrame]) -> Result<()> {
+    let dir = out.join("bop/rgb");
+    std::fs::create_dir_all(&dir).map_err(Error::io("create", &dir))?;
+    for f in frames {
+        let link = dir.join(format!("{:06}.png", f.index));
+        if std::fs::symlink_metadata(&link).is_err() {
+            #[cfg(unix)]
+            std::os::unix::fs::symlink(Path::new("../..").join(&f.image), &link)
+                .map_err(Error::io("write", &link))?;
+        }
+    }
+    Ok(())
+}
+
 /// The BOP models: `bop/models/obj_NNNNNN.ply` and `models_info.json`.
 fn write_bop_models(out: &Path) -> Result<Vec<FileRecord>> {
     let mut files = swarmcam_core::dataset::bop::models()
@@ -561,6 +577,7 @@ pub(super) fn finish(
     let mut files = streams.finish()?;
     if output.has(Format::Bop) {
         files.extend(write_bop_models(out)?);
+        link_bop_images(out, &frames)?;
     }
     if output.has(Format::Yolo) {
         files.extend(write_yolo(out)?);
