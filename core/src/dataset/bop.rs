@@ -103,16 +103,16 @@ fn rows(m: DMat3) -> [f64; 9] {
 }
 
 /// A frame's BOP records and each instance's visible mask (0 or 255 a pixel, row-major):
-/// `rays` are the camera's ([`CameraModel::pixel_rays`]), `tags` the frame's labels, `range`
-/// its range image, `shows` what each pixel's instance id is.
+/// `rays` are the camera's ([`CameraModel::pixel_rays`]); `seen` is what the frame holds: its
+/// tag labels, its range image and what each pixel's instance id is.
 pub fn frame(
     scene: &Scene,
     cam: &CameraModel,
     rays: &PixelRays,
     pose: &Pose2,
-    frame: (&[TagLabel], &RangeImage, &[Shows]),
+    seen: (&[TagLabel], &RangeImage, &[Shows]),
 ) -> (BopFrame, Vec<Vec<u8>>) {
-    let (tags, range, shows) = frame;
+    let (tags, range, shows) = seen;
     let world_from_cam = world_from_camera(pose, &cam.mount);
     let cam_from_world = world_from_cam.inverse();
     let k = &cam.intrinsics;
@@ -156,49 +156,11 @@ pub fn frame(
         masks.push(mask);
     }
     for (index, c) in scene.cubes.iter().enumerate() {
-        let world_from_cube = DAffine3::from_rotation_translation(
-            DQuat::from_rotation_z(c.yaw_rad),
-            DVec3::new(c.position_m.x, c.position_m.y, CUBE_SIZE_M / 2.0),
-        );
-        let h = CUBE_SIZE_M / 2.0;
-        let mut corners = Vec::new();
-        for i in 0..8 {
-            let p = DVec3::new(
-                if i & 1 == 0 { -h } else { h },
-                if i & 2 == 0 { -h } else { h },
-                if i & 4 == 0 { -h } else { h },
-            );
-            match cam.project(cam_from_world.transform_point3(world_from_cube.transform_point3(p)))
-            {
-                Ok(px) => corners.push(px),
-                Err(_) => corners.clear(),
-            }
-            if corners.len() != i + 1 {
-                break;
-            }
+        if let Some((entry, info, mask)) = cube_instance(&view, index, c) {
+            gt.push(entry);
+            gt_info.push(info);
+            masks.push(mask);
         }
-        if corners.len() != 8 {
-            continue; // partly behind the lens: not labelled, as tags are not
-        }
-        let cube_from_world = world_from_cube.inverse();
-        let (info, mask) = view.silhouette(&corners, Shows::Cube(index), |o, r| {
-            box_hit(
-                cube_from_world.transform_point3(o),
-                cube_from_world.transform_vector3(r),
-                h,
-            )
-        });
-        if info.px_count_visib == 0 {
-            continue;
-        }
-        let m2c = cam_from_world * world_from_cube;
-        gt.push(GtEntry {
-            cam_r_m2c: rows(m2c.matrix3),
-            cam_t_m2c: (m2c.translation * 1000.0).to_array(),
-            obj_id: CUBE_OBJ,
-        });
-        gt_info.push(info);
-        masks.push(mask);
     }
     (
         BopFrame {
@@ -208,6 +170,51 @@ pub fn frame(
         },
         masks,
     )
+}
+
+/// Cube `index`'s instance, if any of it shows: its pose, boxes and counts, and visible mask.
+/// Cubes partly behind the lens or wholly outside the image are left out.
+fn cube_instance(
+    view: &View,
+    index: usize,
+    cube: &crate::scene::Cube,
+) -> Option<(GtEntry, GtInfo, Vec<u8>)> {
+    let world_from_cube = DAffine3::from_rotation_translation(
+        DQuat::from_rotation_z(cube.yaw_rad),
+        DVec3::new(cube.position_m.x, cube.position_m.y, CUBE_SIZE_M / 2.0),
+    );
+    let cam_from_cube = view.world_from_cam.inverse() * world_from_cube;
+    let h = CUBE_SIZE_M / 2.0;
+    let corners = (0..8)
+        .map(|i| {
+            let sign = |bit: i32| if i & bit == 0 { -h } else { h };
+            let p = DVec3::new(sign(1), sign(2), sign(4));
+            view.cam.project(cam_from_cube.transform_point3(p)).ok()
+        })
+        .collect::<Option<Vec<DVec2>>>()?;
+    let lo = corners.iter().fold(DVec2::INFINITY, |a, p| a.min(*p));
+    let hi = corners.iter().fold(DVec2::NEG_INFINITY, |a, p| a.max(*p));
+    let size = view.cam.size();
+    if hi.x < 0.0 || hi.y < 0.0 || lo.x > size.x || lo.y > size.y {
+        return None;
+    }
+    let cube_from_world = world_from_cube.inverse();
+    let (info, mask) = view.silhouette(&corners, Shows::Cube(index), |o, r| {
+        box_hit(
+            cube_from_world.transform_point3(o),
+            cube_from_world.transform_vector3(r),
+            h,
+        )
+    });
+    if info.px_count_visib == 0 {
+        return None;
+    }
+    let entry = GtEntry {
+        cam_r_m2c: rows(cam_from_cube.matrix3),
+        cam_t_m2c: (cam_from_cube.translation * 1000.0).to_array(),
+        obj_id: CUBE_OBJ,
+    };
+    Some((entry, info, mask))
 }
 
 /// The distance along the unit ray (origin `o`, direction `r`, world) to the point where it
