@@ -21,14 +21,20 @@ pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
     Ok(buf.into_inner())
 }
 
-/// A grey image (8 or 16 bits a pixel, as `P` is) as PNG.
+/// A grey image (8 or 16 bits a pixel, as `P` is) as PNG; `pixels` must hold `width` x
+/// `height` values.
 pub fn encode_gray_png<P>(width: u32, height: u32, pixels: Vec<P::Subpixel>) -> Result<Vec<u8>>
 where
     P: image::Pixel + image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
 {
+    let mismatch = || {
+        image::ImageError::Parameter(image::error::ParameterError::from_kind(
+            image::error::ParameterErrorKind::DimensionMismatch,
+        ))
+    };
     let img = image::ImageBuffer::<P, Vec<P::Subpixel>>::from_raw(width, height, pixels)
-        .expect("a pixel a value");
+        .ok_or_else(mismatch)?;
     let mut buf = std::io::Cursor::new(Vec::new());
     img.write_to(&mut buf, image::ImageFormat::Png)?;
     Ok(buf.into_inner())

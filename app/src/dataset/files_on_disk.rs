@@ -280,7 +280,8 @@ impl Streamed {
 struct CocoWriter {
     file: Streamed,
     images: Vec<Image>,
-    next_id: u64,
+    /// Whether an annotation has been written (the next one needs a comma).
+    any: bool,
 }
 
 impl CocoWriter {
@@ -296,21 +297,17 @@ impl CocoWriter {
         Ok(CocoWriter {
             file,
             images: Vec::new(),
-            next_id: 1,
+            any: false,
         })
     }
 
-    /// Adds a frame's image and annotations.
-    fn add(&mut self, image: Image, tags: &[swarmcam_core::labels::TagLabel]) -> Result<()> {
-        for a in coco::annotations(&image, tags, self.next_id) {
-            let mut json = if self.next_id > 1 {
-                vec![b',']
-            } else {
-                Vec::new()
-            };
-            serde_json::to_writer(&mut json, &a)?;
+    /// Adds a frame's image and its annotations.
+    fn add(&mut self, image: Image, annotations: &[coco::Annotation]) -> Result<()> {
+        for a in annotations {
+            let mut json = if self.any { vec![b','] } else { Vec::new() };
+            serde_json::to_writer(&mut json, a)?;
             self.file.write(&json)?;
-            self.next_id += 1;
+            self.any = true;
         }
         self.images.push(image);
         Ok(())
@@ -337,18 +334,26 @@ struct BopWriter {
 
 impl BopWriter {
     fn create(out: &Path) -> Result<Self> {
-        let mut files = Vec::new();
-        for name in ["scene_camera", "scene_gt", "scene_gt_info"] {
-            match Streamed::create(out, &format!("bop/{name}.json")) {
-                Ok(f) => files.push(f),
-                Err(e) => {
-                    files.into_iter().for_each(Streamed::abandon);
-                    return Err(e);
-                }
+        let file = |name: &str| Streamed::create(out, &format!("bop/{name}.json"));
+        let camera = file("scene_camera")?;
+        let gt = match file("scene_gt") {
+            Ok(f) => f,
+            Err(e) => {
+                camera.abandon();
+                return Err(e);
+            }
+        };
+        match file("scene_gt_info") {
+            Ok(info) => Ok(BopWriter {
+                files: [camera, gt, info],
+                frames: 0,
+            }),
+            Err(e) => {
+                camera.abandon();
+                gt.abandon();
+                Err(e)
             }
         }
-        let files: [Streamed; 3] = files.try_into().ok().expect("three files");
-        Ok(BopWriter { files, frames: 0 })
     }
 
     /// Adds frame `index`'s records.
@@ -479,10 +484,16 @@ impl Streams {
         Ok(s)
     }
 
-    /// Adds frame `i`.
-    fn add(&mut self, out: &Path, i: u64, image: Image, labels: &DatasetLabels) -> Result<()> {
+    /// Adds frame `i`: its image and COCO annotations, its BOP records.
+    fn add(
+        &mut self,
+        out: &Path,
+        i: u64,
+        (image, annotations): (Image, &[coco::Annotation]),
+        labels: &DatasetLabels,
+    ) -> Result<()> {
         if let Some(c) = self.coco.as_mut() {
-            c.add(image, &labels.labels.tags)?;
+            c.add(image, annotations)?;
         }
         if let Some(b) = self.bop.as_mut() {
             let frame = labels.bop.as_ref().ok_or_else(|| Error::Folder {
@@ -554,8 +565,10 @@ pub(super) fn finish(
                 width: labels.labels.camera.width,
                 height: labels.labels.camera.height,
             };
-            tags += coco::annotations(&image, &labels.labels.tags, 1).len() as u64;
-            streams.add(out, i, image, &labels)?;
+            // Annotation ids count on from the last frame's, COCO or not.
+            let annotations = coco::annotations(&image, &labels.labels.tags, tags + 1);
+            tags += annotations.len() as u64;
+            streams.add(out, i, (image, &annotations), &labels)?;
             let f = labels.frame;
             frames.push(ManifestFrame {
                 index: i,
