@@ -87,8 +87,9 @@ pub struct SensorArgs {
     /// Exposure time in milliseconds (default: the sensor's auto-exposure for the scene).
     #[arg(long, value_name = "MS", allow_hyphen_values = true)]
     pub exposure_ms: Option<f64>,
-    /// The sensor's shortest exposure, milliseconds, where the auto-exposure stops (default:
-    /// the sensor's own, 0.065 ms for the webcam, one row); a longer one over-exposes the sun.
+    /// The shortest exposure the auto-exposure chooses, milliseconds (default: the camera's
+    /// own; the webcam's 0.7 ms is fitted to the report's noon wash-out, its Fig. 7; 0.065,
+    /// one row, is the sensor's floor); a longer one over-exposes the sun more.
     #[arg(long, value_name = "MS", allow_hyphen_values = true)]
     pub min_exposure_ms: Option<f64>,
     /// Seed of the sensor noise: the same seed gives the same image.

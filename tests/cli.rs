@@ -443,8 +443,13 @@ fn issue_4_sweep_shows_turning_blur_defeats_detection() {
 
 /// `swarmcam sweep ... --json`: the fraction of labelled tags read at each value.
 fn sweep_fractions(args: &[&str]) -> Vec<f64> {
+    sweep_fractions_of(8, args)
+}
+
+/// [`sweep_fractions`] over `frames` frames a value.
+fn sweep_fractions_of(frames: u32, args: &[&str]) -> Vec<f64> {
     let o = swarmcam()
-        .args(["sweep", "--frames", "8", "--json"])
+        .args(["sweep", "--json", "--frames", &frames.to_string()])
         .args(args)
         .output()
         .unwrap();
@@ -460,10 +465,11 @@ fn sweep_fractions(args: &[&str]) -> Vec<f64> {
 
 #[test]
 fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
-    // The report's Fig. 7, with the sun 71 deg high: a webcam whose auto-exposure stops at
-    // 1.5 ms, 54 times what the sun needs, clips the black cells with the white, and the
-    // polariser, passing 45 % of the diffuse light and less of the glare, brings them back.
-    // At the modelled sensor's own floor, 65 us, the tags read.
+    // The report's Fig. 7 is the default camera's (issue 21): with the sun 71 deg high, the
+    // webcam's auto-exposure stops at its fitted floor, 0.7 ms, 25 times what the sun needs;
+    // the black cells clip with the white and fewer than half of the indoor fraction read,
+    // and the polariser, passing 45 % of the diffuse light and less of the glare, brings back
+    // at least half. At the sensor's own floor, one row (65 us), the tags read.
     let noon = [
         "--param",
         "sun-elevation",
@@ -472,17 +478,19 @@ fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
         "--lighting",
         "midday-sun",
     ];
-    let slow = [&noon[..], &["--min-exposure-ms", "1.5"]].concat();
-    let at_the_floor = sweep_fractions(&noon)[0];
-    let bare = sweep_fractions(&slow)[0];
-    let polarised = sweep_fractions(&[&slow[..], &["--polarizer"]].concat())[0];
-    assert!(at_the_floor > 0.5, "noon at 65 us read {at_the_floor}");
+    let indoor = sweep_fractions_of(20, &["--param", "turn", "--values", "0"])[0];
+    let bare = sweep_fractions_of(20, &noon)[0];
+    let polarised = sweep_fractions_of(20, &[&noon[..], &["--polarizer"]].concat())[0];
+    assert!(indoor > 0.7, "indoors read {indoor}");
     assert!(
-        bare < 0.05 && polarised > 0.2,
-        "noon at 1.5 ms: {bare} read bare, {polarised} through the polariser"
+        bare < 0.5 * indoor && polarised >= 0.5 * indoor,
+        "noon: {bare} read bare, {polarised} through the polariser, {indoor} indoors"
     );
-    // A low sun ahead: the laminate mirrors the sunlit ground and the lens's glare lifts the
-    // black cells; the polariser blocks the s-polarised sheen. With the sun behind they read.
+    let at_the_row = sweep_fractions(&[&noon[..], &["--min-exposure-ms", "0.0654"]].concat())[0];
+    assert!(at_the_row > 0.5, "noon at 65 us read {at_the_row}");
+    // A low sun ahead, exposed down to the sensor's row (not over-exposed): the laminate
+    // mirrors the sunlit ground and the lens's glare lifts the black cells; the polariser
+    // blocks the s-polarised sheen. With the sun behind they read.
     let low = [
         "--param",
         "sun-bearing",
@@ -492,6 +500,8 @@ fn issue_4_sun_glare_defeats_detection_and_the_polarizer_helps() {
         "25",
         "--lighting",
         "midday-sun",
+        "--min-exposure-ms",
+        "0.0654",
     ];
     let bare = sweep_fractions(&low);
     let polarised = sweep_fractions(&[&low[..], &["--polarizer"]].concat());
@@ -695,17 +705,27 @@ fn issue_4_lighting_presets() {
         v["shot"]["exposure_s"].as_f64().unwrap()
     };
     let exposure = |preset: &str| exposure_with(preset, &[]);
-    // The auto-exposure follows the light, down to the sensor's shortest exposure in the sun.
+    // The auto-exposure follows the light, down to its floor (fitted to Fig. 7) in the sun and
+    // under an overcast sky; at the sensor's one-row floor, the overcast sky's own exposure.
     let (indoor, overcast, sun) = (
         exposure("indoor"),
         exposure("overcast"),
         exposure("midday-sun"),
     );
+    let floor = swarmcam_core::sensor::WEBCAM_MIN_EXPOSURE_S;
+    assert!(indoor > 0.005, "{indoor}");
+    assert_eq!((overcast, sun), (floor, floor));
+    let row = ["--min-exposure-ms", "0.0654"];
+    let overcast_at_the_row = exposure_with("overcast", &row);
     assert!(
-        indoor > 0.005 && overcast < indoor / 20.0,
-        "{indoor} {overcast}"
+        overcast_at_the_row < indoor / 20.0 && overcast_at_the_row > 0.0654e-3,
+        "{overcast_at_the_row}"
     );
-    assert_eq!(sun, swarmcam_core::sensor::WEBCAM_MIN_EXPOSURE_S);
+    let sun_at_the_row = exposure_with("midday-sun", &row);
+    assert!(
+        (sun_at_the_row - 0.0654e-3).abs() < 1e-12,
+        "{sun_at_the_row}"
+    );
     // A webcam that exposes no shorter than 1.5 ms: the sun meets that floor, indoors not.
     let slow = ["--min-exposure-ms", "1.5"];
     assert_eq!(exposure_with("midday-sun", &slow), 0.0015);

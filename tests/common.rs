@@ -35,6 +35,16 @@ pub fn render(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     r.render(&s, &t, pose).expect("render")
 }
 
+/// [`render`] with the auto-exposure down to the sensor's row floor ([`at_the_row_floor`]).
+pub fn render_at_the_row_floor(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
+    let r = renderer();
+    let s = r.upload_scene(scene).expect("upload scene");
+    let t = r.target(cam).expect("target");
+    let mut shot = swarmcam_renderer::Shot::still(scene, cam, *pose);
+    at_the_row_floor(scene, &mut shot);
+    r.render_shot(&s, &t, &shot).expect("render")
+}
+
 /// A scene from TOML text.
 pub fn scene(toml: &str) -> Scene {
     SceneFile::from_toml(toml, std::path::Path::new("test.toml"))
@@ -50,16 +60,28 @@ pub fn data_scene(name: &str) -> Scene {
     Scene::from_file(&p).expect("data scene")
 }
 
-/// Renders one clean frame: the camera's exposure without its sensor noise.
+/// Renders one clean frame: the camera's exposure (down to the sensor's row floor) without its
+/// sensor noise.
 pub fn render_clean(scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     render_clean_on(renderer(), scene, cam, pose)
 }
 
-/// [`render_clean`] with renderer `r`.
+/// Lets the shot's auto-exposure go down to the sensor's one row (the webcam before its floor
+/// was fitted to the report's Fig. 7, issue 21), so that a sunny test scene is exposed about
+/// right rather than washed out: for the tests of geometry and rendering, not of exposure.
+pub fn at_the_row_floor(scene: &Scene, shot: &mut swarmcam_renderer::Shot) {
+    let row = shot.sensor.shortest_exposure_s;
+    if row > 0.0 {
+        shot.set_min_exposure(scene, row).expect("the row floor");
+    }
+}
+
+/// [`render_clean`] with renderer `r`, at the sensor's row floor ([`at_the_row_floor`]).
 pub fn render_clean_on(r: &Renderer, scene: &Scene, cam: &CameraModel, pose: &Pose2) -> Frame {
     let s = r.upload_scene(scene).expect("upload scene");
     let t = r.target(cam).expect("target");
     let mut shot = swarmcam_renderer::Shot::still(scene, cam, *pose);
+    at_the_row_floor(scene, &mut shot);
     shot.sensor = shot.sensor.noise_free();
     r.render_shot(&s, &t, &shot).expect("render")
 }

@@ -9,7 +9,7 @@ use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::Shot;
 
-use crate::common::{data_scene, render};
+use crate::common::{data_scene, render_at_the_row_floor};
 
 /// FLIP mean error allowed. Set on llvmpipe (LLVM 15.0.6, 256 bits, Mesa 22.3.6), where
 /// renders are byte-identical run to run (FLIP 0); the slack is for other adapters'
@@ -31,6 +31,9 @@ struct Case {
     pose: Pose2,
     motion: Motion,
     polarizer: bool,
+    /// Exposed down to the sensor's one row, as before the auto-exposure's floor was fitted
+    /// to Fig. 7 (issue 21): the sunny views that test the renderer, not the exposure.
+    row_floor: bool,
 }
 
 impl Case {
@@ -39,6 +42,9 @@ impl Case {
     fn shot(&self) -> Shot {
         let mut shot = Shot::still(&self.scene, &self.camera, self.pose);
         shot.motion = self.motion;
+        if self.row_floor {
+            crate::common::at_the_row_floor(&self.scene, &mut shot);
+        }
         if self.polarizer {
             shot = shot.with_polarizer(&self.scene);
         }
@@ -58,6 +64,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: true,
         },
         Case {
             // The default arena's third pile, from 0.3 m south of its near edge.
@@ -67,6 +74,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: true,
         },
         Case {
             // The first rover's start pose, facing the home plate's edge 0.8 m ahead.
@@ -76,6 +84,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(1.308, 0.0, 180.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: true,
         },
         Case {
             // Facing the arena's north-east corner from 0.65 m, the walls' shadows on the floor.
@@ -85,6 +94,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(6.9, 6.9, 45.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: true,
         },
         Case {
             // Turning left at 90 deg/s indoors: the sub-frames smear the cubes sideways.
@@ -94,6 +104,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::new(0.1, 90.0).unwrap(),
             polarizer: false,
+            row_floor: false,
         },
         Case {
             // Midday sun on the five cubes, and the same through a polariser.
@@ -103,6 +114,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: false,
         },
         Case {
             name: "midday_sun_polarizer",
@@ -111,6 +123,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::default(),
             polarizer: true,
+            row_floor: false,
         },
         Case {
             name: "gazebo_cluster",
@@ -119,6 +132,7 @@ fn cases() -> Vec<Case> {
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
             motion: Motion::default(),
             polarizer: false,
+            row_floor: false,
         },
     ]
 }
@@ -201,17 +215,18 @@ fn issue_2_golden_images() {
 }
 
 /// The tolerances still catch a broken effect: the same corner without the sun's shadows, or
-/// with the lens distortion gone, fails them.
+/// with the lens distortion gone, fails them (exposed down to the row floor, as the goldens of
+/// those views are).
 #[test]
 fn issue_2_golden_tolerance_catches_broken_effects() {
     let arena = Scene::default_arena();
     let pose = Pose2::new_deg(6.9, 6.9, 45.0);
-    let good = render(&arena, &CameraModel::swarmie(), &pose).to_image();
+    let good = render_at_the_row_floor(&arena, &CameraModel::swarmie(), &pose).to_image();
     // No shadows: the same light, all of it diffuse from above.
     let mut shadowless = arena.clone();
     shadowless.ambient_lux = arena.horizontal_illuminance_lux();
     shadowless.sun = None;
-    let broken = render(&shadowless, &CameraModel::swarmie(), &pose).to_image();
+    let broken = render_at_the_row_floor(&shadowless, &CameraModel::swarmie(), &pose).to_image();
     let (_, mean, p99) = flip(&good, &broken);
     eprintln!("shadowless: {mean} {p99}");
     assert!(
@@ -220,10 +235,10 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
     );
     // No distortion, on the cluster view.
     let pose = Pose2::new_deg(0.8, -3.05, 90.0);
-    let good = render(&arena, &CameraModel::swarmie(), &pose).to_image();
+    let good = render_at_the_row_floor(&arena, &CameraModel::swarmie(), &pose).to_image();
     let mut pinhole = CameraModel::swarmie();
     pinhole.distortion = Default::default();
-    let broken = render(&arena, &pinhole, &pose).to_image();
+    let broken = render_at_the_row_floor(&arena, &pinhole, &pose).to_image();
     let (_, mean, p99) = flip(&good, &broken);
     eprintln!("undistorted: {mean} {p99}");
     assert!(

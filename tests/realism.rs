@@ -25,9 +25,11 @@ fn shoot(s: &Scene, cam: &CameraModel, shot: &Shot) -> Frame {
     r.render_shot(&g, &t, shot).unwrap()
 }
 
-/// A shot with the webcam's exposure but no noise and no vignetting: the pure signal.
+/// A shot with the webcam's exposure (down to its row floor) but no noise and no vignetting:
+/// the pure signal.
 fn clean_shot(s: &Scene, cam: &CameraModel, pose: Pose2) -> Shot {
     let mut shot = Shot::still(s, cam, pose);
+    crate::common::at_the_row_floor(s, &mut shot);
     shot.sensor.shot_noise = false;
     shot.sensor.read_noise_e = 0.0;
     shot.sensor.vignetting = false;

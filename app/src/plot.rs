@@ -66,6 +66,7 @@ fn param_axis(param: Param) -> &'static str {
         Param::Speed => "forward speed (m/s)",
         Param::Turn => "turn rate (deg/s)",
         Param::Exposure => "exposure (ms)",
+        Param::MinExposure => "the auto-exposure's shortest exposure (ms)",
         Param::SunElevation => "sun elevation (deg)",
         Param::SunBearing => "sun bearing from the heading (deg)",
         Param::Distance => "distance ahead of the lens (m)",

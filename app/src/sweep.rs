@@ -44,6 +44,8 @@ pub enum Param {
     Turn,
     /// Exposure, ms.
     Exposure,
+    /// The shortest exposure the auto-exposure may choose, ms (`--min-exposure-ms`).
+    MinExposure,
     /// Sun elevation, degrees (the lighting's sun, or one of 100,000 lux from azimuth 135 deg).
     SunElevation,
     /// The sun's azimuth from the rover's heading, degrees counter-clockwise (0: ahead).
@@ -59,6 +61,7 @@ impl Param {
             Param::Speed => "speed",
             Param::Turn => "turn",
             Param::Exposure => "exposure",
+            Param::MinExposure => "min-exposure",
             Param::SunElevation => "sun-elevation",
             Param::SunBearing => "sun-bearing",
             Param::Distance => "distance",
@@ -460,6 +463,7 @@ impl Sweep {
             Param::Speed => spec.speed_mps = value,
             Param::Turn => spec.turn_degps = value,
             Param::Exposure => spec.exposure_ms = Some(value),
+            Param::MinExposure => spec.min_exposure_ms = Some(value),
             _ => {}
         }
         let shot = Shot::from_spec(&scene, &self.camera, pose, &spec)?;

@@ -5,7 +5,8 @@
 //! The default is a cheap VGA webcam sensor of the OmniVision OV7725 class, which is what the
 //! Swarmie's webcam is built around in kind (its exact part is not documented): 6 um pixels,
 //! 60 dB dynamic range, a rolling shutter whose shortest exposure is one row. The values are
-//! typical of that class, each named below with where it comes from. A parameter of zero turns
+//! typical of that class, each named below with where it comes from, except the auto-exposure's
+//! shortest exposure, which is fitted to the report's Fig. 7 ([`WEBCAM_MIN_EXPOSURE_S`]). A parameter of zero turns
 //! its stage off; the `gazebo` sensor is noise-free except for the official simulator's additive
 //! Gaussian noise.
 
@@ -29,9 +30,18 @@ pub const PHOTONS_PER_LUX_S_UM2: f64 = 4.09e3;
 pub const WEBCAM_FULL_WELL_E: f64 = 10_000.0;
 /// Read noise: 10 electrons (60 dB below the full well).
 pub const WEBCAM_READ_NOISE_E: f64 = 10.0;
-/// Shortest exposure: one row period of a VGA rolling shutter at 30 frames/s (510 rows a frame
-/// with blanking): 65 us.
-pub const WEBCAM_MIN_EXPOSURE_S: f64 = 1.0 / (30.0 * 510.0);
+/// The sensor's shortest exposure: one row period of a VGA rolling shutter at 30 frames/s (510
+/// rows a frame with blanking): 65 us. A manual exposure (`--exposure-ms`) and
+/// `--min-exposure-ms` may go down to it.
+pub const WEBCAM_ROW_EXPOSURE_S: f64 = 1.0 / (30.0 * 510.0);
+/// The shortest exposure the webcam's auto-exposure chooses: 0.7 ms (about 11 rows), **fitted
+/// to the report's Fig. 7**, where the midday sun washed the tags out and a polariser brought
+/// them back. Neither the webcam's part nor its firmware's exposure limits are documented; at
+/// the one-row floor the sun over-exposes white paper only 2.4 times and the tags read, while
+/// from 0.5 to 1.1 ms noon reads fewer than half of the indoor fraction and the polariser at
+/// least half; 0.7 ms is where the smaller of the two margins is largest
+/// (docs/camera-realism.md, "The noon wash-out"). `--min-exposure-ms` overrides it.
+pub const WEBCAM_MIN_EXPOSURE_S: f64 = 0.000_7;
 /// Longest exposure: one frame at 30 frames/s.
 pub const WEBCAM_MAX_EXPOSURE_S: f64 = 1.0 / 30.0;
 /// Analogue gain range of the class's automatic gain control: 1x to 16x.
@@ -80,6 +90,11 @@ pub struct Sensor {
     pub vignetting: bool,
     /// Shortest and longest exposure the auto-exposure may choose; 0 and infinity for no bounds.
     pub exposure_range_s: [f64; 2],
+    /// The shortest exposure the sensor can make at all (one row period): a manual exposure or
+    /// a shorter auto-exposure floor ([`Sensor::with_min_exposure`]) may go down to it; 0 for
+    /// no bound.
+    #[serde(default)]
+    pub shortest_exposure_s: f64,
     /// Largest analogue gain.
     pub max_gain: f64,
     /// Additive Gaussian noise on the output, fraction of full scale; 0 for none.
@@ -121,6 +136,7 @@ impl Sensor {
             shot_noise: true,
             vignetting: true,
             exposure_range_s: [WEBCAM_MIN_EXPOSURE_S, WEBCAM_MAX_EXPOSURE_S],
+            shortest_exposure_s: WEBCAM_ROW_EXPOSURE_S,
             max_gain: WEBCAM_MAX_GAIN,
             output_noise_stddev: 0.0,
             veiling_glare: WEBCAM_VEILING_GLARE,
@@ -142,6 +158,7 @@ impl Sensor {
             shot_noise: false,
             vignetting: false,
             exposure_range_s: [0.0, f64::INFINITY],
+            shortest_exposure_s: 0.0,
             max_gain: 1.0,
             output_noise_stddev: GAZEBO_NOISE_STDDEV,
             veiling_glare: 0.0,
@@ -186,18 +203,19 @@ impl Sensor {
         }
     }
 
-    /// The same sensor with a longer shortest exposure (`--min-exposure-ms`): a webcam whose
-    /// auto-exposure stops at `min_s` rather than at one row, which over-exposes sunlit scenes
-    /// (docs/camera-realism.md, the noon wash-out). It must lie within the sensor's range.
+    /// The same sensor with another shortest auto-exposure (`--min-exposure-ms`): a webcam
+    /// whose auto-exposure stops at `min_s`, longer ones over-exposing sunlit scenes more
+    /// (docs/camera-realism.md, the noon wash-out). It must lie between the sensor's one-row
+    /// floor ([`Sensor::shortest_exposure_s`]) and its longest exposure.
     pub fn with_min_exposure(&self, min_s: f64) -> Result<Self> {
-        let [lo, hi] = self.exposure_range_s;
+        let (lo, hi) = (self.shortest_exposure_s, self.exposure_range_s[1]);
         if !(min_s.is_finite() && min_s > 0.0) || min_s < lo * (1.0 - 1e-9) || min_s > hi {
             return Err(Error::invalid(
                 "sensor",
                 "--min-exposure-ms",
                 min_s * 1e3,
                 format!(
-                    "the {} sensor's shortest exposure can be set from {:.3} to {:.1} ms",
+                    "the {} sensor's shortest exposure can be set from {:.4} to {:.1} ms",
                     self.name,
                     lo * 1e3,
                     hi.min(1.0) * 1e3
@@ -209,9 +227,10 @@ impl Sensor {
         Ok(s)
     }
 
-    /// A fixed exposure time (`--exposure-ms`), with the gain the auto-exposure would add.
+    /// A fixed exposure time (`--exposure-ms`), with the gain the auto-exposure would add. It
+    /// may be shorter than the auto-exposure's floor, down to the sensor's one row.
     pub fn manual_exposure(&self, horizontal_lux: f64, exposure_s: f64) -> Result<Exposure> {
-        let [lo, hi] = self.exposure_range_s;
+        let (lo, hi) = (self.shortest_exposure_s, self.exposure_range_s[1]);
         if !(exposure_s.is_finite() && exposure_s > 0.0) {
             return Err(Error::invalid(
                 "sensor",
@@ -226,7 +245,7 @@ impl Sensor {
                 "--exposure-ms",
                 exposure_s * 1e3,
                 format!(
-                    "the {} sensor exposes from {:.3} to {:.1} ms",
+                    "the {} sensor exposes from {:.4} to {:.1} ms",
                     self.name,
                     lo * 1e3,
                     hi * 1e3
@@ -260,12 +279,21 @@ mod tests {
         let e = s.auto_exposure(20.0);
         assert_eq!(e.exposure_s, WEBCAM_MAX_EXPOSURE_S);
         assert!(e.gain > 4.0 && e.gain < 5.0, "{e:?}");
-        // Midday, 110,000 lux: the shortest exposure, and still over-exposed by about 2.4x.
+        // Midday, 110,000 lux: the auto-exposure's floor, fitted to Fig. 7, over-exposes white
+        // paper about 21 times (the sun asks for 28 us); at the sensor's one-row floor, 2.4.
         let e = s.auto_exposure(110_000.0);
         assert_eq!((e.exposure_s, e.gain), (WEBCAM_MIN_EXPOSURE_S, 1.0));
-        let white =
-            0.85 * 110_000.0 / std::f64::consts::PI * s.electrons_per_nit(&e) / s.full_well_e;
-        assert!(white > 1.8 && white < 2.2, "{white}");
+        let white = |e: &Exposure| {
+            0.85 * 110_000.0 / std::f64::consts::PI * s.electrons_per_nit(e) / s.full_well_e
+        };
+        assert!(white(&e) > 20.0 && white(&e) < 26.0, "{}", white(&e));
+        let row = s.with_min_exposure(WEBCAM_ROW_EXPOSURE_S).unwrap();
+        let e = row.auto_exposure(110_000.0);
+        assert_eq!(e.exposure_s, WEBCAM_ROW_EXPOSURE_S);
+        assert!(white(&e) > 1.8 && white(&e) < 2.2, "{}", white(&e));
+        // A manual exposure may be shorter than the auto-exposure's floor, down to one row.
+        assert!(s.manual_exposure(110_000.0, 0.0001).is_ok());
+        assert!(s.manual_exposure(110_000.0, 0.00005).is_err());
         assert!(s.manual_exposure(300.0, 0.0).is_err());
         assert!(s.manual_exposure(300.0, 1.0).is_err());
         assert!(s.manual_exposure(300.0, 0.005).unwrap().gain > 1.9);

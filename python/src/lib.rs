@@ -372,8 +372,9 @@ impl PyRenderer {
     ///     lighting: None for the scene's light, or a preset replacing it: "indoor",
     ///         "overcast", "midday-sun".
     ///     exposure_ms: a fixed exposure, ms; None for the sensor's auto-exposure.
-    ///     min_exposure_ms: the sensor's shortest exposure, ms, where its auto-exposure stops;
-    ///         None for the sensor's own (one row, 0.065 ms).
+    ///     min_exposure_ms: the shortest exposure the auto-exposure chooses, ms; None for the
+    ///         camera's own (the webcam's 0.7 ms, fitted to the report's Fig. 7; one row,
+    ///         0.065 ms, is the sensor's floor).
     ///     polarizer: a linear polariser in front of the lens.
     ///     seed: seed of the sensor noise (the same seed gives the same bytes).
     ///     exr: also return the linear radiance (`Frame.radiance`).

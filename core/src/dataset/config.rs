@@ -395,7 +395,8 @@ impl DatasetFile {
                     .map_err(|e| e.rekeyed(ctx, "camera.min_exposure_ms"))?;
             }
             if let Some(e) = c.exposure_ms {
-                let [lo, hi] = sensor.exposure_range_s;
+                // A fixed exposure may be shorter than the auto-exposure's floor, down to a row.
+                let (lo, hi) = (sensor.shortest_exposure_s, sensor.exposure_range_s[1]);
                 range(ctx, "camera.exposure_ms", e, lo * 1e3, hi.min(1.0) * 1e3)?;
             }
         }
@@ -494,7 +495,7 @@ mod tests {
                 "camera.min_exposure_ms",
             ),
             (
-                "[camera]\nmin_exposure_ms = 2.0\nexposure_ms = [1.0, 3.0]\n",
+                "[camera]\nmin_exposure_ms = 2.0\nexposure_ms = [1.0, 40.0]\n",
                 "camera.exposure_ms",
             ),
             ("[resources]\ncounts = [100]\n", "resources.counts"),

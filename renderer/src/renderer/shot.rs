@@ -91,8 +91,9 @@ impl Shot {
         }
     }
 
-    /// Raises the sensor's shortest exposure (`--min-exposure-ms`) and meters again: the
-    /// auto-exposure of a webcam that cannot expose shorter than `min_s`.
+    /// Sets the auto-exposure's shortest exposure (`--min-exposure-ms`) and meters again: the
+    /// auto-exposure of a webcam that exposes no shorter than `min_s` (from the sensor's one
+    /// row up; the webcam's own floor is fitted to the report's Fig. 7).
     pub fn set_min_exposure(
         &mut self,
         scene: &swarmcam_core::Scene,
