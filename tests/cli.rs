@@ -11,7 +11,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// Runs a bad command; checks the one-line error and that `out` was not written.
-fn fails_cleanly(cmd: &mut Command, out: &Path, must_mention: &str) {
+pub(crate) fn fails_cleanly(cmd: &mut Command, out: &Path, must_mention: &str) {
     let o = cmd.output().expect("run swarmcam");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "succeeded: {err}");

@@ -215,7 +215,8 @@ fn check_yolo(ds: &Path) {
             .as_array()
             .unwrap()
             .iter()
-            .filter(|a| a["image_id"] == i)
+            // YOLO carries the tags, not the other rovers (COCO's category 4).
+            .filter(|a| a["image_id"] == i && a["category_id"] != 4)
             .collect();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), anns.len(), "frame {i}");

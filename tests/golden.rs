@@ -126,6 +126,16 @@ fn cases() -> Vec<Case> {
             row_floor: false,
         },
         Case {
+            // Another rover 0.72 m ahead, its wheels hiding part of the cube behind it.
+            name: "rover_in_view",
+            scene: data_scene("rover_in_view.toml"),
+            camera: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::default(),
+            polarizer: false,
+            row_floor: false,
+        },
+        Case {
             name: "gazebo_cluster",
             scene: arena,
             camera: CameraModel::gazebo(),

@@ -215,7 +215,7 @@ fn render_like_the_cli(dir: &Path, pose: &Value, seed: u64, name: &str) -> (Vec<
         swarmcam()
             .args(["render", "--pose", &format!("{},{},{}", p[0], p[1], p[2])])
             .args(["--speed", &p[3].to_string(), "--turn", &p[4].to_string()])
-            .args(["--seed", &seed.to_string()])
+            .args(["--seed", &seed.to_string(), "--lighting", "indoor"])
             .arg("--out")
             .arg(&png)
             .arg("--labels")
@@ -237,7 +237,17 @@ fn the_node_serves_two_rovers_as_the_cli_renders_them() {
     let mut node = start_node(
         port,
         &dir,
-        &["--rovers", "a,b", "--rate-hz", "5", "--publish-tf"],
+        // Indoors, as the report's runs: in the default arena's sun the webcam washes the tags
+        // out (its Fig. 7), and a frame may show none to detect.
+        &[
+            "--rovers",
+            "a,b",
+            "--rate-hz",
+            "5",
+            "--publish-tf",
+            "--lighting",
+            "indoor",
+        ],
         &log,
     );
     // rosbag records the node's topics while the probe drives.

@@ -22,5 +22,7 @@ mod house;
 mod realism;
 /// The rendered image against the core camera model and the detector.
 mod render;
+/// Other rovers in view: scenes, labels, COCO, the tags they hide (issue 21).
+mod rovers;
 /// The dataset's Slurm job array on a real single-node Slurm (issue 20).
 mod slurm;

@@ -169,7 +169,19 @@ impl FrameMaker {
         let camera = scenario.camera.model();
         let ti = self.target_index(&camera)?;
         let (_, target, rays) = &self.targets[ti];
-        let scene = &world.scene;
+        // A frame with other rovers has a scene of its own (they are drawn frame by frame).
+        let own: Option<(swarmcam_core::Scene, GpuScene)> = match scenario.other_rovers.is_empty() {
+            true => None,
+            false => {
+                let scene = scenario.scene(world);
+                let g = self.renderer.upload_scene(&scene)?;
+                Some((scene, g))
+            }
+        };
+        let (scene, gpu_scene) = match &own {
+            Some((s, g)) => (s, g),
+            None => (&world.scene, gpu_scene),
+        };
         let spec = ShotSpec {
             noise: scenario.noise,
             polarizer: scenario.polarizer,

@@ -2,15 +2,17 @@
 //! and every dataset frame) and its OpenEXR file.
 
 use swarmcam_core::camera::PixelRays;
-use swarmcam_core::labels::{set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel};
+use swarmcam_core::labels::{
+    rover_labels, set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel,
+};
 use swarmcam_core::{CameraModel, Scene};
 use swarmcam_renderer::{Frame, Shot};
 
 use crate::error::Result;
 use crate::files;
 
-/// The labels of a frame rendered from `shot`: pose, camera, shot and every tag face in view
-/// with its blur.
+/// The labels of a frame rendered from `shot`: pose, camera, shot, every tag face in view
+/// with its blur, and the other rovers it shows (from its instance ids).
 pub fn labels(
     adapter: &str,
     scene: &Scene,
@@ -48,6 +50,13 @@ pub fn labels(
             seed: shot.seed,
         },
         tags,
+        rovers: rover_labels(
+            scene,
+            camera,
+            &pose,
+            frame.ids.as_deref().unwrap_or_default(),
+            swarmcam_renderer::rover_instance_id,
+        ),
     }
 }
 

@@ -18,7 +18,7 @@ use swarmcam_core::scene::{
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
 use swarmcam_sim_bridge::trial::{
-    self, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult, VisibilityModel,
+    self, Around, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult, VisibilityModel,
 };
 use swarmcam_sim_bridge::BoxError;
 
@@ -79,37 +79,6 @@ impl RenderedCamera {
         })
     }
 
-    /// The scene a rover at `pose` can see: the arena, home and the cubes within 2 m (a small
-    /// scene renders fast), and which of `cubes` those are; `None` when no cube is near.
-    fn near_scene(&self, pose: &Pose2, cubes: &[DVec2]) -> Result<Option<(Scene, Vec<usize>)>> {
-        let near: Vec<usize> = (0..cubes.len())
-            .filter(|&i| cubes[i].distance(pose.position()) < NEAR_M)
-            .collect();
-        if near.is_empty() {
-            return Ok(None);
-        }
-        let file = SceneFile {
-            arena: Some(ArenaFile {
-                size_m: self.arena_m,
-                wall_height_m: swarmcam_core::scene::WALL_HEIGHT_M,
-            }),
-            home: Some(HomeFile {
-                center_m: [0.0, 0.0],
-            }),
-            sun: None,
-            ambient: None,
-            cubes: near
-                .iter()
-                .map(|&i| CubeFile {
-                    position_m: cubes[i].to_array(),
-                    yaw_deg: 0.0,
-                    tag_id: None,
-                })
-                .collect(),
-        };
-        Ok(Some((file.validate("trial frame")?, near)))
-    }
-
     /// Renders the frame of a rover at `pose`, detects and maps it; with `exact`, also
     /// which cube and face each detection read, from the frame's labels.
     fn look(
@@ -117,10 +86,11 @@ impl RenderedCamera {
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
-        cubes: &[DVec2],
+        around: Around<'_>,
         exact: bool,
     ) -> Result<Look> {
-        let Some((scene, near)) = self.near_scene(pose, cubes)? else {
+        let cubes = around.cubes;
+        let Some((scene, near)) = near_scene(self.arena_m, pose, around)? else {
             return Ok(Look::default());
         };
         let gpu_scene = self.renderer.upload_scene(&scene)?;
@@ -170,6 +140,61 @@ impl RenderedCamera {
     }
 }
 
+/// The scene a rover at `pose` can see: the arena, home, and the cubes and other rovers
+/// within 2 m (a small scene renders fast), and which of the cubes those are; `None` when
+/// no cube is near.
+fn near_scene(
+    arena_m: f64,
+    pose: &Pose2,
+    around: Around<'_>,
+) -> Result<Option<(Scene, Vec<usize>)>> {
+    let cubes = around.cubes;
+    let near: Vec<usize> = (0..cubes.len())
+        .filter(|&i| cubes[i].distance(pose.position()) < NEAR_M)
+        .collect();
+    if near.is_empty() {
+        return Ok(None);
+    }
+    // A cube a rover has driven over (the trial does not stop them) is hidden under it.
+    let rovers: Vec<swarmcam_core::scene::Rover> = around
+        .rovers
+        .iter()
+        .filter(|r| r.position().distance(pose.position()) < NEAR_M)
+        .map(|r| swarmcam_core::scene::Rover {
+            position_m: r.position(),
+            heading_rad: r.heading_rad,
+        })
+        .collect();
+    let near: Vec<usize> = near
+        .into_iter()
+        .filter(|&i| !rovers.iter().any(|r| r.covers(cubes[i], 0.0)))
+        .collect();
+    let file = SceneFile {
+        arena: Some(ArenaFile {
+            size_m: arena_m,
+            wall_height_m: swarmcam_core::scene::WALL_HEIGHT_M,
+        }),
+        home: Some(HomeFile {
+            center_m: [0.0, 0.0],
+        }),
+        sun: None,
+        ambient: None,
+        cubes: near
+            .iter()
+            .map(|&i| CubeFile {
+                position_m: cubes[i].to_array(),
+                yaw_deg: 0.0,
+                tag_id: None,
+            })
+            .collect(),
+        rovers: Vec::new(),
+    };
+    let mut scene = file.validate("trial frame")?;
+    // Rovers are added as they stand: the trial lets them meet cubes and each other.
+    scene.rovers = rovers;
+    Ok(Some((scene, near)))
+}
+
 impl Camera for RenderedCamera {
     fn see(
         &mut self,
@@ -177,10 +202,10 @@ impl Camera for RenderedCamera {
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
-        cubes: &[DVec2],
+        around: Around<'_>,
         _rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, BoxError> {
-        Ok(self.look(pose, speed_mps, turn_radps, cubes, false)?.seen)
+        Ok(self.look(pose, speed_mps, turn_radps, around, false)?.seen)
     }
 }
 
@@ -337,10 +362,13 @@ impl Camera for ModelCheck {
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
-        cubes: &[DVec2],
+        around: Around<'_>,
         _rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, BoxError> {
-        let look = self.camera.look(pose, speed_mps, turn_radps, cubes, true)?;
+        let cubes = around.cubes;
+        let look = self
+            .camera
+            .look(pose, speed_mps, turn_radps, around, true)?;
         let offered = self.model.candidates(pose, cubes);
         let w = turn_radps.abs().to_degrees();
         let bin = CHECK_TURN_BINS[1..]
@@ -444,4 +472,38 @@ pub fn report(seed: u64, magnetometer: Magnetometer) -> Result<Vec<ReportRow>> {
         });
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rover's frame shows the other rovers near it (issue 21), and no cube one of them
+    /// stands on.
+    #[test]
+    fn the_frame_of_a_rover_shows_the_others_near_it() {
+        let me = Pose2::new_deg(0.0, 0.0, 0.0);
+        let cubes = [
+            DVec2::new(0.8, 0.0),
+            DVec2::new(1.2, 0.5),
+            DVec2::new(6.0, 0.0),
+        ];
+        let rovers = [
+            Pose2::new_deg(1.2, 0.45, 90.0), // on the second cube
+            Pose2::new_deg(0.9, -0.6, 180.0),
+            Pose2::new_deg(5.0, 5.0, 0.0), // far away
+        ];
+        let around = Around {
+            cubes: &cubes,
+            rovers: &rovers,
+        };
+        let (scene, near) = near_scene(15.0, &me, around).unwrap().unwrap();
+        assert_eq!(near, vec![0]);
+        let at: Vec<DVec2> = scene.rovers.iter().map(|r| r.position_m).collect();
+        assert_eq!(at, vec![DVec2::new(1.2, 0.45), DVec2::new(0.9, -0.6)]);
+        assert!((scene.rovers[1].heading_rad - std::f64::consts::PI).abs() < 1e-12);
+        // Nothing near: no frame to render.
+        let far = Pose2::new_deg(-5.0, -5.0, 0.0);
+        assert!(near_scene(15.0, &far, around).unwrap().is_none());
+    }
 }

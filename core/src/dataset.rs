@@ -4,8 +4,8 @@
 //!
 //! A frame's scenario comes from two random streams: one per *path* (the world: arena, layout,
 //! light, camera; and for random-walk paths the drive itself), one per *frame* (motion of a
-//! random pose, exposure, noise seed, polariser, compression). With `path = "random"` every
-//! frame is its own path.
+//! random pose, exposure, noise seed, polariser, compression), and a third per frame for the
+//! other rovers around it. With `path = "random"` every frame is its own path.
 
 pub mod bop;
 pub mod coco;
@@ -23,7 +23,9 @@ use crate::camera::{CameraModel, CameraPreset};
 use crate::error::Result;
 use crate::frames::{standard_normal, wrap_angle, Pose2};
 use crate::layout::{layout, Distribution};
-use crate::scene::{ArenaFile, CubeFile, HomeFile, Lighting, Scene, SceneFile, WALL_HEIGHT_M};
+use crate::scene::{
+    ArenaFile, CubeFile, HomeFile, Lighting, Rover, Scene, SceneFile, WALL_HEIGHT_M,
+};
 
 /// The base code's random walk: 0.5 m between waypoints (`shared/REFERENCE.md`).
 pub const WALK_STEP_M: f64 = 0.5;
@@ -41,6 +43,9 @@ pub const AIM_SPREAD_DEG: f64 = 20.0;
 /// Stream domains: each kind of draw has its own family of ChaCha streams.
 const WORLD_DOMAIN: u64 = 0x5752_4c44; // "WRLD"
 const FRAME_DOMAIN: u64 = 0x4652_4d45; // "FRME"
+const ROVERS_DOMAIN: u64 = 0x524f_5652; // "ROVR"
+/// Tries to place each other rover clear of the cubes, the walls and the rovers before it.
+const ROVER_PLACING_TRIES: usize = 16;
 
 /// A random stream for (seed, domain, n): ChaCha8 keyed by the seed and domain, stream n.
 fn stream(seed: u64, domain: u64, n: u64) -> ChaCha8Rng {
@@ -115,12 +120,43 @@ pub struct Scenario {
     pub rolling_shutter_ms: f64,
     /// Seed of the sensor noise.
     pub noise_seed: u64,
+    /// The other rovers around the camera's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_rovers: Vec<RoverScenario>,
+}
+
+/// Another rover of a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RoverScenario {
+    /// Its base link.
+    pub x_m: f64,
+    /// Its base link.
+    pub y_m: f64,
+    /// Its heading, degrees counter-clockwise from +x.
+    pub heading_deg: f64,
 }
 
 impl Scenario {
     /// The rover pose.
     pub fn pose(&self) -> Pose2 {
         Pose2::new_deg(self.x_m, self.y_m, self.heading_deg)
+    }
+
+    /// The frame's scene: its path's world with the other rovers added.
+    pub fn scene(&self, world: &PathWorld) -> Scene {
+        let mut scene = world.scene.clone();
+        scene.rovers = self.other_rovers.iter().map(|r| r.rover()).collect();
+        scene
+    }
+}
+
+impl RoverScenario {
+    /// As the scene's rover.
+    pub fn rover(&self) -> Rover {
+        Rover {
+            position_m: DVec2::new(self.x_m, self.y_m),
+            heading_rad: self.heading_deg.to_radians(),
+        }
     }
 }
 
@@ -215,6 +251,7 @@ impl DatasetConfig {
             sun: None,
             ambient: None,
             cubes,
+            rovers: Vec::new(),
         }
         .validate("dataset scene")?;
         scene.set_lighting(preset);
@@ -267,6 +304,7 @@ impl DatasetConfig {
         let q = f.camera.jpeg_quality;
         let quality = frame.random_range(q[0]..=q[1]);
         let noise_seed: u64 = frame.random();
+        let other_rovers = self.other_rovers(seed, index, world, &pose);
         Ok(Scenario {
             index,
             path,
@@ -292,7 +330,53 @@ impl DatasetConfig {
             jpeg_quality: jpeg.then_some(quality),
             rolling_shutter_ms: f.camera.rolling_shutter_ms,
             noise_seed,
+            other_rovers,
         })
+    }
+
+    /// The other rovers of frame `index` around the camera's rover at `pose`: how many, where
+    /// and facing where drawn from their own stream; each placed clear of the walls, the cubes,
+    /// the camera's rover and the others, or left out after [`ROVER_PLACING_TRIES`].
+    fn other_rovers(
+        &self,
+        seed: u64,
+        index: u64,
+        world: &PathWorld,
+        pose: &Pose2,
+    ) -> Vec<RoverScenario> {
+        let o = &self.file.other_rovers;
+        let mut rng = stream(seed, ROVERS_DOMAIN, index);
+        let count = rng.random_range(o.count[0]..=o.count[1]);
+        let me = Rover {
+            position_m: pose.position(),
+            heading_rad: pose.heading_rad,
+        };
+        let half = world.scene.arena.map(|a| a.size_m / 2.0);
+        let mut placed: Vec<Rover> = vec![me];
+        for _ in 0..count {
+            for _ in 0..ROVER_PLACING_TRIES {
+                let distance = uniform(&mut rng, o.distance_m);
+                let bearing = rng.random_range(-1.0..=1.0) * o.bearing_deg.to_radians();
+                let heading: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let r = Rover {
+                    position_m: me.position_m
+                        + DVec2::from_angle(pose.heading_rad + bearing) * distance,
+                    heading_rad: heading,
+                };
+                if crate::scene::rover_fits(&r, &world.scene.cubes, &placed, half) {
+                    placed.push(r);
+                    break;
+                }
+            }
+        }
+        placed[1..]
+            .iter()
+            .map(|r| RoverScenario {
+                x_m: r.position_m.x,
+                y_m: r.position_m.y,
+                heading_deg: r.heading_rad.to_degrees(),
+            })
+            .collect()
     }
 
     /// A pose inside the walls: looking at a cube (at `aim_distance_m`, within

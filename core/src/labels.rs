@@ -8,6 +8,9 @@ use crate::camera::{CameraModel, Distortion, Intrinsics};
 use crate::frames::{world_from_camera, Pose2};
 use crate::scene::{Face, Scene, TagFace, TagObject, TAG_SIZE_M};
 
+mod rovers;
+pub use rovers::{rover_labels, Rle, RoverLabel};
+
 /// The family of every tag swarmcam prints.
 pub const TAG_FAMILY: &str = "tag36h11";
 
@@ -236,6 +239,9 @@ pub struct FrameLabels {
     pub shot: ShotLabel,
     /// Every tag face in view.
     pub tags: Vec<TagLabel>,
+    /// Every other rover in view (none, and no key, in a scene without `[[rover]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rovers: Vec<RoverLabel>,
 }
 
 /// Labels every tag face of `scene` that the camera at `pose` shows in `range`.

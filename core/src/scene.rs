@@ -161,6 +161,20 @@ pub struct SceneFile {
     /// Resource cubes.
     #[serde(default, rename = "cube", skip_serializing_if = "Vec::is_empty")]
     pub cubes: Vec<CubeFile>,
+    /// Other rovers standing in the arena.
+    #[serde(default, rename = "rover", skip_serializing_if = "Vec::is_empty")]
+    pub rovers: Vec<RoverFile>,
+}
+
+/// One `[[rover]]`: another Swarmie.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoverFile {
+    /// Its base link on the ground (the body's centre between the wheels).
+    pub position_m: [f64; 2],
+    /// Heading, counter-clockwise from +x.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heading_deg: f64,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -215,6 +229,8 @@ pub struct Scene {
     pub home_m: Option<DVec2>,
     /// Resource cubes.
     pub cubes: Vec<Cube>,
+    /// Other rovers.
+    pub rovers: Vec<Rover>,
     /// The sun, if it is up.
     pub sun: Option<Sun>,
     /// Diffuse illuminance from above on a horizontal surface.
@@ -239,6 +255,67 @@ impl SceneFile {
     pub fn to_toml(&self) -> String {
         // Plain tables of numbers always serialise.
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The cubes, each checked: inside the walls (`half_inside`), a known tag id.
+    fn validated_cubes(&self, ctx: &str, half_inside: Option<f64>) -> Result<Vec<Cube>> {
+        let mut cubes = Vec::with_capacity(self.cubes.len());
+        for (i, c) in self.cubes.iter().enumerate() {
+            let key = format!("cube[{i}].position_m");
+            let p = DVec2::new(
+                finite(ctx, &key, c.position_m[0])?,
+                finite(ctx, &key, c.position_m[1])?,
+            );
+            if let Some(half) = half_inside {
+                if p.abs().max_element() + CUBE_SIZE_M / 2.0 > half {
+                    return Err(Error::invalid(
+                        ctx,
+                        key,
+                        format!("{:?}", c.position_m),
+                        format!("the cube must lie inside the {} m arena", 2.0 * half),
+                    ));
+                }
+            }
+            let yaw = finite(ctx, &format!("cube[{i}].yaw_deg"), c.yaw_deg)?;
+            let tag_id = c.tag_id.unwrap_or(RESOURCE_TAG_ID);
+            if tag_id >= tag36h11::NCODES {
+                return Err(Error::invalid(
+                    ctx,
+                    format!("cube[{i}].tag_id"),
+                    tag_id,
+                    "tag36h11 ids run from 0 to 586",
+                ));
+            }
+            cubes.push(Cube {
+                position_m: p,
+                yaw_rad: yaw.to_radians(),
+                tag_id,
+            });
+        }
+        Ok(cubes)
+    }
+
+    /// The other rovers, each checked: finite, inside the walls, off the cubes and apart.
+    fn validated_rovers(
+        &self,
+        ctx: &str,
+        cubes: &[Cube],
+        half_inside: Option<f64>,
+    ) -> Result<Vec<Rover>> {
+        let mut rovers = Vec::with_capacity(self.rovers.len());
+        for (i, r) in self.rovers.iter().enumerate() {
+            let key = format!("rover[{i}].position_m");
+            rovers.push(Rover {
+                position_m: DVec2::new(
+                    finite(ctx, &key, r.position_m[0])?,
+                    finite(ctx, &key, r.position_m[1])?,
+                ),
+                heading_rad: finite(ctx, &format!("rover[{i}].heading_deg"), r.heading_deg)?
+                    .to_radians(),
+            });
+        }
+        rover::check(ctx, &rovers, cubes, half_inside)?;
+        Ok(rovers)
     }
 
     /// Validates into a [`Scene`]; `ctx` names the file in messages.
@@ -294,40 +371,9 @@ impl SceneFile {
             }
             None => None,
         };
-        let mut cubes = Vec::with_capacity(self.cubes.len());
-        for (i, c) in self.cubes.iter().enumerate() {
-            let key = format!("cube[{i}].position_m");
-            let p = DVec2::new(
-                finite(ctx, &key, c.position_m[0])?,
-                finite(ctx, &key, c.position_m[1])?,
-            );
-            if let Some(half) = half_inside {
-                if p.abs().max_element() + CUBE_SIZE_M / 2.0 > half {
-                    return Err(Error::invalid(
-                        ctx,
-                        key,
-                        format!("{:?}", c.position_m),
-                        format!("the cube must lie inside the {} m arena", 2.0 * half),
-                    ));
-                }
-            }
-            let yaw = finite(ctx, &format!("cube[{i}].yaw_deg"), c.yaw_deg)?;
-            let tag_id = c.tag_id.unwrap_or(RESOURCE_TAG_ID);
-            if tag_id >= tag36h11::NCODES {
-                return Err(Error::invalid(
-                    ctx,
-                    format!("cube[{i}].tag_id"),
-                    tag_id,
-                    "tag36h11 ids run from 0 to 586",
-                ));
-            }
-            cubes.push(Cube {
-                position_m: p,
-                yaw_rad: yaw.to_radians(),
-                tag_id,
-            });
-        }
+        let cubes = self.validated_cubes(ctx, half_inside)?;
         check_overlaps(ctx, &cubes)?;
+        let rovers = self.validated_rovers(ctx, &cubes, half_inside)?;
         let sun = match &self.sun {
             Some(s) => {
                 let el = finite(ctx, "sun.elevation_deg", s.elevation_deg)?;
@@ -381,6 +427,7 @@ impl SceneFile {
             arena,
             home_m,
             cubes,
+            rovers,
             sun,
             ambient_lux,
         })
@@ -475,6 +522,7 @@ pub fn default_scene_file() -> SceneFile {
         }),
         ambient: None,
         cubes,
+        rovers: Vec::new(),
     }
 }
 
@@ -556,9 +604,14 @@ pub fn clustered_layout(rng: &mut impl Rng, arena_m: f64, count: usize) -> Vec<D
 }
 
 mod lighting;
+mod rover;
 mod tags;
 
 pub use lighting::Lighting;
+pub use rover::{
+    rover_fits, Rover, ROVER_BODY_M, ROVER_CAMERA_AT_M, ROVER_FOOTPRINT_M, ROVER_GRIPPER_REACH_M,
+    ROVER_WHEEL_AT_M, ROVER_WHEEL_M,
+};
 pub use tags::{
     face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES,
 };
@@ -585,6 +638,18 @@ mod tests {
         let text = default_scene_file().to_toml();
         let back = SceneFile::from_toml(&text, Path::new("x.toml")).unwrap();
         assert_eq!(back.validate("x").unwrap(), s);
+    }
+
+    #[test]
+    fn rovers_read_and_write() {
+        let text = "[[cube]]\nposition_m = [1.0, 0.0]\n[[rover]]\nposition_m = [0.5, 0.4]\nheading_deg = 30.0\n[[rover]]\nposition_m = [-1.0, 0.0]\n";
+        let f = SceneFile::from_toml(text, Path::new("r.toml")).unwrap();
+        let s = f.validate("r").unwrap();
+        assert_eq!(s.rovers.len(), 2);
+        assert!((s.rovers[0].heading_rad - 30f64.to_radians()).abs() < 1e-12);
+        assert_eq!(s.rovers[1].heading_rad, 0.0);
+        let back = SceneFile::from_toml(&f.to_toml(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, f);
     }
 
     #[test]

@@ -8,7 +8,7 @@ use crate::error::{RenderError, Result};
 pub const ASSETS_ENV: &str = "SWARMCAM_ASSETS";
 
 /// The models a scene is built from, by file stem.
-pub const MODELS: [&str; 5] = ["ground", "wall", "home_plate", "home_tag", "cube"];
+pub const MODELS: [&str; 6] = ["ground", "wall", "home_plate", "home_tag", "cube", "rover"];
 
 /// One vertex: position, normal, texture coordinate.
 #[repr(C)]
@@ -232,6 +232,22 @@ mod tests {
         let (lo, hi) = get("home_tag").bounds();
         assert!((hi[0] - lo[0] - TAG_TOTAL_M as f32).abs() < 1e-6);
         assert!(get("ground").primitives[0].material.texture.is_some());
+        // The other rovers: the back wheels' treads 0.1525 m behind the base link, wheels out
+        // to 0.17 m a side, the gripper's fingers to 0.224 m ahead, the camera's top 0.21 m
+        // up: core's footprint.
+        let (lo, hi) = get("rover").bounds();
+        let close = |a: f32, b: f64| (a as f64 - b).abs() < 1e-6;
+        let [flo, fhi] = swarmcam_core::scene::ROVER_FOOTPRINT_M;
+        assert!(
+            close(lo[0], flo[0]) && close(hi[0], fhi[0]),
+            "{lo:?} {hi:?}"
+        );
+        assert!(
+            close(lo[1], flo[1]) && close(hi[1], fhi[1]),
+            "{lo:?} {hi:?}"
+        );
+        assert!(close(lo[2], 0.0) && close(hi[2], 0.21), "{lo:?} {hi:?}");
+        assert_eq!(get("rover").primitives.len(), 5);
     }
 
     #[test]

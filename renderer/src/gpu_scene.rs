@@ -47,6 +47,15 @@ pub fn instance_id(model: usize, object: u32) -> u32 {
     ((model as u32 + 1) << 24) | object
 }
 
+/// The instance id of the scene's rover `index` (`[[rover]]` entry).
+pub fn rover_instance_id(index: usize) -> u32 {
+    let model = MODELS
+        .iter()
+        .position(|m| *m == "rover")
+        .unwrap_or(MODELS.len() - 1);
+    instance_id(model, index as u32)
+}
+
 /// The model name and object index of an instance id, `None` for 0 (nothing hit).
 pub fn decode_instance_id(id: u32) -> Option<(&'static str, u32)> {
     let model = (id >> 24) as usize;
@@ -114,6 +123,13 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
             DVec3::new(c.position_m.x, c.position_m.y, 0.0),
         );
         out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], slot("cube"), i as u32));
+    }
+    for (i, r) in scene.rovers.iter().enumerate() {
+        let m = DAffine3::from_rotation_translation(
+            DQuat::from_rotation_z(r.heading_rad),
+            DVec3::new(r.position_m.x, r.position_m.y, 0.0),
+        );
+        out[slot("rover")].push(Instance::new(m, -1.0, slot("rover"), i as u32));
     }
     let mut index = 0.0;
     for inst in out.iter_mut().flatten() {

@@ -17,7 +17,7 @@ pub mod shaders;
 
 pub use device::Gpu;
 pub use error::{RenderError, Result};
-pub use gpu_scene::GpuScene;
+pub use gpu_scene::{rover_instance_id, GpuScene};
 pub use renderer::{
     Frame, RenderTarget, Renderer, Shading, Shot, ShotSpec, SurfaceOutput, POLARIZER_UNPOLARISED_T,
 };

@@ -114,19 +114,29 @@ pub struct TrialResult {
     pub heading_error_rms_deg: f64,
 }
 
+/// What a rover's camera frame may show besides the arena: the cubes still in it and the
+/// other rovers.
+#[derive(Clone, Copy, Debug)]
+pub struct Around<'a> {
+    /// The cubes still in the arena.
+    pub cubes: &'a [DVec2],
+    /// The other rovers' true poses.
+    pub rovers: &'a [Pose2],
+}
+
 /// What rovers see: the ids of cubes read in one camera frame, with where the rover's camera
 /// put them relative to itself (robot frame, x forward, y left).
 pub trait Camera {
     /// The cubes the camera of rover `robot` reads at its true `pose`, moving with
-    /// `speed_mps` and `turn_radps`; `cubes` are the cubes still in the arena. A camera that
-    /// fails (a GPU or detector error) says so: the trial stops with it.
+    /// `speed_mps` and `turn_radps`, among what is `around` it. A camera that fails (a GPU or
+    /// detector error) says so: the trial stops with it.
     fn see(
         &mut self,
         robot: usize,
         pose: &Pose2,
         speed_mps: f64,
         turn_radps: f64,
-        cubes: &[DVec2],
+        around: Around<'_>,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, BoxError>;
 }
@@ -410,6 +420,8 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
     let mut heading_err2 = 0.0;
     let mut heading_n = 0u64;
     for step in 0..steps {
+        // Where every rover stands as the step begins: what the others' cameras show of it.
+        let poses: Vec<Pose2> = rovers.iter().map(|r| r.pose).collect();
         for (ri, r) in rovers.iter_mut().enumerate() {
             let heading_est = match config.magnetometer {
                 Magnetometer::Ideal => r.pose.heading_rad,
@@ -451,8 +463,18 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
                 r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * GRIPPER_AHEAD_M;
             // Camera frames: read cubes in view, map them from the believed pose.
             if step % camera_every == 0 && !r.carrying {
+                let others: Vec<Pose2> = poses
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != ri)
+                    .map(|(_, p)| *p)
+                    .collect();
+                let around = Around {
+                    cubes: &cubes,
+                    rovers: &others,
+                };
                 let seen = camera
-                    .see(ri, &r.pose, v, w, &cubes, &mut r.rng)
+                    .see(ri, &r.pose, v, w, around, &mut r.rng)
                     .map_err(|source| Error::Camera { robot: ri, source })?;
                 let mut best: Option<(usize, DVec2, f64)> = None;
                 for (i, local) in seen {
@@ -555,7 +577,7 @@ mod tests {
             _pose: &Pose2,
             _speed_mps: f64,
             _turn_radps: f64,
-            _cubes: &[DVec2],
+            _around: Around<'_>,
             _rng: &mut ChaCha8Rng,
         ) -> Result<Vec<(usize, DVec2)>, BoxError> {
             if self.frames_left == 0 {

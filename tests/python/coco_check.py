@@ -3,10 +3,11 @@
 Usage: coco_check.py DATASET_DIR
 
 Loads coco.json with pycocotools.coco.COCO, checks that every image is a frame of the dataset
-with its size, that each frame's annotation count is its label file's tag count, that every
-segmentation rasterises (pycocotools.mask) to about its stated area, and that the annotations,
-scored against themselves as detections with COCOeval, give a bbox AP of 1. Prints one line,
-"coco ok: N images, M annotations", or raises.
+with its size, that each frame's annotation count is its label file's tag and rover count, that
+every tag's segmentation rasterises (pycocotools.mask) to about its stated area, that every
+rover's run-length mask decodes to exactly its stated area and box (pycocotools.mask's area and
+toBbox), and that the annotations, scored against themselves as detections with COCOeval, give
+a bbox AP of 1. Prints one line, "coco ok: N images, M annotations (R rovers)", or raises.
 """
 
 import json
@@ -21,11 +22,11 @@ from pycocotools.cocoeval import COCOeval
 def main(root):
     coco = COCO(os.path.join(root, "coco.json"))
     names = {c["name"] for c in coco.loadCats(coco.getCatIds())}
-    assert names == {"resource", "home", "boundary"}, names
+    assert names == {"resource", "home", "boundary", "rover"}, names
     labels_dir = os.path.join(root, "labels")
     label_files = sorted(f for f in os.listdir(labels_dir) if f.endswith(".json"))
     assert len(coco.getImgIds()) == len(label_files), (len(coco.getImgIds()), len(label_files))
-    total = 0
+    total = rovers = 0
     for name in label_files:
         with open(os.path.join(labels_dir, name)) as f:
             labels = json.load(f)
@@ -35,8 +36,20 @@ def main(root):
         assert os.path.exists(os.path.join(root, img["file_name"])), img
         assert (img["width"], img["height"]) == (labels["camera"]["width"], labels["camera"]["height"])
         anns = coco.loadAnns(coco.getAnnIds(imgIds=[index]))
-        assert len(anns) == len(labels["tags"]), (name, len(anns), len(labels["tags"]))
+        labelled_rovers = labels.get("rovers", [])
+        assert len(anns) == len(labels["tags"]) + len(labelled_rovers), (name, len(anns))
+        rover_anns = [a for a in anns if a["category_id"] == 4]
+        assert len(rover_anns) == len(labelled_rovers), (name, len(rover_anns))
+        for a, r in zip(rover_anns, labelled_rovers):
+            rle = mask_utils.frPyObjects(a["segmentation"], img["height"], img["width"])
+            assert int(mask_utils.area(rle)) == a["area"] == r["visible_px"] > 0, (name, a["id"])
+            assert [float(v) for v in mask_utils.toBbox(rle)] == a["bbox"] == r["bbox_px"], (
+                name, a["id"], mask_utils.toBbox(rle), a["bbox"])
+            assert a["rover_index"] == r["index"], (name, a["id"])
+        rovers += len(rover_anns)
         for a in anns:
+            if a["category_id"] == 4:
+                continue
             assert len(a["keypoints"]) == 12 and a["tag_id"] in (0, 1, 256), a
             x, y, w, h = a["bbox"]
             assert w > 0 and h > 0 and x >= 0 and y >= 0, a["bbox"]
@@ -65,7 +78,7 @@ def main(root):
         precision = evaluation.eval["precision"][:, :, :, 0, -1]
         ap = float(precision[precision > -1].mean())
         assert ap > 0.99, ap
-    print(f"coco ok: {len(label_files)} images, {total} annotations")
+    print(f"coco ok: {len(label_files)} images, {total} annotations ({rovers} rovers)")
 
 
 if __name__ == "__main__":

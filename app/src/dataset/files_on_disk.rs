@@ -276,6 +276,12 @@ impl Streamed {
     }
 }
 
+/// A frame's COCO annotations: its tags', then its other rovers'.
+struct FrameAnnotations {
+    tags: Vec<coco::Annotation>,
+    rovers: Vec<coco::RoverAnnotation>,
+}
+
 /// `coco.json`, streamed: annotations as each label file is read.
 struct CocoWriter {
     file: Streamed,
@@ -301,15 +307,23 @@ impl CocoWriter {
         })
     }
 
-    /// Adds a frame's image and its annotations.
-    fn add(&mut self, image: Image, annotations: &[coco::Annotation]) -> Result<()> {
-        for a in annotations {
-            let mut json = if self.any { vec![b','] } else { Vec::new() };
-            serde_json::to_writer(&mut json, a)?;
-            self.file.write(&json)?;
-            self.any = true;
+    /// Adds a frame's image and its annotations: its tags', then its rovers'.
+    fn add(&mut self, image: Image, annotations: &FrameAnnotations) -> Result<()> {
+        for a in &annotations.tags {
+            self.write(a)?;
+        }
+        for a in &annotations.rovers {
+            self.write(a)?;
         }
         self.images.push(image);
+        Ok(())
+    }
+
+    fn write(&mut self, annotation: &impl serde::Serialize) -> Result<()> {
+        let mut json = if self.any { vec![b','] } else { Vec::new() };
+        serde_json::to_writer(&mut json, annotation)?;
+        self.file.write(&json)?;
+        self.any = true;
         Ok(())
     }
 
@@ -489,7 +503,7 @@ impl Streams {
         &mut self,
         out: &Path,
         i: u64,
-        (image, annotations): (Image, &[coco::Annotation]),
+        (image, annotations): (Image, &FrameAnnotations),
         labels: &DatasetLabels,
     ) -> Result<()> {
         if let Some(c) = self.coco.as_mut() {
@@ -548,7 +562,7 @@ pub(super) fn finish(
     let mut streams = Streams::create(out, output)?;
     let mut frames = Vec::new();
     let mut adapters = BTreeSet::new();
-    let mut tags = 0;
+    let (mut tags, mut annotation_ids) = (0, 0);
     let read = (|| -> Result<()> {
         for i in range {
             // Every frame here was just written with these hashes, verified by the resume, or
@@ -566,8 +580,16 @@ pub(super) fn finish(
                 height: labels.labels.camera.height,
             };
             // Annotation ids count on from the last frame's, COCO or not.
-            let annotations = coco::annotations(&image, &labels.labels.tags, tags + 1);
-            tags += annotations.len() as u64;
+            let l = &labels.labels;
+            let tag_annotations = coco::annotations(&image, &l.tags, annotation_ids + 1);
+            tags += tag_annotations.len() as u64;
+            annotation_ids += tag_annotations.len() as u64;
+            let rovers = coco::rover_annotations(&image, &l.rovers, annotation_ids + 1);
+            annotation_ids += rovers.len() as u64;
+            let annotations = FrameAnnotations {
+                tags: tag_annotations,
+                rovers,
+            };
             streams.add(out, i, (image, &annotations), &labels)?;
             let f = labels.frame;
             frames.push(ManifestFrame {

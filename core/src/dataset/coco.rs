@@ -1,13 +1,14 @@
 //! COCO annotations of a dataset: one image a frame, one annotation a labelled tag face, with
 //! its box, its clipped outline as the segmentation, its area, its four corners as keypoints
 //! (in AprilTag's corner order) and its tag id; categories for the resource, home and boundary
-//! tags.
+//! tags; and one annotation for each other rover in view (category `rover`: its box, pixel
+//! count and run-length mask).
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::labels::TagLabel;
 pub use crate::labels::{clip_to_rect, polygon_area};
+use crate::labels::{Rle, RoverLabel, TagLabel};
 use crate::scene::{Face, HOME_TAG_ID, RESOURCE_TAG_ID};
 
 /// The arena boundary markers' tag id: `shared/REFERENCE.md`.
@@ -18,6 +19,8 @@ pub const RESOURCE_CATEGORY: u32 = 1;
 pub const HOME_CATEGORY: u32 = 2;
 /// Category id of the boundary tags.
 pub const BOUNDARY_CATEGORY: u32 = 3;
+/// Category id of the other rovers in view.
+pub const ROVER_CATEGORY: u32 = 4;
 
 /// `info`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -77,16 +80,65 @@ pub struct Annotation {
 pub struct Category {
     /// Id.
     pub id: u32,
-    /// `resource`, `home`, `boundary`.
+    /// `resource`, `home`, `boundary`, `rover`.
     pub name: String,
-    /// `tag36h11`.
+    /// `tag36h11`; `swarmie` for the rovers.
     pub supercategory: String,
-    /// The tag id this category's tags carry.
-    pub tag_id: u32,
-    /// Corner names.
+    /// The tag id this category's tags carry (none for the rovers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tag_id: Option<u32>,
+    /// Corner names (none for the rovers).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub keypoints: Vec<String>,
-    /// The square's sides, 1-based keypoint pairs.
+    /// The square's sides, 1-based keypoint pairs (none for the rovers).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub skeleton: Vec<[u32; 2]>,
+}
+
+/// One other rover in view.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RoverAnnotation {
+    /// Unique in the file, counted on from the frame's tags.
+    pub id: u64,
+    /// The frame.
+    pub image_id: u64,
+    /// [`ROVER_CATEGORY`].
+    pub category_id: u32,
+    /// The pixels that show it: x, y, width, height.
+    pub bbox: [f64; 4],
+    /// How many pixels show it.
+    pub area: f64,
+    /// Those pixels, as COCO's uncompressed run-length mask.
+    pub segmentation: Rle,
+    /// Always 0.
+    pub iscrowd: u8,
+    /// Its `[[rover]]` entry in the frame's scene.
+    pub rover_index: usize,
+    /// From the lens to its base link along the ground, metres.
+    pub distance_m: f64,
+}
+
+/// The annotations of a frame's other rovers, numbered from `first_id`.
+pub fn rover_annotations(
+    image: &Image,
+    rovers: &[RoverLabel],
+    first_id: u64,
+) -> Vec<RoverAnnotation> {
+    rovers
+        .iter()
+        .enumerate()
+        .map(|(k, r)| RoverAnnotation {
+            id: first_id + k as u64,
+            image_id: image.id,
+            category_id: ROVER_CATEGORY,
+            bbox: r.bbox_px,
+            area: r.visible_px as f64,
+            segmentation: r.mask.clone(),
+            iscrowd: 0,
+            rover_index: r.index,
+            distance_m: r.distance_m,
+        })
+        .collect()
 }
 
 /// A COCO file.
@@ -98,7 +150,7 @@ pub struct Coco {
     pub images: Vec<Image>,
     /// Tag faces.
     pub annotations: Vec<Annotation>,
-    /// Resource, home, boundary.
+    /// Resource, home, boundary, rover.
     pub categories: Vec<Category>,
 }
 
@@ -112,13 +164,13 @@ pub fn category_of(tag_id: u32) -> u32 {
 }
 
 impl Coco {
-    /// An empty file with the three categories.
+    /// An empty file with the four categories.
     pub fn new(version: &str) -> Self {
         let category = |id, name: &str, tag_id| Category {
             id,
             name: name.into(),
             supercategory: "tag36h11".into(),
-            tag_id,
+            tag_id: Some(tag_id),
             keypoints: (0..4).map(|k| format!("corner_{k}")).collect(),
             skeleton: vec![[1, 2], [2, 3], [3, 4], [4, 1]],
         };
@@ -133,6 +185,14 @@ impl Coco {
                 category(RESOURCE_CATEGORY, "resource", RESOURCE_TAG_ID),
                 category(HOME_CATEGORY, "home", HOME_TAG_ID),
                 category(BOUNDARY_CATEGORY, "boundary", BOUNDARY_TAG_ID),
+                Category {
+                    id: ROVER_CATEGORY,
+                    name: "rover".into(),
+                    supercategory: "swarmie".into(),
+                    tag_id: None,
+                    keypoints: Vec::new(),
+                    skeleton: Vec::new(),
+                },
             ],
         }
     }

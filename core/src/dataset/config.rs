@@ -162,6 +162,31 @@ impl Default for LightSection {
     }
 }
 
+/// The most other rovers a frame may have: the final's six, less the camera's own.
+pub const MAX_OTHER_ROVERS: u32 = 5;
+
+/// `[other_rovers]`: other Swarmies drawn around the camera's rover, a new draw each frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OtherRoversSection {
+    /// How many a frame, drawn uniformly from this range (inclusive).
+    pub count: [u32; 2],
+    /// How far from the camera's rover their base links stand, metres.
+    pub distance_m: [f64; 2],
+    /// The half-angle around the camera's heading they stand in, degrees (180: all round).
+    pub bearing_deg: f64,
+}
+
+impl Default for OtherRoversSection {
+    fn default() -> Self {
+        OtherRoversSection {
+            count: [0, 2],
+            distance_m: [0.45, 1.6],
+            bearing_deg: 40.0,
+        }
+    }
+}
+
 /// `[camera]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -171,9 +196,9 @@ pub struct CameraSection {
     /// A fixed exposure drawn from this range, ms; omitted: the sensor's auto-exposure.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exposure_ms: Option<[f64; 2]>,
-    /// The sensor's shortest exposure, ms, where its auto-exposure stops (a webcam slower than
-    /// one row: 1 to 2 ms washes sunlit tags out, as the report found); omitted: the sensor's
-    /// own.
+    /// The shortest exposure the auto-exposure chooses, ms (from one row, 0.0654, up; longer
+    /// ones wash sunlit tags out more); omitted: the camera's own (the webcam's 0.7 ms, fitted
+    /// to the report's Fig. 7).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub min_exposure_ms: Option<f64>,
     /// The sensor's random noise (shot, read, output) on or off.
@@ -263,6 +288,8 @@ pub struct DatasetFile {
     pub resources: ResourcesSection,
     /// Rover poses and motion.
     pub rover: RoverSection,
+    /// Other rovers in view.
+    pub other_rovers: OtherRoversSection,
     /// Lighting.
     pub light: LightSection,
     /// Camera and sensor.
@@ -385,6 +412,24 @@ impl DatasetFile {
             720.0,
         )?;
         range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
+        let o = &f.other_rovers;
+        if !(o.count[0] <= o.count[1] && o.count[1] <= MAX_OTHER_ROVERS) {
+            return Err(Error::invalid(
+                ctx,
+                "other_rovers.count",
+                format!("[{}, {}]", o.count[0], o.count[1]),
+                format!("use [low, high] with 0 <= low <= high <= {MAX_OTHER_ROVERS}"),
+            ));
+        }
+        range(ctx, "other_rovers.distance_m", o.distance_m, 0.3, 5.0)?;
+        if !(o.bearing_deg.is_finite() && (0.0..=180.0).contains(&o.bearing_deg)) {
+            return Err(Error::invalid(
+                ctx,
+                "other_rovers.bearing_deg",
+                o.bearing_deg,
+                "use 0 to 180 degrees",
+            ));
+        }
         let c = &f.camera;
         nonempty(ctx, "camera.presets", &c.presets)?;
         for p in &c.presets {
@@ -500,6 +545,16 @@ mod tests {
             ),
             ("[resources]\ncounts = [100]\n", "resources.counts"),
             ("[rover]\naim_fraction = 1.5\n", "rover.aim_fraction"),
+            ("[other_rovers]\ncount = [2, 1]\n", "other_rovers.count"),
+            ("[other_rovers]\ncount = [0, 9]\n", "other_rovers.count"),
+            (
+                "[other_rovers]\ndistance_m = [0.1, 1.0]\n",
+                "other_rovers.distance_m",
+            ),
+            (
+                "[other_rovers]\nbearing_deg = 200.0\n",
+                "other_rovers.bearing_deg",
+            ),
             ("[arena]\nkinds = [\"huge\"]\n", "huge"),
             // A value of the wrong type: the parser's message alone names no key.
             ("[camera]\nexposure_ms = \"x\"\n", "`camera.exposure_ms`"),

@@ -51,7 +51,8 @@ pub struct Shot {
 }
 
 impl Shot {
-    /// A still frame: the camera's sensor at its auto-exposure for the scene, seed 0.
+    /// A still frame: the camera's sensor at its auto-exposure for the scene, seed 0. A scene
+    /// with other rovers reads back the instance ids too, which their labels come from.
     pub fn still(scene: &swarmcam_core::Scene, camera: &CameraModel, pose: Pose2) -> Self {
         let sensor = Sensor::of(camera.sensor);
         let exposure = sensor.auto_exposure(scene.horizontal_illuminance_lux());
@@ -63,7 +64,7 @@ impl Shot {
             seed: 0,
             subframes: None,
             hdr: false,
-            ids: false,
+            ids: !scene.rovers.is_empty(),
             jpeg_quality: None,
             polarizer: false,
             rolling_shutter_s: 0.0,

@@ -345,9 +345,11 @@ impl Camera for VisibilityModel {
         pose: &Pose2,
         _speed_mps: f64,
         turn_radps: f64,
-        cubes: &[DVec2],
+        around: super::Around<'_>,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, crate::BoxError> {
+        // The model ignores the other rovers (a camera in the loop sees them).
+        let cubes = around.cubes;
         Ok(self
             .candidates(pose, cubes)
             .into_iter()
