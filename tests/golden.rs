@@ -52,6 +52,23 @@ impl Case {
     }
 }
 
+/// A floor and a wall finish (issue 21): the practice arena's corner from 0.9 m, a cube
+/// between, indoors.
+fn surface_case(name: &'static str, ground: &str, walls: &str) -> Case {
+    Case {
+        name,
+        scene: crate::common::scene(&format!(
+            "[arena]\nsize_m = 4.8\n[ground]\nmaterial = \"{ground}\"\nseed = 1\n\
+             [walls]\nmaterial = \"{walls}\"\n[[cube]]\nposition_m = [1.5, 1.55]\n"
+        )),
+        camera: CameraModel::swarmie(),
+        pose: Pose2::new_deg(1.2, 1.2, 45.0),
+        motion: Motion::default(),
+        polarizer: false,
+        row_floor: false,
+    }
+}
+
 fn cases() -> Vec<Case> {
     let arena = Scene::default_arena();
     let mut midday = data_scene("cube_cluster.toml");
@@ -135,6 +152,11 @@ fn cases() -> Vec<Case> {
             polarizer: false,
             row_floor: false,
         },
+        surface_case("gym_floor", "gym-floor", "plywood"),
+        surface_case("carpet", "carpet", "black-plastic"),
+        surface_case("asphalt", "asphalt", "painted"),
+        surface_case("turf", "turf", "painted"),
+        surface_case("regolith", "regolith", "plywood"),
         Case {
             name: "gazebo_cluster",
             scene: arena,
@@ -267,7 +289,8 @@ const DEFERRED_MAX_FLIP_MEAN: f32 = 0.06;
 /// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
 const DEFERRED_MAX_FLIP_P99: f32 = 0.4;
 
-/// Every golden view shaded once per output pixel: the same range and instance ids as the
+/// Every golden view of the default floor and walls shaded once per output pixel (the others
+/// are refused in one line): the same range and instance ids as the
 /// scene pass's (both come from the same supersampled surface), and an image within
 /// [`DEFERRED_MAX_FLIP_MEAN`] of the golden; an exposure drawn coarse (the blurred turn) does
 /// not use the visibility buffer and keeps the golden's bytes.
@@ -280,6 +303,20 @@ fn issue_19_deferred_shading_against_the_goldens() {
     );
     let mut worst = (0.0f32, 0.0f32);
     for case in cases() {
+        if case.scene.ground.0 != swarmcam_core::scene::GroundMaterial::Concrete
+            || case.scene.walls != swarmcam_core::scene::WallMaterial::Painted
+        {
+            // Deferred shading draws the models' own floor and walls only, and says so.
+            let g = deferred.upload_scene(&case.scene).unwrap();
+            let t = deferred.target(&case.camera).unwrap();
+            let e = deferred.render_shot(&g, &t, &case.shot()).unwrap_err();
+            assert!(
+                e.to_string().contains("SWARMCAM_SHADING"),
+                "{}: {e}",
+                case.name
+            );
+            continue;
+        }
         let frames = [forward, deferred].map(|r| {
             let g = r.upload_scene(&case.scene).unwrap();
             let t = r.target(&case.camera).unwrap();

@@ -26,3 +26,5 @@ mod render;
 mod rovers;
 /// The dataset's Slurm job array on a real single-node Slurm (issue 20).
 mod slurm;
+/// The arena's floors and walls (issue 21).
+mod surfaces;

@@ -187,7 +187,7 @@ fn near_scene(
                 tag_id: None,
             })
             .collect(),
-        rovers: Vec::new(),
+        ..Default::default()
     };
     let mut scene = file.validate("trial frame")?;
     // Rovers are added as they stand: the trial lets them meet cubes and each other.

@@ -24,7 +24,8 @@ use crate::error::Result;
 use crate::frames::{standard_normal, wrap_angle, Pose2};
 use crate::layout::{layout, Distribution};
 use crate::scene::{
-    ArenaFile, CubeFile, HomeFile, Lighting, Rover, Scene, SceneFile, WALL_HEIGHT_M,
+    ArenaFile, CubeFile, GroundFile, GroundMaterial, HomeFile, Lighting, Rover, Scene, SceneFile,
+    WallMaterial, WallsFile, WALL_HEIGHT_M,
 };
 
 /// The base code's random walk: 0.5 m between waypoints (`shared/REFERENCE.md`).
@@ -44,6 +45,7 @@ pub const AIM_SPREAD_DEG: f64 = 20.0;
 const WORLD_DOMAIN: u64 = 0x5752_4c44; // "WRLD"
 const FRAME_DOMAIN: u64 = 0x4652_4d45; // "FRME"
 const ROVERS_DOMAIN: u64 = 0x524f_5652; // "ROVR"
+const SURFACES_DOMAIN: u64 = 0x5355_5246; // "SURF"
 /// Tries to place each other rover clear of the cubes, the walls and the rovers before it.
 const ROVER_PLACING_TRIES: usize = 16;
 
@@ -123,6 +125,15 @@ pub struct Scenario {
     /// The other rovers around the camera's.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub other_rovers: Vec<RoverScenario>,
+    /// The floor's material.
+    #[serde(default)]
+    pub ground: GroundMaterial,
+    /// The seed of its texture.
+    #[serde(default)]
+    pub ground_seed: u64,
+    /// The walls' finish.
+    #[serde(default)]
+    pub walls: WallMaterial,
 }
 
 /// Another rover of a frame.
@@ -230,6 +241,12 @@ impl DatasetConfig {
         let preset = lighting;
         let sun = (preset == Lighting::MiddaySun).then_some(sun_draw);
 
+        // The surfaces from a stream of their own, so that the other draws are as without them.
+        let mut surfaces = stream(seed, SURFACES_DOMAIN, path);
+        let ground = *pick(&mut surfaces, &f.surfaces.ground);
+        let ground_seed: u64 = surfaces.random_range(0..f.surfaces.variants);
+        let walls = *pick(&mut surfaces, &f.surfaces.walls);
+
         let size = arena.size_m();
         let mut layout_rng = ChaCha8Rng::seed_from_u64(layout_seed);
         let cubes = layout(&mut layout_rng, size, distribution, cubes_requested)?
@@ -252,6 +269,11 @@ impl DatasetConfig {
             ambient: None,
             cubes,
             rovers: Vec::new(),
+            ground: Some(GroundFile {
+                material: ground,
+                seed: ground_seed,
+            }),
+            walls: Some(WallsFile { material: walls }),
         }
         .validate("dataset scene")?;
         scene.set_lighting(preset);
@@ -331,6 +353,9 @@ impl DatasetConfig {
             rolling_shutter_ms: f.camera.rolling_shutter_ms,
             noise_seed,
             other_rovers,
+            ground: world.scene.ground.0,
+            ground_seed: world.scene.ground.1,
+            walls: world.scene.walls,
         })
     }
 

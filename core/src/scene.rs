@@ -164,6 +164,31 @@ pub struct SceneFile {
     /// Other rovers standing in the arena.
     #[serde(default, rename = "rover", skip_serializing_if = "Vec::is_empty")]
     pub rovers: Vec<RoverFile>,
+    /// The floor's material; omitted means concrete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground: Option<GroundFile>,
+    /// The walls' finish; omitted means painted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walls: Option<WallsFile>,
+}
+
+/// `[ground]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundFile {
+    /// `concrete`, `gym-floor`, `carpet`, `asphalt`, `turf`, `regolith`.
+    pub material: GroundMaterial,
+    /// Seed of its procedural texture.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// `[walls]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallsFile {
+    /// `painted`, `plywood`, `black-plastic`.
+    pub material: WallMaterial,
 }
 
 /// One `[[rover]]`: another Swarmie.
@@ -231,6 +256,10 @@ pub struct Scene {
     pub cubes: Vec<Cube>,
     /// Other rovers.
     pub rovers: Vec<Rover>,
+    /// The floor's material and the seed of its texture.
+    pub ground: (GroundMaterial, u64),
+    /// The walls' finish.
+    pub walls: WallMaterial,
     /// The sun, if it is up.
     pub sun: Option<Sun>,
     /// Diffuse illuminance from above on a horizontal surface.
@@ -428,6 +457,14 @@ impl SceneFile {
             home_m,
             cubes,
             rovers,
+            ground: self
+                .ground
+                .as_ref()
+                .map_or((GroundMaterial::Concrete, 0), |g| (g.material, g.seed)),
+            walls: self
+                .walls
+                .as_ref()
+                .map_or(WallMaterial::Painted, |w| w.material),
             sun,
             ambient_lux,
         })
@@ -523,6 +560,8 @@ pub fn default_scene_file() -> SceneFile {
         ambient: None,
         cubes,
         rovers: Vec::new(),
+        ground: None,
+        walls: None,
     }
 }
 
@@ -605,12 +644,17 @@ pub fn clustered_layout(rng: &mut impl Rng, arena_m: f64, count: usize) -> Vec<D
 
 mod lighting;
 mod rover;
+mod surfaces;
 mod tags;
 
 pub use lighting::Lighting;
 pub use rover::{
     rover_fits, Rover, ROVER_BODY_M, ROVER_CAMERA_AT_M, ROVER_FOOTPRINT_M, ROVER_GRIPPER_REACH_M,
     ROVER_WHEEL_AT_M, ROVER_WHEEL_M,
+};
+pub use surfaces::{
+    texture_mean, value_noise, GroundMaterial, WallMaterial, GROUND_MATERIALS, GROUND_TEXELS,
+    WALL_MATERIALS,
 };
 pub use tags::{
     face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES,

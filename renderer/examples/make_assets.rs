@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use glam::{Vec2, Vec3};
 use serde_json::json;
 use swarmcam_core::scene::{
-    face_axes, CUBE_FACES, CUBE_SIZE_M, HOME_SIZE_M, ROVER_BODY_M, ROVER_CAMERA_AT_M,
+    face_axes, value_noise, CUBE_FACES, CUBE_SIZE_M, HOME_SIZE_M, ROVER_BODY_M, ROVER_CAMERA_AT_M,
     ROVER_GRIPPER_REACH_M, ROVER_WHEEL_AT_M, ROVER_WHEEL_M, TAG_TOTAL_M,
 };
 
@@ -284,27 +284,6 @@ fn write_gltf_parts(
     std::fs::write(dir.join(format!("{name}.bin")), &bin).expect("write .bin");
     let text = serde_json::to_string_pretty(&doc).expect("json") + "\n";
     std::fs::write(dir.join(format!("{name}.gltf")), text).expect("write .gltf");
-}
-
-/// Deterministic value noise in 0..1, tiling with period `period` cells.
-fn value_noise(x: f32, y: f32, period: u32, seed: u32) -> f32 {
-    let hash = |i: i32, j: i32| {
-        let (i, j) = (
-            i.rem_euclid(period as i32) as u32,
-            j.rem_euclid(period as i32) as u32,
-        );
-        let mut h =
-            i.wrapping_mul(374761393) ^ j.wrapping_mul(668265263) ^ seed.wrapping_mul(2246822519);
-        h = (h ^ (h >> 13)).wrapping_mul(1274126177);
-        ((h ^ (h >> 16)) & 0xffff) as f32 / 65535.0
-    };
-    let (i, j) = (x.floor() as i32, y.floor() as i32);
-    let (fx, fy) = (x - x.floor(), y - y.floor());
-    let s = |t: f32| t * t * (3.0 - 2.0 * t);
-    let (sx, sy) = (s(fx), s(fy));
-    let a = hash(i, j) + (hash(i + 1, j) - hash(i, j)) * sx;
-    let b = hash(i, j + 1) + (hash(i + 1, j + 1) - hash(i, j + 1)) * sx;
-    a + (b - a) * sy
 }
 
 /// A tiling grey texture: octaves of value noise around `mean` (sRGB-encoded) with `spread`.

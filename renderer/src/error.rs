@@ -53,6 +53,14 @@ pub enum RenderError {
         /// The variable's value.
         value: String,
     },
+    /// Deferred shading asked of a scene with its own floor or walls.
+    #[error("{}=deferred draws the default concrete floor and painted walls only; this scene's are {ground} and {walls}: unset {} (forward shading draws every material)", crate::renderer::SHADING_ENV, crate::renderer::SHADING_ENV)]
+    DeferredSurfaces {
+        /// The scene's floor.
+        ground: String,
+        /// The scene's walls.
+        walls: String,
+    },
     /// More primitives in the models than the visibility buffer can name.
     #[error("{count} primitives in the models: the visibility buffer names at most {max}; merge primitives that share a material")]
     TooManyPrimitives {

@@ -235,6 +235,20 @@ pub struct GpuScene {
     pub tag_bind_group: wgpu::BindGroup,
     /// The shading pass's scene group: the tag images, their sampler and the instance table.
     pub(crate) shade_bind_group: wgpu::BindGroup,
+    /// Materials of this scene's own in place of a model's (model, primitive): its floor's
+    /// and walls'.
+    pub(crate) materials: Vec<((usize, usize), wgpu::BindGroup)>,
+}
+
+impl GpuScene {
+    /// The material bind group to draw primitive `prim` of model `model` with: this scene's
+    /// own, if it has one.
+    pub(crate) fn material_of(&self, model: usize, prim: usize) -> Option<&wgpu::BindGroup> {
+        self.materials
+            .iter()
+            .find(|(at, _)| *at == (model, prim))
+            .map(|(_, b)| b)
+    }
 }
 
 impl GpuScene {
@@ -245,6 +259,7 @@ impl GpuScene {
         tag_layout: &wgpu::BindGroupLayout,
         shade_layout: &wgpu::BindGroupLayout,
         scene: &Scene,
+        materials: Vec<((usize, usize), wgpu::BindGroup)>,
     ) -> Result<Self> {
         let (per_model, mut tag_ids) = build_instances(scene);
         let instances = per_model
@@ -356,6 +371,7 @@ impl GpuScene {
             tag_ids,
             tag_bind_group,
             shade_bind_group,
+            materials,
         })
     }
 }

@@ -4,7 +4,7 @@
 //! shadow map, the sub-frames' scene and lens passes (or the coarse ones' atlas and resolve),
 //! sensor, readback, all in one submission.
 
-use crate::assets::{self, Model};
+use crate::assets::{self, MaterialData, Model, TextureData, MODELS};
 use crate::device::Gpu;
 use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
@@ -14,6 +14,7 @@ use crate::passes::scene::{GpuPrimitive, ScenePasses};
 use crate::passes::sensor::SensorPass;
 use crate::passes::shade::ShadePass;
 use crate::passes::shadow::ShadowPass;
+use swarmcam_core::scene::{GroundMaterial, WallMaterial, GROUND_TEXELS};
 
 /// Pinhole pixels per output pixel at the image centre: with the lens pass's 2 x 2 taps, the
 /// supersampling that anti-aliases the image (cheaper than MSAA on lavapipe; BENCHMARKS.md).
@@ -83,6 +84,8 @@ pub(crate) const NO_HIT_M: f32 = 1.0e30;
 /// The environment variable that picks the renderer's [`Shading`]: `forward` (the default) or
 /// `deferred`, for every front end at once.
 pub const SHADING_ENV: &str = "SWARMCAM_SHADING";
+/// How many floor materials (material and seed) a renderer keeps made.
+pub const SURFACE_CACHE: usize = 24;
 
 /// How the supersampled sub-frames (a still's one, a lightly blurred exposure's few) are shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,6 +121,9 @@ pub struct Renderer {
     pub(crate) queue: wgpu::Queue,
     adapter_name: String,
     pub(crate) models: Vec<Vec<GpuPrimitive>>,
+    /// Floor materials made so far, by material and seed (at most [`SURFACE_CACHE`]).
+    #[allow(clippy::type_complexity)]
+    surfaces: std::sync::Mutex<Vec<((GroundMaterial, u64), wgpu::BindGroup)>>,
     pub(crate) shadow: ShadowPass,
     pub(crate) scene: ScenePasses,
     pub(crate) lens: LensPass,
@@ -176,6 +182,7 @@ impl Renderer {
             linear_clamp: sampler("linear clamp sampler", wgpu::FilterMode::Linear, None),
             nearest_clamp: sampler("nearest clamp sampler", wgpu::FilterMode::Nearest, None),
             models: gpu_models,
+            surfaces: std::sync::Mutex::new(Vec::new()),
             adapter_name: gpu.adapter_name.clone(),
             device,
             queue,
@@ -201,13 +208,77 @@ impl Renderer {
 
     /// Uploads a scene.
     pub fn upload_scene(&self, scene: &swarmcam_core::Scene) -> Result<GpuScene> {
+        let materials = self.surface_materials(scene);
         GpuScene::new(
             &self.device,
             &self.queue,
             &self.scene.tag_layout,
             &self.shade.scene_layout,
             scene,
+            materials,
         )
+    }
+
+    /// The scene's own floor and wall materials, where they are not the models' (concrete
+    /// and painted): each floor texture made once for its material and seed (the last
+    /// [`SURFACE_CACHE`] kept).
+    fn surface_materials(
+        &self,
+        scene: &swarmcam_core::Scene,
+    ) -> Vec<((usize, usize), wgpu::BindGroup)> {
+        let model = |name: &str| MODELS.iter().position(|m| *m == name).unwrap_or(0);
+        let mut out = Vec::new();
+        let (ground, seed) = scene.ground;
+        let (g, w) = (model("ground"), model("wall"));
+        if ground != GroundMaterial::Concrete {
+            let mut cache = self.surfaces.lock().unwrap_or_else(|e| e.into_inner());
+            let bind = match cache.iter().find(|(k, _)| *k == (ground, seed)) {
+                Some((_, b)) => b.clone(),
+                None => {
+                    let texture = ground.texture(seed).map(|rgba| TextureData {
+                        width: GROUND_TEXELS,
+                        height: GROUND_TEXELS,
+                        rgba,
+                        repeat: true,
+                    });
+                    let m = MaterialData {
+                        name: ground.name().into(),
+                        base_color: [1.0; 4],
+                        roughness: ground.roughness(),
+                        texture,
+                    };
+                    let slot = self.models[g][0].slot;
+                    let b = self.scene.material_bind_group(
+                        &self.device,
+                        &self.queue,
+                        "ground",
+                        &m,
+                        slot,
+                    );
+                    if cache.len() >= SURFACE_CACHE {
+                        cache.remove(0);
+                    }
+                    cache.push(((ground, seed), b.clone()));
+                    b
+                }
+            };
+            out.push(((g, 0), bind));
+        }
+        if scene.walls != WallMaterial::Painted {
+            let (albedo, roughness) = scene.walls.finish();
+            let m = MaterialData {
+                name: scene.walls.name().into(),
+                base_color: [albedo[0], albedo[1], albedo[2], 1.0],
+                roughness,
+                texture: None,
+            };
+            let slot = self.models[w][0].slot;
+            let b = self
+                .scene
+                .material_bind_group(&self.device, &self.queue, "wall", &m, slot);
+            out.push(((w, 0), b));
+        }
+        out
     }
 
     /// How supersampled sub-frames are shaded now.

@@ -9,7 +9,9 @@ use crate::camera::CameraPreset;
 use crate::error::{Error, Result};
 use crate::layout::{Distribution, OFFICIAL_COUNTS};
 use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
-use crate::scene::{Lighting, PRELIMINARY_ARENA_M};
+use crate::scene::{
+    GroundMaterial, Lighting, WallMaterial, GROUND_MATERIALS, PRELIMINARY_ARENA_M, WALL_MATERIALS,
+};
 use crate::sensor::Sensor;
 
 /// The final round's arena side: competition rules (23.1 m, 6 rovers).
@@ -162,6 +164,29 @@ impl Default for LightSection {
     }
 }
 
+/// `[surfaces]`: the floor and walls of each path's world, each as likely.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SurfacesSection {
+    /// Floors drawn from: `concrete`, `gym-floor`, `carpet`, `asphalt`, `turf`, `regolith`.
+    pub ground: Vec<GroundMaterial>,
+    /// Wall finishes drawn from: `painted`, `plywood`, `black-plastic`.
+    pub walls: Vec<WallMaterial>,
+    /// Textures of each floor drawn from (their seeds 0 to variants - 1): each new one costs
+    /// a frame about 0.15 s to make (a renderer keeps the last 24 it made).
+    pub variants: u64,
+}
+
+impl Default for SurfacesSection {
+    fn default() -> Self {
+        SurfacesSection {
+            ground: GROUND_MATERIALS.to_vec(),
+            walls: WALL_MATERIALS.to_vec(),
+            variants: 2,
+        }
+    }
+}
+
 /// The most other rovers a frame may have: the final's six, less the camera's own.
 pub const MAX_OTHER_ROVERS: u32 = 5;
 
@@ -290,6 +315,8 @@ pub struct DatasetFile {
     pub rover: RoverSection,
     /// Other rovers in view.
     pub other_rovers: OtherRoversSection,
+    /// Floors and walls.
+    pub surfaces: SurfacesSection,
     /// Lighting.
     pub light: LightSection,
     /// Camera and sensor.
@@ -412,6 +439,16 @@ impl DatasetFile {
             720.0,
         )?;
         range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
+        nonempty(ctx, "surfaces.ground", &f.surfaces.ground)?;
+        nonempty(ctx, "surfaces.walls", &f.surfaces.walls)?;
+        if !(1..=1000).contains(&f.surfaces.variants) {
+            return Err(Error::invalid(
+                ctx,
+                "surfaces.variants",
+                f.surfaces.variants,
+                "use 1 to 1000 textures a floor",
+            ));
+        }
         let o = &f.other_rovers;
         if !(o.count[0] <= o.count[1] && o.count[1] <= MAX_OTHER_ROVERS) {
             return Err(Error::invalid(
@@ -546,6 +583,9 @@ mod tests {
             ("[resources]\ncounts = [100]\n", "resources.counts"),
             ("[rover]\naim_fraction = 1.5\n", "rover.aim_fraction"),
             ("[other_rovers]\ncount = [2, 1]\n", "other_rovers.count"),
+            ("[surfaces]\nground = []\n", "surfaces.ground"),
+            ("[surfaces]\nvariants = 0\n", "surfaces.variants"),
+            ("[surfaces]\nground = [\"lava\"]\n", "lava"),
             ("[other_rovers]\ncount = [0, 9]\n", "other_rovers.count"),
             (
                 "[other_rovers]\ndistance_m = [0.1, 1.0]\n",

@@ -323,10 +323,11 @@ pub(crate) fn draw_model(
     let (Some(instances), count) = &scene.instances[m] else {
         return;
     };
-    for prim in &models[m] {
+    for (i, prim) in models[m].iter().enumerate() {
         if let Some(pipelines) = materials {
             pass.set_pipeline(&pipelines[usize::from(prim.tag)]);
-            pass.set_bind_group(2, &prim.material, &[]);
+            let material = scene.material_of(m, i).unwrap_or(&prim.material);
+            pass.set_bind_group(2, material, &[]);
         }
         pass.set_vertex_buffer(0, prim.vertices.slice(..));
         pass.set_vertex_buffer(1, instances.slice(..));

@@ -254,6 +254,8 @@ pub(crate) struct GpuPrimitive {
     pub(crate) material: wgpu::BindGroup,
     /// Drawn with a tag material (the scene pipelines' index: see [`Materials`]).
     pub(crate) tag: bool,
+    /// Its slot among every model's primitives (what the visibility buffer names).
+    pub(crate) slot: u32,
 }
 
 /// The scene pass's layouts and pipelines.
@@ -353,17 +355,46 @@ impl ScenePasses {
         p: &crate::assets::Primitive,
         slot: u32,
     ) -> GpuPrimitive {
+        let material = self.material_bind_group(device, queue, label, &p.material, slot);
+        GpuPrimitive {
+            vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{label} vertices")),
+                contents: bytemuck::cast_slice::<Vertex, u8>(&p.vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(&format!("{label} indices")),
+                contents: bytemuck::cast_slice(&p.indices),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            index_count: p.indices.len() as u32,
+            material,
+            tag: p.material.is_tag(),
+            slot,
+        }
+    }
+
+    /// A material's bind group (group 2): its uniforms (with primitive `slot`, which the
+    /// visibility buffer names) and its base-colour texture (white where it has none).
+    pub(crate) fn material_bind_group(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        label: &str,
+        m: &crate::assets::MaterialData,
+        slot: u32,
+    ) -> wgpu::BindGroup {
         let white = TextureData {
             width: 1,
             height: 1,
             rgba: vec![255; 4],
             repeat: false,
         };
-        let tex_data = p.material.texture.as_ref().unwrap_or(&white);
+        let tex_data = m.texture.as_ref().unwrap_or(&white);
         let (view, sampler) = upload_texture(device, queue, label, tex_data);
         let uniforms = MaterialUniforms {
-            base_color: p.material.base_color,
-            roughness: roughness(&p.material),
+            base_color: m.base_color,
+            roughness: roughness(m),
             f0: DIELECTRIC_F0,
             slot,
             _pad: 0.0,
@@ -373,7 +404,7 @@ impl ScenePasses {
             contents: bytemuck::bytes_of(&uniforms),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let material = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(&format!("{label} material bind group")),
             layout: &self.material_layout,
             entries: &[
@@ -390,22 +421,7 @@ impl ScenePasses {
                     resource: wgpu::BindingResource::Sampler(&sampler),
                 },
             ],
-        });
-        GpuPrimitive {
-            vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&format!("{label} vertices")),
-                contents: bytemuck::cast_slice::<Vertex, u8>(&p.vertices),
-                usage: wgpu::BufferUsages::VERTEX,
-            }),
-            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(&format!("{label} indices")),
-                contents: bytemuck::cast_slice(&p.indices),
-                usage: wgpu::BufferUsages::INDEX,
-            }),
-            index_count: p.indices.len() as u32,
-            material,
-            tag: p.material.is_tag(),
-        }
+        })
     }
 
     /// Draws the scene of `at` with `pipelines`, with sub-frame uniforms at `offset`.

@@ -125,7 +125,7 @@ impl Renderer {
             sky_lux: amb as f32,
             background: [bg(0), bg(1), bg(2)],
             sun_shadows: u32::from(s.sun.is_some()),
-            ground_bounce_lux: (GROUND_ALBEDO * s.horizontal_illuminance_lux()) as f32,
+            ground_bounce_lux: (ground_albedo(s) * s.horizontal_illuminance_lux()) as f32,
             // A still's single slice; render_shot sets each sub-frame's.
             slice_start_s: -0.5,
             slice_end_s: 0.5,
@@ -180,6 +180,12 @@ impl Renderer {
             if let Some(j) = views[..i].iter().position(|(u, _)| std::ptr::eq(*u, *t)) {
                 return Err(RenderError::SharedTarget { view: i, other: j });
             }
+        }
+        if self.shading == Shading::Deferred && !scene.materials.is_empty() {
+            return Err(RenderError::DeferredSurfaces {
+                ground: scene.scene.ground.0.name().into(),
+                walls: scene.scene.walls.name().into(),
+            });
         }
         let mut enc = self
             .device
@@ -473,4 +479,16 @@ fn jpeg_round_trip(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
     )?;
     let img = image::load_from_memory_with_format(&buf, image::ImageFormat::Jpeg)?;
     Ok(img.to_rgb8().into_raw())
+}
+
+/// The ground's mean albedo for the light it reflects onto other surfaces: the concrete
+/// texture's [`GROUND_ALBEDO`], or another floor's mean (its luminance: the bounce is grey).
+fn ground_albedo(scene: &swarmcam_core::Scene) -> f64 {
+    match scene.ground.0 {
+        swarmcam_core::scene::GroundMaterial::Concrete => GROUND_ALBEDO,
+        g => {
+            let [r, gr, b] = g.albedo().map(f64::from);
+            0.2126 * r + 0.7152 * gr + 0.0722 * b
+        }
+    }
 }
