@@ -22,9 +22,8 @@ struct Material {
 @group(2) @binding(1) var base_texture: texture_2d<f32>;
 @group(2) @binding(2) var base_sampler: sampler;
 
-// Laminated printed tag: white paper and black toner albedo.
-const TAG_WHITE: f32 = 0.85;
-const TAG_BLACK: f32 = 0.04;
+// A laminated printed tag's toner and paper albedo and laminate roughness come with its
+// instance (swarmcam-core's TagPrint; by default 0.04, 0.85 and 0.35 for every tag).
 
 struct VertexInput {
     @location(0) position: vec3<f32>,
@@ -42,6 +41,8 @@ struct VertexOutput {
     @location(4) @interpolate(flat) instance: u32,
     // The instance's index in the scene's instance table (shade.wgsl's `instances`).
     @location(5) @interpolate(flat) table_index: u32,
+    // A tag's toner and paper albedo and laminate roughness (0 for other instances).
+    @location(6) @interpolate(flat) print: vec3<f32>,
 }
 
 @vertex
@@ -55,6 +56,7 @@ fn vs_scene(v: VertexInput, inst: InstanceInput) -> VertexOutput {
     out.tag_layer = i32(inst.params.x);
     out.instance = ((u32(inst.params.z) + 1u) << 24u) | u32(inst.params.y);
     out.table_index = u32(inst.params.w);
+    out.print = vec3<f32>(inst.normal_0.w, inst.normal_1.w, inst.normal_2.w);
     return out;
 }
 
@@ -95,14 +97,16 @@ struct SceneOut {
 @fragment
 fn fs_scene(in: VertexOutput) -> SceneOut {
     var albedo: vec3<f32>;
-    // Every instance drawn with a tag material has a tag layer.
+    var roughness = material.roughness;
+    // Every instance drawn with a tag material has a tag layer and its print.
     if TAG {
-        albedo = vec3<f32>(mix(TAG_BLACK, TAG_WHITE, tag_albedo(in.uv, in.tag_layer)));
+        albedo = vec3<f32>(mix(in.print.x, in.print.y, tag_albedo(in.uv, in.tag_layer)));
+        roughness = in.print.z;
     } else {
         albedo = material.base_color.rgb * base_albedo(in.uv);
     }
     let n = normalize(in.normal);
-    let light = surface_light(in.world, n, material.roughness, material.f0);
+    let light = surface_light(in.world, n, roughness, material.f0);
     let radiance = lit(albedo, light);
 
     var out: SceneOut;

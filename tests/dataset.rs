@@ -247,9 +247,11 @@ fn issue_5_coco_reads_in_pycocotools() {
     let config = dir.with_extension("toml");
     // Aim every pose at cubes and use the home plate's arena centre often: plenty of tags. A
     // webcam exposing no shorter than 1.5 ms (the labels come from the scene, not the detector).
+    // One or two other rovers a frame: their masks through pycocotools too.
     std::fs::write(
         &config,
-        "[rover]\naim_fraction = 1.0\n[camera]\nmin_exposure_ms = 1.5\n",
+        "[rover]\naim_fraction = 1.0\n[camera]\nmin_exposure_ms = 1.5\n\
+         [other_rovers]\ncount = [1, 2]\n",
     )
     .unwrap();
     let o = swarmcam()
@@ -286,6 +288,14 @@ fn issue_5_coco_reads_in_pycocotools() {
     assert!(last.starts_with("coco ok: 10 images"), "{stdout}");
     let annotations: usize = last.split_whitespace().nth(4).unwrap().parse().unwrap();
     assert!(annotations > 10, "{last}");
+    let rovers: usize = last
+        .split_whitespace()
+        .nth(6)
+        .unwrap()
+        .trim_start_matches('(')
+        .parse()
+        .unwrap();
+    assert!(rovers > 0, "no rover in view in ten frames: {last}");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&config);
 }

@@ -140,3 +140,62 @@ fn issue_21_surface_keys_and_bad_values() {
     assert_eq!(GROUND_TEXELS, 512);
     assert!(GroundMaterial::Concrete.texture(0).is_none());
 }
+
+/// `[tags]`: the toner and paper a tag is printed with scale its black cells and its white,
+/// as rendered (the linear radiance inside the labelled square, indoors: the 5th and 95th
+/// percentiles against the default print's).
+#[test]
+fn issue_21_tags_take_their_print() {
+    let r = renderer();
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let levels = |extra: &str| {
+        let s = scene(&format!("[[cube]]\nposition_m = [0.42, -0.03]\n{extra}"));
+        let g = r.upload_scene(&s).unwrap();
+        let t = r.target(&cam).unwrap();
+        let mut shot = swarmcam_renderer::Shot::still(&s, &cam, pose);
+        shot.hdr = true;
+        shot.sensor = shot.sensor.noise_free();
+        let frame = r.render_shot(&g, &t, &shot).unwrap();
+        let labels = swarmcam_core::labels::tag_labels(&s, &cam, &pose, &frame.range);
+        let front = labels
+            .iter()
+            .max_by(|a, b| {
+                a.visible_fraction
+                    .total_cmp(&b.visible_fraction)
+                    .then(b.distance_m.total_cmp(&a.distance_m))
+            })
+            .unwrap();
+        let xs = front.corners_px.map(|c| c[0]);
+        let ys = front.corners_px.map(|c| c[1]);
+        let (x0, x1) = (
+            xs.iter().cloned().fold(f64::MAX, f64::min),
+            xs.iter().cloned().fold(0.0, f64::max),
+        );
+        let (y0, y1) = (
+            ys.iter().cloned().fold(f64::MAX, f64::min),
+            ys.iter().cloned().fold(0.0, f64::max),
+        );
+        let hdr = frame.hdr.unwrap();
+        let mut v: Vec<f32> = Vec::new();
+        for y in (y0 as usize + 2)..(y1 as usize - 1) {
+            for x in (x0 as usize + 2)..(x1 as usize - 1) {
+                v.push(hdr.radiance[y * frame.width as usize + x][1]);
+            }
+        }
+        assert!(v.len() > 400, "{} pixels", v.len());
+        v.sort_by(f32::total_cmp);
+        (v[v.len() / 20] as f64, v[v.len() * 19 / 20] as f64)
+    };
+    let (dark, bright) = levels("");
+    let (dark2, bright2) = levels("[tags]\nink = [0.12, 0.12]\npaper = [0.6, 0.6]\n");
+    // Toner 3 times as bright (plus the same sheen); paper at 0.6 / 0.85.
+    assert!(
+        dark2 / dark > 2.0 && dark2 / dark < 3.2,
+        "dark {dark} -> {dark2}"
+    );
+    assert!(
+        (bright2 / bright / (0.6 / 0.85) - 1.0).abs() < 0.1,
+        "bright {bright} -> {bright2}"
+    );
+}

@@ -25,7 +25,7 @@ use crate::frames::{standard_normal, wrap_angle, Pose2};
 use crate::layout::{layout, Distribution};
 use crate::scene::{
     ArenaFile, CubeFile, GroundFile, GroundMaterial, HomeFile, Lighting, Rover, Scene, SceneFile,
-    WallMaterial, WallsFile, WALL_HEIGHT_M,
+    TagPrint, WallMaterial, WallsFile, WALL_HEIGHT_M,
 };
 
 /// The base code's random walk: 0.5 m between waypoints (`shared/REFERENCE.md`).
@@ -246,6 +246,7 @@ impl DatasetConfig {
         let ground = *pick(&mut surfaces, &f.surfaces.ground);
         let ground_seed: u64 = surfaces.random_range(0..f.surfaces.variants);
         let walls = *pick(&mut surfaces, &f.surfaces.walls);
+        let tag_seed: u64 = surfaces.random();
 
         let size = arena.size_m();
         let mut layout_rng = ChaCha8Rng::seed_from_u64(layout_seed);
@@ -274,6 +275,10 @@ impl DatasetConfig {
                 seed: ground_seed,
             }),
             walls: Some(WallsFile { material: walls }),
+            tags: Some(TagPrint {
+                seed: tag_seed,
+                ..f.surfaces.tags
+            }),
         }
         .validate("dataset scene")?;
         scene.set_lighting(preset);

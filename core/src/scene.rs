@@ -170,6 +170,9 @@ pub struct SceneFile {
     /// The walls' finish; omitted means painted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walls: Option<WallsFile>,
+    /// The tags' print and laminate; omitted means every tag alike.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tags: Option<TagPrint>,
 }
 
 /// `[ground]`.
@@ -260,6 +263,8 @@ pub struct Scene {
     pub ground: (GroundMaterial, u64),
     /// The walls' finish.
     pub walls: WallMaterial,
+    /// The tags' print and laminate.
+    pub tags: TagPrint,
     /// The sun, if it is up.
     pub sun: Option<Sun>,
     /// Diffuse illuminance from above on a horizontal surface.
@@ -347,6 +352,25 @@ impl SceneFile {
         Ok(rovers)
     }
 
+    /// The tags' print and laminate, checked.
+    fn validated_tags(&self, ctx: &str) -> Result<TagPrint> {
+        let tags = self.tags.unwrap_or_default();
+        if let Some(key) = tags.bad_key() {
+            let r = match key {
+                "ink" => tags.ink,
+                "paper" => tags.paper,
+                _ => tags.roughness,
+            };
+            return Err(Error::invalid(
+                ctx,
+                format!("tags.{key}"),
+                format!("[{}, {}]", r[0], r[1]),
+                "use [low, high] within 0 to 1 (roughness from 0.05), the ink darker than the paper",
+            ));
+        }
+        Ok(tags)
+    }
+
     /// Validates into a [`Scene`]; `ctx` names the file in messages.
     pub fn validate(&self, ctx: &str) -> Result<Scene> {
         let arena = match &self.arena {
@@ -403,6 +427,7 @@ impl SceneFile {
         let cubes = self.validated_cubes(ctx, half_inside)?;
         check_overlaps(ctx, &cubes)?;
         let rovers = self.validated_rovers(ctx, &cubes, half_inside)?;
+        let tags = self.validated_tags(ctx)?;
         let sun = match &self.sun {
             Some(s) => {
                 let el = finite(ctx, "sun.elevation_deg", s.elevation_deg)?;
@@ -465,6 +490,7 @@ impl SceneFile {
                 .walls
                 .as_ref()
                 .map_or(WallMaterial::Painted, |w| w.material),
+            tags,
             sun,
             ambient_lux,
         })
@@ -562,6 +588,7 @@ pub fn default_scene_file() -> SceneFile {
         rovers: Vec::new(),
         ground: None,
         walls: None,
+        tags: None,
     }
 }
 
@@ -653,8 +680,8 @@ pub use rover::{
     ROVER_WHEEL_AT_M, ROVER_WHEEL_M,
 };
 pub use surfaces::{
-    texture_mean, value_noise, GroundMaterial, WallMaterial, GROUND_MATERIALS, GROUND_TEXELS,
-    WALL_MATERIALS,
+    texture_mean, value_noise, GroundMaterial, TagPrint, WallMaterial, GROUND_MATERIALS,
+    GROUND_TEXELS, TAG_INK_ALBEDO, TAG_LAMINATE_ROUGHNESS, TAG_PAPER_ALBEDO, WALL_MATERIALS,
 };
 pub use tags::{
     face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES,

@@ -53,8 +53,8 @@ pub enum RenderError {
         /// The variable's value.
         value: String,
     },
-    /// Deferred shading asked of a scene with its own floor or walls.
-    #[error("{}=deferred draws the default concrete floor and painted walls only; this scene's are {ground} and {walls}: unset {} (forward shading draws every material)", crate::renderer::SHADING_ENV, crate::renderer::SHADING_ENV)]
+    /// Deferred shading asked of a scene with its own floor, walls or tag print.
+    #[error("{}=deferred draws the default concrete floor, painted walls and tag print only; this scene has {ground} and {walls} (or [tags]): unset {} (forward shading draws every material)", crate::renderer::SHADING_ENV, crate::renderer::SHADING_ENV)]
     DeferredSurfaces {
         /// The scene's floor.
         ground: String,

@@ -21,7 +21,8 @@ pub const TAG_CELL_TEXELS: usize = 16;
 pub struct Instance {
     /// World from model, column-major.
     pub model: [[f32; 4]; 4],
-    /// Normal matrix (inverse transpose of the model's 3x3), columns padded to vec4.
+    /// Normal matrix (inverse transpose of the model's 3x3), columns padded to vec4; the
+    /// padding (w) carries a tag's toner and paper albedo and laminate roughness (0 for others).
     pub normal: [[f32; 4]; 3],
     /// x: tag texture layer or -1; y: object index; z: model (index into [`MODELS`]); w: the
     /// instance's index in the scene's instance table (every model's, in [`MODELS`] order).
@@ -29,6 +30,14 @@ pub struct Instance {
 }
 
 impl Instance {
+    /// The instance with a tag's print: toner and paper albedo, laminate roughness.
+    fn printed(mut self, print: [f32; 3]) -> Self {
+        for (column, v) in self.normal.iter_mut().zip(print) {
+            column[3] = v;
+        }
+        self
+    }
+
     fn new(world_from_model: DAffine3, tag_layer: f32, model: usize, object_id: u32) -> Self {
         let m = glam::Mat4::from(world_from_model.as_affine3a());
         let n = world_from_model.matrix3.inverse().transpose();
@@ -107,12 +116,11 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
                     matrix3: DMat3::from_cols(face.down, face.right, face.normal()),
                     translation: face.center,
                 };
-                out[slot("home_tag")].push(Instance::new(
-                    m,
-                    layer[&face.id],
-                    slot("home_tag"),
-                    index as u32,
-                ));
+                let object = index as u32;
+                let print = scene.tags.of(instance_id(slot("home_tag"), object));
+                out[slot("home_tag")].push(
+                    Instance::new(m, layer[&face.id], slot("home_tag"), object).printed(print),
+                );
             }
             TagObject::Cube { .. } => {}
         }
@@ -122,7 +130,9 @@ pub fn build_instances(scene: &Scene) -> (Vec<Vec<Instance>>, Vec<u32>) {
             DQuat::from_rotation_z(c.yaw_rad),
             DVec3::new(c.position_m.x, c.position_m.y, 0.0),
         );
-        out[slot("cube")].push(Instance::new(m, layer[&c.tag_id], slot("cube"), i as u32));
+        let print = scene.tags.of(instance_id(slot("cube"), i as u32));
+        out[slot("cube")]
+            .push(Instance::new(m, layer[&c.tag_id], slot("cube"), i as u32).printed(print));
     }
     for (i, r) in scene.rovers.iter().enumerate() {
         let m = DAffine3::from_rotation_translation(

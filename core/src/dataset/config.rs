@@ -10,7 +10,8 @@ use crate::error::{Error, Result};
 use crate::layout::{Distribution, OFFICIAL_COUNTS};
 use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
 use crate::scene::{
-    GroundMaterial, Lighting, WallMaterial, GROUND_MATERIALS, PRELIMINARY_ARENA_M, WALL_MATERIALS,
+    GroundMaterial, Lighting, TagPrint, WallMaterial, GROUND_MATERIALS, PRELIMINARY_ARENA_M,
+    WALL_MATERIALS,
 };
 use crate::sensor::Sensor;
 
@@ -175,6 +176,8 @@ pub struct SurfacesSection {
     /// Textures of each floor drawn from (their seeds 0 to variants - 1): each new one costs
     /// a frame about 0.15 s to make (a renderer keeps the last 24 it made).
     pub variants: u64,
+    /// The tags' print and laminate ranges, each tag drawn from them (its seed: the path's).
+    pub tags: TagPrint,
 }
 
 impl Default for SurfacesSection {
@@ -183,6 +186,12 @@ impl Default for SurfacesSection {
             ground: GROUND_MATERIALS.to_vec(),
             walls: WALL_MATERIALS.to_vec(),
             variants: 2,
+            tags: TagPrint {
+                ink: [0.03, 0.07],
+                paper: [0.78, 0.88],
+                roughness: [0.25, 0.45],
+                seed: 0,
+            },
         }
     }
 }
@@ -441,6 +450,14 @@ impl DatasetFile {
         range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
         nonempty(ctx, "surfaces.ground", &f.surfaces.ground)?;
         nonempty(ctx, "surfaces.walls", &f.surfaces.walls)?;
+        if let Some(key) = f.surfaces.tags.bad_key() {
+            return Err(Error::invalid(
+                ctx,
+                format!("surfaces.tags.{key}"),
+                key,
+                "use [low, high] within 0 to 1 (roughness from 0.05), the ink darker than the paper",
+            ));
+        }
         if !(1..=1000).contains(&f.surfaces.variants) {
             return Err(Error::invalid(
                 ctx,
@@ -585,6 +602,10 @@ mod tests {
             ("[other_rovers]\ncount = [2, 1]\n", "other_rovers.count"),
             ("[surfaces]\nground = []\n", "surfaces.ground"),
             ("[surfaces]\nvariants = 0\n", "surfaces.variants"),
+            (
+                "[surfaces.tags]\nink = [0.5, 0.95]\n",
+                "surfaces.tags.paper",
+            ),
             ("[surfaces]\nground = [\"lava\"]\n", "lava"),
             ("[other_rovers]\ncount = [0, 9]\n", "other_rovers.count"),
             (

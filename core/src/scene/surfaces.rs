@@ -152,6 +152,73 @@ impl WallMaterial {
     }
 }
 
+/// The tags' print and laminate (`[tags]`): each tag face's toner and paper albedo and its
+/// laminate's roughness, drawn for each object from these ranges (the same for the same seed).
+/// The default is every tag alike: toner 0.04 (laser toner is not perfectly black), paper
+/// 0.85, laminate roughness 0.35.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TagPrint {
+    /// The black cells' albedo range.
+    pub ink: [f64; 2],
+    /// The white cells' and margin's albedo range.
+    pub paper: [f64; 2],
+    /// The laminate's perceptual roughness range.
+    pub roughness: [f64; 2],
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+impl Default for TagPrint {
+    fn default() -> Self {
+        TagPrint {
+            ink: [TAG_INK_ALBEDO; 2],
+            paper: [TAG_PAPER_ALBEDO; 2],
+            roughness: [TAG_LAMINATE_ROUGHNESS; 2],
+            seed: 0,
+        }
+    }
+}
+
+/// Toner's albedo on the default tags (the shaders' `TAG_BLACK`).
+pub const TAG_INK_ALBEDO: f64 = 0.04;
+/// Paper's albedo on the default tags (the shaders' `TAG_WHITE`).
+pub const TAG_PAPER_ALBEDO: f64 = 0.85;
+/// The default laminate's roughness (the tag material's in `assets/cube.gltf`).
+pub const TAG_LAMINATE_ROUGHNESS: f64 = 0.35;
+
+impl TagPrint {
+    /// The ranges are each low <= high, toner below paper, all within 0..1 (roughness from
+    /// 0.05): the key that is not, if any.
+    pub fn bad_key(&self) -> Option<&'static str> {
+        let ok = |r: [f64; 2], lo: f64| {
+            r.iter().all(|v| v.is_finite() && (lo..=1.0).contains(v)) && r[0] <= r[1]
+        };
+        if !ok(self.ink, 0.0) {
+            Some("ink")
+        } else if !ok(self.paper, 0.0) || self.paper[0] <= self.ink[1] {
+            Some("paper")
+        } else if !ok(self.roughness, 0.05) {
+            Some("roughness")
+        } else {
+            None
+        }
+    }
+
+    /// (toner, paper, roughness) of object `key` (a tag face's object: see the renderer).
+    pub fn of(&self, key: u32) -> [f32; 3] {
+        let s = (self.seed as u32) ^ ((self.seed >> 32) as u32).wrapping_mul(0x9E37_79B9);
+        let draw = |r: [f64; 2], k: u32| {
+            (r[0] + (r[1] - r[0]) * hash(key, k, s ^ 0x7a95_0000) as f64) as f32
+        };
+        [
+            draw(self.ink, 1),
+            draw(self.paper, 2),
+            draw(self.roughness, 3),
+        ]
+    }
+}
+
 /// The linear mean (R, G, B) of an sRGB RGBA texture: what its albedo averages to.
 pub fn texture_mean(rgba: &[u8]) -> [f64; 3] {
     let lin = |c: u8| {
@@ -383,6 +450,48 @@ mod tests {
                 (cells.iter().map(|c| (c - mu).powi(2)).sum::<f64>() / cells.len() as f64).sqrt();
             assert!(sd > 0.05 * mu, "{g:?}: 4 mm cells vary {sd} around {mu}");
         }
+    }
+
+    #[test]
+    fn tag_print_draws_within_its_ranges() {
+        assert_eq!(TagPrint::default().of(3), [0.04, 0.85, 0.35]);
+        let p = TagPrint {
+            ink: [0.02, 0.08],
+            paper: [0.75, 0.9],
+            roughness: [0.2, 0.5],
+            seed: 9,
+        };
+        assert!(p.bad_key().is_none());
+        let draws: Vec<[f32; 3]> = (0..200).map(|k| p.of(k)).collect();
+        for d in &draws {
+            assert!(
+                (0.02..=0.08).contains(&d[0])
+                    && (0.75..=0.9).contains(&d[1])
+                    && (0.2..=0.5).contains(&d[2]),
+                "{d:?}"
+            );
+        }
+        let spread = draws.iter().map(|d| d[0]).fold(0.0f32, f32::max)
+            - draws.iter().map(|d| d[0]).fold(1.0f32, f32::min);
+        assert!(spread > 0.05, "{spread}");
+        assert_eq!(p.of(5), p.of(5));
+        assert_ne!(p.of(5), TagPrint { seed: 10, ..p }.of(5));
+        assert_eq!(
+            TagPrint {
+                ink: [0.5, 0.9],
+                ..p
+            }
+            .bad_key(),
+            Some("paper")
+        );
+        assert_eq!(
+            TagPrint {
+                roughness: [0.0, 0.5],
+                ..p
+            }
+            .bad_key(),
+            Some("roughness")
+        );
     }
 
     #[test]

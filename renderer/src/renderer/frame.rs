@@ -181,7 +181,8 @@ impl Renderer {
                 return Err(RenderError::SharedTarget { view: i, other: j });
             }
         }
-        if self.shading == Shading::Deferred && !scene.materials.is_empty() {
+        let default_print = scene.scene.tags == swarmcam_core::scene::TagPrint::default();
+        if self.shading == Shading::Deferred && (!scene.materials.is_empty() || !default_print) {
             return Err(RenderError::DeferredSurfaces {
                 ground: scene.scene.ground.0.name().into(),
                 walls: scene.scene.walls.name().into(),
