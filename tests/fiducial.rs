@@ -215,8 +215,8 @@ fn check_yolo(ds: &Path) {
             .as_array()
             .unwrap()
             .iter()
-            // YOLO carries the tags, not the other rovers (COCO's category 4).
-            .filter(|a| a["image_id"] == i && a["category_id"] != 4)
+            // YOLO's lines are COCO's annotations: the tags, then the rovers (category 4).
+            .filter(|a| a["image_id"] == i)
             .collect();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), anns.len(), "frame {i}");
@@ -231,7 +231,19 @@ fn check_yolo(ds: &Path) {
             .iter()
             .filter(|t| t["bbox_px"][2].as_f64().unwrap() > 0.0)
             .collect();
-        assert_eq!(shown.len(), lines.len(), "frame {i}");
+        let rovers = labels["rovers"].as_array().map_or(0, |r| r.len());
+        assert_eq!(shown.len() + rovers, lines.len(), "frame {i}");
+        // The rovers' lines: class 3, COCO's box, no keypoints.
+        for (line, a) in lines.iter().zip(&anns).skip(shown.len()) {
+            let v: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(
+                (v.len(), v[0], a["category_id"].as_u64()),
+                (17, 3.0, Some(4))
+            );
+            let b: Vec<f64> = (0..4).map(|k| a["bbox"][k].as_f64().unwrap()).collect();
+            assert!((v[3] - b[2] / 320.0).abs() < 1e-12 && (v[4] - b[3] / 240.0).abs() < 1e-12);
+            assert!(v[5..].iter().all(|&x| x == 0.0), "{line}");
+        }
         for ((line, a), t) in lines.iter().zip(&anns).zip(&shown) {
             let v: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
             assert_eq!(v.len(), 17, "{line}");

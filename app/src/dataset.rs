@@ -284,7 +284,7 @@ fn exports(
         let (w, h) = (labels.camera.width, labels.camera.height);
         out.push((
             format!("yolo/labels/{name}.txt"),
-            yolo::label_file(&labels.tags, w, h).into_bytes(),
+            yolo::label_file(&labels.tags, &labels.rovers, w, h).into_bytes(),
         ));
     }
     out

@@ -1,16 +1,19 @@
 //! YOLO detection and pose labels of a dataset, in Ultralytics' layout: one text file a frame,
-//! one line a labelled tag (its class, its box, its four corners as keypoints), and
-//! `data.yaml`, which names the classes and the keypoints.
+//! one line a labelled tag (its class, its box, its four corners as keypoints), then one a
+//! rover in view (class `rover`, its box, its keypoints unlabelled), and `data.yaml`, which
+//! names the classes and the keypoints.
 
 use std::fmt::Write;
 
 use glam::DVec2;
 
-use super::coco::{category_of, BOUNDARY_CATEGORY, HOME_CATEGORY, RESOURCE_CATEGORY};
-use crate::labels::{clipped_box, TagLabel};
+use super::coco::{
+    category_of, BOUNDARY_CATEGORY, HOME_CATEGORY, RESOURCE_CATEGORY, ROVER_CATEGORY,
+};
+use crate::labels::{clipped_box, RoverLabel, TagLabel};
 
 /// The class names by class number (COCO's category ids less one).
-pub const CLASS_NAMES: [&str; 3] = ["resource", "home", "boundary"];
+pub const CLASS_NAMES: [&str; 4] = ["resource", "home", "boundary", "rover"];
 
 /// A keypoint's visibility as YOLO-pose writes it: inside the image and seen.
 pub const VISIBLE: u8 = 2;
@@ -27,9 +30,11 @@ pub fn class_of(tag_id: u32) -> u32 {
 /// The label file of one frame of `width` x `height`: a line a tag whose black square shows
 /// inside the image (the tags COCO annotates, in the same order):
 /// `class cx cy w h x0 y0 v0 x1 y1 v1 x2 y2 v2 x3 y3 v3`, every coordinate divided by the
-/// image's size, the box that of COCO, the corners in AprilTag's order. Numbers are written
-/// in the shortest form that reads back to the same f64.
-pub fn label_file(tags: &[TagLabel], width: u32, height: u32) -> String {
+/// image's size, the box that of COCO, the corners in AprilTag's order; then a line a rover in
+/// view, its box the pixels that show it and its keypoints `0 0 0` (none: Ultralytics reads
+/// v = 0 as unlabelled). Numbers are written in the shortest form that reads back to the same
+/// f64.
+pub fn label_file(tags: &[TagLabel], rovers: &[RoverLabel], width: u32, height: u32) -> String {
     let (w, h) = (width as f64, height as f64);
     let mut out = String::new();
     for t in tags {
@@ -57,6 +62,19 @@ pub fn label_file(tags: &[TagLabel], width: u32, height: u32) -> String {
         }
         out.push('\n');
     }
+    for r in rovers {
+        let [x, y, bw, bh] = r.bbox_px;
+        let _ = writeln!(
+            out,
+            "{} {} {} {} {}{}",
+            ROVER_CATEGORY - 1,
+            (x + bw / 2.0) / w,
+            (y + bh / 2.0) / h,
+            bw / w,
+            bh / h,
+            " 0 0 0".repeat(4)
+        );
+    }
     out
 }
 
@@ -64,8 +82,13 @@ pub fn label_file(tags: &[TagLabel], width: u32, height: u32) -> String {
 /// keypoints' order under a horizontal flip, with why a flip is not an augmentation for tags.
 pub fn data_yaml() -> String {
     debug_assert_eq!(
-        [RESOURCE_CATEGORY, HOME_CATEGORY, BOUNDARY_CATEGORY],
-        [1, 2, 3]
+        [
+            RESOURCE_CATEGORY,
+            HOME_CATEGORY,
+            BOUNDARY_CATEGORY,
+            ROVER_CATEGORY
+        ],
+        [1, 2, 3, 4]
     );
     let mut names = String::new();
     for (k, n) in CLASS_NAMES.iter().enumerate() {
@@ -76,7 +99,7 @@ pub fn data_yaml() -> String {
 # yolo/images is a link to the dataset's images/; yolo/labels/frame_NNNNNN.txt has a line a
 # labelled tag: class cx cy w h, then its four corners in AprilTag's order as x y v, all
 # divided by the image's size; v 2 visible, 1 behind a nearer surface, 0 outside the image
-# (written 0 0 0). Every frame is in both splits: split the frames as your study needs.
+# (written 0 0 0); then a line a rover in view (class 3, its keypoints all 0 0 0). Every frame is in both splits: split the frames as your study needs.
 train: images
 val: images
 names:
@@ -118,9 +141,23 @@ mod tests {
             [[-48.0, 48.0], [-16.0, 48.0], [-16.0, 16.0], [-48.0, 16.0]],
             [false; 4],
         );
-        let text = label_file(&[home, over, gone], 320, 240);
+        // And a rover in view, 64 x 48 px at (32, 24).
+        let rover = RoverLabel {
+            index: 0,
+            position_m: [1.0, 0.0],
+            heading_deg: 0.0,
+            distance_m: 1.0,
+            bbox_px: [32.0, 24.0, 64.0, 48.0],
+            visible_px: 3000,
+            mask: crate::labels::Rle {
+                size: [240, 320],
+                counts: vec![76800],
+            },
+        };
+        let text = label_file(&[home, over, gone], &[rover], 320, 240);
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 2, "{text}");
+        assert_eq!(lines.len(), 3, "{text}");
+        assert_eq!(lines[2], "3 0.2 0.2 0.2 0.2 0 0 0 0 0 0 0 0 0 0 0 0");
         assert_eq!(
             lines[0],
             "1 0.1 0.13333333333333333 0.1 0.13333333333333333 \
@@ -131,6 +168,6 @@ mod tests {
             "0 0.025 0.13333333333333333 0.05 0.13333333333333333 \
              0 0 0 0.05 0.2 2 0.05 0.06666666666666667 2 0 0 0"
         );
-        assert!(data_yaml().contains("  1: home\n  2: boundary\nkpt_shape: [4, 3]\n"));
+        assert!(data_yaml().contains("  1: home\n  2: boundary\n  3: rover\nkpt_shape: [4, 3]\n"));
     }
 }
