@@ -355,19 +355,7 @@ impl SceneFile {
     /// The tags' print and laminate, checked.
     fn validated_tags(&self, ctx: &str) -> Result<TagPrint> {
         let tags = self.tags.unwrap_or_default();
-        if let Some(key) = tags.bad_key() {
-            let r = match key {
-                "ink" => tags.ink,
-                "paper" => tags.paper,
-                _ => tags.roughness,
-            };
-            return Err(Error::invalid(
-                ctx,
-                format!("tags.{key}"),
-                format!("[{}, {}]", r[0], r[1]),
-                "use [low, high] within 0 to 1 (roughness from 0.05), the ink darker than the paper",
-            ));
-        }
+        tags.check(ctx, "tags")?;
         Ok(tags)
     }
 

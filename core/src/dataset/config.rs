@@ -356,30 +356,6 @@ impl DatasetFile {
 
     /// Checks every value; `ctx` names the file in messages.
     pub fn validate(self, ctx: &str) -> Result<DatasetConfig> {
-        fn nonempty<T>(ctx: &str, key: &str, v: &[T]) -> Result<()> {
-            if v.is_empty() {
-                return Err(Error::invalid(ctx, key, "[]", "list at least one"));
-            }
-            Ok(())
-        }
-        fn range(ctx: &str, key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
-            let ok = r.iter().all(|v| v.is_finite() && (lo..=hi).contains(v)) && r[0] <= r[1];
-            if !ok {
-                return Err(Error::invalid(
-                    ctx,
-                    key,
-                    format!("[{}, {}]", r[0], r[1]),
-                    format!("use [low, high] with {lo} <= low <= high <= {hi}"),
-                ));
-            }
-            Ok(())
-        }
-        fn fraction(ctx: &str, key: &str, v: f64) -> Result<()> {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(Error::invalid(ctx, key, v, "use a fraction from 0 to 1"));
-            }
-            Ok(())
-        }
         let f = &self;
         nonempty(ctx, "arena.kinds", &f.arena.kinds)?;
         nonempty(ctx, "resources.distributions", &f.resources.distributions)?;
@@ -448,42 +424,8 @@ impl DatasetFile {
             720.0,
         )?;
         range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
-        nonempty(ctx, "surfaces.ground", &f.surfaces.ground)?;
-        nonempty(ctx, "surfaces.walls", &f.surfaces.walls)?;
-        if let Some(key) = f.surfaces.tags.bad_key() {
-            return Err(Error::invalid(
-                ctx,
-                format!("surfaces.tags.{key}"),
-                key,
-                "use [low, high] within 0 to 1 (roughness from 0.05), the ink darker than the paper",
-            ));
-        }
-        if !(1..=1000).contains(&f.surfaces.variants) {
-            return Err(Error::invalid(
-                ctx,
-                "surfaces.variants",
-                f.surfaces.variants,
-                "use 1 to 1000 textures a floor",
-            ));
-        }
-        let o = &f.other_rovers;
-        if !(o.count[0] <= o.count[1] && o.count[1] <= MAX_OTHER_ROVERS) {
-            return Err(Error::invalid(
-                ctx,
-                "other_rovers.count",
-                format!("[{}, {}]", o.count[0], o.count[1]),
-                format!("use [low, high] with 0 <= low <= high <= {MAX_OTHER_ROVERS}"),
-            ));
-        }
-        range(ctx, "other_rovers.distance_m", o.distance_m, 0.3, 5.0)?;
-        if !(o.bearing_deg.is_finite() && (0.0..=180.0).contains(&o.bearing_deg)) {
-            return Err(Error::invalid(
-                ctx,
-                "other_rovers.bearing_deg",
-                o.bearing_deg,
-                "use 0 to 180 degrees",
-            ));
-        }
+        f.surfaces.check(ctx)?;
+        f.other_rovers.check(ctx)?;
         let c = &f.camera;
         nonempty(ctx, "camera.presets", &c.presets)?;
         for p in &c.presets {
@@ -528,6 +470,73 @@ impl DatasetFile {
             ));
         }
         Ok(DatasetConfig { file: self })
+    }
+}
+
+// The checks `DatasetFile::validate` is made of.
+
+fn nonempty<T>(ctx: &str, key: &str, v: &[T]) -> Result<()> {
+    if v.is_empty() {
+        return Err(Error::invalid(ctx, key, "[]", "list at least one"));
+    }
+    Ok(())
+}
+fn range(ctx: &str, key: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
+    let ok = r.iter().all(|v| v.is_finite() && (lo..=hi).contains(v)) && r[0] <= r[1];
+    if !ok {
+        return Err(Error::invalid(
+            ctx,
+            key,
+            format!("[{}, {}]", r[0], r[1]),
+            format!("use [low, high] with {lo} <= low <= high <= {hi}"),
+        ));
+    }
+    Ok(())
+}
+fn fraction(ctx: &str, key: &str, v: f64) -> Result<()> {
+    if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+        return Err(Error::invalid(ctx, key, v, "use a fraction from 0 to 1"));
+    }
+    Ok(())
+}
+
+impl SurfacesSection {
+    fn check(&self, ctx: &str) -> Result<()> {
+        nonempty(ctx, "surfaces.ground", &self.ground)?;
+        nonempty(ctx, "surfaces.walls", &self.walls)?;
+        self.tags.check(ctx, "surfaces.tags")?;
+        if !(1..=1000).contains(&self.variants) {
+            return Err(Error::invalid(
+                ctx,
+                "surfaces.variants",
+                self.variants,
+                "use 1 to 1000 textures a floor",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl OtherRoversSection {
+    fn check(&self, ctx: &str) -> Result<()> {
+        if !(self.count[0] <= self.count[1] && self.count[1] <= MAX_OTHER_ROVERS) {
+            return Err(Error::invalid(
+                ctx,
+                "other_rovers.count",
+                format!("[{}, {}]", self.count[0], self.count[1]),
+                format!("use [low, high] with 0 <= low <= high <= {MAX_OTHER_ROVERS}"),
+            ));
+        }
+        range(ctx, "other_rovers.distance_m", self.distance_m, 0.3, 5.0)?;
+        if !(self.bearing_deg.is_finite() && (0.0..=180.0).contains(&self.bearing_deg)) {
+            return Err(Error::invalid(
+                ctx,
+                "other_rovers.bearing_deg",
+                self.bearing_deg,
+                "use 0 to 180 degrees",
+            ));
+        }
+        Ok(())
     }
 }
 

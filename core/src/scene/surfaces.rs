@@ -205,6 +205,25 @@ impl TagPrint {
         }
     }
 
+    /// [`TagPrint::bad_key`] as an error naming `prefix` and the key (`tags.ink`, ...), with
+    /// the range given; `ctx` names the file.
+    pub fn check(&self, ctx: &str, prefix: &str) -> crate::error::Result<()> {
+        let Some(key) = self.bad_key() else {
+            return Ok(());
+        };
+        let r = match key {
+            "ink" => self.ink,
+            "paper" => self.paper,
+            _ => self.roughness,
+        };
+        Err(crate::error::Error::invalid(
+            ctx,
+            format!("{prefix}.{key}"),
+            format!("[{}, {}]", r[0], r[1]),
+            "use [low, high] within 0 to 1 (roughness from 0.05), the ink darker than the paper",
+        ))
+    }
+
     /// (toner, paper, roughness) of object `key` (a tag face's object: see the renderer).
     pub fn of(&self, key: u32) -> [f32; 3] {
         let s = (self.seed as u32) ^ ((self.seed >> 32) as u32).wrapping_mul(0x9E37_79B9);
