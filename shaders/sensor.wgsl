@@ -1,10 +1,12 @@
 // The sensor: radiance (cd/m^2, averaged over the shutter's sub-frames), less the fraction the
 // lens scatters into its veiling-glare halo and plus the halo, to photo-electrons
-// (with natural vignetting and photon shot noise), the full-well clip, read noise, gain, the
-// ADC's full scale, the sRGB transfer curve, additive output noise (the official simulator's,
-// on the finished image), and 8-bit quantisation
-// (the Rgba8Unorm target rounds to the nearest code). A zero parameter turns its stage off.
-// Randomness comes from a counter-based hash of (seed, pixel, channel): the same seed gives the
+// (with natural vignetting and photon shot noise), the full-well clip, read noise, gain and
+// the ADC's full scale. A sensor that sees every channel at every pixel (the official
+// simulator's, `fs_sensor`) then applies the sRGB transfer curve, additive output noise (on
+// the finished image) and 8-bit quantisation (the Rgba8Unorm target rounds to the nearest
+// code); a colour sensor (`fs_mosaic`) writes its Bayer mosaic, one filtered channel a
+// photosite and two photosites a side for each output pixel, for the ISP (isp.wgsl). A zero parameter turns its stage off.
+// Randomness comes from a counter-based hash of (seed, pixel): the same seed gives the
 // same image.
 
 @group(0) @binding(0) var radiance: texture_2d<f32>;
@@ -15,78 +17,40 @@
 @group(0) @binding(3) var glare: texture_2d<f32>;
 @group(0) @binding(4) var glare_sampler: sampler;
 
-struct SensorParams {
-    // Photo-electrons per cd/m^2 on axis for this exposure.
-    electrons_per_nit: f32,
-    // Full well, electrons (the ADC's full scale at unit gain).
-    full_well_e: f32,
-    // Read noise, electrons RMS.
-    read_noise_e: f32,
-    // Analogue gain.
-    gain: f32,
-    // Additive output noise, fraction of the code range.
-    output_noise: f32,
-    // 1 for photon shot noise.
-    shot_noise: u32,
-    // 1 for natural cos^4 vignetting.
-    vignetting: u32,
-    // The lens's veiling-glare fraction.
-    veiling_glare: f32,
-    // The frame's seed, low and high words.
-    seed_lo: u32,
-    seed_hi: u32,
-}
-
-fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
-    let lo = c * 12.92;
-    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
-    return select(hi, lo, c <= vec3<f32>(0.0031308));
-}
-
-// PCG hash (Jarzynski and Olano, "Hash Functions for GPU Rendering", 2020).
-fn pcg(v: u32) -> u32 {
-    let state = v * 747796405u + 2891336453u;
-    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
-    return (word >> 22u) ^ word;
-}
-
-// Uniform in (0, 1].
-fn uniform01(state: ptr<function, u32>) -> f32 {
-    *state = pcg(*state);
-    return (f32(*state >> 8u) + 1.0) / 16777216.0;
-}
-
-// Two independent standard normals: Box-Muller, both outputs.
-fn gaussian2(state: ptr<function, u32>) -> vec2<f32> {
-    let u1 = uniform01(state);
-    let u2 = uniform01(state);
-    let a = 6.28318531 * u2;
-    return sqrt(-2.0 * log(u1)) * vec2<f32>(cos(a), sin(a));
-}
-
 // Pipeline constants (llvmpipe runs both sides of a uniform branch, so a stage turned off by a
 // uniform still cost every pixel its draws): 1 with output noise (sensor.output_noise > 0), 1 with
 // the sensor's shot or read noise.
 override OUTPUT_NOISE: bool = false;
 override SENSOR_NOISE: bool = true;
 
-@fragment
-fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
-    let px = vec2<i32>(floor(in.position.xy));
-    let width = textureDimensions(radiance).x;
-    var l = textureLoad(radiance, px, 0).rgb;
+// The light reaching the sensor at output pixel `px` (centre `pos`) from lens radiance `l`:
+// with the lens's glare, and the vignetting.
+fn sensor_plane(l_lens: vec3<f32>, px: vec2<i32>, pos: vec2<f32>) -> vec3<f32> {
+    var l = l_lens;
     let g = sensor.veiling_glare;
     if g > 0.0 {
         // The halo texture covers whole blocks: map this pixel's centre into it.
         let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
-        let halo = textureSampleLevel(glare, glare_sampler, in.position.xy / covered, 0.0).rgb;
+        let halo = textureSampleLevel(glare, glare_sampler, pos / covered, 0.0).rgb;
         l = (1.0 - g) * l + g * halo;
     }
     if sensor.vignetting != 0u {
         l *= textureLoad(vignette, px, 0).r;
     }
+    return l;
+}
+
+// The random stream of sensor pixel `px` in a sensor `width` pixels wide.
+fn pixel_state(px: vec2<i32>, width: u32) -> u32 {
+    return pcg(sensor.seed_lo ^ pcg(sensor.seed_hi ^ pcg(u32(px.y) * width + u32(px.x))));
+}
+
+@fragment
+fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
+    let px = vec2<i32>(floor(in.position.xy));
+    let l = sensor_plane(textureLoad(radiance, px, 0).rgb, px, in.position.xy);
     let full_well = sensor.full_well_e;
-    var state = pcg(sensor.seed_lo ^ pcg(sensor.seed_hi ^ pcg(u32(px.y) * width + u32(px.x))));
+    var state = pixel_state(px, textureDimensions(radiance).x);
     let shot = sensor.shot_noise != 0u;
     let read = sensor.read_noise_e > 0.0;
     // Six normals at most for the three channels' shot and read noise, drawn in pairs (whole
@@ -121,4 +85,37 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
         code += sensor.output_noise * vec3<f32>(h0, h1.x);
     }
     return vec4<f32>(clamp(code, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
+}
+
+// The colour sensor's photosite at `q`: the sensor has two photosites a side for each output
+// pixel (a VGA sensor scaled to 320 x 240 by its ISP), each seeing the lens image at its own
+// centre (interpolated between the output pixels the lens image is drawn at) through its
+// filter (RGGB: red at even row and column, blue at odd), its electrons with its own shot and
+// read noise, clipped, as the ADC's fraction of full scale (0..1).
+@fragment
+fn fs_mosaic(in: FullscreenOut) -> @location(0) vec4<f32> {
+    let q = vec2<i32>(floor(in.position.xy));
+    let pos = in.position.xy * 0.5;
+    let size = vec2<f32>(textureDimensions(radiance));
+    let lens = textureSampleLevel(radiance, glare_sampler, pos / size, 0.0).rgb;
+    let l = max(sensor_plane(lens, q / 2, pos), vec3<f32>(0.0));
+    let site = (q.x & 1) + (q.y & 1);
+    var response = sensor.response_g.xyz;
+    if site == 0 {
+        response = sensor.response_r.xyz;
+    } else if site == 2 {
+        response = sensor.response_b.xyz;
+    }
+    var e = dot(response, l) * sensor.electrons_per_nit;
+    var n = vec2<f32>(0.0);
+    if SENSOR_NOISE {
+        var state = pixel_state(q, 2u * textureDimensions(radiance).x);
+        n = gaussian2(&state);
+    }
+    if sensor.shot_noise != 0u {
+        e = max(e + sqrt(e) * n.x, 0.0);
+    }
+    e = min(e, sensor.full_well_e) + sensor.read_noise_e * n.y;
+    let signal = clamp(e * (sensor.gain / sensor.full_well_e), 0.0, 1.0);
+    return vec4<f32>(signal, 0.0, 0.0, 1.0);
 }

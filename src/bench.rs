@@ -70,8 +70,9 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 13] = [
+const CASES: [&str; 14] = [
     "still",
+    "still_colour",
     "still_start",
     "still_deferred",
     "batch16",
@@ -110,6 +111,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &renderer,
             &gpu_scene,
             &target,
+            args.frames,
+            &|i| views[i as usize % views.len()],
+        )?);
+    }
+    if wanted("still_colour") {
+        // The views of `still` through the colour webcam: its mosaic, white balance and ISP.
+        let views = still_views(&scene, STILL_VIEWS, 0);
+        let colour = renderer.target(&CameraModel::swarmie_colour())?;
+        cases.push(still_case(
+            "still_colour",
+            &renderer,
+            &gpu_scene,
+            &colour,
             args.frames,
             &|i| views[i as usize % views.len()],
         )?);

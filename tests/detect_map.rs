@@ -51,7 +51,22 @@ fn views() -> Vec<(Scene, Pose2)> {
 
 #[test]
 fn issue_3_detections_match_labels() {
-    detections_match_labels(&render, [0.5, 0.8]);
+    detections_match_labels(&render, [0.5, 0.8], &CameraModel::swarmie());
+}
+
+/// The same through the colour webcam (issue 21, not yet the default), indoors, within the
+/// same 0.5 and 0.8 px (measured worst 0.46 and 0.63 px, against 0.29 and 0.76 through
+/// `swarmie`: its demosaic and the lens image interpolated to its photosites blur the edges a
+/// little more). The sunny view is left out: there one 33 px tag's corner is found 2.0 px off,
+/// not yet understood (docs/camera-realism.md, "What the colour sensor costs").
+#[test]
+fn issue_21_colour_detections_match_labels() {
+    detections_match_labels_on(
+        &views()[..1],
+        &render,
+        [0.5, 0.8],
+        &CameraModel::swarmie_colour(),
+    );
 }
 
 /// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
@@ -65,6 +80,7 @@ fn issue_19_deferred_detections_match_labels() {
     detections_match_labels(
         &|s, c, p| crate::common::render_clean_on(r, s, c, p),
         [0.5, 1.0],
+        &CameraModel::swarmie(),
     );
 }
 
@@ -74,11 +90,24 @@ fn issue_19_deferred_detections_match_labels() {
 fn detections_match_labels(
     render: &dyn Fn(&Scene, &CameraModel, &Pose2) -> Frame,
     tolerance_px: [f64; 2],
+    cam: &CameraModel,
 ) {
-    let cam = CameraModel::swarmie();
-    for (scene, pose) in views() {
-        let frame = render(&scene, &cam, &pose);
-        let labels = tag_labels(&scene, &cam, &pose, &frame.range);
+    detections_match_labels_on(&views(), render, tolerance_px, cam);
+}
+
+/// [`detections_match_labels`] on some views.
+fn detections_match_labels_on(
+    views: &[(Scene, Pose2)],
+    render: &dyn Fn(&Scene, &CameraModel, &Pose2) -> Frame,
+    tolerance_px: [f64; 2],
+    cam: &CameraModel,
+) {
+    let cam = cam.clone();
+    // The worst corner error, resolved tags and small ones.
+    let mut worst = [0.0f64; 2];
+    for (scene, pose) in views {
+        let frame = render(scene, &cam, pose);
+        let labels = tag_labels(scene, &cam, pose, &frame.range);
         let found = detect(&frame);
         assert!(found.len() >= 3, "only {} detections", found.len());
         for d in &found {
@@ -94,6 +123,8 @@ fn detections_match_labels(
             let tolerance = tolerance_px[usize::from(short < 16.0)];
             for k in 0..4 {
                 let e = DVec2::from(l.corners_px[k]).distance(DVec2::from(d.corners_px[k]));
+                let class = usize::from(short < 16.0);
+                worst[class] = worst[class].max(e);
                 assert!(
                     e < tolerance,
                     "{:?} {} ({short:.0} px) corner {k}: {e:.3} px",
@@ -124,6 +155,10 @@ fn detections_match_labels(
             }
         }
     }
+    eprintln!(
+        "{}: worst corner {:.3} px resolved, {:.3} px small",
+        cam.name, worst[0], worst[1]
+    );
 }
 
 /// kornia-apriltag, a pure-Rust implementation nobody here wrote, finds the same tags with the

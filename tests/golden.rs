@@ -152,6 +152,18 @@ fn cases() -> Vec<Case> {
             polarizer: false,
             row_floor: false,
         },
+        Case {
+            // The colour webcam (issue 21): the cluster's cubes on the gym floor by plywood
+            // walls, another rover beside them, indoors under warm 3,000 K light that the
+            // grey-world white balance undoes.
+            name: "colour_webcam",
+            scene: data_scene("colour_webcam.toml"),
+            camera: CameraModel::swarmie_colour(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::default(),
+            polarizer: false,
+            row_floor: false,
+        },
         surface_case("gym_floor", "gym-floor", "plywood"),
         surface_case("carpet", "carpet", "black-plastic"),
         surface_case("asphalt", "asphalt", "painted"),

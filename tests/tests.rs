@@ -7,6 +7,9 @@ mod common;
 mod bridge;
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
+/// The colour webcam: its mosaic and ISP against the CPU reference, the white balance
+/// (issue 21).
+mod colour;
 /// Datasets: determinism across jobs and shards, kill and resume, COCO through pycocotools
 /// (issue 5).
 mod dataset;

@@ -221,12 +221,15 @@ pub enum ProjectionError {
     AboveHorizon,
 }
 
-/// The built-in cameras, by name (`swarmie`, `gazebo`).
+/// The built-in cameras, by name (`swarmie`, `swarmie-colour`, `gazebo`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CameraPreset {
     /// The real Swarmie camera ([`CameraModel::swarmie`]).
     Swarmie,
+    /// The same camera with its colour sensor ([`CameraModel::swarmie_colour`]).
+    #[serde(rename = "swarmie-colour")]
+    SwarmieColour,
     /// The official simulator's ([`CameraModel::gazebo`]).
     Gazebo,
 }
@@ -236,6 +239,7 @@ impl CameraPreset {
     pub fn model(self) -> CameraModel {
         match self {
             CameraPreset::Swarmie => CameraModel::swarmie(),
+            CameraPreset::SwarmieColour => CameraModel::swarmie_colour(),
             CameraPreset::Gazebo => CameraModel::gazebo(),
         }
     }
@@ -261,17 +265,29 @@ pub struct CameraModel {
 }
 
 impl CameraModel {
-    /// A named preset: `swarmie` (the real camera, default) or `gazebo` (the official simulator).
+    /// A named preset: `swarmie` (the real camera, default), `swarmie-colour` (the same with
+    /// its colour sensor) or `gazebo` (the official simulator).
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "swarmie" => Ok(CameraPreset::Swarmie.model()),
+            "swarmie-colour" => Ok(CameraPreset::SwarmieColour.model()),
             "gazebo" => Ok(CameraPreset::Gazebo.model()),
             other => Err(Error::UnknownCamera(other.to_string())),
         }
     }
 
     /// The names [`CameraModel::preset`] accepts.
-    pub const PRESETS: [&'static str; 2] = ["swarmie", "gazebo"];
+    pub const PRESETS: [&'static str; 3] = ["swarmie", "swarmie-colour", "gazebo"];
+
+    /// The real Swarmie camera with its colour sensor: a Bayer mosaic, its ISP and coloured
+    /// light ([`crate::sensor::cfa`]).
+    pub fn swarmie_colour() -> Self {
+        CameraModel {
+            name: "swarmie-colour".into(),
+            sensor: SensorModel::WebcamColour,
+            ..Self::swarmie()
+        }
+    }
 
     /// The real Swarmie camera: calibration from the base code, height and offsets from the
     /// report and the base code's transform, pitch fitted to the report's near and far edges.

@@ -46,6 +46,7 @@ const WORLD_DOMAIN: u64 = 0x5752_4c44; // "WRLD"
 const FRAME_DOMAIN: u64 = 0x4652_4d45; // "FRME"
 const ROVERS_DOMAIN: u64 = 0x524f_5652; // "ROVR"
 const SURFACES_DOMAIN: u64 = 0x5355_5246; // "SURF"
+const LIGHT_COLOUR_DOMAIN: u64 = 0x4343_544b; // "CCTK"
 /// Tries to place each other rover clear of the cubes, the walls and the rovers before it.
 const ROVER_PLACING_TRIES: usize = 16;
 
@@ -134,6 +135,9 @@ pub struct Scenario {
     /// The walls' finish.
     #[serde(default)]
     pub walls: WallMaterial,
+    /// The diffuse light's colour temperature (the sky's or the ceiling's), kelvin.
+    #[serde(default)]
+    pub ambient_colour_temperature_k: f64,
 }
 
 /// Another rover of a frame.
@@ -282,6 +286,11 @@ impl DatasetConfig {
         }
         .validate("dataset scene")?;
         scene.set_lighting(preset);
+        if preset == Lighting::Indoor {
+            // Its own stream, so that the other draws are as without it.
+            let mut light = stream(seed, LIGHT_COLOUR_DOMAIN, path);
+            scene.ambient_cct_k = uniform(&mut light, f.light.indoor_colour_temperature_k);
+        }
         if let Some(s) = sun {
             scene.set_sun(Some(s.elevation_deg), Some(s.azimuth_deg), Some(s.lux))?;
         }
@@ -361,6 +370,7 @@ impl DatasetConfig {
             ground: world.scene.ground.0,
             ground_seed: world.scene.ground.1,
             walls: world.scene.walls,
+            ambient_colour_temperature_k: world.scene.ambient_cct_k,
         })
     }
 

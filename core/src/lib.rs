@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod camera;
+pub mod colour;
 pub mod dataset;
 #[cfg(feature = "detect")]
 pub mod detect;

@@ -8,6 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::colour::{CCT_RANGE_K, INDOOR_CCT_K, SKY_CCT_K, SUN_CCT_K};
 use crate::error::{Error, Result};
 use crate::tag36h11;
 
@@ -132,6 +133,9 @@ pub struct SunFile {
     /// Illuminance on a surface facing the sun (default 100,000 lux).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub illuminance_lux: Option<f64>,
+    /// Its light's correlated colour temperature (default 5,500 K).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour_temperature_k: Option<f64>,
 }
 
 /// `[ambient]`: the diffuse light from above (the sky outdoors, the ceiling indoors).
@@ -140,6 +144,10 @@ pub struct SunFile {
 pub struct AmbientFile {
     /// Illuminance on a horizontal surface from the diffuse light alone.
     pub illuminance_lux: f64,
+    /// Its correlated colour temperature (default: a blue sky's 12,000 K with a `[sun]`,
+    /// indoor light's 4,000 K without).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour_temperature_k: Option<f64>,
 }
 
 /// A scene file as written: every key optional except where noted.
@@ -237,6 +245,8 @@ pub struct Sun {
     pub azimuth_rad: f64,
     /// On a surface facing the sun.
     pub illuminance_lux: f64,
+    /// Its light's correlated colour temperature.
+    pub colour_temperature_k: f64,
 }
 
 impl Sun {
@@ -269,6 +279,8 @@ pub struct Scene {
     pub sun: Option<Sun>,
     /// Diffuse illuminance from above on a horizontal surface.
     pub ambient_lux: f64,
+    /// The diffuse light's correlated colour temperature.
+    pub ambient_cct_k: f64,
 }
 
 fn finite(ctx: &str, key: &str, v: f64) -> Result<f64> {
@@ -277,6 +289,27 @@ fn finite(ctx: &str, key: &str, v: f64) -> Result<f64> {
     } else {
         Err(Error::invalid(ctx, key, v, "use a finite number"))
     }
+}
+
+/// A light's colour temperature, `default` where not given; refused outside
+/// [`CCT_RANGE_K`].
+pub(crate) fn colour_temperature(
+    ctx: &str,
+    key: &str,
+    v: Option<f64>,
+    default: f64,
+) -> Result<f64> {
+    let v = v.unwrap_or(default);
+    let [lo, hi] = CCT_RANGE_K;
+    if !(lo..=hi).contains(&v) {
+        return Err(Error::invalid(
+            ctx,
+            key,
+            v,
+            format!("use a colour temperature from {lo} to {hi} K"),
+        ));
+    }
+    Ok(v)
 }
 
 impl SceneFile {
@@ -441,10 +474,17 @@ impl SceneFile {
                         "illuminance cannot be negative",
                     ));
                 }
+                let cct = colour_temperature(
+                    ctx,
+                    "sun.colour_temperature_k",
+                    s.colour_temperature_k,
+                    SUN_CCT_K,
+                )?;
                 (el > 0.0).then_some(Sun {
                     elevation_rad: el.to_radians(),
                     azimuth_rad: az.to_radians(),
                     illuminance_lux: lux,
+                    colour_temperature_k: cct,
                 })
             }
             None => None,
@@ -465,6 +505,16 @@ impl SceneFile {
             None if self.sun.is_some() => SKY_ILLUMINANCE_LUX,
             None => INDOOR_ILLUMINANCE_LUX,
         };
+        let ambient_cct_k = colour_temperature(
+            ctx,
+            "ambient.colour_temperature_k",
+            self.ambient.as_ref().and_then(|a| a.colour_temperature_k),
+            if self.sun.is_some() {
+                SKY_CCT_K
+            } else {
+                INDOOR_CCT_K
+            },
+        )?;
         Ok(Scene {
             arena,
             home_m,
@@ -481,6 +531,7 @@ impl SceneFile {
             tags,
             sun,
             ambient_lux,
+            ambient_cct_k,
         })
     }
 }
@@ -570,6 +621,7 @@ pub fn default_scene_file() -> SceneFile {
             elevation_deg: 45.0,
             azimuth_deg: 135.0,
             illuminance_lux: None,
+            colour_temperature_k: None,
         }),
         ambient: None,
         cubes,

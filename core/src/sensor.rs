@@ -1,6 +1,7 @@
 //! The sensor: what turns the lens's image (radiance, cd/m^2) into 8-bit codes. Exposure time
 //! and gain from a bounded auto-exposure, photo-electrons with shot noise, the full-well clip,
-//! read noise, gain, vignetting, the sRGB transfer curve and 8-bit quantisation.
+//! read noise, gain, vignetting, the sRGB transfer curve and 8-bit quantisation; the webcam
+//! sees colour through a Bayer filter array and a cheap ISP ([`cfa`]).
 //!
 //! The default is a cheap VGA webcam sensor of the OmniVision OV7725 class, which is what the
 //! Swarmie's webcam is built around in kind (its exact part is not documented): 6 um pixels,
@@ -10,9 +11,12 @@
 //! its stage off; the `gazebo` sensor is noise-free except for the official simulator's additive
 //! Gaussian noise.
 
+pub mod cfa;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+pub use cfa::ColourFilter;
 
 /// Lens f-number: typical fixed-focus webcam lens, f/2.0.
 pub const WEBCAM_F_NUMBER: f64 = 2.0;
@@ -65,6 +69,8 @@ pub enum SensorModel {
     /// The Swarmie's webcam ([`Sensor::webcam`]): the default.
     #[default]
     Webcam,
+    /// The same webcam seeing colour ([`Sensor::webcam_colour`]).
+    WebcamColour,
     /// The official simulator's camera ([`Sensor::gazebo`]).
     Gazebo,
 }
@@ -101,6 +107,10 @@ pub struct Sensor {
     pub output_noise_stddev: f64,
     /// The lens's veiling glare: the fraction of the light spread into a broad halo; 0 for none.
     pub veiling_glare: f64,
+    /// The colour filter array and its ISP ([`cfa`]); `None` for a sensor that sees each
+    /// channel at every pixel and needs no white balance (the official simulator's camera).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub colour: Option<ColourFilter>,
 }
 
 /// Exposure time and gain of one frame.
@@ -117,6 +127,7 @@ impl Sensor {
     pub fn of(model: SensorModel) -> Self {
         match model {
             SensorModel::Webcam => Self::webcam(),
+            SensorModel::WebcamColour => Self::webcam_colour(),
             SensorModel::Gazebo => Self::gazebo(),
         }
     }
@@ -140,6 +151,17 @@ impl Sensor {
             max_gain: WEBCAM_MAX_GAIN,
             output_noise_stddev: 0.0,
             veiling_glare: WEBCAM_VEILING_GLARE,
+            colour: None,
+        }
+    }
+
+    /// The Swarmie's webcam with its colour: the same exposure, noise and lens, through a
+    /// Bayer filter array and the ISP behind it ([`cfa`]); its lights take their colours.
+    pub fn webcam_colour() -> Self {
+        Sensor {
+            name: "webcam_colour".into(),
+            colour: Some(ColourFilter::webcam()),
+            ..Self::webcam()
         }
     }
 
@@ -162,6 +184,7 @@ impl Sensor {
             max_gain: 1.0,
             output_noise_stddev: GAZEBO_NOISE_STDDEV,
             veiling_glare: 0.0,
+            colour: None,
         }
     }
 

@@ -15,6 +15,7 @@ const LIGHTING: &str = include_str!("../../shaders/common/lighting.wgsl");
 const SURFACE: &str = include_str!("../../shaders/common/surface.wgsl");
 /// The scene pass's vertex stage and fragment stages.
 const SCENE: &str = include_str!("../../shaders/scene.wgsl");
+const SENSOR_PARAMS: &str = include_str!("../../shaders/common/sensor_params.wgsl");
 
 /// The sun's shadow map pass.
 pub fn shadow() -> String {
@@ -107,7 +108,21 @@ pub fn sensor() -> String {
     [
         FULLSCREEN,
         &block,
+        SENSOR_PARAMS,
         include_str!("../../shaders/sensor.wgsl"),
+    ]
+    .concat()
+}
+
+/// The colour webcam's ISP: white balance, demosaicing, colour matrix (`isp.wgsl`), its
+/// white balance reducing the mosaic in blocks of [`GLARE_BLOCK`] pixels.
+pub fn isp() -> String {
+    let block = format!("const BLOCK: u32 = {GLARE_BLOCK}u;\n");
+    [
+        FULLSCREEN,
+        &block,
+        SENSOR_PARAMS,
+        include_str!("../../shaders/isp.wgsl"),
     ]
     .concat()
 }
@@ -144,6 +159,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("scene", scene()),
         ("distort", distort()),
         ("sensor", sensor()),
+        ("isp", isp()),
         ("glare", glare()),
         ("coarse", coarse()),
         ("visibility", visibility()),

@@ -35,6 +35,11 @@ struct FrameUniforms {
     camera_x: vec3<f32>,
     camera_y: vec3<f32>,
     camera_z: vec3<f32>,
+    // The colours of the sun's, the sky's (or ceiling's) and the ground's light: linear sRGB
+    // of unit luminance, multiplying their illuminances (white for a sensor without colour).
+    sun_rgb: vec3<f32>,
+    sky_rgb: vec3<f32>,
+    bounce_rgb: vec3<f32>,
 }
 
 struct InstanceInput {

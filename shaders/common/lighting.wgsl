@@ -78,12 +78,13 @@ fn env_brdf(nv: f32, roughness: f32, f0: f32) -> f32 {
 
 // The light at a surface point, in the terms the albedo scales and the terms it does not.
 struct SurfaceLight {
-    // Diffuse illuminance from the sky and the ground, lux.
-    ambient: f32,
+    // Diffuse illuminance from the sky and the ground, lux in each channel.
+    ambient: vec3<f32>,
     // The share of unpolarised diffuse light the lens passes (1 without a polariser).
     diffuse_t: f32,
-    // The sun's illuminance on the surface (0 where it faces away or lies in shadow), lux.
-    sun: f32,
+    // The sun's illuminance on the surface (0 where it faces away or lies in shadow), lux in
+    // each channel.
+    sun: vec3<f32>,
     // The sun's glossy reflection, per lux.
     spec: f32,
     // The glossy layer's reflection of the surroundings, cd/m^2.
@@ -98,14 +99,15 @@ fn surface_light(world: vec3<f32>, n: vec3<f32>, roughness: f32, f0: f32) -> Sur
     let l = frame.sun_direction;
     // Diffuse light from a uniform sky (upper hemisphere) and from the lit ground (lower
     // hemisphere): irradiance (1 + n.z) / 2 and (1 - n.z) / 2 of each.
-    out.ambient = frame.sky_lux * 0.5 * (1.0 + n.z) + frame.ground_bounce_lux * 0.5 * (1.0 - n.z);
+    out.ambient = frame.sky_rgb * (frame.sky_lux * 0.5 * (1.0 + n.z))
+        + frame.bounce_rgb * (frame.ground_bounce_lux * 0.5 * (1.0 - n.z));
     let polarized = POLARIZED;
     // Diffuse light is unpolarised: a polariser passes half of what its axis passes.
     out.diffuse_t = select(1.0, 0.5 * POLARIZER_T, polarized);
     if SUN {
         let nl = dot(n, l);
         if nl > 0.0 {
-            out.sun = frame.sun_lux * nl * sun_visibility(world, n);
+            out.sun = frame.sun_rgb * (frame.sun_lux * nl * sun_visibility(world, n));
             out.spec = ggx_specular(n, v, l, roughness, f0, polarized);
         }
     }
@@ -114,7 +116,7 @@ fn surface_light(world: vec3<f32>, n: vec3<f32>, roughness: f32, f0: f32) -> Sur
     let nv = max(dot(n, v), 1e-4);
     let r = reflect(-v, n);
     let up = clamp(0.5 + 0.5 * r.z / max(roughness * roughness, 0.02), 0.0, 1.0);
-    let surroundings = mix(vec3<f32>(frame.ground_bounce_lux / PI), frame.background, up);
+    let surroundings = mix(frame.bounce_rgb * (frame.ground_bounce_lux / PI), frame.background, up);
     var sheen = env_brdf(nv, roughness, f0);
     if polarized {
         // What the polariser passes of the reflection at the mirror angle (mostly p).

@@ -6,6 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::CameraPreset;
+use crate::colour::{CCT_RANGE_K, INDOOR_CCT_RANGE_K};
 use crate::error::{Error, Result};
 use crate::layout::{Distribution, OFFICIAL_COUNTS};
 use crate::motion::{MAX_SPEED_MPS, MAX_TURN_DEGPS};
@@ -152,6 +153,8 @@ pub struct LightSection {
     pub sun_azimuth_deg: [f64; 2],
     /// The sun's illuminance on a surface facing it, lux.
     pub sun_lux: [f64; 2],
+    /// The colour temperature of the light in `indoor` frames (fluorescent or LED), kelvin.
+    pub indoor_colour_temperature_k: [f64; 2],
 }
 
 impl Default for LightSection {
@@ -161,6 +164,7 @@ impl Default for LightSection {
             sun_elevation_deg: [20.0, 75.0],
             sun_azimuth_deg: [0.0, 360.0],
             sun_lux: [100_000.0, 100_000.0],
+            indoor_colour_temperature_k: INDOOR_CCT_RANGE_K,
         }
     }
 }
@@ -424,6 +428,14 @@ impl DatasetFile {
             720.0,
         )?;
         range(ctx, "light.sun_lux", l.sun_lux, 0.0, 1.0e6)?;
+        let [lo, hi] = CCT_RANGE_K;
+        range(
+            ctx,
+            "light.indoor_colour_temperature_k",
+            l.indoor_colour_temperature_k,
+            lo,
+            hi,
+        )?;
         f.surfaces.check(ctx)?;
         f.other_rovers.check(ctx)?;
         let c = &f.camera;

@@ -1,5 +1,6 @@
 //! Lighting presets and the sun from the command line.
 
+use crate::colour::{INDOOR_CCT_K, OVERCAST_CCT_K, SKY_CCT_K, SUN_CCT_K};
 use crate::error::{Error, Result};
 
 use super::{
@@ -12,11 +13,11 @@ use super::{
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Lighting {
-    /// Diffuse overhead light, 300 lux, no sun.
+    /// Diffuse overhead light, 300 lux at 4,000 K, no sun.
     Indoor,
-    /// Diffuse sky light, 10,000 lux, no sun.
+    /// Diffuse sky light, 10,000 lux at 6,500 K, no sun.
     Overcast,
-    /// The sun at 71 deg, 100,000 lux, and 15,000 lux of clear sky.
+    /// The sun at 71 deg, 100,000 lux at 5,500 K, and 15,000 lux of clear blue sky (12,000 K).
     MiddaySun,
 }
 
@@ -44,18 +45,22 @@ impl Scene {
             Lighting::Indoor => {
                 self.sun = None;
                 self.ambient_lux = INDOOR_ILLUMINANCE_LUX;
+                self.ambient_cct_k = INDOOR_CCT_K;
             }
             Lighting::Overcast => {
                 self.sun = None;
                 self.ambient_lux = OVERCAST_ILLUMINANCE_LUX;
+                self.ambient_cct_k = OVERCAST_CCT_K;
             }
             Lighting::MiddaySun => {
                 self.sun = Some(Sun {
                     elevation_rad: MIDDAY_SUN_ELEVATION_DEG.to_radians(),
                     azimuth_rad: MIDDAY_SUN_AZIMUTH_DEG.to_radians(),
                     illuminance_lux: SUN_ILLUMINANCE_LUX,
+                    colour_temperature_k: SUN_CCT_K,
                 });
                 self.ambient_lux = SKY_ILLUMINANCE_LUX;
+                self.ambient_cct_k = SKY_CCT_K;
             }
         }
     }
@@ -75,11 +80,13 @@ impl Scene {
             elevation_rad: 45f64.to_radians(),
             azimuth_rad: 135f64.to_radians(),
             illuminance_lux: SUN_ILLUMINANCE_LUX,
+            colour_temperature_k: SUN_CCT_K,
         });
         let file = SunFile {
             elevation_deg: elevation_deg.unwrap_or(current.elevation_rad.to_degrees()),
             azimuth_deg: azimuth_deg.unwrap_or(current.azimuth_rad.to_degrees()),
             illuminance_lux: Some(lux.unwrap_or(current.illuminance_lux)),
+            colour_temperature_k: Some(current.colour_temperature_k),
         };
         let had_sun = self.sun.is_some();
         let with_sun = SceneFile {
@@ -91,6 +98,7 @@ impl Scene {
         if !had_sun && self.ambient_lux == INDOOR_ILLUMINANCE_LUX {
             // Outdoors now: the clear sky's light instead of the ceiling's.
             self.ambient_lux = SKY_ILLUMINANCE_LUX;
+            self.ambient_cct_k = SKY_CCT_K;
         }
         Ok(())
     }

@@ -29,7 +29,7 @@ pub(crate) const INSTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32
 
 /// Bytes between sub-frames' uniforms in the frame uniform buffer (the dynamic-offset
 /// alignment).
-pub(crate) const FRAME_UNIFORM_STRIDE: u32 = 256;
+pub(crate) const FRAME_UNIFORM_STRIDE: u32 = 512;
 
 /// One sub-frame's uniforms (frame.wgsl's `FrameUniforms`, which says what each field means),
 /// shared by the shadow, scene and lens passes.
@@ -58,6 +58,12 @@ pub(crate) struct FrameUniforms {
     pub(crate) _pad_y: f32,
     pub(crate) camera_z: [f32; 3],
     pub(crate) _pad_z: f32,
+    pub(crate) sun_rgb: [f32; 3],
+    pub(crate) _pad_sun: f32,
+    pub(crate) sky_rgb: [f32; 3],
+    pub(crate) _pad_sky: f32,
+    pub(crate) bounce_rgb: [f32; 3],
+    pub(crate) _pad_bounce: f32,
 }
 
 /// The byte offset of sub-frame slot `k` in the frame uniform buffer.
@@ -434,6 +440,12 @@ mod uniform_layout_tests {
                 _pad_y,
                 camera_z,
                 _pad_z,
+                sun_rgb,
+                _pad_sun,
+                sky_rgb,
+                _pad_sky,
+                bounce_rgb,
+                _pad_bounce,
             }),
         );
         check(
@@ -463,6 +475,17 @@ mod uniform_layout_tests {
                 veiling_glare,
                 seed_lo,
                 seed_hi,
+                _pad_0,
+                _pad_1,
+                response_r,
+                response_g,
+                response_b,
+                matrix_r,
+                matrix_g,
+                matrix_b,
+                awb_range,
+                awb_saturation,
+                _pad_2,
             }),
         );
         let coarse = shaders::coarse();

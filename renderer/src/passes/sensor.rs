@@ -1,7 +1,10 @@
 //! The sensor pass: the exposure's mean radiance, less the veiling glare's share and plus the
 //! halo, to photo-electrons with vignetting and shot noise, the full-well clip, read noise,
-//! gain, sRGB and 8-bit codes (`sensor.wgsl`; the model is `swarmcam-core::sensor`). Its noise
-//! stages are pipeline constants, so a noise-free sensor skips them.
+//! gain, sRGB and 8-bit codes (`sensor.wgsl`; the model is `swarmcam-core::sensor`). A colour
+//! sensor writes its Bayer mosaic instead and four more passes make the image: the mosaic's
+//! block means, the grey-world white balance's gains, and the ISP (demosaicing, gains, colour
+//! matrix, sRGB; `isp.wgsl`). Noise stages are pipeline constants, so a noise-free sensor
+//! skips them.
 
 use crate::renderer::{RenderTarget, Shot};
 use crate::shaders;
@@ -25,12 +28,41 @@ pub(crate) struct SensorUniforms {
     pub(crate) veiling_glare: f32,
     pub(crate) seed_lo: u32,
     pub(crate) seed_hi: u32,
+    pub(crate) _pad_0: u32,
+    pub(crate) _pad_1: u32,
+    pub(crate) response_r: [f32; 4],
+    pub(crate) response_g: [f32; 4],
+    pub(crate) response_b: [f32; 4],
+    pub(crate) matrix_r: [f32; 4],
+    pub(crate) matrix_g: [f32; 4],
+    pub(crate) matrix_b: [f32; 4],
+    pub(crate) awb_range: [f32; 2],
+    pub(crate) awb_saturation: f32,
+    pub(crate) _pad_2: f32,
+}
+
+/// A row of three as a vec4.
+fn row4(r: [f64; 3]) -> [f32; 4] {
+    [r[0] as f32, r[1] as f32, r[2] as f32, 0.0]
 }
 
 impl SensorUniforms {
     /// The uniforms of `shot`'s sensor, exposure and seed.
     pub(crate) fn of(shot: &Shot) -> Self {
         let sensor = &shot.sensor;
+        let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let (response, matrix, awb, saturation) =
+            sensor
+                .colour
+                .as_ref()
+                .map_or((identity, identity, [1.0, 1.0], 1.0), |c| {
+                    (
+                        c.response,
+                        c.colour_matrix,
+                        c.awb_gain_range,
+                        c.awb_saturation,
+                    )
+                });
         SensorUniforms {
             electrons_per_nit: sensor.electrons_per_nit(&shot.exposure) as f32,
             full_well_e: sensor.full_well_e as f32,
@@ -42,6 +74,17 @@ impl SensorUniforms {
             veiling_glare: sensor.veiling_glare as f32,
             seed_lo: shot.seed as u32,
             seed_hi: (shot.seed >> 32) as u32,
+            _pad_0: 0,
+            _pad_1: 0,
+            response_r: row4(response[0]),
+            response_g: row4(response[1]),
+            response_b: row4(response[2]),
+            matrix_r: row4(matrix[0]),
+            matrix_g: row4(matrix[1]),
+            matrix_b: row4(matrix[2]),
+            awb_range: awb.map(|v| v as f32),
+            awb_saturation: saturation as f32,
+            _pad_2: 0.0,
         }
     }
 }
@@ -52,13 +95,27 @@ fn variant(output_noise: bool, sensor_noise: bool) -> usize {
     usize::from(output_noise) + 2 * usize::from(sensor_noise)
 }
 
-/// The sensor pass's layout and pipelines.
+/// The mosaic of a colour sensor: one channel a photosite, the ADC's fraction of full scale.
+pub(crate) const MOSAIC_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+/// The mosaic's block means and the white balance's gains.
+pub(crate) const MEANS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// The sensor pass's layouts and pipelines.
 pub(crate) struct SensorPass {
     /// Its bind group: the lens image's radiance, the sensor uniforms, the vignetting, the
     /// halo and its sampler.
     pub(crate) layout: wgpu::BindGroupLayout,
     /// By [`variant`].
     pipelines: [wgpu::RenderPipeline; 4],
+    /// A colour sensor's mosaic, without and with its noise.
+    mosaic: [wgpu::RenderPipeline; 2],
+    /// The ISP's bind groups: a source texture, the sensor uniforms, the gains.
+    pub(crate) isp_layout: wgpu::BindGroupLayout,
+    /// The mosaic's block means, the frame's white-balance gains.
+    raw_means: wgpu::RenderPipeline,
+    awb: wgpu::RenderPipeline,
+    /// The ISP to 8-bit codes, without and with output noise.
+    isp: [wgpu::RenderPipeline; 2],
 }
 
 impl SensorPass {
@@ -67,7 +124,7 @@ impl SensorPass {
             device,
             "sensor layout",
             &[
-                texture_entry(0, UNFILTERABLE, D2),
+                texture_entry(0, FLOAT, D2),
                 uniform_entry(1, wgpu::ShaderStages::FRAGMENT),
                 texture_entry(2, UNFILTERABLE, D2),
                 texture_entry(3, FLOAT, D2),
@@ -90,7 +147,47 @@ impl SensorPass {
                 &constants,
             )
         });
-        SensorPass { layout, pipelines }
+        let mosaic = [false, true].map(|noise| {
+            fullscreen_pipeline(
+                device,
+                "mosaic pipeline",
+                &module,
+                "fs_mosaic",
+                &layout,
+                &[Some(MOSAIC_FORMAT.into())],
+                &[("SENSOR_NOISE", flag(noise))],
+            )
+        });
+        let isp_layout = bind_group_layout(
+            device,
+            "isp layout",
+            &[
+                texture_entry(0, UNFILTERABLE, D2),
+                uniform_entry(1, wgpu::ShaderStages::FRAGMENT),
+                texture_entry(2, UNFILTERABLE, D2),
+            ],
+        );
+        let isp_module = shader_module(device, "isp.wgsl", shaders::isp());
+        let isp_pipeline = |entry: &str, format: wgpu::TextureFormat, noise: bool| {
+            fullscreen_pipeline(
+                device,
+                "isp pipeline",
+                &isp_module,
+                entry,
+                &isp_layout,
+                &[Some(format.into())],
+                &[("OUTPUT_NOISE", flag(noise))],
+            )
+        };
+        SensorPass {
+            layout,
+            pipelines,
+            mosaic,
+            raw_means: isp_pipeline("fs_raw_means", MEANS_FORMAT, false),
+            awb: isp_pipeline("fs_awb", MEANS_FORMAT, false),
+            isp: [false, true].map(|noise| isp_pipeline("fs_isp", OUTPUT_FORMAT, noise)),
+            isp_layout,
+        }
     }
 
     /// Writes `shot`'s sensor uniforms; the pass that reads them is recorded by [`Self::record`].
@@ -110,10 +207,13 @@ impl SensorPass {
         shot: &Shot,
     ) {
         let sensor = &shot.sensor;
-        let v = variant(
-            sensor.output_noise_stddev > 0.0,
-            sensor.shot_noise || sensor.read_noise_e > 0.0,
-        );
+        let sensor_noise = sensor.shot_noise || sensor.read_noise_e > 0.0;
+        let output_noise = sensor.output_noise_stddev > 0.0;
+        if sensor.colour.is_some() {
+            self.record_colour(enc, target, sensor_noise, output_noise);
+            return;
+        }
+        let v = variant(output_noise, sensor_noise);
         fullscreen_draw(
             enc,
             "sensor pass",
@@ -125,5 +225,42 @@ impl SensorPass {
             &target.sensor_bind_group,
             &[],
         );
+    }
+
+    /// A colour sensor: its mosaic, the white balance's two reductions, the ISP.
+    fn record_colour(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        sensor_noise: bool,
+        output_noise: bool,
+    ) {
+        let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
+        let isp = &target.isp;
+        let [means_group, awb_group, isp_group] = &isp.bind_groups;
+        let steps = [
+            (
+                "mosaic pass",
+                &isp.mosaic,
+                &self.mosaic[usize::from(sensor_noise)],
+                &target.sensor_bind_group,
+            ),
+            (
+                "raw means pass",
+                &isp.raw_means,
+                &self.raw_means,
+                means_group,
+            ),
+            ("white balance pass", &isp.awb, &self.awb, awb_group),
+            (
+                "isp pass",
+                &target.output_view,
+                &self.isp[usize::from(output_noise)],
+                isp_group,
+            ),
+        ];
+        for (label, view, pipeline, group) in steps {
+            fullscreen_draw(enc, label, &[attachment(view, clear)], pipeline, group, &[]);
+        }
     }
 }

@@ -3,9 +3,11 @@
 
 use glam::{DMat4, DVec2, DVec3, DVec4};
 
+use swarmcam_core::colour::{light_rgb, luminance};
 use swarmcam_core::frames::{world_from_camera, Pose2};
 use swarmcam_core::labels::RangeImage;
 use swarmcam_core::motion::subframe_times;
+use swarmcam_core::scene::GroundMaterial;
 
 use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
@@ -89,7 +91,8 @@ impl Renderer {
         ))
     }
 
-    /// A sub-frame's uniforms with the view of `pinhole`, its shadow map centred on `cell`.
+    /// A sub-frame's uniforms with the view of `pinhole`, its shadow map centred on `cell`,
+    /// its lights of `colours`.
     fn frame_uniforms(
         &self,
         scene: &GpuScene,
@@ -97,6 +100,7 @@ impl Renderer {
         pose: &Pose2,
         cell: Option<(i64, i64)>,
         pinhole: &Pinhole,
+        colours: &LightColours,
     ) -> FrameUniforms {
         let cam = &target.camera;
         let world_from_cam = world_from_camera(pose, &cam.mount);
@@ -112,8 +116,7 @@ impl Renderer {
             _ => (DVec3::Z, 0.0, DMat4::IDENTITY),
         };
         let amb = s.ambient_lux;
-        let tint = if s.sun.is_some() { SKY_TINT } else { [1.0; 3] };
-        let bg = |k: usize| (amb / std::f64::consts::PI * tint[k]) as f32;
+        let bg = |k: usize| (amb / std::f64::consts::PI * colours.background[k]) as f32;
         let lens = world_from_cam.translation;
         let axis = |a: DVec3| world_from_cam.transform_vector3(a).as_vec3().to_array();
         FrameUniforms {
@@ -125,7 +128,7 @@ impl Renderer {
             sky_lux: amb as f32,
             background: [bg(0), bg(1), bg(2)],
             sun_shadows: u32::from(s.sun.is_some()),
-            ground_bounce_lux: (ground_albedo(s) * s.horizontal_illuminance_lux()) as f32,
+            ground_bounce_lux: colours.bounce_lux as f32,
             // A still's single slice; render_shot sets each sub-frame's.
             slice_start_s: -0.5,
             slice_end_s: 0.5,
@@ -140,6 +143,12 @@ impl Renderer {
             _pad_y: 0.0,
             camera_z: axis(DVec3::Z),
             _pad_z: 0.0,
+            sun_rgb: colours.sun.map(|c| c as f32),
+            _pad_sun: 0.0,
+            sky_rgb: colours.sky.map(|c| c as f32),
+            _pad_sky: 0.0,
+            bounce_rgb: colours.bounce.map(|c| c as f32),
+            _pad_bounce: 0.0,
         }
     }
 
@@ -284,6 +293,7 @@ impl Renderer {
         // and sets the shadow map's cell for all.
         let reference = n / 2;
         let shadow_cell = self.shadow_cell(scene, target, &shot.pose);
+        let colours = LightColours::of(&scene.scene, shot.sensor.colour.is_some());
         // One slot a sub-frame, and one more (slot n) for the surface outputs of an exposure
         // drawn coarse: the reference's pose through the fine pinhole.
         let surface_slot = n;
@@ -309,7 +319,7 @@ impl Renderer {
                 Some(&(_, jitter)) => target.pinhole.coarse(jitter),
                 None => target.pinhole,
             };
-            let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole);
+            let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole, &colours);
             u.slice_start_s = (t - slice / 2.0) as f32;
             u.slice_end_s = (t + slice / 2.0) as f32;
             u.exposure_s = shot.exposure.exposure_s as f32;
@@ -321,8 +331,14 @@ impl Renderer {
             put(k, &u);
             // (Only an exposure drawn coarse uses the surface slot.)
             if coarse && k == reference {
-                let mut fine =
-                    self.frame_uniforms(scene, target, &pose, shadow_cell, &target.pinhole);
+                let mut fine = self.frame_uniforms(
+                    scene,
+                    target,
+                    &pose,
+                    shadow_cell,
+                    &target.pinhole,
+                    &colours,
+                );
                 fine.slice_start_s = u.slice_start_s;
                 fine.slice_end_s = u.slice_end_s;
                 fine.exposure_s = u.exposure_s;
@@ -482,14 +498,65 @@ fn jpeg_round_trip(rgb: &[u8], w: u32, h: u32, quality: u8) -> Result<Vec<u8>> {
     Ok(img.to_rgb8().into_raw())
 }
 
+/// The colours of a scene's lights, each linear sRGB of unit luminance, and the light the
+/// ground reflects.
+struct LightColours {
+    sun: [f64; 3],
+    sky: [f64; 3],
+    /// What the background (sky or ceiling) radiance is tinted by.
+    background: [f64; 3],
+    /// The ground's reflected light: its colour and its illuminance on a surface facing down.
+    bounce: [f64; 3],
+    bounce_lux: f64,
+}
+
+impl LightColours {
+    /// The lights of `scene`: their colour temperatures' colours where the sensor sees colour;
+    /// white otherwise (the official simulator's lights are white), the sky still tinted.
+    fn of(scene: &swarmcam_core::Scene, colour: bool) -> Self {
+        let horizontal = scene.horizontal_illuminance_lux();
+        if !colour {
+            return LightColours {
+                sun: [1.0; 3],
+                sky: [1.0; 3],
+                background: if scene.sun.is_some() {
+                    SKY_TINT
+                } else {
+                    [1.0; 3]
+                },
+                bounce: [1.0; 3],
+                bounce_lux: ground_albedo(scene) * horizontal,
+            };
+        }
+        let sun = scene
+            .sun
+            .map_or([1.0; 3], |s| light_rgb(s.colour_temperature_k));
+        let sky = light_rgb(scene.ambient_cct_k);
+        let sun_lux = scene
+            .sun
+            .map_or(0.0, |s| s.illuminance_lux * s.elevation_rad.sin().max(0.0));
+        let albedo = match scene.ground.0 {
+            GroundMaterial::Concrete => [GROUND_ALBEDO; 3],
+            g => g.albedo().map(f64::from),
+        };
+        let reflected: [f64; 3] =
+            std::array::from_fn(|k| albedo[k] * (sun[k] * sun_lux + sky[k] * scene.ambient_lux));
+        let bounce_lux = luminance(reflected);
+        LightColours {
+            sun,
+            sky,
+            background: sky,
+            bounce: reflected.map(|c| c / bounce_lux.max(1e-12)),
+            bounce_lux,
+        }
+    }
+}
+
 /// The ground's mean albedo for the light it reflects onto other surfaces: the concrete
 /// texture's [`GROUND_ALBEDO`], or another floor's mean (its luminance: the bounce is grey).
 fn ground_albedo(scene: &swarmcam_core::Scene) -> f64 {
     match scene.ground.0 {
-        swarmcam_core::scene::GroundMaterial::Concrete => GROUND_ALBEDO,
-        g => {
-            let [r, gr, b] = g.albedo().map(f64::from);
-            0.2126 * r + 0.7152 * gr + 0.0722 * b
-        }
+        GroundMaterial::Concrete => GROUND_ALBEDO,
+        g => luminance(g.albedo().map(f64::from)),
     }
 }

@@ -9,7 +9,7 @@ use swarmcam_core::CameraModel;
 use crate::error::{RenderError, Result};
 use crate::passes::lens::{CoarseBatchUniforms, COARSE_BATCH_STRIDE};
 use crate::passes::scene::{TEXTURE_COORDS_FORMAT, VISIBILITY_FORMAT};
-use crate::passes::sensor::SensorUniforms;
+use crate::passes::sensor::{SensorUniforms, MEANS_FORMAT, MOSAIC_FORMAT};
 use crate::passes::shade::EDGE_MASK_FORMAT;
 use crate::passes::{
     entry, subframe_binding, DEPTH_FORMAT, FRAME_UNIFORM_STRIDE, INSTANCE_FORMAT, OUTPUT_FORMAT,
@@ -186,6 +186,8 @@ pub struct RenderTarget {
     /// groups of its three passes: radiance to halo A, A to B, B to A.
     pub(crate) glare_views: [wgpu::TextureView; 2],
     pub(crate) glare_bind_groups: [wgpu::BindGroup; 3],
+    /// A colour sensor's ISP targets.
+    pub(crate) isp: IspTargets,
     pub(crate) readback: wgpu::Buffer,
     /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
     /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
@@ -203,6 +205,15 @@ pub struct RenderTarget {
     pub(crate) edge_mask_view: wgpu::TextureView,
     pub(crate) shade_edge_bind_group: wgpu::BindGroup,
     pub(crate) radiance: wgpu::Texture,
+}
+
+/// A colour sensor's intermediate targets (sensor.wgsl's mosaic, isp.wgsl's reductions) and
+/// the bind groups of the raw-means, white-balance and ISP passes.
+pub(crate) struct IspTargets {
+    pub(crate) mosaic: wgpu::TextureView,
+    pub(crate) raw_means: wgpu::TextureView,
+    pub(crate) awb: wgpu::TextureView,
+    pub(crate) bind_groups: [wgpu::BindGroup; 3],
 }
 
 impl RenderTarget {
@@ -318,6 +329,7 @@ impl Renderer {
                 entries: &[entry(0, R::TextureView(source))],
             })
         });
+        let isp = self.isp_targets(w, h, &sensor_uniforms);
         let (readback, row_bytes) = readback_buffer(d, surface, w, h);
         self.check()?;
         Ok(RenderTarget {
@@ -356,9 +368,49 @@ impl Renderer {
             sensor_bind_group,
             glare_views,
             glare_bind_groups,
+            isp,
             readback,
             row_bytes,
         })
+    }
+
+    /// A colour sensor's mosaic, its block means, the white-balance gains, and the bind groups
+    /// of the passes that read them, for `w` x `h` pixels.
+    fn isp_targets(&self, w: u32, h: u32, sensor_uniforms: &wgpu::Buffer) -> IspTargets {
+        use wgpu::TextureUsages as U;
+        let d = &self.device;
+        let usage = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING;
+        let gb = shaders::GLARE_BLOCK;
+        let view = |label, (w, h), format| {
+            texture(d, label, w, h, format, usage).create_view(&Default::default())
+        };
+        // Two photosites a side for each output pixel.
+        let mosaic = view("colour mosaic", (2 * w, 2 * h), MOSAIC_FORMAT);
+        let raw_means = view(
+            "mosaic block means",
+            (w.div_ceil(gb), h.div_ceil(gb)),
+            MEANS_FORMAT,
+        );
+        let awb = view("white-balance gains", (1, 1), MEANS_FORMAT);
+        // (The white-balance pass writes the gains, so its unread third binding is the mosaic.)
+        let groups =
+            [(&mosaic, &awb), (&raw_means, &mosaic), (&mosaic, &awb)].map(|(source, gains)| {
+                d.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("isp bind group"),
+                    layout: &self.sensor.isp_layout,
+                    entries: &[
+                        entry(0, wgpu::BindingResource::TextureView(source)),
+                        entry(1, sensor_uniforms.as_entire_binding()),
+                        entry(2, wgpu::BindingResource::TextureView(gains)),
+                    ],
+                })
+            });
+        IspTargets {
+            mosaic,
+            raw_means,
+            awb,
+            bind_groups: groups,
+        }
     }
 
     /// The coarse resolve's batch uniforms (one slot a batch) and its group: the atlas, the

@@ -1,0 +1,178 @@
+//! The colour webcam (issue 21, item 2): the GPU's Bayer mosaic and ISP against the CPU
+//! reference in `swarmcam_core::sensor::cfa`, the grey-world white balance under coloured
+//! light and its error on a coloured floor, the official simulator's camera unchanged.
+
+use swarmcam_core::colour::light_rgb;
+use swarmcam_core::sensor::cfa::bayer_channel;
+use swarmcam_core::{CameraModel, Pose2, Scene};
+use swarmcam_renderer::{Frame, Shot};
+
+use crate::common::{at_the_row_floor, renderer, scene};
+
+/// A frame of `s` through the webcam without noise, vignetting or glare (so that the lens
+/// image the sensor reads is exactly the radiance read back), with that radiance.
+fn clean_colour_frame(s: &Scene, pose: Pose2) -> (Frame, Shot) {
+    let r = renderer();
+    let cam = CameraModel::swarmie_colour();
+    let gpu = r.upload_scene(s).unwrap();
+    let t = r.target(&cam).unwrap();
+    let mut shot = Shot::still(s, &cam, pose);
+    at_the_row_floor(s, &mut shot);
+    shot.sensor = shot.sensor.noise_free();
+    shot.sensor.vignetting = false;
+    shot.sensor.veiling_glare = 0.0;
+    shot.hdr = true;
+    (r.render_shot(&gpu, &t, &shot).unwrap(), shot)
+}
+
+/// The renderer's mosaic, white balance, demosaicing, colour matrix and curve give the CPU
+/// reference's codes from the same radiance: within one code (float rounding at a code's
+/// edge), on a grey floor under warm light and a coloured one in the sun.
+#[test]
+fn issue_21_the_gpu_isp_matches_its_cpu_reference() {
+    let cases = [
+        "[ambient]\nilluminance_lux = 300\ncolour_temperature_k = 3000\n",
+        "[ground]\nmaterial = \"regolith\"\n[sun]\nelevation_deg = 50\nazimuth_deg = 200\n",
+        "[ground]\nmaterial = \"turf\"\n",
+    ];
+    for text in cases {
+        let s = scene(&format!("[home]\ncenter_m = [0.0, 0.0]\n{text}"));
+        let (frame, shot) = clean_colour_frame(&s, Pose2::new_deg(0.0, -0.9, 90.0));
+        let filter = shot.sensor.colour.clone().expect("the webcam sees colour");
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let radiance = &frame.hdr.as_ref().unwrap().radiance;
+        let k = shot.sensor.electrons_per_nit(&shot.exposure);
+        let full_scale = shot.sensor.full_well_e / shot.exposure.gain;
+        // The photosites, two a side an output pixel, see the lens image (drawn at the output
+        // pixels) interpolated at their centres, as the GPU's linear sampler does (clamped).
+        let texel = |x: isize, y: isize| {
+            let (x, y) = (x.clamp(0, w as isize - 1), y.clamp(0, h as isize - 1));
+            radiance[y as usize * w + x as usize].map(f64::from)
+        };
+        let lens = |i: usize, j: usize| -> [f64; 3] {
+            // Centre (i + 0.5) / 2 in output pixels; texel centres at k + 0.5.
+            let (u, v) = ((i as f64 + 0.5) / 2.0 - 0.5, (j as f64 + 0.5) / 2.0 - 0.5);
+            let (x0, y0) = (u.floor(), v.floor());
+            let (fx, fy) = (u - x0, v - y0);
+            let (x0, y0) = (x0 as isize, y0 as isize);
+            let mut l = [0.0; 3];
+            for (dx, dy, wgt) in [
+                (0, 0, (1.0 - fx) * (1.0 - fy)),
+                (1, 0, fx * (1.0 - fy)),
+                (0, 1, (1.0 - fx) * fy),
+                (1, 1, fx * fy),
+            ] {
+                let t = texel(x0 + dx, y0 + dy);
+                for c in 0..3 {
+                    l[c] += wgt * t[c];
+                }
+            }
+            l.map(|c| c.max(0.0))
+        };
+        let (mw, mh) = (2 * w, 2 * h);
+        let raw: Vec<f32> = (0..mw * mh)
+            .map(|i| {
+                let (x, y) = (i % mw, i / mw);
+                let e = (filter.photosite(lens(x, y), x, y) * k).min(shot.sensor.full_well_e);
+                (e / full_scale).clamp(0.0, 1.0) as f32
+            })
+            .collect();
+        let want = filter.develop(&raw, mw, mh);
+        let mut worst = 0;
+        let mut off = 0;
+        for (i, cpu) in want.iter().enumerate() {
+            for (c, v) in cpu.iter().enumerate() {
+                let d = (i32::from(frame.rgb[3 * i + c]) - i32::from(*v)).abs();
+                worst = worst.max(d);
+                off += usize::from(d > 0);
+            }
+        }
+        eprintln!(
+            "{text:?}: {off} of {} codes differ, at most by {worst}",
+            3 * w * h
+        );
+        assert!(worst <= 1, "{text:?}: a code differs by {worst}");
+        assert!(off * 100 < 3 * w * h, "{text:?}: {off} codes differ");
+    }
+}
+
+/// Mean code of each channel over the pixels `keep` selects.
+fn mean_rgb(f: &Frame, keep: impl Fn(usize) -> bool) -> [f64; 3] {
+    let mut sum = [0.0; 3];
+    let mut n = 0.0f64;
+    for i in (0..(f.width * f.height) as usize).filter(|i| keep(*i)) {
+        for (c, s) in sum.iter_mut().enumerate() {
+            *s += f64::from(f.rgb[3 * i + c]);
+        }
+        n += 1.0;
+    }
+    sum.map(|s| s / n.max(1.0))
+}
+
+/// Grey-world white balance: under warm (3,000 K) and blue-sky (12,000 K) light a grey arena comes
+/// out grey, though the light reaching the sensor is far from it; on a red floor it is wrong
+/// the way grey-world is, pulling the whole frame to grey, so that the home plate's white
+/// paper and black ink turn blue.
+#[test]
+fn issue_21_grey_world_white_balance_and_its_error_on_a_red_floor() {
+    let pose = Pose2::new_deg(0.0, -0.9, 90.0);
+    let tags = |f: &Frame| {
+        let ids = f.ids.clone().unwrap();
+        move |i: usize| ids[i] >> 24 == 4 // the home plate's tags (model 3)
+    };
+    for cct in [3000.0, 12_000.0] {
+        let s = scene(&format!(
+            "[home]\ncenter_m = [0.0, 0.0]\n[ambient]\nilluminance_lux = 300\ncolour_temperature_k = {cct}\n"
+        ));
+        let (f, _) = clean_colour_frame(&s, pose);
+        let light = light_rgb(cct);
+        let frame = mean_rgb(&f, |_| true);
+        let paper = mean_rgb(&f, tags(&f));
+        eprintln!("{cct} K light {light:?}: frame {frame:?}, home tags {paper:?}");
+        assert!((light[0] / light[2] - 1.0).abs() > 0.3, "{light:?}");
+        for m in [frame, paper] {
+            assert!(
+                (m[0] - m[1]).abs() < 3.0 && (m[2] - m[1]).abs() < 3.0,
+                "{cct} K: not grey: {m:?}"
+            );
+        }
+    }
+    let s = scene(
+        "[home]\ncenter_m = [0.0, 0.0]\n[ground]\nmaterial = \"regolith\"\n[ambient]\nilluminance_lux = 300\ncolour_temperature_k = 6500\n",
+    );
+    let (f, _) = clean_colour_frame(&s, pose);
+    let paper = mean_rgb(&f, tags(&f));
+    let floor = mean_rgb(&f, |i| f.ids.as_ref().unwrap()[i] >> 24 == 1);
+    eprintln!("regolith: floor {floor:?}, home tags {paper:?}");
+    assert!(
+        floor[0] > floor[2] + 10.0,
+        "the floor lost its red: {floor:?}"
+    );
+    assert!(
+        paper[2] > paper[0] + 8.0,
+        "the white balance did not err on the red floor: {paper:?}"
+    );
+}
+
+/// The mosaic is RGGB, each photosite one channel: a frame of pure red light on a white
+/// floor reaches only the red photosites' own filter and the others' crosstalk, and the
+/// ISP's white balance, clamped, cannot make it grey.
+#[test]
+fn issue_21_the_mosaic_is_rggb_and_the_balance_is_bounded() {
+    assert_eq!(
+        [
+            bayer_channel(0, 0),
+            bayer_channel(1, 0),
+            bayer_channel(0, 1),
+            bayer_channel(1, 1)
+        ],
+        [0, 1, 1, 2]
+    );
+    // Light of 1,667 K (the reddest the scene file allows) on grey concrete indoors: the
+    // white balance runs into its range and the frame stays warm.
+    let s = scene("[ambient]\nilluminance_lux = 300\ncolour_temperature_k = 1667\n");
+    let (f, _) = clean_colour_frame(&s, Pose2::new_deg(0.0, 0.0, 0.0));
+    let m = mean_rgb(&f, |_| true);
+    eprintln!("1667 K: {m:?}");
+    assert!(m[0] > m[2] + 5.0, "{m:?}");
+}
