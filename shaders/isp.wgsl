@@ -7,8 +7,8 @@
 // pixel's 2 x 2 photosites, the white-balance gains (clipped at full scale), the colour
 // matrix, the sRGB curve and 8-bit codes. swarmcam-core's `sensor::cfa` is the CPU reference.
 
-// The mosaic, two photosites a side an output pixel (fs_raw_means, fs_isp), or the block
-// means (fs_awb).
+// The mosaic, an RGGB quad of photosites a texel (red, green on the red row, green on the blue
+// row, blue) for each output pixel (fs_raw_means, fs_isp), or the block means (fs_awb).
 @group(0) @binding(0) var source: texture_2d<f32>;
 @group(0) @binding(1) var<uniform> sensor: SensorParams;
 // The white-balance gains (fs_isp; the other entry points do not read it).
@@ -20,22 +20,18 @@ override OUTPUT_NOISE: bool = false;
 fn fs_raw_means(in: FullscreenOut) -> @location(0) vec4<f32> {
     let t = vec2<i32>(floor(in.position.xy));
     let size = vec2<i32>(textureDimensions(source));
-    // A block of BLOCK x BLOCK output pixels: twice that many photosites a side.
-    let b = 2 * i32(BLOCK);
+    let b = i32(BLOCK);
     var sum = vec3<f32>(0.0);
     var quads = 0.0;
-    // Whole RGGB quads (BLOCK is even), those with a photosite near full scale left out: the
-    // white balance sees only what the sensor measured.
-    for (var y = 0; y < b; y += 2) {
-        for (var x = 0; x < b; x += 2) {
+    // The block's quads, those with a photosite near full scale left out: the white balance
+    // sees only what the sensor measured.
+    for (var y = 0; y < b; y += 1) {
+        for (var x = 0; x < b; x += 1) {
             let p = t * b + vec2<i32>(x, y);
-            if all(p + vec2<i32>(1) < size) {
-                let red = textureLoad(source, p, 0).r;
-                let g1 = textureLoad(source, p + vec2<i32>(1, 0), 0).r;
-                let g2 = textureLoad(source, p + vec2<i32>(0, 1), 0).r;
-                let blue = textureLoad(source, p + vec2<i32>(1, 1), 0).r;
-                if max(max(red, blue), max(g1, g2)) < sensor.awb_saturation {
-                    sum += vec3<f32>(red, 0.5 * (g1 + g2), blue);
+            if all(p < size) {
+                let q = textureLoad(source, p, 0);
+                if max(max(q.r, q.g), max(q.b, q.a)) < sensor.awb_saturation {
+                    sum += vec3<f32>(q.r, 0.5 * (q.g + q.b), q.a);
                     quads += 1.0;
                 }
             }
@@ -82,42 +78,47 @@ fn mirrored(p: vec2<i32>, size: vec2<i32>) -> vec2<i32> {
     return select(q, 2 * size - 2 - q, q >= size);
 }
 
-fn raw_at(p: vec2<i32>) -> f32 {
-    return textureLoad(source, mirrored(p, vec2<i32>(textureDimensions(source))), 0).r;
+// The photosite at `q` (two a side an output pixel), the mosaic mirrored at its edges.
+fn raw_at(q: vec2<i32>) -> f32 {
+    let m = mirrored(q, 2 * vec2<i32>(textureDimensions(source)));
+    let quad = textureLoad(source, m >> vec2<u32>(1u), 0);
+    return quad[(m.x & 1) + 2 * (m.y & 1)];
 }
 
-// Bilinear demosaicing of photosite `q`: its camera RGB.
-fn demosaic(q: vec2<i32>) -> vec3<f32> {
-    let own = raw_at(q);
-    let l = raw_at(q + vec2<i32>(-1, 0));
-    let r = raw_at(q + vec2<i32>(1, 0));
-    let u = raw_at(q + vec2<i32>(0, -1));
-    let d = raw_at(q + vec2<i32>(0, 1));
-    let cross = 0.25 * (l + r + u + d);
-    let diagonal = 0.25 * (raw_at(q + vec2<i32>(-1, -1)) + raw_at(q + vec2<i32>(1, -1))
-        + raw_at(q + vec2<i32>(-1, 1)) + raw_at(q + vec2<i32>(1, 1)));
-    let across = 0.5 * (l + r);
-    let down = 0.5 * (u + d);
-    let odd = vec2<bool>((q.x & 1) == 1, (q.y & 1) == 1);
-    if !odd.x && !odd.y {
-        return vec3<f32>(own, cross, diagonal);
-    } else if odd.x && odd.y {
-        return vec3<f32>(diagonal, cross, own);
-    } else if odd.x {
-        // Green on a red row: red beside it, blue above and below.
-        return vec3<f32>(across, own, down);
-    }
-    return vec3<f32>(down, own, across);
-}
-
-// Output pixel `p`: its four photosites demosaiced and averaged (the ISP's scaling of the
-// sensor to the output size), white-balanced, colour-corrected, encoded.
+// Output pixel `p`: its four photosites (an RGGB quad) demosaiced bilinearly and averaged
+// (the ISP's scaling of the sensor to the output size), white-balanced, colour-corrected,
+// encoded. The quad and its ring of neighbours are loaded once: v[y][x] is the photosite at
+// 2p + (x - 1, y - 1) (the ring's top-right and bottom-left corners are not needed).
 @fragment
 fn fs_isp(in: FullscreenOut) -> @location(0) vec4<f32> {
     let p = vec2<i32>(floor(in.position.xy));
-    let q = 2 * p;
-    let camera = 0.25 * (demosaic(q) + demosaic(q + vec2<i32>(1, 0))
-        + demosaic(q + vec2<i32>(0, 1)) + demosaic(q + vec2<i32>(1, 1)));
+    let o = 2 * p - vec2<i32>(1);
+    var v: array<array<f32, 4>, 4>;
+    for (var y = 0; y < 4; y += 1) {
+        for (var x = 0; x < 4; x += 1) {
+            if (x == 3 && y == 0) || (x == 0 && y == 3) {
+                continue;
+            }
+            v[y][x] = raw_at(o + vec2<i32>(x, y));
+        }
+    }
+    // Red at (1, 1): its own red, green beside it, blue at its corners.
+    let at_red = vec3<f32>(
+        v[1][1],
+        0.25 * (v[1][0] + v[1][2] + v[0][1] + v[2][1]),
+        0.25 * (v[0][0] + v[0][2] + v[2][0] + v[2][2]),
+    );
+    // Green on the red row at (2, 1): red beside it, blue above and below.
+    let at_green_r = vec3<f32>(0.5 * (v[1][1] + v[1][3]), v[1][2], 0.5 * (v[0][2] + v[2][2]));
+    // Green on the blue row at (1, 2): red above and below, blue beside it.
+    let at_green_b = vec3<f32>(0.5 * (v[1][1] + v[3][1]), v[2][1], 0.5 * (v[2][0] + v[2][2]));
+    // Blue at (2, 2): red at its corners, green beside it, its own blue.
+    let at_blue = vec3<f32>(
+        0.25 * (v[1][1] + v[1][3] + v[3][1] + v[3][3]),
+        0.25 * (v[2][1] + v[2][3] + v[1][2] + v[3][2]),
+        v[2][2],
+    );
+    let camera = 0.25 * (at_red + at_green_r + at_green_b + at_blue);
     // Balanced, each channel clipped where green clips (the smallest gain), so that a pixel
     // clipped in every channel stays white.
     let balanced = min(camera * textureLoad(gains, vec2<i32>(0, 0), 0).rgb, vec3<f32>(1.0));
@@ -128,7 +129,7 @@ fn fs_isp(in: FullscreenOut) -> @location(0) vec4<f32> {
     );
     var code = srgb_encode(clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0)));
     if OUTPUT_NOISE {
-        let width = textureDimensions(source).x / 2u;
+        let width = textureDimensions(source).x;
         var state = pcg(sensor.seed_lo ^ pcg(sensor.seed_hi ^ pcg(~(u32(p.y) * width + u32(p.x)))));
         let h0 = gaussian2(&state);
         let h1 = gaussian2(&state);

@@ -5,7 +5,7 @@
 // simulator's, `fs_sensor`) then applies the sRGB transfer curve, additive output noise (on
 // the finished image) and 8-bit quantisation (the Rgba8Unorm target rounds to the nearest
 // code); a colour sensor (`fs_mosaic`) writes its Bayer mosaic, one filtered channel a
-// photosite and two photosites a side for each output pixel, for the ISP (isp.wgsl). A zero parameter turns its stage off.
+// photosite and an RGGB quad of them for each output pixel, for the ISP (isp.wgsl). A zero parameter turns its stage off.
 // Randomness comes from a counter-based hash of (seed, pixel): the same seed gives the
 // same image.
 
@@ -87,35 +87,49 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     return vec4<f32>(clamp(code, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);
 }
 
-// The colour sensor's photosite at `q`: the sensor has two photosites a side for each output
-// pixel (a VGA sensor scaled to 320 x 240 by its ISP), each seeing the lens image at its own
-// centre (interpolated between the output pixels the lens image is drawn at) through its
-// filter (RGGB: red at even row and column, blue at odd), its electrons with its own shot and
-// read noise, clipped, as the ADC's fraction of full scale (0..1).
+// The colour sensor's photosites behind output pixel `p`: the sensor has two photosites a
+// side for each output pixel (a VGA sensor scaled to 320 x 240 by its ISP), an RGGB quad
+// written as one texel (red, green on the red row, green on the blue row, blue). Each sees the
+// lens image at its own centre (interpolated between the output pixels the lens image is
+// drawn at) through its filter, with the pixel's glare and vignetting, its electrons with its
+// own shot and read noise, clipped, as the ADC's fraction of full scale (0..1).
 @fragment
 fn fs_mosaic(in: FullscreenOut) -> @location(0) vec4<f32> {
-    let q = vec2<i32>(floor(in.position.xy));
-    let pos = in.position.xy * 0.5;
+    let p = vec2<i32>(floor(in.position.xy));
     let size = vec2<f32>(textureDimensions(radiance));
-    let lens = textureSampleLevel(radiance, glare_sampler, pos / size, 0.0).rgb;
-    let l = max(sensor_plane(lens, q / 2, pos), vec3<f32>(0.0));
-    let site = (q.x & 1) + (q.y & 1);
-    var response = sensor.response_g.xyz;
-    if site == 0 {
-        response = sensor.response_r.xyz;
-    } else if site == 2 {
-        response = sensor.response_b.xyz;
+    let centre = vec2<f32>(p) + 0.5;
+    let g = sensor.veiling_glare;
+    var halo = vec3<f32>(0.0);
+    if g > 0.0 {
+        let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
+        halo = textureSampleLevel(glare, glare_sampler, centre / covered, 0.0).rgb;
     }
-    var e = dot(response, l) * sensor.electrons_per_nit;
-    var n = vec2<f32>(0.0);
-    if SENSOR_NOISE {
-        var state = pixel_state(q, 2u * textureDimensions(radiance).x);
-        n = gaussian2(&state);
+    var vignetting = 1.0;
+    if sensor.vignetting != 0u {
+        vignetting = textureLoad(vignette, p, 0).r;
     }
-    if sensor.shot_noise != 0u {
-        e = max(e + sqrt(e) * n.x, 0.0);
+    var state = pixel_state(p, textureDimensions(radiance).x);
+    let responses = array<vec3<f32>, 4>(
+        sensor.response_r.xyz,
+        sensor.response_g.xyz,
+        sensor.response_g.xyz,
+        sensor.response_b.xyz,
+    );
+    var quad = vec4<f32>(0.0);
+    for (var k = 0; k < 4; k += 1) {
+        let at = centre + (vec2<f32>(f32(k & 1), f32(k >> 1u)) - 0.5) * 0.5;
+        let lens = textureSampleLevel(radiance, glare_sampler, at / size, 0.0).rgb;
+        let l = max(((1.0 - g) * lens + g * halo) * vignetting, vec3<f32>(0.0));
+        var e = dot(responses[k], l) * sensor.electrons_per_nit;
+        var n = vec2<f32>(0.0);
+        if SENSOR_NOISE {
+            n = gaussian2(&state);
+        }
+        if sensor.shot_noise != 0u {
+            e = max(e + sqrt(e) * n.x, 0.0);
+        }
+        e = min(e, sensor.full_well_e) + sensor.read_noise_e * n.y;
+        quad[k] = clamp(e * (sensor.gain / sensor.full_well_e), 0.0, 1.0);
     }
-    e = min(e, sensor.full_well_e) + sensor.read_noise_e * n.y;
-    let signal = clamp(e * (sensor.gain / sensor.full_well_e), 0.0, 1.0);
-    return vec4<f32>(signal, 0.0, 0.0, 1.0);
+    return quad;
 }

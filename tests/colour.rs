@@ -7,6 +7,9 @@ use swarmcam_core::sensor::cfa::bayer_channel;
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{Frame, Shot};
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use crate::common::{at_the_row_floor, renderer, scene};
 
 /// A frame of `s` through the webcam without noise, vignetting or glare (so that the lens
@@ -40,43 +43,8 @@ fn issue_21_the_gpu_isp_matches_its_cpu_reference() {
         let (frame, shot) = clean_colour_frame(&s, Pose2::new_deg(0.0, -0.9, 90.0));
         let filter = shot.sensor.colour.clone().expect("the webcam sees colour");
         let (w, h) = (frame.width as usize, frame.height as usize);
-        let radiance = &frame.hdr.as_ref().unwrap().radiance;
-        let k = shot.sensor.electrons_per_nit(&shot.exposure);
-        let full_scale = shot.sensor.full_well_e / shot.exposure.gain;
-        // The photosites, two a side an output pixel, see the lens image (drawn at the output
-        // pixels) interpolated at their centres, as the GPU's linear sampler does (clamped).
-        let texel = |x: isize, y: isize| {
-            let (x, y) = (x.clamp(0, w as isize - 1), y.clamp(0, h as isize - 1));
-            radiance[y as usize * w + x as usize].map(f64::from)
-        };
-        let lens = |i: usize, j: usize| -> [f64; 3] {
-            // Centre (i + 0.5) / 2 in output pixels; texel centres at k + 0.5.
-            let (u, v) = ((i as f64 + 0.5) / 2.0 - 0.5, (j as f64 + 0.5) / 2.0 - 0.5);
-            let (x0, y0) = (u.floor(), v.floor());
-            let (fx, fy) = (u - x0, v - y0);
-            let (x0, y0) = (x0 as isize, y0 as isize);
-            let mut l = [0.0; 3];
-            for (dx, dy, wgt) in [
-                (0, 0, (1.0 - fx) * (1.0 - fy)),
-                (1, 0, fx * (1.0 - fy)),
-                (0, 1, (1.0 - fx) * fy),
-                (1, 1, fx * fy),
-            ] {
-                let t = texel(x0 + dx, y0 + dy);
-                for c in 0..3 {
-                    l[c] += wgt * t[c];
-                }
-            }
-            l.map(|c| c.max(0.0))
-        };
         let (mw, mh) = (2 * w, 2 * h);
-        let raw: Vec<f32> = (0..mw * mh)
-            .map(|i| {
-                let (x, y) = (i % mw, i / mw);
-                let e = (filter.photosite(lens(x, y), x, y) * k).min(shot.sensor.full_well_e);
-                (e / full_scale).clamp(0.0, 1.0) as f32
-            })
-            .collect();
+        let raw = cpu_mosaic(&frame, &shot, None);
         let want = filter.develop(&raw, mw, mh);
         let mut worst = 0;
         let mut off = 0;
@@ -93,6 +61,125 @@ fn issue_21_the_gpu_isp_matches_its_cpu_reference() {
         );
         assert!(worst <= 1, "{text:?}: a code differs by {worst}");
         assert!(off * 100 < 3 * w * h, "{text:?}: {off} codes differ");
+    }
+}
+
+/// The CPU's mosaic of a frame's radiance (`frame.hdr`) through `shot`'s colour sensor: two
+/// photosites a side an output pixel, each seeing the lens image interpolated at its centre
+/// as the GPU's linear sampler does (clamped at the edges), its electrons clipped at full well
+/// and, with `noise`, the photosite's shot and read noise drawn from it; as the ADC's
+/// fraction of full scale.
+fn cpu_mosaic(frame: &Frame, shot: &Shot, mut noise: Option<&mut ChaCha8Rng>) -> Vec<f32> {
+    let filter = shot.sensor.colour.as_ref().expect("the webcam sees colour");
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let radiance = &frame.hdr.as_ref().expect("radiance").radiance;
+    let k = shot.sensor.electrons_per_nit(&shot.exposure);
+    let (full_well, read) = (shot.sensor.full_well_e, shot.sensor.read_noise_e);
+    let full_scale = full_well / shot.exposure.gain;
+    let texel = |x: isize, y: isize| {
+        let (x, y) = (x.clamp(0, w as isize - 1), y.clamp(0, h as isize - 1));
+        radiance[y as usize * w + x as usize].map(f64::from)
+    };
+    let lens = |i: usize, j: usize| -> [f64; 3] {
+        // Centre (i + 0.5) / 2 in output pixels; texel centres at k + 0.5.
+        let (u, v) = ((i as f64 + 0.5) / 2.0 - 0.5, (j as f64 + 0.5) / 2.0 - 0.5);
+        let (x0, y0) = (u.floor(), v.floor());
+        let (fx, fy) = (u - x0, v - y0);
+        let (x0, y0) = (x0 as isize, y0 as isize);
+        let mut l = [0.0; 3];
+        for (dx, dy, wgt) in [
+            (0, 0, (1.0 - fx) * (1.0 - fy)),
+            (1, 0, fx * (1.0 - fy)),
+            (0, 1, (1.0 - fx) * fy),
+            (1, 1, fx * fy),
+        ] {
+            let t = texel(x0 + dx, y0 + dy);
+            for (lc, tc) in l.iter_mut().zip(t) {
+                *lc += wgt * tc;
+            }
+        }
+        l.map(|c| c.max(0.0))
+    };
+    let (mw, mh) = (2 * w, 2 * h);
+    (0..mw * mh)
+        .map(|i| {
+            let (x, y) = (i % mw, i / mw);
+            let mut e = filter.photosite(lens(x, y), x, y) * k;
+            if let Some(rng) = noise.as_deref_mut() {
+                // Box-Muller: two standard normals.
+                let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+                let r = (-2.0 * u1.ln()).sqrt();
+                let a = std::f64::consts::TAU * u2;
+                e = (e + e.sqrt() * r * a.cos()).max(0.0).min(full_well) + read * r * a.sin();
+            } else {
+                e = e.min(full_well);
+            }
+            (e / full_scale).clamp(0.0, 1.0) as f32
+        })
+        .collect()
+}
+
+/// The colour webcam's noise (each photosite's shot and read noise, spread by the demosaic and
+/// the 2 x 2 mean, scaled by the white balance and amplified by the colour matrix) has the
+/// variance of the same pipeline simulated on the CPU with its own random numbers: in each
+/// channel, the variance of two seeds' difference agrees within 5 %.
+#[test]
+fn issue_21_colour_noise_matches_a_cpu_simulation() {
+    let r = renderer();
+    let s = crate::common::data_scene("cube_cluster.toml");
+    let cam = CameraModel::swarmie_colour();
+    let gpu = r.upload_scene(&s).unwrap();
+    let t = r.target(&cam).unwrap();
+    let mut shot = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));
+    shot.sensor.vignetting = false;
+    shot.sensor.veiling_glare = 0.0;
+    shot.hdr = true;
+    let frames = [7, 8].map(|seed| {
+        shot.seed = seed;
+        r.render_shot(&gpu, &t, &shot).unwrap()
+    });
+    let filter = shot.sensor.colour.clone().unwrap();
+    let (w, h) = (frames[0].width as usize, frames[0].height as usize);
+    let cpu = [1u64, 2].map(|seed| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let raw = cpu_mosaic(&frames[0], &shot, Some(&mut rng));
+        filter.develop(&raw, 2 * w, 2 * h)
+    });
+    let gpu_codes = |f: &Frame, i: usize, c: usize| f.rgb[3 * i + c];
+    let variance = |d: &[f64]| {
+        let n = d.len() as f64;
+        let m = d.iter().sum::<f64>() / n;
+        d.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n
+    };
+    for c in 0..3 {
+        // Pixels away from the curve's ends in both simulations.
+        let keep: Vec<usize> = (0..w * h)
+            .filter(|&i| {
+                [&cpu[0], &cpu[1]]
+                    .iter()
+                    .all(|f| (12..244).contains(&f[i][c]))
+            })
+            .collect();
+        let d_gpu: Vec<f64> = keep
+            .iter()
+            .map(|&i| {
+                f64::from(gpu_codes(&frames[0], i, c)) - f64::from(gpu_codes(&frames[1], i, c))
+            })
+            .collect();
+        let d_cpu: Vec<f64> = keep
+            .iter()
+            .map(|&i| f64::from(cpu[0][i][c]) - f64::from(cpu[1][i][c]))
+            .collect();
+        let (vg, vc) = (variance(&d_gpu), variance(&d_cpu));
+        eprintln!(
+            "channel {c}: {} pixels, variance GPU {vg:.3}, CPU {vc:.3}",
+            keep.len()
+        );
+        assert!(keep.len() > 20_000, "{}", keep.len());
+        assert!(
+            (vg / vc - 1.0).abs() < 0.05,
+            "channel {c}: GPU {vg}, CPU {vc}"
+        );
     }
 }
 

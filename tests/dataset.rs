@@ -300,6 +300,70 @@ fn issue_5_coco_reads_in_pycocotools() {
     let _ = std::fs::remove_file(&config);
 }
 
+/// A dataset through the colour webcam (issue 21): `camera.presets = ["swarmie-colour"]`,
+/// indoor light drawn from 3,000 to 4,500 K; every frame records both, the frames are the
+/// same bytes for one job and two, and pycocotools reads its COCO file.
+#[test]
+fn issue_21_a_colour_dataset() {
+    let python = reference_python();
+    let config = temp_dir("colour").with_extension("toml");
+    std::fs::write(
+        &config,
+        "[camera]\npresets = [\"swarmie-colour\"]\n[light]\npresets = [\"indoor\"]\n\
+         indoor_colour_temperature_k = [3000.0, 4500.0]\n[rover]\naim_fraction = 1.0\n",
+    )
+    .unwrap();
+    let config_arg = config.to_str().unwrap();
+    let mut runs = Vec::new();
+    for jobs in ["1", "2"] {
+        let dir = temp_dir(&format!("colour-{jobs}"));
+        run_ok(&mut dataset(
+            &dir,
+            6,
+            &["--config", config_arg, "--jobs", jobs],
+        ));
+        runs.push(dir);
+    }
+    let (a, b) = (files(&runs[0]), files(&runs[1]));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (name, bytes) in &a {
+        if name.ends_with(".png") {
+            assert!(bytes == &b[name], "{name} differs between one job and two");
+        }
+    }
+    let mut temperatures = Vec::new();
+    for i in 0..6 {
+        let path = runs[0].join(format!("labels/frame_{i:06}.json"));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        assert_eq!(
+            v["scenario"]["camera"],
+            "swarmie-colour",
+            "{}",
+            path.display()
+        );
+        let k = v["scenario"]["ambient_colour_temperature_k"]
+            .as_f64()
+            .unwrap();
+        assert!((3000.0..=4500.0).contains(&k), "{}: {k} K", path.display());
+        temperatures.push(k);
+    }
+    assert!(temperatures
+        .iter()
+        .any(|k| (k - temperatures[0]).abs() > 1.0));
+    let check = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/coco_check.py");
+    let o = Command::new(&python)
+        .arg(check)
+        .arg(&runs[0])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "pycocotools: {stdout}");
+    for dir in runs {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    let _ = std::fs::remove_file(&config);
+}
+
 /// Bad input: one line naming the value, a non-zero exit, nothing written.
 #[test]
 fn issue_5_bad_input() {

@@ -57,8 +57,9 @@ fn issue_3_detections_match_labels() {
 /// The same through the colour webcam (issue 21, not yet the default), indoors, within the
 /// same 0.5 and 0.8 px (measured worst 0.46 and 0.63 px, against 0.29 and 0.76 through
 /// `swarmie`: its demosaic and the lens image interpolated to its photosites blur the edges a
-/// little more). The sunny view is left out: there one 33 px tag's corner is found 2.0 px off,
-/// not yet understood (docs/camera-realism.md, "What the colour sensor costs").
+/// little more). The sunny view is left out: there the detector also reads a foreshortened
+/// side face that `swarmie`'s frame does not read, and fits one of its edges 4 px out
+/// (docs/camera-realism.md, "What the colour sensor costs").
 #[test]
 fn issue_21_colour_detections_match_labels() {
     detections_match_labels_on(

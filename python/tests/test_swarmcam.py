@@ -252,3 +252,16 @@ def test_issue_17_rendering_releases_the_gil(renderer):
     elapsed = time.perf_counter() - start
     # With the GIL held through each render, the loop would tick about once a render.
     assert ticks > 20 and elapsed > 0.02, (ticks, elapsed)
+
+
+def test_issue_21_the_colour_camera_equals_the_cli(tmp_path):
+    """`camera="swarmie-colour"`: the colour webcam's frame is the CLI's, byte for byte, and
+    it differs from the monochrome webcam's."""
+    out = tmp_path / "c.png"
+    cli("render", "--pose", pose_arg(PILE), "--camera", "swarmie-colour", "--lighting",
+        "indoor", "--out", out)
+    colour = swarmcam.Renderer(camera="swarmie-colour")
+    f = colour.render(pose=PILE, lighting="indoor")
+    assert np.array_equal(f.image, png(out))
+    grey = swarmcam.Renderer().render(pose=PILE, lighting="indoor")
+    assert not np.array_equal(f.image, grey.image)

@@ -95,8 +95,9 @@ fn variant(output_noise: bool, sensor_noise: bool) -> usize {
     usize::from(output_noise) + 2 * usize::from(sensor_noise)
 }
 
-/// The mosaic of a colour sensor: one channel a photosite, the ADC's fraction of full scale.
-pub(crate) const MOSAIC_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+/// The mosaic of a colour sensor: an RGGB quad of photosites a texel (one for each output
+/// pixel), each the ADC's fraction of full scale.
+pub(crate) const MOSAIC_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// The mosaic's block means and the white balance's gains.
 pub(crate) const MEANS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 

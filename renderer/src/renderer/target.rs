@@ -384,8 +384,8 @@ impl Renderer {
         let view = |label, (w, h), format| {
             texture(d, label, w, h, format, usage).create_view(&Default::default())
         };
-        // Two photosites a side for each output pixel.
-        let mosaic = view("colour mosaic", (2 * w, 2 * h), MOSAIC_FORMAT);
+        // An RGGB quad of photosites a texel, one for each output pixel.
+        let mosaic = view("colour mosaic", (w, h), MOSAIC_FORMAT);
         let raw_means = view(
             "mosaic block means",
             (w.div_ceil(gb), h.div_ceil(gb)),
