@@ -263,3 +263,48 @@ fn issue_21_the_mosaic_is_rggb_and_the_balance_is_bounded() {
     eprintln!("1667 K: {m:?}");
     assert!(m[0] > m[2] + 5.0, "{m:?}");
 }
+
+/// A light's colour temperature out of range, in a scene file or a dataset config, is one line
+/// naming the key and the range, and nothing is written.
+#[test]
+fn issue_21_bad_colour_temperatures() {
+    let d = crate::common::temp_dir("colour", "bad");
+    let (file, out) = (d.join("s.toml"), d.join("bad.png"));
+    for (text, key) in [
+        (
+            "[ambient]\nilluminance_lux = 300\ncolour_temperature_k = 900\n",
+            "ambient.colour_temperature_k",
+        ),
+        (
+            "[sun]\nelevation_deg = 40\nazimuth_deg = 0\ncolour_temperature_k = 40000\n",
+            "sun.colour_temperature_k",
+        ),
+    ] {
+        std::fs::write(&file, text).unwrap();
+        crate::cli::fails_cleanly(
+            crate::common::swarmcam()
+                .args(["render", "--pose", "0,0,0", "--scene"])
+                .arg(&file)
+                .arg("--out")
+                .arg(&out),
+            &out,
+            key,
+        );
+    }
+    let config = d.join("c.toml");
+    std::fs::write(
+        &config,
+        "[light]\nindoor_colour_temperature_k = [4500.0, 3000.0]\n",
+    )
+    .unwrap();
+    let data = d.join("data");
+    crate::cli::fails_cleanly(
+        crate::common::swarmcam()
+            .args(["dataset", "--count", "1", "--config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&data),
+        &data,
+        "light.indoor_colour_temperature_k",
+    );
+}

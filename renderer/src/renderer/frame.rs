@@ -535,10 +535,7 @@ impl LightColours {
         let sun_lux = scene
             .sun
             .map_or(0.0, |s| s.illuminance_lux * s.elevation_rad.sin().max(0.0));
-        let albedo = match scene.ground.0 {
-            GroundMaterial::Concrete => [GROUND_ALBEDO; 3],
-            g => g.albedo().map(f64::from),
-        };
+        let albedo = ground_albedo_rgb(scene);
         let reflected: [f64; 3] =
             std::array::from_fn(|k| albedo[k] * (sun[k] * sun_lux + sky[k] * scene.ambient_lux));
         let bounce_lux = luminance(reflected);
@@ -552,11 +549,20 @@ impl LightColours {
     }
 }
 
-/// The ground's mean albedo for the light it reflects onto other surfaces: the concrete
-/// texture's [`GROUND_ALBEDO`], or another floor's mean (its luminance: the bounce is grey).
+/// The ground's mean albedo in each channel: the concrete texture's [`GROUND_ALBEDO`], or
+/// another floor's mean.
+fn ground_albedo_rgb(scene: &swarmcam_core::Scene) -> [f64; 3] {
+    match scene.ground.0 {
+        GroundMaterial::Concrete => [GROUND_ALBEDO; 3],
+        g => g.albedo().map(f64::from),
+    }
+}
+
+/// The ground's mean albedo for the light it reflects onto other surfaces under white light:
+/// [`GROUND_ALBEDO`] on concrete, else the luminance of its mean (the bounce is grey).
 fn ground_albedo(scene: &swarmcam_core::Scene) -> f64 {
     match scene.ground.0 {
         GroundMaterial::Concrete => GROUND_ALBEDO,
-        g => luminance(g.albedo().map(f64::from)),
+        _ => luminance(ground_albedo_rgb(scene)),
     }
 }
