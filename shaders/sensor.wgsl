@@ -23,21 +23,29 @@
 override OUTPUT_NOISE: bool = false;
 override SENSOR_NOISE: bool = true;
 
-// The light reaching the sensor at output pixel `px` (centre `pos`) from lens radiance `l`:
-// with the lens's glare, and the vignetting.
-fn sensor_plane(l_lens: vec3<f32>, px: vec2<i32>, pos: vec2<f32>) -> vec3<f32> {
-    var l = l_lens;
-    let g = sensor.veiling_glare;
-    if g > 0.0 {
+// The lens's veiling-glare halo at output pixel centre `pos` (zero without glare).
+fn halo_at(pos: vec2<f32>) -> vec3<f32> {
+    if sensor.veiling_glare > 0.0 {
         // The halo texture covers whole blocks: map this pixel's centre into it.
         let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
-        let halo = textureSampleLevel(glare, glare_sampler, pos / covered, 0.0).rgb;
-        l = (1.0 - g) * l + g * halo;
+        return textureSampleLevel(glare, glare_sampler, pos / covered, 0.0).rgb;
     }
+    return vec3<f32>(0.0);
+}
+
+// The natural vignetting at output pixel `px` (1 without it).
+fn vignetting_at(px: vec2<i32>) -> f32 {
     if sensor.vignetting != 0u {
-        l *= textureLoad(vignette, px, 0).r;
+        return textureLoad(vignette, px, 0).r;
     }
-    return l;
+    return 1.0;
+}
+
+// The light reaching the sensor from lens radiance `l`: less the glare's share, plus the
+// pixel's `halo`, times its `vignetting`.
+fn sensor_plane(l: vec3<f32>, halo: vec3<f32>, vignetting: f32) -> vec3<f32> {
+    let g = sensor.veiling_glare;
+    return ((1.0 - g) * l + g * halo) * vignetting;
 }
 
 // The random stream of sensor pixel `px` in a sensor `width` pixels wide.
@@ -48,7 +56,8 @@ fn pixel_state(px: vec2<i32>, width: u32) -> u32 {
 @fragment
 fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
-    let l = sensor_plane(textureLoad(radiance, px, 0).rgb, px, in.position.xy);
+    let lens = textureLoad(radiance, px, 0).rgb;
+    let l = sensor_plane(lens, halo_at(in.position.xy), vignetting_at(px));
     let full_well = sensor.full_well_e;
     var state = pixel_state(px, textureDimensions(radiance).x);
     let shot = sensor.shot_noise != 0u;
@@ -98,16 +107,8 @@ fn fs_mosaic(in: FullscreenOut) -> @location(0) vec4<f32> {
     let p = vec2<i32>(floor(in.position.xy));
     let size = vec2<f32>(textureDimensions(radiance));
     let centre = vec2<f32>(p) + 0.5;
-    let g = sensor.veiling_glare;
-    var halo = vec3<f32>(0.0);
-    if g > 0.0 {
-        let covered = vec2<f32>(textureDimensions(glare) * BLOCK);
-        halo = textureSampleLevel(glare, glare_sampler, centre / covered, 0.0).rgb;
-    }
-    var vignetting = 1.0;
-    if sensor.vignetting != 0u {
-        vignetting = textureLoad(vignette, p, 0).r;
-    }
+    let halo = halo_at(centre);
+    let vignetting = vignetting_at(p);
     var state = pixel_state(p, textureDimensions(radiance).x);
     let responses = array<vec3<f32>, 4>(
         sensor.response_r.xyz,
@@ -119,7 +120,7 @@ fn fs_mosaic(in: FullscreenOut) -> @location(0) vec4<f32> {
     for (var k = 0; k < 4; k += 1) {
         let at = centre + (vec2<f32>(f32(k & 1), f32(k >> 1u)) - 0.5) * 0.5;
         let lens = textureSampleLevel(radiance, glare_sampler, at / size, 0.0).rgb;
-        let l = max(((1.0 - g) * lens + g * halo) * vignetting, vec3<f32>(0.0));
+        let l = max(sensor_plane(lens, halo, vignetting), vec3<f32>(0.0));
         var e = dot(responses[k], l) * sensor.electrons_per_nit;
         var n = vec2<f32>(0.0);
         if SENSOR_NOISE {
