@@ -30,6 +30,10 @@ struct CoarseBatch {
     readout_s: f32,
     // A tile's size, pixels (16 bytes: the tiles start 16-aligned, as a uniform array must).
     @size(16) tile_size_px: vec2<f32>,
+    // A colour sensor's filters' response rows (photosites.wgsl; zero without colour).
+    photosite_r: vec4<f32>,
+    photosite_g: vec4<f32>,
+    photosite_b: vec4<f32>,
     tiles: array<CoarseTile, TILES>,
 }
 
@@ -38,8 +42,15 @@ struct CoarseBatch {
 @group(0) @binding(1) var centre_lut: texture_2d<f32>;
 @group(0) @binding(2) var<uniform> batch: CoarseBatch;
 
+struct ResolveOut {
+    @location(0) radiance: vec4<f32>,
+    // A colour sensor's photosites: a coarse share is one sample of the pixel, so each of its
+    // photosites sees it.
+    @location(1) photosites: vec4<f32>,
+}
+
 @fragment
-fn fs_resolve_coarse(in: FullscreenOut) -> @location(0) vec4<f32> {
+fn fs_resolve_coarse(in: FullscreenOut) -> ResolveOut {
     let px = vec2<i32>(floor(in.position.xy));
     let p = textureLoad(centre_lut, px, 0).xy * batch.coarse_scale;
     let row = in.position.y / f32(textureDimensions(centre_lut).y);
@@ -51,5 +62,10 @@ fn fs_resolve_coarse(in: FullscreenOut) -> @location(0) vec4<f32> {
         let c = textureLoad(atlas, texel + vec2<i32>(tile.origin_px), 0).rgb;
         sum += c * shutter_share(row, tile.slice_s, batch.exposure_s, batch.readout_s);
     }
-    return vec4<f32>(sum, 1.0);
+    var out: ResolveOut;
+    out.radiance = vec4<f32>(sum, 1.0);
+    if PHOTOSITES {
+        out.photosites = through_filters(sum, batch.photosite_r.xyz, batch.photosite_g.xyz, batch.photosite_b.xyz);
+    }
+    return out;
 }

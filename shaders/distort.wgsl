@@ -28,6 +28,8 @@ struct DistortOut {
     @location(0) radiance: vec4<f32>,
     @location(1) surface: vec4<f32>,
     @location(2) instance: u32,
+    // A colour sensor's photosites (photosites.wgsl): each one tap, the one at its centre.
+    @location(3) photosites: vec4<f32>,
 }
 
 @fragment
@@ -35,16 +37,30 @@ fn fs_distort(in: FullscreenOut) -> DistortOut {
     let px = vec2<i32>(floor(in.position.xy));
     let size = vec2<f32>(textureDimensions(pinhole));
     var sum = vec3<f32>(0.0);
+    // With two taps a side (TAPS = 2), the taps lie at the centres of the pixel's four
+    // photosites, in their order: the top row's pair, then the bottom row's.
+    var quad = vec4<f32>(0.0);
     for (var j = 0; j < TAPS; j += 1) {
         for (var i = 0; i < TAPS / 2; i += 1) {
             let p = textureLoad(subpixel_lut, vec2<i32>(px.x * (TAPS / 2) + i, px.y * TAPS + j), 0);
-            sum += textureSampleLevel(pinhole, pinhole_sampler, p.xy / size, 0.0).rgb;
-            sum += textureSampleLevel(pinhole, pinhole_sampler, p.zw / size, 0.0).rgb;
+            let left = textureSampleLevel(pinhole, pinhole_sampler, p.xy / size, 0.0).rgb;
+            let right = textureSampleLevel(pinhole, pinhole_sampler, p.zw / size, 0.0).rgb;
+            sum += left + right;
+            if PHOTOSITES {
+                let g = frame.photosite_g.xyz;
+                let red_row = j == 0;
+                quad = select(
+                    vec4<f32>(quad.xy, dot(g, left), dot(frame.photosite_b.xyz, right)),
+                    vec4<f32>(dot(frame.photosite_r.xyz, left), dot(g, right), quad.zw),
+                    red_row,
+                );
+            }
         }
     }
     var out: DistortOut;
     let weight = row_weight(in.position.y, f32(textureDimensions(centre_lut).y));
     out.radiance = vec4<f32>(sum / f32(TAPS * TAPS) * weight, 1.0);
+    out.photosites = quad * weight;
     if SURFACE {
         let s = surface_of(px);
         out.surface = s.surface;

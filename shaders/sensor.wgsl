@@ -16,6 +16,9 @@
 // The lens's veiling-glare halo (glare.wgsl), one texel a block of pixels.
 @group(0) @binding(3) var glare: texture_2d<f32>;
 @group(0) @binding(4) var glare_sampler: sampler;
+// A colour sensor's photosites behind each output pixel, an RGGB quad a texel: each the lens
+// image's light through its filter (the lens passes' photosites.wgsl).
+@group(0) @binding(5) var photosites: texture_2d<f32>;
 
 // Pipeline constants (llvmpipe runs both sides of a uniform branch, so a stage turned off by a
 // uniform still cost every pixel its draws): 1 with output noise (sensor.output_noise > 0), 1 with
@@ -43,7 +46,8 @@ fn vignetting_at(px: vec2<i32>) -> f32 {
 
 // The light reaching the sensor from lens radiance `l`: less the glare's share, plus the
 // pixel's `halo`, times its `vignetting`.
-fn sensor_plane(l: vec3<f32>, halo: vec3<f32>, vignetting: f32) -> vec3<f32> {
+// (Four channels: a pixel's RGB, or a colour sensor's quad of photosites.)
+fn sensor_plane(l: vec4<f32>, halo: vec4<f32>, vignetting: f32) -> vec4<f32> {
     let g = sensor.veiling_glare;
     return ((1.0 - g) * l + g * halo) * vignetting;
 }
@@ -57,7 +61,8 @@ fn pixel_state(px: vec2<i32>, width: u32) -> u32 {
 fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
     let px = vec2<i32>(floor(in.position.xy));
     let lens = textureLoad(radiance, px, 0).rgb;
-    let l = sensor_plane(lens, halo_at(in.position.xy), vignetting_at(px));
+    let halo = vec4<f32>(halo_at(in.position.xy), 0.0);
+    let l = sensor_plane(vec4<f32>(lens, 0.0), halo, vignetting_at(px)).rgb;
     let full_well = sensor.full_well_e;
     var state = pixel_state(px, textureDimensions(radiance).x);
     let shot = sensor.shot_noise != 0u;
@@ -99,29 +104,24 @@ fn fs_sensor(in: FullscreenOut) -> @location(0) vec4<f32> {
 // The colour sensor's photosites behind output pixel `p`: the sensor has two photosites a
 // side for each output pixel (a VGA sensor scaled to 320 x 240 by its ISP), an RGGB quad
 // written as one texel (red, green on the red row, green on the blue row, blue). Each sees the
-// lens image at its own centre (interpolated between the output pixels the lens image is
-// drawn at) through its filter, with the pixel's glare and vignetting, its electrons with its
-// own shot and read noise, clipped, as the ADC's fraction of full scale (0..1).
+// lens image through its filter at its own centre (the lens passes' photosites), with the
+// pixel's glare (its halo through the same filter) and vignetting, its electrons with its own
+// shot and read noise, clipped, as the ADC's fraction of full scale (0..1).
 @fragment
 fn fs_mosaic(in: FullscreenOut) -> @location(0) vec4<f32> {
     let p = vec2<i32>(floor(in.position.xy));
-    let size = vec2<f32>(textureDimensions(radiance));
-    let centre = vec2<f32>(p) + 0.5;
-    let halo = halo_at(centre);
-    let vignetting = vignetting_at(p);
-    var state = pixel_state(p, textureDimensions(radiance).x);
-    let responses = array<vec3<f32>, 4>(
-        sensor.response_r.xyz,
-        sensor.response_g.xyz,
-        sensor.response_g.xyz,
-        sensor.response_b.xyz,
+    let halo = halo_at(vec2<f32>(p) + 0.5);
+    let halo_quad = vec4<f32>(
+        dot(sensor.response_r.xyz, halo),
+        dot(sensor.response_g.xyz, halo),
+        dot(sensor.response_g.xyz, halo),
+        dot(sensor.response_b.xyz, halo),
     );
+    let light = sensor_plane(textureLoad(photosites, p, 0), halo_quad, vignetting_at(p));
+    var state = pixel_state(p, textureDimensions(radiance).x);
     var quad = vec4<f32>(0.0);
     for (var k = 0; k < 4; k += 1) {
-        let at = centre + (vec2<f32>(f32(k & 1), f32(k >> 1u)) - 0.5) * 0.5;
-        let lens = textureSampleLevel(radiance, glare_sampler, at / size, 0.0).rgb;
-        let l = max(sensor_plane(lens, halo, vignetting), vec3<f32>(0.0));
-        var e = dot(responses[k], l) * sensor.electrons_per_nit;
+        var e = max(light[k], 0.0) * sensor.electrons_per_nit;
         var n = vec2<f32>(0.0);
         if SENSOR_NOISE {
             n = gaussian2(&state);

@@ -159,6 +159,8 @@ struct Pixel {
     first_count: f32,
     first_mean: vec2<f32>,
     other_mean: vec2<f32>,
+    // 1 for each sub-pixel (the photosites' order) that sees the first one's surface.
+    first: vec4<f32>,
 }
 
 fn pixel(px: vec2<i32>) -> Pixel {
@@ -178,6 +180,7 @@ fn pixel(px: vec2<i32>) -> Pixel {
     out.dy = 2.0 * (out.p2 - out.p0);
     let w = vec3<f32>(f32(same(out.k1, out.k0)), f32(same(out.k2, out.k0)), f32(same(out.k3, out.k0)));
     out.first_count = 1.0 + w.x + w.y + w.z;
+    out.first = vec4<f32>(1.0, w);
     let all = out.p0 + out.p1 + out.p2 + out.p3;
     let first = out.p0 + out.p1 * w.x + out.p2 * w.y + out.p3 * w.z;
     out.first_mean = first / out.first_count;
@@ -224,6 +227,15 @@ struct ShadeOut {
     @location(2) instance: u32,
     // The sub-pixels left to the edge pass, a quarter each.
     @location(3) edge: f32,
+    // A colour sensor's photosites (photosites.wgsl): each the surface its sub-pixel sees.
+    @location(4) photosites: vec4<f32>,
+}
+
+// Radiance `l` of the sub-pixels `seen` (1 each) through their photosites' filters, times the
+// row's share of the exposure.
+fn photosite_share(l: vec3<f32>, seen: vec4<f32>, y: f32) -> vec4<f32> {
+    let f = through_filters(l, frame.photosite_r.xyz, frame.photosite_g.xyz, frame.photosite_b.xyz);
+    return f * seen * (4.0 * share(y));
 }
 
 // The first sub-pixel's surface, for every sub-pixel that sees it; and the surface outputs.
@@ -233,8 +245,11 @@ fn fs_shade(in: FullscreenOut) -> ShadeOut {
     let s = pixel(px);
     var out: ShadeOut;
     let c = first_coords(s);
-    let radiance = shade_surface(s.k0, s.p0, s.first_mean, c.uv, c.du, c.dv, s.dx, s.dy) * s.first_count;
-    out.radiance = vec4<f32>(radiance * share(in.position.y), 1.0);
+    let surface = shade_surface(s.k0, s.p0, s.first_mean, c.uv, c.du, c.dv, s.dx, s.dy);
+    out.radiance = vec4<f32>(surface * s.first_count * share(in.position.y), 1.0);
+    if PHOTOSITES {
+        out.photosites = photosite_share(surface, s.first, in.position.y);
+    }
     out.edge = 1.0 - s.first_count / 4.0;
     if SURFACE {
         let centre = textureLoad(centre_lut, px, 0).xy;
@@ -247,8 +262,13 @@ fn fs_shade(in: FullscreenOut) -> ShadeOut {
 
 // On a geometry edge, the other sub-pixels: the surface of the first of them that sees another
 // one, for all of them (a third surface in one pixel is rare, and takes the second's light).
+struct EdgeOut {
+    @location(0) radiance: vec4<f32>,
+    @location(1) photosites: vec4<f32>,
+}
+
 @fragment
-fn fs_shade_edge(in: FullscreenOut) -> @location(0) vec4<f32> {
+fn fs_shade_edge(in: FullscreenOut) -> EdgeOut {
     let px = vec2<i32>(floor(in.position.xy));
     // One load for every pixel; the rest only in blocks with an edge.
     if textureLoad(edge_mask, px, 0).x == 0.0 {
@@ -263,6 +283,11 @@ fn fs_shade_edge(in: FullscreenOut) -> @location(0) vec4<f32> {
     let uv = uv_at(texel);
     let du = uv_step(k, uv, texel, vec2<i32>(1, 0));
     let dv = uv_step(k, uv, texel, vec2<i32>(0, 1));
-    let radiance = shade_surface(k, p, s.other_mean, uv, du, dv, s.dx, s.dy) * (4.0 - s.first_count);
-    return vec4<f32>(radiance * share(in.position.y), 1.0);
+    let surface = shade_surface(k, p, s.other_mean, uv, du, dv, s.dx, s.dy);
+    var out: EdgeOut;
+    out.radiance = vec4<f32>(surface * (4.0 - s.first_count) * share(in.position.y), 1.0);
+    if PHOTOSITES {
+        out.photosites = photosite_share(surface, 1.0 - s.first, in.position.y);
+    }
+    return out;
 }

@@ -64,47 +64,26 @@ fn issue_21_the_gpu_isp_matches_its_cpu_reference() {
     }
 }
 
-/// The CPU's mosaic of a frame's radiance (`frame.hdr`) through `shot`'s colour sensor: two
-/// photosites a side an output pixel, each seeing the lens image interpolated at its centre
-/// as the GPU's linear sampler does (clamped at the edges), its electrons clipped at full well
-/// and, with `noise`, the photosite's shot and read noise drawn from it; as the ADC's
-/// fraction of full scale.
+/// The CPU's mosaic of a frame's photosites (`frame.hdr`'s: each photosite's light through its
+/// filter) through `shot`'s colour sensor: two photosites a side an output pixel, its
+/// electrons clipped at full well and, with `noise`, the photosite's shot and read noise drawn
+/// from it; as the ADC's fraction of full scale.
 fn cpu_mosaic(frame: &Frame, shot: &Shot, mut noise: Option<&mut ChaCha8Rng>) -> Vec<f32> {
-    let filter = shot.sensor.colour.as_ref().expect("the webcam sees colour");
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    let radiance = &frame.hdr.as_ref().expect("radiance").radiance;
+    let w = frame.width as usize;
+    let hdr = frame.hdr.as_ref().expect("the lens image");
+    let photosites = hdr
+        .photosites
+        .as_ref()
+        .expect("a colour sensor's photosites");
     let k = shot.sensor.electrons_per_nit(&shot.exposure);
     let (full_well, read) = (shot.sensor.full_well_e, shot.sensor.read_noise_e);
     let full_scale = full_well / shot.exposure.gain;
-    let texel = |x: isize, y: isize| {
-        let (x, y) = (x.clamp(0, w as isize - 1), y.clamp(0, h as isize - 1));
-        radiance[y as usize * w + x as usize].map(f64::from)
-    };
-    let lens = |i: usize, j: usize| -> [f64; 3] {
-        // Centre (i + 0.5) / 2 in output pixels; texel centres at k + 0.5.
-        let (u, v) = ((i as f64 + 0.5) / 2.0 - 0.5, (j as f64 + 0.5) / 2.0 - 0.5);
-        let (x0, y0) = (u.floor(), v.floor());
-        let (fx, fy) = (u - x0, v - y0);
-        let (x0, y0) = (x0 as isize, y0 as isize);
-        let mut l = [0.0; 3];
-        for (dx, dy, wgt) in [
-            (0, 0, (1.0 - fx) * (1.0 - fy)),
-            (1, 0, fx * (1.0 - fy)),
-            (0, 1, (1.0 - fx) * fy),
-            (1, 1, fx * fy),
-        ] {
-            let t = texel(x0 + dx, y0 + dy);
-            for (lc, tc) in l.iter_mut().zip(t) {
-                *lc += wgt * tc;
-            }
-        }
-        l.map(|c| c.max(0.0))
-    };
-    let (mw, mh) = (2 * w, 2 * h);
+    let (mw, mh) = (2 * w, 2 * frame.height as usize);
     (0..mw * mh)
         .map(|i| {
             let (x, y) = (i % mw, i / mw);
-            let mut e = filter.photosite(lens(x, y), x, y) * k;
+            let light = photosites[(y / 2) * w + x / 2][2 * (y % 2) + x % 2];
+            let mut e = f64::from(light).max(0.0) * k;
             if let Some(rng) = noise.as_deref_mut() {
                 // Box-Muller: two standard normals.
                 let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
@@ -117,6 +96,64 @@ fn cpu_mosaic(frame: &Frame, shot: &Shot, mut noise: Option<&mut ChaCha8Rng>) ->
             (e / full_scale).clamp(0.0, 1.0) as f32
         })
         .collect()
+}
+
+/// Each photosite sees the lens image through its own filter at its own centre: where the
+/// image is smooth its light is its filter's response to the pixel's radiance (`ColourFilter
+/// ::photosite`, on the CPU) and over the frame the two agree on average; across the edges of
+/// tags and cubes the photosites of one pixel see different light (the lens image at their
+/// centres, not the pixel's mean).
+#[test]
+fn issue_21_each_photosite_sees_the_lens_image_at_its_centre() {
+    let s = scene("[home]\ncenter_m = [0.0, 0.0]\n[ground]\nmaterial = \"concrete\"\n");
+    let (frame, shot) = clean_colour_frame(&s, Pose2::new_deg(0.0, -0.9, 90.0));
+    let filter = shot.sensor.colour.clone().expect("the webcam sees colour");
+    let hdr = frame.hdr.as_ref().unwrap();
+    let photosites = hdr.photosites.as_ref().unwrap();
+    let w = frame.width as usize;
+    let (mut smooth, mut close, mut split) = (0usize, 0usize, 0usize);
+    let mut sums = [[0.0f64; 2]; 4];
+    for (i, (quad, rgb)) in photosites.iter().zip(&hdr.radiance).enumerate() {
+        let (x, y) = (i % w, i / w);
+        let rgb = rgb.map(f64::from);
+        let want: Vec<f64> = (0..4)
+            .map(|k| filter.photosite(rgb, k % 2, k / 2))
+            .collect();
+        for k in 0..4 {
+            sums[k][0] += f64::from(quad[k]);
+            sums[k][1] += want[k];
+        }
+        // Smooth: the pixel's neighbours' radiance within 1 % of its own.
+        let near = |dx: isize, dy: isize| {
+            let (nx, ny) = (x as isize + dx, y as isize + dy);
+            if nx < 0 || ny < 0 || nx >= w as isize || ny >= frame.height as isize {
+                return true;
+            }
+            let n = hdr.radiance[ny as usize * w + nx as usize];
+            (0..3).all(|c| (f64::from(n[c]) - rgb[c]).abs() <= 0.01 * rgb[c].max(1e-3))
+        };
+        if [(-1, 0), (1, 0), (0, -1), (0, 1)]
+            .iter()
+            .all(|&(dx, dy)| near(dx, dy))
+        {
+            smooth += 1;
+            let ok = (0..4).all(|k| (f64::from(quad[k]) - want[k]).abs() <= 0.01 * want[k] + 1e-4);
+            close += usize::from(ok);
+        }
+        // The two green photosites (same filter, other corners) disagree by a third.
+        let (gr, gb) = (f64::from(quad[1]), f64::from(quad[2]));
+        split += usize::from((gr - gb).abs() > 0.33 * gr.max(gb));
+    }
+    eprintln!("{smooth} smooth pixels, {close} within 1 %; {split} pixels split; sums {sums:?}");
+    assert!(smooth > 20_000, "{smooth}");
+    assert!(close as f64 > 0.99 * smooth as f64, "{close} of {smooth}");
+    for (k, [gpu, cpu]) in sums.iter().enumerate() {
+        assert!(
+            (gpu / cpu - 1.0).abs() < 0.01,
+            "photosite {k}: {gpu} vs {cpu}"
+        );
+    }
+    assert!(split > 100, "{split}");
 }
 
 /// The colour webcam's noise (each photosite's shot and read noise, spread by the demosaic and

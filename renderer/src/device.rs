@@ -99,7 +99,7 @@ impl Gpu {
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("swarmcam device"),
                 required_features: wgpu::Features::empty(),
-                required_limits: wgpu::Limits::default(),
+                required_limits: required_limits(),
                 ..Default::default()
             })
             .await
@@ -119,5 +119,15 @@ impl Gpu {
             queue,
             adapter_name,
         })
+    }
+}
+
+/// The limits the renderer needs: WebGPU's defaults, and more bytes a sample of colour
+/// attachments (the default 32 cannot hold the lens pass's radiance, world position, instance
+/// id and a colour sensor's photosites at once; Vulkan adapters offer 8 attachments of 16).
+fn required_limits() -> wgpu::Limits {
+    wgpu::Limits {
+        max_color_attachment_bytes_per_sample: 64,
+        ..wgpu::Limits::default()
     }
 }

@@ -16,6 +16,8 @@ const SURFACE: &str = include_str!("../../shaders/common/surface.wgsl");
 /// The scene pass's vertex stage and fragment stages.
 const SCENE: &str = include_str!("../../shaders/scene.wgsl");
 const SENSOR_PARAMS: &str = include_str!("../../shaders/common/sensor_params.wgsl");
+/// A colour sensor's photosites, which the lens passes write beside the radiance.
+const PHOTOSITES: &str = include_str!("../../shaders/common/photosites.wgsl");
 
 /// The sun's shadow map pass.
 pub fn shadow() -> String {
@@ -61,6 +63,7 @@ pub fn shade() -> String {
         SHUTTER,
         LIGHTING,
         SURFACE,
+        PHOTOSITES,
         &normal_bits(),
         &format!("const INSTANCE_ROW: u32 = {INSTANCE_ROW}u;\n"),
         include_str!("../../shaders/shade.wgsl"),
@@ -75,12 +78,17 @@ const _: () = assert!(DISTORT_TAPS % 2 == 0, "DISTORT_TAPS must be even");
 
 /// From the pinhole render to the distorted lens image, plus the range output.
 pub fn distort() -> String {
+    const _: () = assert!(
+        DISTORT_TAPS == 2,
+        "a colour sensor's photosites are the 2 x 2 taps"
+    );
     let taps = format!("const TAPS: i32 = {DISTORT_TAPS};\n");
     [
         FRAME,
         FULLSCREEN,
         SHUTTER,
         SURFACE,
+        PHOTOSITES,
         &taps,
         include_str!("../../shaders/distort.wgsl"),
     ]
@@ -96,6 +104,7 @@ pub fn coarse() -> String {
     [
         FULLSCREEN,
         SHUTTER,
+        PHOTOSITES,
         &tiles,
         include_str!("../../shaders/coarse.wgsl"),
     ]

@@ -40,6 +40,11 @@ struct FrameUniforms {
     sun_rgb: vec3<f32>,
     sky_rgb: vec3<f32>,
     bounce_rgb: vec3<f32>,
+    // A colour sensor's red, green and blue filters' responses to linear sRGB (photosites.wgsl;
+    // zero for a sensor without colour).
+    photosite_r: vec4<f32>,
+    photosite_g: vec4<f32>,
+    photosite_b: vec4<f32>,
 }
 
 struct InstanceInput {

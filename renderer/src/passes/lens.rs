@@ -10,7 +10,14 @@ use crate::shaders;
 use super::{
     attachment, bind_group_layout, clear_first, flag, fullscreen_draw, fullscreen_pipeline,
     sampler_entry, shader_module, subframe_uniform_entry, texture_entry, ADD_SHARE, D2, FLOAT,
-    INSTANCE_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
+    INSTANCE_FORMAT, PHOTOSITES_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
+};
+
+/// A colour sensor's photosites' light, summed over the sub-frames as the radiance is.
+pub(crate) const ADD_PHOTOSITES: wgpu::ColorTargetState = wgpu::ColorTargetState {
+    format: PHOTOSITES_FORMAT,
+    blend: Some(ADD_SHARE),
+    write_mask: wgpu::ColorWrites::ALL,
 };
 
 /// One batch of coarse sub-frames, for their resolve (coarse.wgsl's `CoarseBatch`).
@@ -23,6 +30,9 @@ pub(crate) struct CoarseBatchUniforms {
     pub(crate) readout_s: f32,
     pub(crate) tile_size_px: [f32; 2],
     pub(crate) _pad: [f32; 2],
+    pub(crate) photosite_r: [f32; 4],
+    pub(crate) photosite_g: [f32; 4],
+    pub(crate) photosite_b: [f32; 4],
     pub(crate) tiles: [CoarseTileUniforms; shaders::COARSE_TILES as usize],
 }
 
@@ -38,12 +48,14 @@ pub(crate) struct CoarseTileUniforms {
 
 impl CoarseBatchUniforms {
     /// A batch of `tiles` (each its jitter, atlas origin and slice of time) of an exposure of
-    /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels.
+    /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels, for a sensor whose
+    /// colour filters' rows are `photosite_rows` ([`super::sensor::filter_rows`]).
     pub(crate) fn new(
         tiles: &[CoarseTileUniforms],
         exposure_s: f64,
         readout_s: f64,
         tile: (u32, u32),
+        [photosite_r, photosite_g, photosite_b]: [[f32; 4]; 3],
     ) -> Self {
         let mut u = CoarseBatchUniforms {
             tile_count: tiles.len() as u32,
@@ -52,6 +64,9 @@ impl CoarseBatchUniforms {
             readout_s: readout_s as f32,
             tile_size_px: [tile.0 as f32, tile.1 as f32],
             _pad: [0.0; 2],
+            photosite_r,
+            photosite_g,
+            photosite_b,
             tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
         };
         u.tiles[..tiles.len()].copy_from_slice(tiles);
@@ -70,11 +85,13 @@ pub(crate) struct LensPass {
     pub(crate) layout: wgpu::BindGroupLayout,
     /// The coarse resolve's: the atlas, the centre look-up table, the batch uniforms.
     pub(crate) coarse_layout: wgpu::BindGroupLayout,
-    /// By [`SurfaceOutput`], then by whether the sub-frame writes the surface output.
-    pipelines: [[wgpu::RenderPipeline; 2]; 2],
+    /// By [`SurfaceOutput`], by whether the sub-frame writes the surface output, by whether it
+    /// writes a colour sensor's photosites.
+    pipelines: [[[wgpu::RenderPipeline; 2]; 2]; 2],
     /// By [`SurfaceOutput`]: the surface outputs alone.
     surface_pipelines: [wgpu::RenderPipeline; 2],
-    coarse_resolve: wgpu::RenderPipeline,
+    /// By whether it writes a colour sensor's photosites.
+    coarse_resolve: [wgpu::RenderPipeline; 2],
 }
 
 impl LensPass {
@@ -118,7 +135,7 @@ impl LensPass {
             ],
         );
         let distort = shader_module(device, "distort.wgsl", shaders::distort());
-        let pipeline = |surface: SurfaceOutput, writes_surface: bool| {
+        let pipeline = |surface: SurfaceOutput, writes_surface: bool, photosites: bool| {
             let surface_writes = if writes_surface {
                 wgpu::ColorWrites::ALL
             } else {
@@ -146,15 +163,19 @@ impl LensPass {
                         blend: None,
                         write_mask: surface_writes,
                     }),
+                    photosites.then_some(ADD_PHOTOSITES),
                 ],
                 &[
                     ("WORLD", flag(surface == SurfaceOutput::World)),
                     ("SURFACE", flag(writes_surface)),
+                    ("PHOTOSITES", flag(photosites)),
                 ],
             )
         };
         let surfaces = [SurfaceOutput::Range, SurfaceOutput::World];
-        let pipelines = surfaces.map(|s| [pipeline(s, false), pipeline(s, true)]);
+        let pipelines = surfaces.map(|s| {
+            [false, true].map(|writes| [false, true].map(|colour| pipeline(s, writes, colour)))
+        });
         let surface_pipelines = surfaces.map(|s| {
             fullscreen_pipeline(
                 device,
@@ -167,19 +188,24 @@ impl LensPass {
             )
         });
         let coarse = shader_module(device, "coarse.wgsl", shaders::coarse());
-        let coarse_resolve = fullscreen_pipeline(
-            device,
-            "coarse resolve pipeline",
-            &coarse,
-            "fs_resolve_coarse",
-            &coarse_layout,
-            &[Some(wgpu::ColorTargetState {
-                format: RADIANCE_FORMAT,
-                blend: Some(ADD_SHARE),
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-            &[],
-        );
+        let coarse_resolve = [false, true].map(|photosites| {
+            fullscreen_pipeline(
+                device,
+                "coarse resolve pipeline",
+                &coarse,
+                "fs_resolve_coarse",
+                &coarse_layout,
+                &[
+                    Some(wgpu::ColorTargetState {
+                        format: RADIANCE_FORMAT,
+                        blend: Some(ADD_SHARE),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    }),
+                    photosites.then_some(ADD_PHOTOSITES),
+                ],
+                &[("PHOTOSITES", flag(photosites))],
+            )
+        });
         LensPass {
             layout,
             coarse_layout,
@@ -190,15 +216,15 @@ impl LensPass {
     }
 
     /// A supersampled sub-frame through the lens (uniforms at `offset`), adding its share of
-    /// radiance; `first` starts the sum, and a sub-frame that `writes_surface` writes every
-    /// pixel of the range and instance outputs.
+    /// radiance (and, with `photosites`, of a colour sensor's photosites' light); `first`
+    /// starts the sum, and a sub-frame that `writes_surface` writes every pixel of the range
+    /// and instance outputs.
     pub(crate) fn record_subframe(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
         offset: u32,
-        first: bool,
-        writes_surface: bool,
+        [first, writes_surface, photosites]: [bool; 3],
     ) {
         let surface_load = clear_first(writes_surface || first);
         fullscreen_draw(
@@ -208,8 +234,12 @@ impl LensPass {
                 attachment(&target.radiance_view, clear_first(first)),
                 attachment(&target.range_view, surface_load),
                 attachment(&target.instance_view, surface_load),
+                photosites
+                    .then(|| attachment(&target.photosites_view, clear_first(first)))
+                    .flatten(),
             ],
-            &self.pipelines[target.surface.index()][usize::from(writes_surface)],
+            &self.pipelines[target.surface.index()][usize::from(writes_surface)]
+                [usize::from(photosites)],
             &target.distort_bind_group,
             &[offset],
         );
@@ -237,20 +267,25 @@ impl LensPass {
         );
     }
 
-    /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`); `first` starts
-    /// the sum.
+    /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`; with
+    /// `photosites`, to a colour sensor's photosites too); `first` starts the sum.
     pub(crate) fn record_coarse_resolve(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
-        first: bool,
+        [first, photosites]: [bool; 2],
         at: u32,
     ) {
         fullscreen_draw(
             enc,
             "coarse resolve pass",
-            &[attachment(&target.radiance_view, clear_first(first))],
-            &self.coarse_resolve,
+            &[
+                attachment(&target.radiance_view, clear_first(first)),
+                photosites
+                    .then(|| attachment(&target.photosites_view, clear_first(first)))
+                    .flatten(),
+            ],
+            &self.coarse_resolve[usize::from(photosites)],
             &target.coarse_bind_group,
             &[at],
         );

@@ -20,6 +20,9 @@ use crate::gpu_scene::GpuScene;
 
 /// Linear radiance (cd/m^2) through the pinhole and the lens.
 pub(crate) const RADIANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// A colour sensor's photosites behind each output pixel (photosites.wgsl): the light of each
+/// of its RGGB quad through its filter, summed over the sub-frames as the radiance is.
+pub(crate) const PHOTOSITES_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// Depth of the scene and shadow passes.
 pub(crate) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// The sensor's 8-bit codes.
@@ -64,6 +67,9 @@ pub(crate) struct FrameUniforms {
     pub(crate) _pad_sky: f32,
     pub(crate) bounce_rgb: [f32; 3],
     pub(crate) _pad_bounce: f32,
+    pub(crate) photosite_r: [f32; 4],
+    pub(crate) photosite_g: [f32; 4],
+    pub(crate) photosite_b: [f32; 4],
 }
 
 /// The byte offset of sub-frame slot `k` in the frame uniform buffer.
@@ -446,6 +452,9 @@ mod uniform_layout_tests {
                 _pad_sky,
                 bounce_rgb,
                 _pad_bounce,
+                photosite_r,
+                photosite_g,
+                photosite_b,
             }),
         );
         check(
@@ -500,6 +509,9 @@ mod uniform_layout_tests {
                 readout_s,
                 tile_size_px,
                 _pad,
+                photosite_r,
+                photosite_g,
+                photosite_b,
                 tiles,
             }),
         );

@@ -7,12 +7,12 @@ use swarmcam_core::labels::RangeImage;
 use crate::error::{RenderError, Result};
 use crate::renderer::{Frame, Hdr, RenderTarget, SurfaceOutput, NO_HIT_M};
 
-/// Byte offsets in the readback buffer of the image, the surface output, the instance ids and
-/// the radiance.
-fn offsets(target: &RenderTarget) -> [u64; 4] {
+/// Byte offsets in the readback buffer of the image, the surface output, the instance ids, the
+/// radiance and a colour sensor's photosites.
+fn offsets(target: &RenderTarget) -> [u64; 5] {
     let h = target.camera.resolution.height;
-    let mut offsets = [0u64; 4];
-    for i in 1..4 {
+    let mut offsets = [0u64; 5];
+    for i in 1..5 {
         offsets[i] = offsets[i - 1] + (target.row_bytes[i - 1] * h) as u64;
     }
     offsets
@@ -25,6 +25,8 @@ pub(crate) struct Wanted {
     pub(crate) ids: bool,
     /// The linear radiance.
     pub(crate) radiance: bool,
+    /// A colour sensor's photosites.
+    pub(crate) photosites: bool,
 }
 
 /// Records the copies of the frame's outputs into the readback buffer: the image, the surface
@@ -40,6 +42,7 @@ pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, want
         Some(&target.range),
         wanted.ids.then_some(&target.instance),
         wanted.radiance.then_some(&target.radiance),
+        wanted.photosites.then_some(&target.photosites),
     ];
     for (i, texture) in copies.iter().enumerate() {
         let Some(texture) = texture else { continue };
@@ -101,7 +104,7 @@ fn unpack(data: &[u8], target: &RenderTarget, wanted: Wanted) -> Frame {
         target.camera.resolution.height,
     );
     let offsets = offsets(target);
-    let [rb0, rb1, rb2, rb3] = target.row_bytes.map(|b| b as usize);
+    let [rb0, rb1, rb2, rb3, rb4] = target.row_bytes.map(|b| b as usize);
     let world = target.surface == SurfaceOutput::World;
     let mut rgb = Vec::with_capacity((w * h * 3) as usize);
     let mut range_m = Vec::with_capacity((w * h) as usize);
@@ -117,13 +120,16 @@ fn unpack(data: &[u8], target: &RenderTarget, wanted: Wanted) -> Frame {
             .map(|v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]))
             .collect()
     });
-    let hdr_out = wanted.radiance.then(|| {
-        let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
-        Hdr {
-            radiance: rows(3, rb3, 8)
-                .map(|v| [half(&v[0..]), half(&v[2..]), half(&v[4..])])
-                .collect(),
-        }
+    let half = |b: &[u8]| half::f16::from_le_bytes([b[0], b[1]]).to_f32();
+    let hdr_out = wanted.radiance.then(|| Hdr {
+        radiance: rows(3, rb3, 8)
+            .map(|v| [half(&v[0..]), half(&v[2..]), half(&v[4..])])
+            .collect(),
+        photosites: wanted.photosites.then(|| {
+            rows(4, rb4, 8)
+                .map(|v| [0, 2, 4, 6].map(|k| half(&v[k..])))
+                .collect()
+        }),
     });
     let f = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     for y in 0..h as usize {

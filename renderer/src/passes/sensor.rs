@@ -6,6 +6,8 @@
 //! matrix, sRGB; `isp.wgsl`). Noise stages are pipeline constants, so a noise-free sensor
 //! skips them.
 
+use swarmcam_core::sensor::Sensor;
+
 use crate::renderer::{RenderTarget, Shot};
 use crate::shaders;
 
@@ -44,6 +46,15 @@ pub(crate) struct SensorUniforms {
 /// A row of three as a vec4.
 fn row4(r: [f64; 3]) -> [f32; 4] {
     [r[0] as f32, r[1] as f32, r[2] as f32, 0.0]
+}
+
+/// The response rows (red, green, blue filter) of `sensor`'s colour filter array as the lens
+/// passes take them (photosites.wgsl); zero for a sensor without one.
+pub(crate) fn filter_rows(sensor: &Sensor) -> [[f32; 4]; 3] {
+    sensor
+        .colour
+        .as_ref()
+        .map_or([[0.0; 4]; 3], |c| c.response.map(row4))
 }
 
 impl SensorUniforms {
@@ -104,7 +115,7 @@ pub(crate) const MEANS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32
 /// The sensor pass's layouts and pipelines.
 pub(crate) struct SensorPass {
     /// Its bind group: the lens image's radiance, the sensor uniforms, the vignetting, the
-    /// halo and its sampler.
+    /// halo and its sampler, a colour sensor's photosites.
     pub(crate) layout: wgpu::BindGroupLayout,
     /// By [`variant`].
     pipelines: [wgpu::RenderPipeline; 4],
@@ -130,6 +141,7 @@ impl SensorPass {
                 texture_entry(2, UNFILTERABLE, D2),
                 texture_entry(3, FLOAT, D2),
                 sampler_entry(4, wgpu::SamplerBindingType::Filtering),
+                texture_entry(5, UNFILTERABLE, D2),
             ],
         );
         let module = shader_module(device, "sensor.wgsl", shaders::sensor());

@@ -14,6 +14,7 @@ use crate::gpu_scene::{mip_chain_srgb, table_texture, write_level, GpuScene};
 use crate::renderer::{RenderTarget, SurfaceOutput};
 use crate::shaders::{self, NORMAL_BITS};
 
+use super::lens::ADD_PHOTOSITES;
 use super::scene::{in_order, roughness, Lighting, DIELECTRIC_F0};
 use super::{
     attachment, bind_group_layout, clear_first, flag, fullscreen_pipeline_with, pipeline_layout,
@@ -126,11 +127,11 @@ pub(crate) struct ShadePass {
     module: wgpu::ShaderModule,
     layout: wgpu::PipelineLayout,
     edge_pipeline_layout: wgpu::PipelineLayout,
-    /// `fs_shade` by lighting, [`SurfaceOutput`] and whether the sub-frame writes the surface
-    /// outputs.
-    shade: [[[OnceLock<wgpu::RenderPipeline>; 2]; 2]; 4],
-    /// `fs_shade_edge` by lighting.
-    edge: [OnceLock<wgpu::RenderPipeline>; 4],
+    /// `fs_shade` by lighting, [`SurfaceOutput`], whether the sub-frame writes the surface
+    /// outputs and whether it writes a colour sensor's photosites.
+    shade: [[[[OnceLock<wgpu::RenderPipeline>; 2]; 2]; 2]; 4],
+    /// `fs_shade_edge` by lighting and whether it writes the photosites.
+    edge: [[OnceLock<wgpu::RenderPipeline>; 2]; 4],
 }
 
 /// What one sub-frame's shading reads: the target, the scene, the renderer's materials, and
@@ -140,6 +141,8 @@ pub(crate) struct ShadeAt<'a> {
     pub(crate) scene: &'a GpuScene,
     pub(crate) materials: &'a wgpu::BindGroup,
     pub(crate) lighting: Lighting,
+    /// The sensor has a colour filter: the passes write its photosites' light.
+    pub(crate) photosites: bool,
 }
 
 /// The first shading pass's mark of the pixels the edge pass shades (a quarter a sub-pixel).
@@ -218,9 +221,10 @@ impl ShadePass {
         &self,
         lighting: Lighting,
         surface: SurfaceOutput,
-        writes_surface: bool,
+        [writes_surface, photosites]: [bool; 2],
     ) -> &wgpu::RenderPipeline {
-        let slot = &self.shade[lighting.index()][surface.index()][usize::from(writes_surface)];
+        let slot = &self.shade[lighting.index()][surface.index()][usize::from(writes_surface)]
+            [usize::from(photosites)];
         slot.get_or_init(|| {
             let surface_writes = if writes_surface {
                 wgpu::ColorWrites::ALL
@@ -245,29 +249,32 @@ impl ShadePass {
                     written(surface.format()),
                     written(INSTANCE_FORMAT),
                     Some(EDGE_MASK_FORMAT.into()),
+                    photosites.then_some(ADD_PHOTOSITES),
                 ],
                 &[
                     ("WORLD", flag(surface == SurfaceOutput::World)),
                     ("SURFACE", flag(writes_surface)),
                     ("SUN", flag(lighting.sun)),
                     ("POLARIZED", flag(lighting.polarized)),
+                    ("PHOTOSITES", flag(photosites)),
                 ],
             )
         })
     }
 
-    fn edge_pipeline(&self, lighting: Lighting) -> &wgpu::RenderPipeline {
-        self.edge[lighting.index()].get_or_init(|| {
+    fn edge_pipeline(&self, lighting: Lighting, photosites: bool) -> &wgpu::RenderPipeline {
+        self.edge[lighting.index()][usize::from(photosites)].get_or_init(|| {
             fullscreen_pipeline_with(
                 &self.device,
                 "shade edge pipeline",
                 &self.module,
                 "fs_shade_edge",
                 &self.edge_pipeline_layout,
-                &[Some(ADD_RADIANCE)],
+                &[Some(ADD_RADIANCE), photosites.then_some(ADD_PHOTOSITES)],
                 &[
                     ("SUN", flag(lighting.sun)),
                     ("POLARIZED", flag(lighting.polarized)),
+                    ("PHOTOSITES", flag(photosites)),
                 ],
             )
         })
@@ -318,6 +325,11 @@ impl ShadePass {
     ) {
         let target = at.target;
         let surface_load = clear_first(writes_surface || first);
+        let photosites = |load| {
+            at.photosites
+                .then(|| attachment(&target.photosites_view, load))
+                .flatten()
+        };
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shade pass"),
             color_attachments: &[
@@ -328,19 +340,24 @@ impl ShadePass {
                     &target.edge_mask_view,
                     wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                 ),
+                photosites(clear_first(first)),
             ],
             ..Default::default()
         });
-        pass.set_pipeline(self.pipeline(at.lighting, target.surface, writes_surface));
+        let variant = [writes_surface, at.photosites];
+        pass.set_pipeline(self.pipeline(at.lighting, target.surface, variant));
         self.bind(&mut pass, at, offset, &target.shade_bind_group);
         pass.draw(0..3, 0..1);
         drop(pass);
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shade edge pass"),
-            color_attachments: &[attachment(&target.radiance_view, wgpu::LoadOp::Load)],
+            color_attachments: &[
+                attachment(&target.radiance_view, wgpu::LoadOp::Load),
+                photosites(wgpu::LoadOp::Load),
+            ],
             ..Default::default()
         });
-        pass.set_pipeline(self.edge_pipeline(at.lighting));
+        pass.set_pipeline(self.edge_pipeline(at.lighting, at.photosites));
         self.bind(&mut pass, at, offset, &target.shade_edge_bind_group);
         pass.draw(0..3, 0..1);
     }

@@ -13,6 +13,7 @@ use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
 use crate::passes::lens::{CoarseBatchUniforms, CoarseTileUniforms, COARSE_BATCH_STRIDE};
 use crate::passes::scene::{CoarseTile, Lighting, SceneDraw};
+use crate::passes::sensor::filter_rows;
 use crate::passes::shade::ShadeAt;
 use crate::passes::{readback, subframe_offset, FrameUniforms, FRAME_UNIFORM_STRIDE};
 use crate::shaders;
@@ -52,6 +53,11 @@ pub struct Frame {
 pub struct Hdr {
     /// Linear radiance (cd/m^2) averaged over the exposure, RGB, row-major.
     pub radiance: Vec<[f32; 3]>,
+    /// For a colour sensor: the light each photosite of the RGGB quad behind each pixel (red,
+    /// green on the red row, green on the blue row, blue) receives through its filter, its
+    /// response row (`ColourFilter::response`) times the lens image's radiance at the
+    /// photosite's centre, averaged over the exposure; row-major.
+    pub photosites: Option<Vec<[f32; 4]>>,
 }
 
 impl Frame {
@@ -67,6 +73,7 @@ fn wanted(shot: &Shot) -> readback::Wanted {
     readback::Wanted {
         ids: shot.ids || shot.hdr,
         radiance: shot.hdr,
+        photosites: shot.hdr && shot.sensor.colour.is_some(),
     }
 }
 
@@ -149,6 +156,10 @@ impl Renderer {
             _pad_sky: 0.0,
             bounce_rgb: colours.bounce.map(|c| c as f32),
             _pad_bounce: 0.0,
+            // A colour sensor's: render_shot sets them.
+            photosite_r: [0.0; 4],
+            photosite_g: [0.0; 4],
+            photosite_b: [0.0; 4],
         }
     }
 
@@ -252,13 +263,14 @@ impl Renderer {
                     scene,
                     materials: &self.materials,
                     lighting: plan.lighting,
+                    photosites: plan.photosites,
                 };
                 self.shade.record(enc, &at, offset, first, writes_surface);
             } else {
                 self.scene
                     .record_pinhole(enc, &draw, offset, Some(plan.background));
-                self.lens
-                    .record_subframe(enc, target, offset, first, writes_surface);
+                let variant = [first, writes_surface, plan.photosites];
+                self.lens.record_subframe(enc, target, offset, variant);
             }
         }
         // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
@@ -272,7 +284,8 @@ impl Renderer {
         for (b, tiles) in plan.coarse_batches.iter().enumerate() {
             self.scene.record_coarse(enc, &draw, tiles, plan.background);
             let at = b as u32 * COARSE_BATCH_STRIDE;
-            self.lens.record_coarse_resolve(enc, target, b == 0, at);
+            let variant = [b == 0, plan.photosites];
+            self.lens.record_coarse_resolve(enc, target, variant, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
             self.glare.record(enc, target);
@@ -294,6 +307,7 @@ impl Renderer {
         let reference = n / 2;
         let shadow_cell = self.shadow_cell(scene, target, &shot.pose);
         let colours = LightColours::of(&scene.scene, shot.sensor.colour.is_some());
+        let photosite_rows = filter_rows(&shot.sensor);
         // One slot a sub-frame, and one more (slot n) for the surface outputs of an exposure
         // drawn coarse: the reference's pose through the fine pinhole.
         let surface_slot = n;
@@ -320,6 +334,7 @@ impl Renderer {
                 None => target.pinhole,
             };
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole, &colours);
+            [u.photosite_r, u.photosite_g, u.photosite_b] = photosite_rows;
             u.slice_start_s = (t - slice / 2.0) as f32;
             u.slice_end_s = (t + slice / 2.0) as f32;
             u.exposure_s = shot.exposure.exposure_s as f32;
@@ -343,6 +358,7 @@ impl Renderer {
                 fine.slice_end_s = u.slice_end_s;
                 fine.exposure_s = u.exposure_s;
                 fine.readout_s = u.readout_s;
+                [fine.photosite_r, fine.photosite_g, fine.photosite_b] = photosite_rows;
                 put(surface_slot, &fine);
             }
         }
@@ -368,6 +384,7 @@ impl Renderer {
                 a: 1.0,
             },
             coarse_batches,
+            photosites: shot.sensor.colour.is_some(),
         }
     }
 
@@ -410,6 +427,7 @@ impl Renderer {
                 shot.exposure.exposure_s,
                 shot.rolling_shutter_s,
                 (tw, th),
+                filter_rows(&shot.sensor),
             );
             let at = b * COARSE_BATCH_STRIDE as usize;
             bytes[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
@@ -448,6 +466,8 @@ struct Plan {
     background: wgpu::Color,
     /// The coarse sub-frames, a batch at a time.
     coarse_batches: Vec<Vec<CoarseTile>>,
+    /// The sensor has a colour filter: the lens passes write its photosites' light.
+    photosites: bool,
 }
 
 impl Plan {

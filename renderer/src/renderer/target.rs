@@ -13,7 +13,7 @@ use crate::passes::sensor::{SensorUniforms, MEANS_FORMAT, MOSAIC_FORMAT};
 use crate::passes::shade::EDGE_MASK_FORMAT;
 use crate::passes::{
     entry, subframe_binding, DEPTH_FORMAT, FRAME_UNIFORM_STRIDE, INSTANCE_FORMAT, OUTPUT_FORMAT,
-    RADIANCE_FORMAT,
+    PHOTOSITES_FORMAT, RADIANCE_FORMAT,
 };
 use crate::shaders::{self, DISTORT_TAPS};
 
@@ -189,10 +189,9 @@ pub struct RenderTarget {
     /// A colour sensor's ISP targets.
     pub(crate) isp: IspTargets,
     pub(crate) readback: wgpu::Buffer,
-    /// Bytes a row of the 8-bit image and of the surface image in the readback buffer.
     /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
-    /// instance ids, the radiance.
-    pub(crate) row_bytes: [u32; 4],
+    /// instance ids, the radiance, a colour sensor's photosites.
+    pub(crate) row_bytes: [u32; 5],
     pub(crate) instance: wgpu::Texture,
     pub(crate) instance_view: wgpu::TextureView,
     pub(crate) pinhole_instance_view: wgpu::TextureView,
@@ -205,6 +204,10 @@ pub struct RenderTarget {
     pub(crate) edge_mask_view: wgpu::TextureView,
     pub(crate) shade_edge_bind_group: wgpu::BindGroup,
     pub(crate) radiance: wgpu::Texture,
+    /// A colour sensor's photosites behind each output pixel, an RGGB quad a texel (the lens
+    /// passes write them for a colour sensor only).
+    pub(crate) photosites: wgpu::Texture,
+    pub(crate) photosites_view: wgpu::TextureView,
 }
 
 /// A colour sensor's intermediate targets (sensor.wgsl's mosaic, isp.wgsl's reductions) and
@@ -264,6 +267,7 @@ impl Renderer {
         let pinhole_instance_view = view(&t.pinhole_instance);
         let pinhole_range_view = view(&t.pinhole_range);
         let radiance_view = view(&t.radiance);
+        let photosites_view = view(&t.photosites);
         let subpixel_view = view(&t.subpixel_lut);
         let vignette_view = view(&t.vignette);
         let centre_view = view(&t.centre_lut);
@@ -320,6 +324,7 @@ impl Renderer {
                 entry(2, R::TextureView(&vignette_view)),
                 entry(3, R::TextureView(&glare_views[0])),
                 entry(4, R::Sampler(&self.linear_clamp)),
+                entry(5, R::TextureView(&photosites_view)),
             ],
         });
         let glare_bind_groups = [&radiance_view, &glare_views[0], &glare_views[1]].map(|source| {
@@ -360,6 +365,8 @@ impl Renderer {
             shade_edge_bind_group,
             instance: t.instance,
             radiance: t.radiance,
+            photosites: t.photosites,
+            photosites_view,
             output_view: view(&t.output),
             radiance_view,
             range: t.range,
@@ -532,13 +539,14 @@ impl Renderer {
             DEPTH_FORMAT,
             U::RENDER_ATTACHMENT,
         );
-        let radiance = tex(
-            "radiance",
-            w,
-            h,
-            RADIANCE_FORMAT,
-            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC,
-        );
+        let [radiance, photosites] = [
+            ("radiance", RADIANCE_FORMAT),
+            ("colour photosites", PHOTOSITES_FORMAT),
+        ]
+        .map(|(label, format)| {
+            let usage = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC;
+            tex(label, w, h, format, usage)
+        });
         let range = tex(
             "range",
             w,
@@ -601,6 +609,7 @@ impl Renderer {
             pinhole_range,
             depth,
             radiance,
+            photosites,
             range,
             instance,
             pinhole_instance,
@@ -710,6 +719,7 @@ struct Textures {
     pinhole_range: wgpu::Texture,
     depth: wgpu::Texture,
     radiance: wgpu::Texture,
+    photosites: wgpu::Texture,
     range: wgpu::Texture,
     instance: wgpu::Texture,
     pinhole_instance: wgpu::Texture,
@@ -751,19 +761,25 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u32) -> wgpu::Buffer
 }
 
 /// The readback buffer of a `w` x `h` target: the 8-bit image, the surface output, the
-/// instance ids and the radiance, one after the other, each row aligned for the copy; and the
+/// instance ids, the radiance and a colour sensor's photosites, one after the other, each row aligned for the copy; and the
 /// bytes a row of each.
 fn readback_buffer(
     device: &wgpu::Device,
     surface: SurfaceOutput,
     w: u32,
     h: u32,
-) -> (wgpu::Buffer, [u32; 4]) {
+) -> (wgpu::Buffer, [u32; 5]) {
     let align = |b: u32| {
         b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
     };
     let texel = surface.format().block_copy_size(None).unwrap_or(16);
-    let row_bytes = [align(w * 4), align(w * texel), align(w * 4), align(w * 8)];
+    let row_bytes = [
+        align(w * 4),
+        align(w * texel),
+        align(w * 4),
+        align(w * 8),
+        align(w * 8),
+    ];
     let readback = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: (row_bytes.iter().sum::<u32>() * h) as u64,
