@@ -108,37 +108,87 @@ fn uv_step(k: vec2<u32>, uv: vec2<f32>, texel: vec2<i32>, step: vec2<i32>) -> ve
     return select(d_ahead, uv_change(uv_at(behind), uv), behind_same && !ahead_same);
 }
 
-// The radiance of surface k, seen in the visibility texel at pinhole position p (whose texture
-// coordinates are uv_texel and change by du and dv per pinhole pixel across and down), its
-// albedo filtered around pinhole position `at` (the mean of the sub-pixels that see it) over a
-// pixel whose footprint is dx, dy (pinhole pixels per output pixel across and down).
-fn shade_surface(k: vec2<u32>, p: vec2<f32>, at: vec2<f32>, uv_texel: vec2<f32>, du: vec2<f32>, dv: vec2<f32>, dx: vec2<f32>, dy: vec2<f32>) -> vec3<f32> {
+// What shading surface k, seen in the visibility texel at pinhole position p, takes from its
+// material and its light.
+struct Surface {
+    // The texel's centre, pinhole pixels.
+    centre: vec2<f32>,
+    inst: vec2<u32>,
+    base_color: vec3<f32>,
+    // GGX roughness, reflectance at normal incidence, flags, base texture layer.
+    m: vec4<f32>,
+    flags: u32,
+    light: SurfaceLight,
+}
+
+fn surface_at_texel(k: vec2<u32>, p: vec2<f32>) -> Surface {
+    var s: Surface;
     let texel = texel_of(p);
-    let centre = vec2<f32>(texel) + 0.5;
-    let inst = instance(k.x);
+    s.centre = vec2<f32>(texel) + 0.5;
+    s.inst = instance(k.x);
     let slot = i32(k.y >> NORMAL_BITS);
-    let base_color = textureLoad(materials, vec2<i32>(slot, 0), 0);
-    let m = textureLoad(materials, vec2<i32>(slot, 1), 0);
-    let flags = u32(m.z);
+    s.base_color = textureLoad(materials, vec2<i32>(slot, 0), 0).rgb;
+    s.m = textureLoad(materials, vec2<i32>(slot, 1), 0);
+    s.flags = u32(s.m.z);
     let n = unoctahedral(k.y);
     // Lit where the texel's ray meets the surface.
     let range = textureLoad(pinhole_surface, texel, 0).x;
-    let world = frame.lens_world + normalize(ray(centre)) * range;
-    let light = surface_light(world, n, m.x, m.y);
-    // The albedo at `at`, filtered over the pixel's footprint.
-    let d = at - centre;
+    let world = frame.lens_world + normalize(ray(s.centre)) * range;
+    s.light = surface_light(world, n, s.m.x, s.m.y);
+    return s;
+}
+
+// Surface s's albedo at pinhole position `at` (texture coordinates uv_texel at its texel's
+// centre, changing by du and dv per pinhole pixel across and down), filtered over a footprint
+// of gx, gy (the texture coordinates' change across it, across and down).
+fn albedo_at(s: Surface, at: vec2<f32>, uv_texel: vec2<f32>, du: vec2<f32>, dv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>) -> vec3<f32> {
+    let d = at - s.centre;
     var uv = uv_texel + du * d.x + dv * d.y;
-    let gx = du * dx.x + dv * dx.y;
-    let gy = du * dy.x + dv * dy.y;
-    let tag = textureSampleGrad(tag_textures, tag_sampler, uv, bitcast<i32>(inst.y), gx, gy).r;
+    let tag = textureSampleGrad(tag_textures, tag_sampler, uv, bitcast<i32>(s.inst.y), gx, gy).r;
     // One sampler, repeating: a clamped texture's coordinates stay half a texel inside.
     let edge = 0.5 / f32(textureDimensions(base_textures).x);
-    uv = select(clamp(uv, vec2<f32>(edge), vec2<f32>(1.0 - edge)), uv, (flags & 2u) != 0u);
-    let base = textureSampleGrad(base_textures, base_sampler, uv, i32(m.w), gx, gy).rgb;
-    let albedo = select(base_color.rgb * base, vec3<f32>(mix(TAG_BLACK, TAG_WHITE, tag)), (flags & 1u) != 0u);
+    uv = select(clamp(uv, vec2<f32>(edge), vec2<f32>(1.0 - edge)), uv, (s.flags & 2u) != 0u);
+    let base = textureSampleGrad(base_textures, base_sampler, uv, i32(s.m.w), gx, gy).rgb;
+    return select(s.base_color * base, vec3<f32>(mix(TAG_BLACK, TAG_WHITE, tag)), (s.flags & 1u) != 0u);
+}
+
+// Surface s's radiance with albedo `albedo` (the background where key k hit nothing).
+fn radiance_of(k: vec2<u32>, s: Surface, albedo: vec3<f32>) -> vec3<f32> {
     // Half-float storage, as the scene pass: only the sun's glints exceed this.
-    let radiance = min(lit(albedo, light), vec3<f32>(65000.0));
+    let radiance = min(lit(albedo, s.light), vec3<f32>(65000.0));
     return select(radiance, frame.background, k.x == 0u);
+}
+
+// A shading of one surface over some of a pixel's sub-pixels: their radiance, and a colour
+// sensor's photosites' light (each photosite its own sub-pixel's albedo, sampled over its
+// quarter of the pixel: the detail the forward path's taps see), the photosites that do not
+// see the surface zero.
+struct Shaded {
+    radiance: vec3<f32>,
+    photosites: vec4<f32>,
+}
+
+// The shading of surface k, seen in the visibility texel at pinhole position p (whose texture
+// coordinates are uv_texel and change by du and dv per pinhole pixel across and down), its
+// albedo filtered around pinhole position `at` (the mean of the sub-pixels `seen` that see it,
+// 1 each) over pixel px's footprint, dx, dy (pinhole pixels per output pixel across and down).
+fn shade_surface(k: vec2<u32>, p: vec2<f32>, at: vec2<f32>, uv_texel: vec2<f32>, du: vec2<f32>, dv: vec2<f32>, px: Pixel, seen: vec4<f32>) -> Shaded {
+    let s = surface_at_texel(k, p);
+    let gx = du * px.dx.x + dv * px.dx.y;
+    let gy = du * px.dy.x + dv * px.dy.y;
+    var out: Shaded;
+    out.radiance = radiance_of(k, s, albedo_at(s, at, uv_texel, du, dv, gx, gy));
+    if PHOTOSITES {
+        let subs = array<vec2<f32>, 4>(px.p0, px.p1, px.p2, px.p3);
+        let rows = array<vec3<f32>, 4>(frame.photosite_r.xyz, frame.photosite_g.xyz, frame.photosite_g.xyz, frame.photosite_b.xyz);
+        for (var i = 0; i < 4; i += 1) {
+            if seen[i] > 0.0 {
+                let a = albedo_at(s, subs[i], uv_texel, du, dv, 0.5 * gx, 0.5 * gy);
+                out.photosites[i] = dot(rows[i], radiance_of(k, s, a));
+            }
+        }
+    }
+    return out;
 }
 
 // One output pixel's sub-pixels: their pinhole positions and surfaces.
@@ -231,13 +281,6 @@ struct ShadeOut {
     @location(4) photosites: vec4<f32>,
 }
 
-// Radiance `l` of the sub-pixels `seen` (1 each) through their photosites' filters, times the
-// row's share of the exposure.
-fn photosite_share(l: vec3<f32>, seen: vec4<f32>, y: f32) -> vec4<f32> {
-    let f = through_filters(l, frame.photosite_r.xyz, frame.photosite_g.xyz, frame.photosite_b.xyz);
-    return f * seen * (4.0 * share(y));
-}
-
 // The first sub-pixel's surface, for every sub-pixel that sees it; and the surface outputs.
 @fragment
 fn fs_shade(in: FullscreenOut) -> ShadeOut {
@@ -245,11 +288,11 @@ fn fs_shade(in: FullscreenOut) -> ShadeOut {
     let s = pixel(px);
     var out: ShadeOut;
     let c = first_coords(s);
-    let surface = shade_surface(s.k0, s.p0, s.first_mean, c.uv, c.du, c.dv, s.dx, s.dy);
-    out.radiance = vec4<f32>(surface * s.first_count * share(in.position.y), 1.0);
-    if PHOTOSITES {
-        out.photosites = photosite_share(surface, s.first, in.position.y);
-    }
+    let shaded = shade_surface(s.k0, s.p0, s.first_mean, c.uv, c.du, c.dv, s, s.first);
+    let weight = share(in.position.y);
+    out.radiance = vec4<f32>(shaded.radiance * s.first_count * weight, 1.0);
+    // (Each photosite is one sub-pixel, a quarter of the pixel's share.)
+    out.photosites = shaded.photosites * (4.0 * weight);
     out.edge = 1.0 - s.first_count / 4.0;
     if SURFACE {
         let centre = textureLoad(centre_lut, px, 0).xy;
@@ -283,11 +326,10 @@ fn fs_shade_edge(in: FullscreenOut) -> EdgeOut {
     let uv = uv_at(texel);
     let du = uv_step(k, uv, texel, vec2<i32>(1, 0));
     let dv = uv_step(k, uv, texel, vec2<i32>(0, 1));
-    let surface = shade_surface(k, p, s.other_mean, uv, du, dv, s.dx, s.dy);
+    let shaded = shade_surface(k, p, s.other_mean, uv, du, dv, s, 1.0 - s.first);
+    let weight = share(in.position.y);
     var out: EdgeOut;
-    out.radiance = vec4<f32>(surface * (4.0 - s.first_count) * share(in.position.y), 1.0);
-    if PHOTOSITES {
-        out.photosites = photosite_share(surface, 1.0 - s.first, in.position.y);
-    }
+    out.radiance = vec4<f32>(shaded.radiance * (4.0 - s.first_count) * weight, 1.0);
+    out.photosites = shaded.photosites * (4.0 * weight);
     return out;
 }

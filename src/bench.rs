@@ -72,7 +72,7 @@ struct Report {
 /// The cases, in the order they run.
 const CASES: [&str; 14] = [
     "still",
-    "still_colour",
+    "still_rgb",
     "still_start",
     "still_deferred",
     "batch16",
@@ -115,15 +115,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &|i| views[i as usize % views.len()],
         )?);
     }
-    if wanted("still_colour") {
-        // The views of `still` through the colour webcam: its mosaic, white balance and ISP.
+    if wanted("still_rgb") {
+        // The views of `still` through the webcam without its colour filter array (no mosaic,
+        // white balance or ISP): `still` before the colour webcam was the default.
         let views = still_views(&scene, STILL_VIEWS, 0);
-        let colour = renderer.target(&CameraModel::swarmie_colour())?;
+        let rgb = renderer.target(&CameraModel::swarmie_rgb())?;
         cases.push(still_case(
-            "still_colour",
+            "still_rgb",
             &renderer,
             &gpu_scene,
-            &colour,
+            &rgb,
             args.frames,
             &|i| views[i as usize % views.len()],
         )?);

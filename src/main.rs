@@ -84,7 +84,8 @@ struct RenderArgs {
     /// TOML scene file (default: the built-in arena; see `swarmcam scene --print-default`).
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
-    /// Camera preset (`swarmie`, `gazebo`) or ROS camera_info YAML file.
+    /// Camera preset (`swarmie`, the colour webcam; `swarmie-rgb`, the same without its colour
+    /// filter array; `gazebo`) or ROS camera_info YAML file.
     #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
     camera: String,
     /// Output PNG.

@@ -36,7 +36,8 @@ pub struct RosArgs {
     /// TOML scene file (default: the built-in arena), in the arena frame of the odometry.
     #[arg(long, value_name = "FILE")]
     scene: Option<PathBuf>,
-    /// Camera preset (`swarmie`, `gazebo`) or ROS camera_info YAML file.
+    /// Camera preset (`swarmie`, the colour webcam; `swarmie-rgb`, the same without its colour
+    /// filter array; `gazebo`) or ROS camera_info YAML file.
     #[arg(long, value_name = "NAME|FILE", default_value = "swarmie")]
     camera: String,
     /// Frames a second per rover.

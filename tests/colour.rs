@@ -16,7 +16,7 @@ use crate::common::{at_the_row_floor, renderer, scene};
 /// image the sensor reads is exactly the radiance read back), with that radiance.
 fn clean_colour_frame(s: &Scene, pose: Pose2) -> (Frame, Shot) {
     let r = renderer();
-    let cam = CameraModel::swarmie_colour();
+    let cam = CameraModel::swarmie();
     let gpu = r.upload_scene(s).unwrap();
     let t = r.target(&cam).unwrap();
     let mut shot = Shot::still(s, &cam, pose);
@@ -156,6 +156,47 @@ fn issue_21_each_photosite_sees_the_lens_image_at_its_centre() {
     assert!(split > 100, "{split}");
 }
 
+/// The photosites through each of the renderer's paths: an exposure drawn coarse (its
+/// jittered sub-frames, each a sample of the pixel for all four photosites) and one shaded once
+/// per output pixel (deferred: each photosite the surface its sub-pixel sees) give each
+/// channel the supersampled forward path's light over the frame, within 0.5 %.
+#[test]
+fn issue_21_every_path_writes_the_photosites() {
+    let s = scene(
+        "[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n\
+         [[cube]]\nposition_m = [0.6, -0.2]\n",
+    );
+    let cam = CameraModel::swarmie();
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let sums = |r: &swarmcam_renderer::Renderer, subframes: Option<usize>| {
+        let gpu = r.upload_scene(&s).unwrap();
+        let t = r.target(&cam).unwrap();
+        let mut shot = Shot::still(&s, &cam, pose);
+        shot.sensor = shot.sensor.noise_free();
+        shot.subframes = subframes;
+        shot.hdr = true;
+        assert_eq!(shot.coarse_subframes(&cam), subframes.is_some());
+        let f = r.render_shot(&gpu, &t, &shot).unwrap();
+        let mut sum = [0.0f64; 4];
+        for q in f.hdr.unwrap().photosites.unwrap() {
+            for (sk, qk) in sum.iter_mut().zip(q) {
+                *sk += f64::from(qk);
+            }
+        }
+        sum
+    };
+    let fine = sums(renderer(), None);
+    let coarse = sums(renderer(), Some(17));
+    let deferred = sums(crate::common::deferred_renderer(), None);
+    eprintln!("photosites: forward {fine:?}, coarse {coarse:?}, deferred {deferred:?}");
+    for k in 0..4 {
+        for (path, other) in [("coarse", coarse), ("deferred", deferred)] {
+            let d = other[k] / fine[k] - 1.0;
+            assert!(d.abs() < 0.005, "{path} photosite {k}: {d:+.4}");
+        }
+    }
+}
+
 /// The colour webcam's noise (each photosite's shot and read noise, spread by the demosaic and
 /// the 2 x 2 mean, scaled by the white balance and amplified by the colour matrix) has the
 /// variance of the same pipeline simulated on the CPU with its own random numbers: in each
@@ -164,7 +205,7 @@ fn issue_21_each_photosite_sees_the_lens_image_at_its_centre() {
 fn issue_21_colour_noise_matches_a_cpu_simulation() {
     let r = renderer();
     let s = crate::common::data_scene("cube_cluster.toml");
-    let cam = CameraModel::swarmie_colour();
+    let cam = CameraModel::swarmie();
     let gpu = r.upload_scene(&s).unwrap();
     let t = r.target(&cam).unwrap();
     let mut shot = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));

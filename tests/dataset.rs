@@ -300,8 +300,8 @@ fn issue_5_coco_reads_in_pycocotools() {
     let _ = std::fs::remove_file(&config);
 }
 
-/// A dataset through the colour webcam (issue 21): `camera.presets = ["swarmie-colour"]`,
-/// indoor light drawn from 3,000 to 4,500 K; every frame records both, the frames are the
+/// A dataset through the colour webcam (issue 21), the default camera, indoor light drawn
+/// from 3,000 to 4,500 K; every frame records both, the frames are the
 /// same bytes for one job and two, and pycocotools reads its COCO file.
 #[test]
 fn issue_21_a_colour_dataset() {
@@ -309,7 +309,7 @@ fn issue_21_a_colour_dataset() {
     let config = temp_dir("colour").with_extension("toml");
     std::fs::write(
         &config,
-        "[camera]\npresets = [\"swarmie-colour\"]\n[light]\npresets = [\"indoor\"]\n\
+        "[light]\npresets = [\"indoor\"]\n\
          indoor_colour_temperature_k = [3000.0, 4500.0]\n[rover]\naim_fraction = 1.0\n",
     )
     .unwrap();
@@ -335,12 +335,7 @@ fn issue_21_a_colour_dataset() {
     for i in 0..6 {
         let path = runs[0].join(format!("labels/frame_{i:06}.json"));
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-        assert_eq!(
-            v["scenario"]["camera"],
-            "swarmie-colour",
-            "{}",
-            path.display()
-        );
+        assert_eq!(v["scenario"]["camera"], "swarmie", "{}", path.display());
         let k = v["scenario"]["ambient_colour_temperature_k"]
             .as_f64()
             .unwrap();

@@ -54,20 +54,13 @@ fn issue_3_detections_match_labels() {
     detections_match_labels(&render, [0.5, 0.8], &CameraModel::swarmie());
 }
 
-/// The same through the colour webcam (issue 21, not yet the default), indoors, within the
-/// same 0.5 and 0.8 px (measured worst 0.46 and 0.63 px, against 0.29 and 0.76 through
-/// `swarmie`: its demosaic and the lens image interpolated to its photosites blur the edges a
-/// little more). The sunny view is left out: there the detector also reads a foreshortened
-/// side face that `swarmie`'s frame does not read, and fits one of its edges 4 px out
-/// (docs/camera-realism.md, "What the colour sensor costs").
+/// The same through the webcam without its colour filter array (`swarmie-rgb`: the default
+/// before issue 21's colour webcam). Measured worst, resolved and small: `swarmie-rgb` 0.29
+/// and 0.76 px; `swarmie` (colour) 0.37 and 0.30 px, the bilinear demosaic's blur moving
+/// resolved corners a little, the small tags it reads fewer.
 #[test]
-fn issue_21_colour_detections_match_labels() {
-    detections_match_labels_on(
-        &views()[..1],
-        &render,
-        [0.5, 0.8],
-        &CameraModel::swarmie_colour(),
-    );
+fn issue_21_rgb_detections_match_labels() {
+    detections_match_labels(&render, [0.5, 0.8], &CameraModel::swarmie_rgb());
 }
 
 /// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
@@ -93,24 +86,18 @@ fn detections_match_labels(
     tolerance_px: [f64; 2],
     cam: &CameraModel,
 ) {
-    detections_match_labels_on(&views(), render, tolerance_px, cam);
-}
-
-/// [`detections_match_labels`] on some views.
-fn detections_match_labels_on(
-    views: &[(Scene, Pose2)],
-    render: &dyn Fn(&Scene, &CameraModel, &Pose2) -> Frame,
-    tolerance_px: [f64; 2],
-    cam: &CameraModel,
-) {
     let cam = cam.clone();
     // The worst corner error, resolved tags and small ones.
     let mut worst = [0.0f64; 2];
-    for (scene, pose) in views {
+    for (scene, pose) in &views() {
         let frame = render(scene, &cam, pose);
         let labels = tag_labels(scene, &cam, pose, &frame.range);
         let found = detect(&frame);
-        assert!(found.len() >= 3, "only {} detections", found.len());
+        // Not vacuous: indoors the view reads 7 tags; in the sun 2 through the colour webcam (3
+        // through `swarmie-rgb`: the demosaic's colour fringes on the clipped white margins
+        // cost it the turned cube's face).
+        let least = if scene.sun.is_some() { 2 } else { 5 };
+        assert!(found.len() >= least, "only {} detections", found.len());
         for d in &found {
             let l = nearest_label(&labels, d);
             assert_eq!(d.id, l.id);

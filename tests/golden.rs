@@ -158,7 +158,7 @@ fn cases() -> Vec<Case> {
             // grey-world white balance undoes.
             name: "colour_webcam",
             scene: data_scene("colour_webcam.toml"),
-            camera: CameraModel::swarmie_colour(),
+            camera: CameraModel::swarmie(),
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::default(),
             polarizer: false,
@@ -294,10 +294,12 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
 /// FLIP mean allowed for a golden view shaded once per output pixel (issue 19's deferred
 /// shading, not the default) against the golden, which the scene pass shaded fragment by
 /// fragment. Deferred shading does not meet [`MAX_FLIP_MEAN`]: its worst view, `cluster`
-/// (tag and geometry edges everywhere), scores mean 0.049 and p99 0.32 (the others 0.009 to
-/// 0.023 and 0.09 to 0.21; BENCHMARKS.md, "Shading once per output pixel"). This bound is that
-/// worst case with a margin, so that the mode cannot get worse unnoticed.
-const DEFERRED_MAX_FLIP_MEAN: f32 = 0.06;
+/// (tag and geometry edges everywhere), scores mean 0.074 and p99 0.35 through the colour
+/// webcam (0.049 and 0.32 through `swarmie-rgb`, before the goldens were in colour: the
+/// demosaic's fringes at every edge double what differs there; BENCHMARKS.md, "Shading once
+/// per output pixel"). This bound is that worst case with a margin, so that the mode cannot
+/// get worse unnoticed.
+const DEFERRED_MAX_FLIP_MEAN: f32 = 0.09;
 /// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
 const DEFERRED_MAX_FLIP_P99: f32 = 0.4;
 

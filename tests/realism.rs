@@ -112,7 +112,7 @@ fn issue_4_blurred_image_matches_the_analytic_blur_length() {
 /// frame is the mean of the still frames at the sub-frame poses, and as bright as the still.
 #[test]
 fn issue_4_blur_conserves_brightness() {
-    let cam = CameraModel::swarmie();
+    let cam = CameraModel::swarmie_rgb();
     let s = cube_scene();
     let pose = Pose2::new_deg(0.0, 0.0, 0.0);
     let mut turning = clean_shot(&s, &cam, pose);
@@ -199,7 +199,7 @@ fn issue_4_gazebo_noise_statistics() {
 /// step there, within 5 sigma.
 #[test]
 fn issue_4_webcam_noise_statistics() {
-    let cam = CameraModel::swarmie();
+    let cam = CameraModel::swarmie_rgb();
     let s = cube_scene();
     let mut noisy = Shot::still(&s, &cam, Pose2::new_deg(0.0, 0.0, 0.0));
     noisy.sensor.vignetting = false;
@@ -383,7 +383,7 @@ fn issue_4_rolling_shutter_shears_a_turn() {
 /// and the halo lifts the darkest pixels (the black cells) by about g of the image's mean.
 #[test]
 fn issue_4_veiling_glare_matches_a_cpu_halo() {
-    let cam = CameraModel::swarmie();
+    let cam = CameraModel::swarmie_rgb();
     let mut s = crate::common::data_scene("cube_cluster.toml");
     s.set_lighting(swarmcam_core::scene::Lighting::Indoor);
     let pose = Pose2::new_deg(0.0, 0.0, 0.0);
@@ -595,7 +595,7 @@ fn corner_errors(
 fn issue_4_coarse_jittered_subframes_match_supersampled_ones() {
     use swarmcam_core::detect::{Detector, DetectorConfig};
     use swarmcam_core::labels::tag_labels;
-    let cam = CameraModel::swarmie();
+    let cam = CameraModel::swarmie_rgb();
     let three = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
     // FLIP mean allowed: measured 0.011 on the three cubes and 0.033 on the sunlit pile, whose
     // every edge is a clipped white against a shadow (lavapipe, llvmpipe 15.0.6).

@@ -6,14 +6,15 @@ use swarmcam_core::{CameraModel, Pose2};
 
 use crate::common::{renderer, scene, swarmcam, temp_dir};
 
-/// Indoors under 300 lux of diffuse light, a Lambertian floor of albedo a has radiance
-/// a E / pi: the rendered floor of every material, over the lower half of a view looking
+/// Indoors under 300 lux of diffuse white light (as the camera without a colour filter sees
+/// it), a Lambertian floor of albedo a has radiance a E / pi: the rendered floor of every
+/// material, over the lower half of a view looking
 /// down it, has its texture's mean albedo in each channel, plus the same grey Fresnel sheen
 /// (a few per cent of E / pi) in all three.
 #[test]
 fn issue_21_each_floor_renders_at_its_albedo_and_colour() {
     let r = renderer();
-    let cam = CameraModel::swarmie();
+    let cam = CameraModel::swarmie_rgb();
     let pose = Pose2::new_deg(0.0, 0.0, 0.0);
     for g in GROUND_MATERIALS {
         let s = scene(&format!(

@@ -221,15 +221,17 @@ pub enum ProjectionError {
     AboveHorizon,
 }
 
-/// The built-in cameras, by name (`swarmie`, `swarmie-colour`, `gazebo`).
+/// The built-in cameras, by name (`swarmie`, `swarmie-rgb`, `gazebo`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CameraPreset {
-    /// The real Swarmie camera ([`CameraModel::swarmie`]).
+    /// The real Swarmie camera ([`CameraModel::swarmie`]; `swarmie-colour`, its name while
+    /// the colour sensor was not yet the default, is the same camera).
+    #[serde(alias = "swarmie-colour")]
     Swarmie,
-    /// The same camera with its colour sensor ([`CameraModel::swarmie_colour`]).
-    #[serde(rename = "swarmie-colour")]
-    SwarmieColour,
+    /// The same camera without its colour filter array ([`CameraModel::swarmie_rgb`]).
+    #[serde(rename = "swarmie-rgb")]
+    SwarmieRgb,
     /// The official simulator's ([`CameraModel::gazebo`]).
     Gazebo,
 }
@@ -239,7 +241,7 @@ impl CameraPreset {
     pub fn model(self) -> CameraModel {
         match self {
             CameraPreset::Swarmie => CameraModel::swarmie(),
-            CameraPreset::SwarmieColour => CameraModel::swarmie_colour(),
+            CameraPreset::SwarmieRgb => CameraModel::swarmie_rgb(),
             CameraPreset::Gazebo => CameraModel::gazebo(),
         }
     }
@@ -265,32 +267,35 @@ pub struct CameraModel {
 }
 
 impl CameraModel {
-    /// A named preset: `swarmie` (the real camera, default), `swarmie-colour` (the same with
-    /// its colour sensor) or `gazebo` (the official simulator).
+    /// A named preset: `swarmie` (the real camera, default; also by its earlier name
+    /// `swarmie-colour`), `swarmie-rgb` (the same without its colour filter array) or `gazebo`
+    /// (the official simulator).
     pub fn preset(name: &str) -> Result<Self> {
         match name {
-            "swarmie" => Ok(CameraPreset::Swarmie.model()),
-            "swarmie-colour" => Ok(CameraPreset::SwarmieColour.model()),
+            "swarmie" | "swarmie-colour" => Ok(CameraPreset::Swarmie.model()),
+            "swarmie-rgb" => Ok(CameraPreset::SwarmieRgb.model()),
             "gazebo" => Ok(CameraPreset::Gazebo.model()),
             other => Err(Error::UnknownCamera(other.to_string())),
         }
     }
 
     /// The names [`CameraModel::preset`] accepts.
-    pub const PRESETS: [&'static str; 3] = ["swarmie", "swarmie-colour", "gazebo"];
+    pub const PRESETS: [&'static str; 3] = ["swarmie", "swarmie-rgb", "gazebo"];
 
-    /// The real Swarmie camera with its colour sensor: a Bayer mosaic, its ISP and coloured
-    /// light ([`crate::sensor::cfa`]).
-    pub fn swarmie_colour() -> Self {
+    /// The real Swarmie camera without its colour filter array: each channel at every pixel
+    /// under white light ([`Sensor::webcam_rgb`](crate::sensor::Sensor::webcam_rgb)).
+    pub fn swarmie_rgb() -> Self {
         CameraModel {
-            name: "swarmie-colour".into(),
-            sensor: SensorModel::WebcamColour,
+            name: "swarmie-rgb".into(),
+            sensor: SensorModel::WebcamRgb,
             ..Self::swarmie()
         }
     }
 
     /// The real Swarmie camera: calibration from the base code, height and offsets from the
-    /// report and the base code's transform, pitch fitted to the report's near and far edges.
+    /// report and the base code's transform, pitch fitted to the report's near and far edges;
+    /// its colour sensor, a Bayer mosaic and its ISP under coloured light
+    /// ([`crate::sensor::cfa`]).
     pub fn swarmie() -> Self {
         let [fx, fy, cx, cy] = SWARMIE_K;
         let [k1, k2, p1, p2, k3] = SWARMIE_D;
@@ -672,6 +677,31 @@ mod tests {
         let bad = yaml.replace("model: gazebo", "model: ccd");
         let e = CameraModel::from_camera_info_str(&bad, Path::new("bad.yaml")).unwrap_err();
         assert!(e.to_string().contains("bad.yaml"), "{e}");
+    }
+
+    /// Issue 21: the `swarmie` camera is the colour webcam (by its earlier name
+    /// `swarmie-colour` too, as a preset, a dataset's preset and a camera file's
+    /// `webcam_colour`); `swarmie-rgb` is the same camera without its colour filter array.
+    #[test]
+    fn issue_21_the_swarmie_camera_sees_colour() {
+        use crate::sensor::Sensor;
+        let cam = CameraModel::swarmie();
+        assert!(Sensor::of(cam.sensor).colour.is_some());
+        assert_eq!(CameraModel::preset("swarmie-colour").unwrap(), cam);
+        let preset: CameraPreset = serde_json::from_str("\"swarmie-colour\"").unwrap();
+        assert_eq!(preset, CameraPreset::Swarmie);
+        let rgb = CameraModel::preset("swarmie-rgb").unwrap();
+        assert_eq!(rgb, CameraModel::swarmie_rgb());
+        assert!(Sensor::of(rgb.sensor).colour.is_none());
+        let yaml = cam
+            .to_camera_info_yaml()
+            .replace("model: webcam", "model: webcam_colour");
+        assert!(yaml.contains("webcam_colour"), "{yaml}");
+        let back = CameraModel::from_camera_info_str(&yaml, Path::new("old.yaml")).unwrap();
+        assert_eq!(back.sensor, SensorModel::Webcam);
+        let yaml = rgb.to_camera_info_yaml();
+        let back = CameraModel::from_camera_info_str(&yaml, Path::new("rgb.yaml")).unwrap();
+        assert_eq!(back.sensor, SensorModel::WebcamRgb);
     }
 
     #[test]

@@ -66,11 +66,14 @@ pub const GAZEBO_NOISE_STDDEV: f64 = 0.007;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SensorModel {
-    /// The Swarmie's webcam ([`Sensor::webcam`]): the default.
+    /// The Swarmie's colour webcam ([`Sensor::webcam`]): the default (`webcam_colour`, its
+    /// name before it was, is the same).
     #[default]
+    #[serde(alias = "webcam_colour")]
     Webcam,
-    /// The same webcam seeing colour ([`Sensor::webcam_colour`]).
-    WebcamColour,
+    /// The same webcam without its colour filter array, each channel at every pixel under
+    /// white light ([`Sensor::webcam_rgb`]: the `webcam` before issue 21's colour).
+    WebcamRgb,
     /// The official simulator's camera ([`Sensor::gazebo`]).
     Gazebo,
 }
@@ -127,15 +130,27 @@ impl Sensor {
     pub fn of(model: SensorModel) -> Self {
         match model {
             SensorModel::Webcam => Self::webcam(),
-            SensorModel::WebcamColour => Self::webcam_colour(),
+            SensorModel::WebcamRgb => Self::webcam_rgb(),
             SensorModel::Gazebo => Self::gazebo(),
         }
     }
 
-    /// The Swarmie's webcam.
+    /// The Swarmie's webcam: its lens, exposure and noise, through a Bayer filter array and
+    /// the ISP behind it ([`cfa`]); its lights take their colours.
     pub fn webcam() -> Self {
         Sensor {
             name: "webcam".into(),
+            colour: Some(ColourFilter::webcam()),
+            ..Self::webcam_rgb()
+        }
+    }
+
+    /// The Swarmie's webcam without its colour filter array: each channel at every pixel, no
+    /// white balance, its lights white (the webcam before issue 21's colour; the noise and
+    /// glare models' tests use it, their formulas are per channel).
+    pub fn webcam_rgb() -> Self {
+        Sensor {
+            name: "webcam_rgb".into(),
             f_number: WEBCAM_F_NUMBER,
             transmission: WEBCAM_TRANSMISSION,
             electrons_per_lux_s: PHOTONS_PER_LUX_S_UM2
@@ -152,16 +167,6 @@ impl Sensor {
             output_noise_stddev: 0.0,
             veiling_glare: WEBCAM_VEILING_GLARE,
             colour: None,
-        }
-    }
-
-    /// The Swarmie's webcam with its colour: the same exposure, noise and lens, through a
-    /// Bayer filter array and the ISP behind it ([`cfa`]); its lights take their colours.
-    pub fn webcam_colour() -> Self {
-        Sensor {
-            name: "webcam_colour".into(),
-            colour: Some(ColourFilter::webcam()),
-            ..Self::webcam()
         }
     }
 

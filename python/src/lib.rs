@@ -251,7 +251,7 @@ impl State {
 /// Args:
 ///     scene: None for the built-in default arena, the path of a TOML scene file, or the TOML
 ///         text itself.
-///     camera: a camera preset (`"swarmie"`, `"swarmie-colour"`, `"gazebo"`) or a ROS
+///     camera: a camera preset (`"swarmie"`, `"swarmie-rgb"`, `"gazebo"`) or a ROS
 ///         camera_info YAML path.
 ///     adapter: use the Vulkan adapter whose name contains this (default: a GPU if there is
 ///         one, else lavapipe).
@@ -520,7 +520,7 @@ fn detect<'py>(py: Python<'py>, image: PyReadonlyArrayDyn<'py, u8>) -> PyResult<
 /// `K`, `R`, `P`, `binning_x`, `binning_y`, `roi`) as a dict.
 ///
 /// Args:
-///     camera: a preset name (`"swarmie"`, `"swarmie-colour"`, `"gazebo"`) or a camera_info
+///     camera: a preset name (`"swarmie"`, `"swarmie-rgb"`, `"gazebo"`) or a camera_info
 ///         YAML path.
 #[pyfunction]
 #[pyo3(signature = (camera="swarmie"))]

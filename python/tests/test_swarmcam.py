@@ -255,13 +255,14 @@ def test_issue_17_rendering_releases_the_gil(renderer):
 
 
 def test_issue_21_the_colour_camera_equals_the_cli(tmp_path):
-    """`camera="swarmie-colour"`: the colour webcam's frame is the CLI's, byte for byte, and
-    it differs from the monochrome webcam's."""
+    """The default camera is the colour webcam (also by its earlier name `swarmie-colour`):
+    its frame is the CLI's, byte for byte, and differs from `swarmie-rgb`'s, the webcam
+    without its colour filter array."""
     out = tmp_path / "c.png"
-    cli("render", "--pose", pose_arg(PILE), "--camera", "swarmie-colour", "--lighting",
-        "indoor", "--out", out)
-    colour = swarmcam.Renderer(camera="swarmie-colour")
-    f = colour.render(pose=PILE, lighting="indoor")
+    cli("render", "--pose", pose_arg(PILE), "--lighting", "indoor", "--out", out)
+    f = swarmcam.Renderer().render(pose=PILE, lighting="indoor")
     assert np.array_equal(f.image, png(out))
-    grey = swarmcam.Renderer().render(pose=PILE, lighting="indoor")
-    assert not np.array_equal(f.image, grey.image)
+    old_name = swarmcam.Renderer(camera="swarmie-colour").render(pose=PILE, lighting="indoor")
+    assert np.array_equal(old_name.image, f.image)
+    rgb = swarmcam.Renderer(camera="swarmie-rgb").render(pose=PILE, lighting="indoor")
+    assert not np.array_equal(f.image, rgb.image)
