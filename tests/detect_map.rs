@@ -66,8 +66,10 @@ fn issue_21_rgb_detections_match_labels() {
 /// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
 /// default): the issue's 0.5 px for resolved tags, but 1.0 px for the small ones, whose one
 /// filtered texture sample a pixel moves their corners further than the scene pass's four
-/// supersampled ones (measured worst on these views, resolved and small: forward 0.29 and
-/// 0.76 px, deferred 0.36 and 0.89 px; BENCHMARKS.md, "Shading once per output pixel").
+/// supersampled ones (measured worst on these views, resolved and small, through the colour
+/// webcam: forward 0.37 and 0.30 px, deferred 0.34 and 0.76 px; on the monochrome frames of
+/// before, forward 0.29 and 0.76, deferred 0.36 and 0.89: BENCHMARKS.md, "Shading once per
+/// output pixel").
 #[test]
 fn issue_19_deferred_detections_match_labels() {
     let r = crate::common::deferred_renderer();
