@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 14] = [
+const CASES: [&str; 16] = [
     "still",
     "still_rgb",
     "still_start",
@@ -79,6 +79,8 @@ const CASES: [&str; 14] = [
     "blur16",
     "detect",
     "detect_noisy",
+    "blobs",
+    "blobs_noisy",
     "map_paper",
     "map_camera",
     "map_tag_pose",
@@ -179,6 +181,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "map_paper",
         "map_camera",
         "map_tag_pose",
+        "blobs",
+        "blobs_noisy",
     ]
     .iter()
     .any(|c| wanted(c))
@@ -321,7 +325,8 @@ fn batch16_case(
 }
 
 /// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view
-/// of a pile in the sun); `map_paper`, `map_camera`: pixels a second through each ground model;
+/// of a pile in the sun); `blobs`, `blobs_noisy`: the same frames through the tag-candidate
+/// blob detector; `map_paper`, `map_camera`: pixels a second through each ground model;
 /// `map_tag_pose`: tags a second through the homography decomposition.
 fn detect_and_map_cases(
     renderer: &Renderer,
@@ -358,6 +363,19 @@ fn detect_and_map_cases(
             found = det.detect(&gray);
         }
         cases.push(Case::median(name, n, median));
+    }
+    for (name, f) in [("blobs", &frame), ("blobs_noisy", &noisy)] {
+        let gray = GrayImage::from_rgb(f.width, f.height, &f.rgb)?;
+        let config = swarmcam_core::blob::BlobConfig::default();
+        let mut times: Vec<f64> = (0..n)
+            .map(|_| {
+                let t = Instant::now();
+                let _ = std::hint::black_box(swarmcam_core::blob::find_blobs(&gray, &config));
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        cases.push(Case::median(name, n, times[times.len() / 2]));
     }
     let pixels: Vec<Observation> = (0..frame.height)
         .flat_map(|y| (0..frame.width).map(move |x| (x, y)))

@@ -64,6 +64,10 @@ pub struct SweepArgs {
     /// model: each cube's side tag most squarely turned to the lens.
     #[arg(long)]
     by_smear: bool,
+    /// Also run the cheap tag-candidate detector (dark square blobs inside a light margin) on
+    /// every frame: the labelled and read tags it finds, and its candidates a frame.
+    #[arg(long)]
+    blobs: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -105,6 +109,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         polarizer: args.polarizer,
         quad_sigma: args.quad_sigma,
         by_smear: args.by_smear,
+        blobs: args.blobs,
         frames_out: args.frames_out.clone(),
     };
     let cam = &sweep.camera;
@@ -150,6 +155,30 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     .unwrap_or_else(|| "-".into()),
                 p.mean_exposure_ms
             );
+        }
+        if args.blobs {
+            crate::say!(
+                "\n{:>10} {:>15} {:>12} {:>16} {:>16}",
+                args.param.name(),
+                "labelled_found",
+                "read_found",
+                "candidates/frame",
+                "false/frame"
+            );
+            for (p, b) in result
+                .points
+                .iter()
+                .filter_map(|p| Some((p, p.blobs.as_ref()?)))
+            {
+                crate::say!(
+                    "{:>10} {:>15.3} {:>12.3} {:>16.2} {:>16.2}",
+                    p.value,
+                    b.fraction_labelled_found,
+                    b.fraction_read_found,
+                    b.candidates_per_frame,
+                    b.false_per_frame
+                );
+            }
         }
         if let Some(rows) = &result.by_smear {
             crate::say!(

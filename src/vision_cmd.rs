@@ -10,6 +10,7 @@ use serde_json::json;
 
 use swarmcam_app::vision::{read_gray, render_ground_points};
 use swarmcam_app::{files, plot};
+use swarmcam_core::blob::{find_blobs, BlobConfig};
 use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
 use swarmcam_core::fov::{self, Trapezoid};
 use swarmcam_core::map::{self, MapModel, Observation};
@@ -23,9 +24,13 @@ use crate::args::{check_extension, parse_pose, GpuArgs};
 pub struct DetectArgs {
     /// PNG or JPEG image.
     image: PathBuf,
-    /// Print JSON (`{"detections": [...]}`).
+    /// Print JSON (`{"detections": [...]}`, and `"blobs": [...]` with `--blobs`).
     #[arg(long)]
     json: bool,
+    /// Also list the tag candidates of the cheap blob detector (dark square blobs inside a
+    /// light margin; `swarmcam_core::blob`), each with its box, centre, fill and margin.
+    #[arg(long)]
+    blobs: bool,
 }
 
 /// Every tag in an image.
@@ -33,11 +38,17 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
     let gray = read_gray(&args.image)?;
     let mut det = Detector::new(&DetectorConfig::default())?;
     let found: Vec<Detection> = det.detect(&gray);
+    let blobs = if args.blobs {
+        Some(find_blobs(&gray, &BlobConfig::default())?)
+    } else {
+        None
+    };
     if args.json {
-        crate::say!(
-            "{}",
-            serde_json::to_string_pretty(&json!({ "detections": found }))?
-        );
+        let mut v = json!({ "detections": found });
+        if let Some(b) = &blobs {
+            v["blobs"] = serde_json::to_value(b)?;
+        }
+        crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         crate::say!("{} tags in {}", found.len(), args.image.display());
         for d in &found {
@@ -48,6 +59,16 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
                 d.center_px[1],
                 d.hamming,
                 d.decision_margin
+            );
+        }
+        for b in blobs.iter().flatten() {
+            let [x0, y0, x1, y1] = b.bbox_px;
+            crate::say!(
+                "candidate  box ({x0}, {y0})-({x1}, {y1})  centre ({:7.2}, {:7.2})  fill {:.2}  margin {:.1}x",
+                b.center_px[0],
+                b.center_px[1],
+                b.fill,
+                b.margin_ratio
             );
         }
     }

@@ -264,3 +264,76 @@ fn issue_3_rendered_trapezoid_matches_model_and_report() {
         }
     }
 }
+
+/// Issue 22, item 3: the cheap tag-candidate detector (`swarmcam_core::blob`) on the sweep's
+/// rendered frames, judged by their labels. Still, it puts a candidate on every tag AprilTag
+/// reads; turning at 60 deg/s, where the smear defeats AprilTag, it still finds most of the
+/// labelled tags (the point of it: a rover that sees one slows down so that the next frames
+/// read it), with few candidates on no tag. Where it is not the answer: noon washes the black
+/// cells out to a few codes below the white, and it finds nothing (a short exposure there, no
+/// blur to slow down for). Measured (20 frames a value, seed 0): still 0.99 of the tags read,
+/// 0.82 of those labelled, 1.6 false candidates a frame; at 60 deg/s 0.62 of those labelled
+/// against AprilTag's 0.22; at noon none.
+#[test]
+fn issue_22_blob_candidates_find_the_tags_a_smear_hides() {
+    let sweep = |extra: &[&str]| -> Vec<serde_json::Value> {
+        let mut cmd = crate::common::swarmcam();
+        cmd.args([
+            "sweep", "--param", "turn", "--frames", "10", "--blobs", "--json",
+        ]);
+        let out = crate::common::run_ok(cmd.args(extra));
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["points"].as_array().unwrap().clone()
+    };
+    let f = |p: &serde_json::Value, key: &str| p["blobs"][key].as_f64().unwrap();
+    let indoor = sweep(&["--values", "0,60"]);
+    let (still, turning) = (&indoor[0], &indoor[1]);
+    assert!(f(still, "fraction_read_found") >= 0.95, "{still}");
+    assert!(f(still, "fraction_labelled_found") >= 0.7, "{still}");
+    assert!(f(still, "false_per_frame") <= 3.0, "{still}");
+    let read = turning["fraction_read"].as_f64().unwrap();
+    assert!(
+        read < 0.35 && f(turning, "fraction_labelled_found") >= 0.5,
+        "{turning}"
+    );
+    assert!(f(turning, "false_per_frame") <= 6.0, "{turning}");
+    let noon = sweep(&["--values", "0", "--lighting", "midday-sun"]);
+    assert!(
+        noon[0]["fraction_read"].as_f64().unwrap() > 0.1,
+        "{}",
+        noon[0]
+    );
+    assert!(f(&noon[0], "fraction_labelled_found") < 0.1, "{}", noon[0]);
+    // `detect --blobs` on a rendered image: a candidate box on every tag read.
+    let dir = crate::common::temp_dir("detect_map", "blobs");
+    let png = dir.join("pile.png");
+    crate::common::run_ok(crate::common::swarmcam().args([
+        "render",
+        "--pose",
+        "0.8,-3.05,90",
+        "--lighting",
+        "indoor",
+        "--out",
+        png.to_str().unwrap(),
+    ]));
+    let out = crate::common::run_ok(crate::common::swarmcam().args([
+        "detect",
+        png.to_str().unwrap(),
+        "--blobs",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (tags, blobs) = (
+        v["detections"].as_array().unwrap(),
+        v["blobs"].as_array().unwrap(),
+    );
+    assert!(tags.len() >= 4 && blobs.len() >= tags.len(), "{v}");
+    for t in tags {
+        let c = [0, 1].map(|i| t["center_px"][i].as_f64().unwrap());
+        let on = blobs.iter().any(|b| {
+            let r = [0, 1, 2, 3].map(|i| b["bbox_px"][i].as_f64().unwrap());
+            (r[0]..=r[2]).contains(&c[0]) && (r[1]..=r[3]).contains(&c[1])
+        });
+        assert!(on, "no candidate on the tag at {c:?}: {v}");
+    }
+}

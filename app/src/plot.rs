@@ -308,6 +308,7 @@ mod tests {
             mean_blur_px: 0.0,
             mean_world_error_m: None,
             mean_exposure_ms: 10.0,
+            blobs: None,
         }
     }
 

@@ -9,7 +9,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use swarmcam_core::blob::{find_blobs, Blob, BlobConfig};
 use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
+use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{detection_of, set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
 use swarmcam_core::scene::{CubeFile, Face, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
@@ -100,6 +102,9 @@ pub struct Sweep {
     pub quad_sigma: f32,
     /// Also tally the side tags read by smear in cells ([`SweepResult::by_smear`]).
     pub by_smear: bool,
+    /// Also run the tag-candidate blob detector ([`swarmcam_core::blob`]) on every frame and
+    /// tally what it finds against the labels and the tags read.
+    pub blobs: bool,
     /// Also write every rendered frame as DIR/VALUE_FRAME.png.
     pub frames_out: Option<PathBuf>,
 }
@@ -123,6 +128,28 @@ pub struct Point {
     pub mean_world_error_m: Option<f64>,
     /// The frames' mean exposure, ms.
     pub mean_exposure_ms: f64,
+    /// With [`Sweep::blobs`]: what the tag-candidate detector found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blobs: Option<BlobPoint>,
+}
+
+/// What the tag-candidate blob detector found at one value: a labelled tag counts as found
+/// when a candidate's box holds its centre; a candidate is false when its box holds no tag's
+/// centre (of any tag in view, labelled or not).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BlobPoint {
+    /// Labelled tags with a candidate on them.
+    pub labelled_found: usize,
+    /// Their share of the labelled tags.
+    pub fraction_labelled_found: f64,
+    /// Tags the detector read with a candidate on them.
+    pub read_found: usize,
+    /// Their share of the tags read.
+    pub fraction_read_found: f64,
+    /// Candidates a frame.
+    pub candidates_per_frame: f64,
+    /// Candidates on no tag, a frame.
+    pub false_per_frame: f64,
 }
 
 /// What a sweep found.
@@ -145,6 +172,58 @@ struct PointSums {
     error_m: f64,
     errors: usize,
     exposure_ms: f64,
+    blobs: BlobSums,
+}
+
+/// The blob detector's running sums.
+#[derive(Default)]
+struct BlobSums {
+    labelled_found: usize,
+    read: usize,
+    read_found: usize,
+    candidates: usize,
+    false_candidates: usize,
+}
+
+impl BlobSums {
+    fn point(&self, labelled: usize, frames: u32) -> BlobPoint {
+        let share = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 0.0 };
+        BlobPoint {
+            labelled_found: self.labelled_found,
+            fraction_labelled_found: share(self.labelled_found, labelled),
+            read_found: self.read_found,
+            fraction_read_found: share(self.read_found, self.read),
+            candidates_per_frame: self.candidates as f64 / f64::from(frames.max(1)),
+            false_per_frame: self.false_candidates as f64 / f64::from(frames.max(1)),
+        }
+    }
+}
+
+/// The centre of a tag's label: the mean of its corners.
+fn label_centre(l: &TagLabel) -> [f64; 2] {
+    let c = l
+        .corners_px
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+    [c[0] / 4.0, c[1] / 4.0]
+}
+
+/// Tallies one frame's candidates against its labels and the tags read.
+fn tally_blobs(sums: &mut BlobSums, blobs: &[Blob], labels: &[TagLabel], found: &[Detection]) {
+    let on = |p: [f64; 2]| blobs.iter().any(|b| b.contains(p));
+    for l in labels.iter().filter(|l| labelled(l)) {
+        let hit = on(label_centre(l));
+        sums.labelled_found += usize::from(hit);
+        if detection_of(l, found).is_some() {
+            sums.read += 1;
+            sums.read_found += usize::from(hit);
+        }
+    }
+    sums.candidates += blobs.len();
+    sums.false_candidates += blobs
+        .iter()
+        .filter(|b| !labels.iter().any(|l| b.contains(label_centre(l))))
+        .count();
 }
 
 /// What one sweep frame needs and keeps: the renderer, target, detector and mapper.
@@ -411,6 +490,7 @@ impl Sweep {
                 mean_blur_px: if n > 0 { sums.blur_px / n as f64 } else { 0.0 },
                 mean_world_error_m: (sums.errors > 0).then(|| sums.error_m / sums.errors as f64),
                 mean_exposure_ms: sums.exposure_ms / self.frames as f64,
+                blobs: self.blobs.then(|| sums.blobs.point(n, self.frames)),
             });
         }
         Ok(SweepResult {
@@ -500,6 +580,11 @@ impl Sweep {
             files::write_all_or_nothing(&[(path, files::encode_png(&frame.to_image())?)])?;
         }
         let found = detect_frame(&mut rig.detector, &frame)?;
+        if self.blobs {
+            let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+            let blobs = find_blobs(&gray, &BlobConfig::default())?;
+            tally_blobs(&mut sums.blobs, &blobs, &labels, &found);
+        }
         if self.by_smear {
             let model = VisibilityModel {
                 exposure_s: shot.exposure.exposure_s,

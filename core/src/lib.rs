@@ -8,6 +8,7 @@
 //! everything here tests in milliseconds.
 #![deny(missing_docs)]
 
+pub mod blob;
 pub mod camera;
 pub mod colour;
 pub mod dataset;
