@@ -126,20 +126,21 @@ impl Blob {
     }
 }
 
-/// Sums over rectangles in constant time.
+/// Sums over rectangles in constant time (64-bit: an image of more than 16.8 million pixels
+/// would overflow 32).
 struct Integral {
     w: usize,
-    sums: Vec<u32>,
+    sums: Vec<u64>,
 }
 
 impl Integral {
     fn new(image: &GrayImage) -> Self {
         let (w, h) = (image.width() as usize, image.height() as usize);
-        let mut sums = vec![0u32; (w + 1) * (h + 1)];
+        let mut sums = vec![0u64; (w + 1) * (h + 1)];
         for (y, row) in image.data().chunks_exact(w).enumerate() {
-            let mut run = 0u32;
+            let mut run = 0u64;
             for (x, &v) in row.iter().enumerate() {
-                run += u32::from(v);
+                run += u64::from(v);
                 sums[(y + 1) * (w + 1) + x + 1] = sums[y * (w + 1) + x + 1] + run;
             }
         }
@@ -147,7 +148,7 @@ impl Integral {
     }
 
     /// Sum over columns `x0..x1`, rows `y0..y1`.
-    fn sum(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> u32 {
+    fn sum(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> u64 {
         let s = |x: usize, y: usize| self.sums[y * (self.w + 1) + x];
         s(x1, y1) + s(x0, y0) - s(x1, y0) - s(x0, y1)
     }
@@ -160,7 +161,7 @@ fn dark_mask(image: &GrayImage, integral: &Integral, config: &BlobConfig) -> Vec
     let r = config.window_px as usize / 2;
     let stride = w + 1;
     let sums = &integral.sums;
-    let (ratio, step) = (config.dark_ratio, u32::from(config.min_step));
+    let (ratio, step) = (config.dark_ratio, u64::from(config.min_step));
     let mut dark = vec![false; w * h];
     for (y, (row, out)) in image
         .data()
@@ -173,12 +174,12 @@ fn dark_mask(image: &GrayImage, integral: &Integral, config: &BlobConfig) -> Vec
             &sums[y0 * stride..][..stride],
             &sums[y1 * stride..][..stride],
         );
-        let rows = (y1 - y0) as u32;
+        let rows = (y1 - y0) as u64;
         for (x, (&v, d)) in row.iter().zip(out.iter_mut()).enumerate() {
             let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
             let sum = bottom[x1] + top[x0] - bottom[x0] - top[x1];
-            let n = rows * (x1 - x0) as u32;
-            let v = u32::from(v);
+            let n = rows * (x1 - x0) as u64;
+            let v = u64::from(v);
             *d = ((v * n) as f32) < ratio * sum as f32 && (v + step) * n < sum;
         }
     }
