@@ -324,6 +324,19 @@ fn batch16_case(
     Ok(Case::timed("batch16", (batches * BATCH) as u32, s))
 }
 
+/// The median of `n` timed calls of `f`, seconds.
+fn median_s(n: u32, mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..n.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
 /// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view
 /// of a pile in the sun); `blobs`, `blobs_noisy`: the same frames through the tag-candidate
 /// blob detector; `map_paper`, `map_camera`: pixels a second through each ground model;
@@ -350,32 +363,21 @@ fn detect_and_map_cases(
     // whose grain gives the quad search many more candidates.
     for (name, f) in [("detect", &frame), ("detect_noisy", &noisy)] {
         let gray = GrayImage::from_rgb(f.width, f.height, &f.rgb)?;
-        let mut times: Vec<f64> = (0..n)
-            .map(|_| {
-                let t = Instant::now();
-                std::hint::black_box(det.detect(&gray));
-                t.elapsed().as_secs_f64()
-            })
-            .collect();
-        times.sort_by(f64::total_cmp);
-        let median = times[times.len() / 2];
+        let median = median_s(n, || {
+            std::hint::black_box(det.detect(&gray));
+        });
         if found.is_empty() {
             found = det.detect(&gray);
         }
         cases.push(Case::median(name, n, median));
     }
+    let config = swarmcam_core::blob::BlobConfig::default();
     for (name, f) in [("blobs", &frame), ("blobs_noisy", &noisy)] {
         let gray = GrayImage::from_rgb(f.width, f.height, &f.rgb)?;
-        let config = swarmcam_core::blob::BlobConfig::default();
-        let mut times: Vec<f64> = (0..n)
-            .map(|_| {
-                let t = Instant::now();
-                let _ = std::hint::black_box(swarmcam_core::blob::find_blobs(&gray, &config));
-                t.elapsed().as_secs_f64()
-            })
-            .collect();
-        times.sort_by(f64::total_cmp);
-        cases.push(Case::median(name, n, times[times.len() / 2]));
+        let median = median_s(n, || {
+            let _ = std::hint::black_box(swarmcam_core::blob::find_blobs(&gray, &config));
+        });
+        cases.push(Case::median(name, n, median));
     }
     let pixels: Vec<Observation> = (0..frame.height)
         .flat_map(|y| (0..frame.width).map(move |x| (x, y)))

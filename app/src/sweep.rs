@@ -21,7 +21,6 @@ use swarmcam_sim_bridge::trial::{combined_blur_cells, read_fraction_smeared, Vis
 
 use crate::error::{Error, Result};
 use crate::files;
-use crate::sighting::detect_frame;
 
 /// Cubes a sweep frame.
 const CUBES_A_FRAME: usize = 6;
@@ -199,20 +198,11 @@ impl BlobSums {
     }
 }
 
-/// The centre of a tag's label: the mean of its corners.
-fn label_centre(l: &TagLabel) -> [f64; 2] {
-    let c = l
-        .corners_px
-        .iter()
-        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
-    [c[0] / 4.0, c[1] / 4.0]
-}
-
 /// Tallies one frame's candidates against its labels and the tags read.
 fn tally_blobs(sums: &mut BlobSums, blobs: &[Blob], labels: &[TagLabel], found: &[Detection]) {
     let on = |p: [f64; 2]| blobs.iter().any(|b| b.contains(p));
     for l in labels.iter().filter(|l| labelled(l)) {
-        let hit = on(label_centre(l));
+        let hit = on(l.center_px);
         sums.labelled_found += usize::from(hit);
         if detection_of(l, found).is_some() {
             sums.read += 1;
@@ -222,7 +212,7 @@ fn tally_blobs(sums: &mut BlobSums, blobs: &[Blob], labels: &[TagLabel], found: 
     sums.candidates += blobs.len();
     sums.false_candidates += blobs
         .iter()
-        .filter(|b| !labels.iter().any(|l| b.contains(label_centre(l))))
+        .filter(|b| !labels.iter().any(|l| b.contains(l.center_px)))
         .count();
 }
 
@@ -579,9 +569,10 @@ impl Sweep {
             let path = dir.join(format!("{value}_{frame_index:04}.png"));
             files::write_all_or_nothing(&[(path, files::encode_png(&frame.to_image())?)])?;
         }
-        let found = detect_frame(&mut rig.detector, &frame)?;
+        // One grey image for both detectors.
+        let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+        let found = rig.detector.detect(&gray);
         if self.blobs {
-            let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
             let blobs = find_blobs(&gray, &BlobConfig::default())?;
             tally_blobs(&mut sums.blobs, &blobs, &labels, &found);
         }
