@@ -510,12 +510,12 @@ fn bridge_case(args: &BenchArgs) -> Result<Case> {
     Ok(Case::median("bridge", n, median))
 }
 
-/// `trial`: 6 rovers for 30 simulated minutes with the visibility model, the weighted search on
-/// the clustered layout; "frames" are simulated seconds, so frames/s is simulated seconds a
-/// wall second.
+/// `trial`: 6 base-code rovers for 30 simulated minutes with the visibility model, the weighted
+/// search on the clustered layout; "frames" are simulated seconds, so frames/s is simulated
+/// seconds a wall second.
 fn trial_case() -> Result<Case> {
-    use swarmcam_sim_bridge::trial::{self, Magnetometer, Search, TrialConfig};
-    let mut model = swarmcam_app::trial::visibility_model()?;
+    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    let model = swarmcam_app::trial::visibility_model()?;
     let config = TrialConfig {
         robots: 6,
         minutes: 30.0,
@@ -524,9 +524,10 @@ fn trial_case() -> Result<Case> {
         seed: 0,
         arena_m: 15.0,
         magnetometer: Magnetometer::Ideal,
+        behaviour: Behaviour::BaseCode,
     };
     let t = Instant::now();
-    std::hint::black_box(trial::run(&config, &mut model)?);
+    std::hint::black_box(trial::run(&config, &mut model.clone(), &model)?);
     let s = t.elapsed().as_secs_f64();
     let simulated = 30 * 60;
     Ok(Case::timed("trial", simulated, s))

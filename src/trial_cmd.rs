@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 
 use swarmcam_app::trial::{self, TrialCamera, REPORT_SEEDS};
 use swarmcam_core::layout::Distribution;
-use swarmcam_sim_bridge::trial::{Magnetometer, Search, TrialConfig};
+use swarmcam_sim_bridge::trial::{Behaviour, Magnetometer, Search, TrialConfig};
 
 use crate::args::GpuArgs;
 
@@ -35,6 +35,11 @@ pub struct TrialArgs {
     /// Heading source: `ideal`, `raw` (hard-iron offset and noise) or `calibrated`.
     #[arg(long, value_enum, default_value_t = Magnetometer::Ideal)]
     magnetometer: Magnetometer,
+    /// `base-code` (the Swarmathon base code's pick-up, drop-off and sonar obstacle avoidance,
+    /// with its timeouts and retries, and collisions) or `ideal` (every reached cube picked up,
+    /// home found at once, nothing avoided).
+    #[arg(long, value_enum, default_value_t = Behaviour::BaseCode)]
+    behaviour: Behaviour,
     /// Detect with the renderer and the detection core on every camera frame (slow) instead
     /// of the visibility model.
     #[arg(long)]
@@ -74,6 +79,7 @@ pub fn run(args: &TrialArgs) -> Result<()> {
         seed: args.seed,
         arena_m: args.arena_m,
         magnetometer: args.magnetometer,
+        behaviour: args.behaviour,
     };
     let camera = match (args.camera_in_the_loop, args.compare_model) {
         (false, _) => TrialCamera::Model,
@@ -86,8 +92,9 @@ pub fn run(args: &TrialArgs) -> Result<()> {
     } else {
         let result = &out.result;
         crate::say!(
-            "{} rovers, {} min, {} search, {} layout, seed {}: {} of {} cubes retrieved, {} detected; position error {:.2} m, map error {:.2} m, heading error {:.1} deg RMS",
+            "{} {} rovers, {} min, {} search, {} layout, seed {}: {} of {} cubes retrieved, {} detected; position error {:.2} m, map error {:.2} m, heading error {:.1} deg RMS",
             config.robots,
+            name(args.behaviour),
             config.minutes,
             name(args.search),
             args.distribution.name(),
@@ -99,6 +106,28 @@ pub fn run(args: &TrialArgs) -> Result<()> {
             result.mean_map_error_m,
             result.heading_error_rms_deg
         );
+        if config.behaviour == Behaviour::BaseCode {
+            crate::say!(
+                "pick-ups: {} attempts, {} cubes picked up, {} taken for held that were not; {} dropped off the plate; {} collisions between rovers",
+                result.pickup_attempts,
+                result.pickups,
+                result.false_holds,
+                result.dropped_outside_home,
+                result.collisions
+            );
+            let a = &result.activity_s;
+            let all = (a.waiting + a.searching + a.picking_up + a.avoiding + a.homing + a.dropping)
+                .max(1e-9);
+            crate::say!(
+                "time: waiting {:.0} %, searching {:.0} %, picking up {:.0} %, avoiding {:.0} %, carrying home {:.0} %, dropping off {:.0} %",
+                100.0 * a.waiting / all,
+                100.0 * a.searching / all,
+                100.0 * a.picking_up / all,
+                100.0 * a.avoiding / all,
+                100.0 * a.homing / all,
+                100.0 * a.dropping / all
+            );
+        }
         if let Some(c) = &out.model_check {
             crate::say!(
                 "model check: {} camera frames, {} reads, {} of them of cubes the model did not offer",
@@ -141,26 +170,37 @@ fn report(args: &TrialArgs) -> Result<()> {
     }
     crate::say!("3 rovers, 30 simulated minutes, {REPORT_SEEDS} seeds each (visibility model):");
     crate::say!(
-        "{:<9} {:<10} {:>16} {:>16} {:>18}",
+        "{:<9} {:<9} {:<10} {:>16} {:>16} {:>18} {:>9} {:>8} {:>10}",
+        "rovers",
         "search",
         "layout",
         "retrieved",
         "detected",
-        "report retrieved"
+        "report retrieved",
+        "attempts",
+        "pickups",
+        "collisions"
     );
     for r in rows {
         crate::say!(
-            "{:<9} {:<10} {:>9.1} +- {:<4.1} {:>9.1} +- {:<4.1} {:>10.1}{}",
+            "{:<9} {:<9} {:<10} {:>9.1} +- {:<4.1} {:>9.1} +- {:<4.1} {:>18} {:>9.1} {:>8.1} {:>10.1}",
+            name(r.behaviour),
             name(r.search),
             r.distribution.name(),
             r.tags_retrieved_mean,
             r.tags_retrieved_sd,
             r.tags_detected_mean,
             r.tags_detected_sd,
-            r.report_tags_retrieved,
-            r.report_tags_detected
-                .map(|x| format!(" ({x:.1})"))
-                .unwrap_or_default()
+            format!(
+                "{:.1}{}",
+                r.report_tags_retrieved,
+                r.report_tags_detected
+                    .map(|x| format!(" ({x:.1})"))
+                    .unwrap_or_default()
+            ),
+            r.pickup_attempts_mean,
+            r.pickups_mean,
+            r.collisions_mean
         );
     }
     Ok(())

@@ -313,7 +313,17 @@ fn issue_6_trial_command() {
         .unwrap();
     assert!(report.status.success());
     let rows: Value = serde_json::from_slice(&report.stdout).unwrap();
-    assert_eq!(rows.as_array().unwrap().len(), 4);
+    let rows = rows.as_array().unwrap();
+    // Both behaviours, each with the report's four rows.
+    assert_eq!(rows.len(), 8);
+    for (k, behaviour) in ["base-code", "ideal"].into_iter().enumerate() {
+        for r in &rows[4 * k..4 * k + 4] {
+            assert_eq!(r["behaviour"], behaviour, "{r}");
+            let f = |key: &str| r[key].as_f64().unwrap();
+            assert!(f("pickups_mean") >= f("tags_retrieved_mean"), "{r}");
+            assert!(f("pickup_attempts_mean") >= f("pickups_mean"), "{r}");
+        }
+    }
     for bad in [
         &["--search", "spiral"][..],
         &["--robots", "0"],
@@ -322,6 +332,7 @@ fn issue_6_trial_command() {
         &["--minutes", "1e300"],
         &["--arena-m", "-4"],
         &["--magnetometer", "gps"],
+        &["--behaviour", "perfect"],
     ] {
         // Alone: `trial` above already passes --robots and --minutes.
         let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
@@ -338,6 +349,50 @@ fn issue_6_trial_command() {
         let named = err.contains(bad[0]) && err.to_lowercase().contains(&bad[1].to_lowercase());
         assert!(named, "{bad:?}: {err}");
     }
+}
+
+/// Issue 22: base-code rovers (the default) with the renderer and the detector in the loop:
+/// after the base code's 30 s start delay they see cubes in rendered frames, lock on, grasp
+/// and carry them home; with the visibility model the same command's counts are the model's.
+#[test]
+fn issue_22_base_code_rovers_with_the_camera_in_the_loop() {
+    let run = |extra: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+            .args(["trial", "--robots", "2", "--minutes", "1.5", "--seed", "1"])
+            .args(["--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<Value>(&o.stdout).unwrap()
+    };
+    let camera = run(&["--camera-in-the-loop"]);
+    let f = |v: &Value, k: &str| v[k].as_f64().unwrap();
+    assert!(f(&camera, "pickups") >= 1.0, "{camera}");
+    assert!(
+        f(&camera, "pickup_attempts") >= f(&camera, "pickups"),
+        "{camera}"
+    );
+    assert!(f(&camera, "tags_detected") >= 10.0, "{camera}");
+    let a = &camera["activity_s"];
+    assert!(
+        (f(a, "waiting") - 60.0).abs() < 0.05,
+        "two rovers, 30 s each: {a}"
+    );
+    let all: f64 = [
+        "waiting",
+        "searching",
+        "picking_up",
+        "avoiding",
+        "homing",
+        "dropping",
+    ]
+    .iter()
+    .map(|k| f(a, k))
+    .sum();
+    assert!((all - 180.0).abs() < 0.05, "{a}");
+    let model = run(&[]);
+    assert!(f(&model, "pickups") >= 1.0, "{model}");
 }
 
 /// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) and its tags'
@@ -433,6 +488,10 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
             "3",
             "--camera-in-the-loop",
             "--compare-model",
+            // The idealised rovers: the check's tallies are of their drive (base-code rovers
+            // stand still for the first 30 s).
+            "--behaviour",
+            "ideal",
             "--json",
         ])
         .output()

@@ -18,7 +18,8 @@ use swarmcam_core::scene::{
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
 use swarmcam_sim_bridge::trial::{
-    self, Around, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult, VisibilityModel,
+    self, Around, Behaviour, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult,
+    VisibilityModel,
 };
 use swarmcam_sim_bridge::BoxError;
 
@@ -237,16 +238,17 @@ pub fn run(
     camera: TrialCamera,
     adapter: Option<&str>,
 ) -> Result<TrialOutput> {
+    let model = visibility_model()?;
     let (result, model_check) = match camera {
-        TrialCamera::Model => (trial::run(config, &mut visibility_model()?)?, None),
+        TrialCamera::Model => (trial::run(config, &mut model.clone(), &model)?, None),
         TrialCamera::Rendered => {
             let mut cam = RenderedCamera::new(adapter, config.arena_m)?;
-            (trial::run(config, &mut cam)?, None)
+            (trial::run(config, &mut cam, &model)?, None)
         }
         TrialCamera::CompareModel => {
             let cam = RenderedCamera::new(adapter, config.arena_m)?;
-            let mut check = ModelCheck::new(cam, visibility_model()?);
-            let result = trial::run(config, &mut check)?;
+            let mut check = ModelCheck::new(cam, model);
+            let result = trial::run(config, &mut check, &model)?;
             (result, Some(check.summary()))
         }
     };
@@ -396,9 +398,12 @@ impl Camera for ModelCheck {
     }
 }
 
-/// One row of the report's comparison: a search on a layout, over [`REPORT_SEEDS`] seeds.
+/// One row of the report's comparison: a behaviour and search on a layout, over
+/// [`REPORT_SEEDS`] seeds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ReportRow {
+    /// How the rovers behaved.
+    pub behaviour: Behaviour,
     /// The search.
     pub search: Search,
     /// The layout.
@@ -415,6 +420,12 @@ pub struct ReportRow {
     pub report_tags_retrieved: f64,
     /// The report's detected count, where it gives one.
     pub report_tags_detected: Option<f64>,
+    /// Pick-up attempts a trial (locks on a cube), mean.
+    pub pickup_attempts_mean: f64,
+    /// Cubes picked up a trial, mean.
+    pub pickups_mean: f64,
+    /// Collisions between rovers a trial, mean.
+    pub collisions_mean: f64,
 }
 
 /// Seeds a row of the report's comparison averages over.
@@ -437,41 +448,73 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 /// The report's comparison: 3 rovers, 30 minutes, [`REPORT_SEEDS`] seeds from `seed`, both
-/// searches on clustered and power-law layouts, with the visibility model as the camera.
+/// searches on clustered and power-law layouts, base-code rovers then ideal ones, with the
+/// visibility model as the camera.
 pub fn report(seed: u64, magnetometer: Magnetometer) -> Result<Vec<ReportRow>> {
-    let mut model = visibility_model()?;
+    let model = visibility_model()?;
     let mut rows = Vec::new();
-    for (search, distribution, report_retrieved, report_detected) in REPORT_RESULTS {
-        let mut retrieved = Vec::new();
-        let mut detected = Vec::new();
-        for k in 0..REPORT_SEEDS {
-            let config = TrialConfig {
-                robots: 3,
-                minutes: 30.0,
-                search,
-                distribution,
-                seed: seed.wrapping_add(k),
-                arena_m: 15.0,
+    for behaviour in [Behaviour::BaseCode, Behaviour::Ideal] {
+        for (search, distribution, report_retrieved, report_detected) in REPORT_RESULTS {
+            rows.push(report_row(
+                &model,
+                seed,
                 magnetometer,
-            };
-            let r = trial::run(&config, &mut model)?;
-            retrieved.push(r.tags_retrieved as f64);
-            detected.push(r.tags_detected as f64);
+                behaviour,
+                (search, distribution),
+                (report_retrieved, report_detected),
+            )?);
         }
-        let (rm, rs) = mean_sd(&retrieved);
-        let (dm, ds) = mean_sd(&detected);
-        rows.push(ReportRow {
-            search,
-            distribution,
-            tags_retrieved_mean: rm,
-            tags_retrieved_sd: rs,
-            tags_detected_mean: dm,
-            tags_detected_sd: ds,
-            report_tags_retrieved: report_retrieved,
-            report_tags_detected: report_detected,
-        });
     }
     Ok(rows)
+}
+
+/// One row of [`report`].
+fn report_row(
+    model: &VisibilityModel,
+    seed: u64,
+    magnetometer: Magnetometer,
+    behaviour: Behaviour,
+    (search, distribution): (Search, Distribution),
+    (report_retrieved, report_detected): (f64, Option<f64>),
+) -> Result<ReportRow> {
+    let mut retrieved = Vec::new();
+    let mut detected = Vec::new();
+    let (mut attempts, mut pickups, mut collisions) = (0.0, 0.0, 0.0);
+    for k in 0..REPORT_SEEDS {
+        let config = TrialConfig {
+            robots: 3,
+            minutes: 30.0,
+            search,
+            distribution,
+            seed: seed.wrapping_add(k),
+            arena_m: 15.0,
+            magnetometer,
+            behaviour,
+        };
+        let r = trial::run(&config, &mut model.clone(), model)?;
+        retrieved.push(r.tags_retrieved as f64);
+        detected.push(r.tags_detected as f64);
+        attempts += r.pickup_attempts as f64;
+        pickups += r.pickups as f64;
+        collisions += r.collisions as f64;
+    }
+    let (rm, rs) = mean_sd(&retrieved);
+    let (dm, ds) = mean_sd(&detected);
+    let n = REPORT_SEEDS as f64;
+    Ok(ReportRow {
+        behaviour,
+        search,
+        distribution,
+        tags_retrieved_mean: rm,
+        tags_retrieved_sd: rs,
+        tags_detected_mean: dm,
+        tags_detected_sd: ds,
+        report_tags_retrieved: report_retrieved,
+        report_tags_detected: report_detected,
+        pickup_attempts_mean: attempts / n,
+        pickups_mean: pickups / n,
+        collisions_mean: collisions / n,
+    })
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@ use swarmcam_core::Pose2;
 use crate::kinematics::DiffDrive;
 use crate::{BoxError, Error, Result};
 
+pub mod base_code;
 mod visibility;
 pub use visibility::*;
 
@@ -65,6 +66,20 @@ pub enum Search {
     Weighted,
 }
 
+/// How the rovers behave.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum Behaviour {
+    /// As the Swarmathon base code does ([`base_code`]): its pick-up with its timeouts and
+    /// retries, its drop-off, its sonar obstacle avoidance, and the collisions that follow.
+    #[default]
+    BaseCode,
+    /// Idealised rovers: a cube is picked up whenever the gripper reaches it, home is found at
+    /// once, nothing is avoided and rovers pass through each other.
+    Ideal,
+}
+
 /// Where headings come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -95,6 +110,8 @@ pub struct TrialConfig {
     pub arena_m: f64,
     /// Heading source.
     pub magnetometer: Magnetometer,
+    /// How the rovers behave.
+    pub behaviour: Behaviour,
 }
 
 /// What a trial did.
@@ -112,6 +129,43 @@ pub struct TrialResult {
     pub mean_map_error_m: f64,
     /// The magnetometer's heading error after calibration (or raw), RMS degrees.
     pub heading_error_rms_deg: f64,
+    /// Times a rover locked on a cube and drove in to grasp it (base code; the ideal rovers
+    /// count each cube they take).
+    #[serde(default)]
+    pub pickup_attempts: usize,
+    /// Cubes picked up.
+    #[serde(default)]
+    pub pickups: usize,
+    /// Times the base code took a cube for held that was not (its centre sonar blocked by
+    /// something else).
+    #[serde(default)]
+    pub false_holds: usize,
+    /// Times a rover ran into another (base code; the ideal rovers pass through each other).
+    #[serde(default)]
+    pub collisions: usize,
+    /// Cubes carried home but dropped off the plate (back in the arena).
+    #[serde(default)]
+    pub dropped_outside_home: usize,
+    /// Rover-seconds spent on each activity (base code; summed over the rovers).
+    #[serde(default)]
+    pub activity_s: Activity,
+}
+
+/// Rover-seconds by what the base code's logic had the rover do.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Activity {
+    /// Standing still before the start (the base code's start delay).
+    pub waiting: f64,
+    /// Driving the search's waypoints.
+    pub searching: f64,
+    /// The pick-up controller driving: approach, grasp, back off, retry.
+    pub picking_up: f64,
+    /// Avoiding an obstacle (sonar) or the home plate.
+    pub avoiding: f64,
+    /// Carrying a cube home, and looking for the home tags.
+    pub homing: f64,
+    /// Entering home, dropping and backing out.
+    pub dropping: f64,
 }
 
 /// What a rover's camera frame may show besides the arena: the cubes still in it and the
@@ -164,6 +218,8 @@ struct Rover {
     /// Hard-iron offset its heading sees, and the offset its calibration removes.
     hard_iron: DVec2,
     calibration: DVec2,
+    /// The speed and turn rate it drove last step (what its camera's exposure sees).
+    last_command: (f64, f64),
 }
 
 /// The magnetometer reading's heading (radians) for a true heading, with offset and noise.
@@ -308,6 +364,7 @@ fn start_rovers(config: &TrialConfig) -> Vec<Rover> {
                 region,
                 hard_iron,
                 calibration,
+                last_command: (0.0, 0.0),
             }
         })
         .collect()
@@ -401,11 +458,28 @@ fn carry_home(r: &mut Rover, config: &TrialConfig, nodes: &Nodes) -> bool {
     false
 }
 
-/// Runs a trial with `camera` as the rovers' detection.
-pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult> {
+/// Runs a trial with `camera` as the rovers' detection; `model` is the camera's visibility
+/// model, which base-code rovers read the home plate's tags with.
+pub fn run(
+    config: &TrialConfig,
+    camera: &mut dyn Camera,
+    model: &VisibilityModel,
+) -> Result<TrialResult> {
     check(config)?;
     let mut world_rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)?;
+    let cubes: Vec<DVec2> = layout(&mut world_rng, config.arena_m, config.distribution, 256)?;
+    match config.behaviour {
+        Behaviour::BaseCode => base_code::run(config, camera, *model, cubes),
+        Behaviour::Ideal => run_ideal(config, camera, cubes),
+    }
+}
+
+/// The idealised rovers' trial.
+fn run_ideal(
+    config: &TrialConfig,
+    camera: &mut dyn Camera,
+    mut cubes: Vec<DVec2>,
+) -> Result<TrialResult> {
     let total = cubes.len();
     let mut alive = vec![true; total];
     let mut detected = vec![false; total];
@@ -415,7 +489,7 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
     let mut rovers = start_rovers(config);
     let steps = (config.minutes * 60.0 / STEP_S).round() as u64;
     let camera_every = (1.0 / (CAMERA_HZ * STEP_S)).round().max(1.0) as u64;
-    let (mut retrieved, mut pos_err_sum, mut pos_err_n) = (0usize, 0.0, 0u64);
+    let (mut retrieved, mut picked, mut pos_err_sum, mut pos_err_n) = (0usize, 0usize, 0.0, 0u64);
     let mut map_err: Vec<f64> = Vec::new();
     let mut heading_err2 = 0.0;
     let mut heading_n = 0u64;
@@ -509,6 +583,7 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
                         cubes[i] = DVec2::splat(1e6); // out of the arena, in the gripper
                         r.carrying = true;
                         r.task = Task::Home;
+                        picked += 1;
                     } else if (r.believed - goal).length() < 0.05 {
                         // Got to where it was mapped and it is not in the gripper: look again.
                         r.task = Task::Search(r.believed);
@@ -541,6 +616,12 @@ pub fn run(config: &TrialConfig, camera: &mut dyn Camera) -> Result<TrialResult>
             map_err.iter().sum::<f64>() / map_err.len() as f64
         },
         heading_error_rms_deg: (heading_err2 / heading_n.max(1) as f64).sqrt().to_degrees(),
+        pickup_attempts: picked,
+        pickups: picked,
+        false_holds: 0,
+        collisions: 0,
+        dropped_outside_home: 0,
+        activity_s: Activity::default(),
     })
 }
 
@@ -558,6 +639,7 @@ mod tests {
             seed: 1,
             arena_m: 15.0,
             magnetometer,
+            behaviour: Behaviour::Ideal,
         }
     }
 
@@ -593,7 +675,7 @@ mod tests {
     #[test]
     fn issue_16_a_failing_camera_stops_the_trial() {
         let c = config(Search::Weighted, Magnetometer::Ideal);
-        let e = run(&c, &mut Failing { frames_left: 10 }).unwrap_err();
+        let e = run(&c, &mut Failing { frames_left: 10 }, &model()).unwrap_err();
         let Error::Camera { robot, .. } = &e else {
             panic!("{e}");
         };
@@ -604,11 +686,11 @@ mod tests {
     #[test]
     fn a_trial_is_deterministic_for_its_seed() {
         let c = config(Search::Weighted, Magnetometer::Ideal);
-        let a = run(&c, &mut model()).unwrap();
-        assert_eq!(a, run(&c, &mut model()).unwrap());
+        let a = run(&c, &mut model(), &model()).unwrap();
+        assert_eq!(a, run(&c, &mut model(), &model()).unwrap());
         assert!(a.tags_detected >= a.tags_retrieved);
         assert_eq!(a.cubes, 256);
-        let b = run(&TrialConfig { seed: 2, ..c }, &mut model()).unwrap();
+        let b = run(&TrialConfig { seed: 2, ..c }, &mut model(), &model()).unwrap();
         assert_ne!(a, b);
     }
 
@@ -619,10 +701,16 @@ mod tests {
         let est = calibrate(offset, 360, &mut rng);
         assert!(est.distance(offset) < 0.02, "{est}");
         // And calibrated headings are better than raw ones.
-        let raw = run(&config(Search::Random, Magnetometer::Raw), &mut model()).unwrap();
+        let raw = run(
+            &config(Search::Random, Magnetometer::Raw),
+            &mut model(),
+            &model(),
+        )
+        .unwrap();
         let cal = run(
             &config(Search::Random, Magnetometer::Calibrated),
             &mut model(),
+            &model(),
         )
         .unwrap();
         assert!(

@@ -38,7 +38,7 @@ pub const TOP_TAG_RANGE_AHEAD_OF_LENS_M: f64 = 0.5;
 pub const TOP_TAG_READ_FRACTION: f64 = 0.67;
 /// How far ahead of the lens a cube's tag is wholly in view and at least 10 px; measured by
 /// `sweep --param distance`: docs/trials.md#far-margin.
-pub const TAG_RANGE_AHEAD_OF_LENS_M: [f64; 2] = [0.2, 1.1];
+pub const TAG_RANGE_AHEAD_OF_LENS_M: [f64; 2] = [0.175, 1.1];
 /// Up to this far ahead of the lens a tag reads with the full chance, falling linearly to the
 /// far end of [`TAG_RANGE_AHEAD_OF_LENS_M`]; measured by `trial --compare-model`:
 /// docs/trials.md#far-margin.
@@ -305,6 +305,31 @@ impl VisibilityModel {
             });
         }
         out
+    }
+
+    /// A tag lying flat on the ground at world point `p` (the home plate's), offered as a
+    /// cube's top tag is, seen at a slant: wholly on the visible ground (its near edge beyond
+    /// the trapezoid's near edge), clear of the sides, and no farther ahead of the lens than
+    /// [`TOP_TAG_RANGE_AHEAD_OF_LENS_M`]. Its `index` is `usize::MAX`: it is no cube.
+    pub fn flat_tag(&self, pose: &Pose2, p: DVec2) -> Option<Candidate> {
+        use swarmcam_core::scene::TAG_SIZE_M;
+        let l = pose.to_local(p);
+        let ahead_m = l.x - self.lens_forward_m;
+        if ahead_m < self.trapezoid.near_m + TAG_SIZE_M / 2.0
+            || ahead_m > TOP_TAG_RANGE_AHEAD_OF_LENS_M
+            || self.edge_margin_m(l) < LATERAL_MARGIN_M[0]
+        {
+            return None;
+        }
+        let centre = p.extend(0.0);
+        Some(Candidate {
+            index: usize::MAX,
+            face: Face::Top,
+            ahead_m,
+            edge_margin_m: self.edge_margin_m(l),
+            smear_arm_m: self.smear_arm_m(pose, centre, DVec3::Z),
+            cell_px: self.cell_px(pose, centre, DVec3::Z),
+        })
     }
 
     /// The chance the camera reads a candidate's tag at this turn rate.

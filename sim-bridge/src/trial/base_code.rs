@@ -1,0 +1,650 @@
+//! Rovers that behave like the Swarmathon base code (`BCLab-UNM/SwarmBaseCode-ROS`, the code the
+//! report's rovers ran): its logic controller's processes and priorities (LogicController.cpp),
+//! pick-up, obstacle avoidance, drop-off and the search's attempts ([`controllers`]), its drive
+//! controller's way of driving a waypoint, its three sonars ([`sensors`]), and the collisions
+//! between rovers that follow from obstacle avoidance being off where the base code turns it
+//! off. Every constant is in [`constants`], with the source file and name it comes from.
+//!
+//! What the trial decides itself, where Gazebo's physics decided in the report's runs: whether
+//! a cube is between the fingers when they close ([`MOUTH_HALF_WIDTH_M`], [`MOUTH_DEPTH_M`];
+//! the open gripper pushes a cube in its mouth ahead of it), and that rovers are discs that
+//! stop rather than push each other.
+
+mod constants;
+mod controllers;
+mod sensors;
+
+pub use constants::*;
+
+use glam::DVec2;
+use swarmcam_core::frames::wrap_angle;
+use swarmcam_core::scene::{CUBE_SIZE_M, HOME_SIZE_M};
+use swarmcam_core::Pose2;
+
+use controllers::{Command, DropOff, DropOffEvent, Obstacle, Pickup, SearchAttempts, TagSighting};
+use sensors::Sonars;
+
+use super::{
+    next_waypoint, Activity, Around, Camera, Magnetometer, Nodes, Rover, Search, TrialConfig,
+    TrialResult, VisibilityModel, GRIPPER_AHEAD_M, STEP_S,
+};
+use crate::kinematics::{DiffDrive, WHEEL_TRACK_M};
+use crate::{Error, Result};
+
+/// The logic controller's process (LogicController.h `ProcessState`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Process {
+    /// Searching: pick-up 15, obstacle 10, search 0.
+    Searching,
+    /// Carrying a cube home: obstacle 15, drop-off 1.
+    PickedUp,
+    /// Entering home and dropping: drop-off only (obstacle avoidance off).
+    DropOff,
+}
+
+/// Which controller drove last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Active {
+    Search,
+    Other,
+}
+
+/// A base-code rover's controllers, gripper and sensors.
+pub(super) struct State {
+    process: Process,
+    pickup: Pickup,
+    obstacle: Obstacle,
+    dropoff: DropOff,
+    search: SearchAttempts,
+    active: Active,
+    /// The cube between the closed fingers, if any.
+    grasped: Option<usize>,
+    /// Whether the base code believes it holds a cube (a centre sonar under 0.12 m).
+    holding: bool,
+    /// Where it believes home is.
+    home: DVec2,
+    sonars: Sonars,
+    /// The drive controller's waypoint state: turning on the spot to it, and which it is.
+    rotating: bool,
+    waypoint: Option<DVec2>,
+    in_contact: bool,
+}
+
+impl State {
+    /// The state at the start pose `start` (home taken [`HOME_AHEAD_OF_START_M`] ahead, the
+    /// first waypoint the search's 0.5 m behind).
+    pub(super) fn new(start: &Pose2) -> Self {
+        let behind = DVec2::from_angle(start.heading_rad + std::f64::consts::PI);
+        State {
+            process: Process::Searching,
+            pickup: Pickup::default(),
+            obstacle: Obstacle::default(),
+            dropoff: DropOff::default(),
+            search: SearchAttempts::first(start.position() + behind * super::WALK_STEP_M),
+            active: Active::Other,
+            grasped: None,
+            holding: false,
+            home: start.position() + DVec2::from_angle(start.heading_rad) * HOME_AHEAD_OF_START_M,
+            sonars: [SONAR_MAX_M; 3],
+            rotating: true,
+            waypoint: None,
+            in_contact: false,
+        }
+    }
+}
+
+/// Turn rate per radian of heading error from a yaw PID's proportional gain: each wheel
+/// `Kp x error` PWM, at [`PWM_PER_MPS`], across the wheel track.
+fn yaw_gain(kp: f64) -> f64 {
+    2.0 * kp / (PWM_PER_MPS * WHEEL_TRACK_M)
+}
+
+/// The drive: a command to a speed and turn rate (before the wheels' limits).
+fn drive(cmd: Command, s: &mut State, believed: DVec2, heading: f64) -> (f64, f64) {
+    match cmd {
+        Command::Stop => (0.0, 0.0),
+        Command::Turn(w) => (0.0, w),
+        Command::Precision {
+            speed_mps,
+            heading_error_rad,
+        } => (speed_mps, yaw_gain(SLOW_YAW_KP) * heading_error_rad),
+        Command::Waypoint(g) => {
+            if s.waypoint != Some(g) {
+                s.waypoint = Some(g);
+                s.rotating = true;
+            }
+            let to = g - believed;
+            if to.length() < WAYPOINT_TOLERANCE_M {
+                return (0.0, 0.0);
+            }
+            let err = wrap_angle(to.to_angle() - heading);
+            if s.rotating && err.abs() > ROTATE_ONLY_RAD {
+                return (0.0, yaw_gain(FAST_YAW_KP) * err);
+            }
+            s.rotating = false;
+            if err.abs() < std::f64::consts::FRAC_PI_2 {
+                (SEARCH_VELOCITY_MPS, yaw_gain(FAST_YAW_KP) * err)
+            } else {
+                s.rotating = true;
+                (0.0, 0.0)
+            }
+        }
+    }
+}
+
+/// What a trial's base-code rovers did besides the counts every trial has.
+#[derive(Default)]
+struct Tally {
+    retrieved: usize,
+    pickup_attempts: usize,
+    pickups: usize,
+    false_holds: usize,
+    collisions: usize,
+    dropped_outside: usize,
+    pos_err_sum: f64,
+    pos_err_n: u64,
+    heading_err2: f64,
+    heading_n: u64,
+    map_err: Vec<f64>,
+    activity: Activity,
+}
+
+/// The world the rovers share.
+struct World {
+    cubes: Vec<DVec2>,
+    alive: Vec<bool>,
+    detected: Vec<bool>,
+    nodes: Nodes,
+    model: VisibilityModel,
+    disk: Vec<DVec2>,
+    inside: f64,
+    arena_m: f64,
+    search: Search,
+}
+
+/// Where a cube is kept while in a gripper (out of every camera's and gripper's reach).
+const AWAY: DVec2 = DVec2::splat(1e6);
+
+/// Runs a trial with base-code rovers; `model` gives the home tags' sightings (and the
+/// camera's geometry), `camera` the cubes read.
+pub(super) fn run(
+    config: &TrialConfig,
+    camera: &mut dyn Camera,
+    model: VisibilityModel,
+    cubes: Vec<DVec2>,
+) -> Result<TrialResult> {
+    let total = cubes.len();
+    let mut world = World {
+        alive: vec![true; total],
+        detected: vec![false; total],
+        cubes,
+        nodes: Nodes::new(config.arena_m),
+        model,
+        disk: sensors::disk_tags(),
+        inside: config.arena_m / 2.0 - 0.3,
+        arena_m: config.arena_m,
+        search: config.search,
+    };
+    let mut rovers = super::start_rovers(config);
+    let mut states: Vec<State> = rovers.iter().map(|r| State::new(&r.pose)).collect();
+    let steps = (config.minutes * 60.0 / STEP_S).round() as u64;
+    let camera_every = (1.0 / (super::CAMERA_HZ * STEP_S)).round().max(1.0) as u64;
+    let sonar_every = (1.0 / (SONAR_HZ * STEP_S)).round().max(1.0) as u64;
+    let mut tally = Tally::default();
+    let mut poses: Vec<Pose2> = rovers.iter().map(|r| r.pose).collect();
+    for step in 0..steps {
+        let t = step as f64 * STEP_S;
+        let at_start = poses.clone();
+        for ri in 0..rovers.len() {
+            let ticks = (step % sonar_every == 0, step % camera_every == 0);
+            let r = &mut rovers[ri];
+            let s = &mut states[ri];
+            let heading = heading_estimate(r, config, &mut tally);
+            if t < START_DELAY_S {
+                tally.activity.waiting += STEP_S;
+            } else {
+                let others = |p: &[Pose2]| -> Vec<Pose2> {
+                    p.iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != ri)
+                        .map(|(_, p)| *p)
+                        .collect()
+                };
+                let (seen_by, now) = (others(&at_start), others(&poses));
+                sense(
+                    r, s, ri, ticks, heading, t, &seen_by, camera, &mut world, &mut tally,
+                )?;
+                let cmd = decide(r, s, t, heading, config, &mut world, &mut tally);
+                let (v, w) = drive(cmd, s, r.believed, heading);
+                move_rover(r, s, v, w, heading, config, &now, &mut tally);
+                handle_gripper(r, s, &mut world);
+                poses[ri] = r.pose;
+            }
+            tally.pos_err_sum += r.believed.distance(r.pose.position());
+            tally.pos_err_n += 1;
+        }
+    }
+    let map_n = tally.map_err.len();
+    Ok(TrialResult {
+        tags_retrieved: tally.retrieved,
+        tags_detected: world.detected.iter().filter(|d| **d).count(),
+        cubes: total,
+        mean_position_error_m: tally.pos_err_sum / tally.pos_err_n.max(1) as f64,
+        mean_map_error_m: if map_n == 0 {
+            0.0
+        } else {
+            tally.map_err.iter().sum::<f64>() / map_n as f64
+        },
+        heading_error_rms_deg: (tally.heading_err2 / tally.heading_n.max(1) as f64)
+            .sqrt()
+            .to_degrees(),
+        pickup_attempts: tally.pickup_attempts,
+        pickups: tally.pickups,
+        false_holds: tally.false_holds,
+        collisions: tally.collisions,
+        dropped_outside_home: tally.dropped_outside,
+        activity_s: tally.activity,
+    })
+}
+
+/// The heading the rover steers by (its magnetometer's), tallying its error.
+fn heading_estimate(r: &mut Rover, config: &TrialConfig, tally: &mut Tally) -> f64 {
+    let h = match config.magnetometer {
+        Magnetometer::Ideal => r.pose.heading_rad,
+        _ => {
+            super::magnetometer_heading(r.pose.heading_rad, r.hard_iron, r.calibration, &mut r.rng)
+        }
+    };
+    let e = wrap_angle(h - r.pose.heading_rad);
+    tally.heading_err2 += e * e;
+    tally.heading_n += 1;
+    h
+}
+
+/// The sonars (on their ticks) and the camera (on its): cubes read while searching, mapped
+/// from the believed pose; the home tags; each controller told what it needs.
+#[allow(clippy::too_many_arguments)]
+fn sense(
+    r: &mut Rover,
+    s: &mut State,
+    ri: usize,
+    (sonar_tick, camera_tick): (bool, bool),
+    heading: f64,
+    t: f64,
+    others: &[Pose2],
+    camera: &mut dyn Camera,
+    world: &mut World,
+    tally: &mut Tally,
+) -> Result<()> {
+    let (v, w) = r.last_command;
+    if sonar_tick {
+        s.sonars = sensors::sonars(&r.pose, others, world_wall(world), &mut r.rng);
+        if s.pickup.raised && s.grasped.is_some() {
+            // The held cube, raised, in front of the centre sonar.
+            s.sonars[1] = s.sonars[1].min(0.08);
+        }
+        s.obstacle.set_sonars(t, s.sonars);
+        if s.process == Process::Searching && s.pickup.held(s.sonars[1]) {
+            take_hold(s, world, tally);
+        }
+    }
+    if !camera_tick {
+        return Ok(());
+    }
+    let home = sensors::home_tags_read(
+        &world.model,
+        &world.disk,
+        &r.pose,
+        w,
+        OBSTACLE_CAMERA_OFFSET_M,
+        &mut r.rng,
+    );
+    let mut sightings = Vec::new();
+    if s.process == Process::Searching {
+        let around = Around {
+            cubes: &world.cubes,
+            rovers: others,
+        };
+        let seen = camera
+            .see(ri, &r.pose, v, w, around, &mut r.rng)
+            .map_err(|source| Error::Camera { robot: ri, source })?;
+        for (i, local) in seen {
+            if !world.alive[i] {
+                continue;
+            }
+            world.detected[i] = true;
+            let mapped = r.believed + DVec2::from_angle(heading).rotate(local);
+            tally.map_err.push(mapped.distance(world.cubes[i]));
+            if world.search == Search::Weighted {
+                world.nodes.raise(mapped, world.arena_m);
+            }
+            sightings.push(tag_sighting(&world.model, &r.pose, world.cubes[i], i));
+        }
+        s.pickup.set_tags(t, &sightings, !home.is_empty());
+        s.obstacle.set_home_tags(t, &home);
+    } else {
+        s.obstacle.set_home_tags(t, &[]);
+        s.dropoff.set_home_tags(&home);
+    }
+    Ok(())
+}
+
+/// Where the arena's walls stand from its centre (their inner faces).
+fn world_wall(world: &World) -> f64 {
+    world.arena_m / 2.0
+}
+
+/// A cube's tag as the pick-up sees it: the side tag turned to the lens (its face centre, half
+/// a cube nearer and half a cube up), its straight-line distance from the lens and its offset
+/// right of it.
+fn tag_sighting(model: &VisibilityModel, pose: &Pose2, cube: DVec2, index: usize) -> TagSighting {
+    let lens = DVec2::new(model.lens_forward_m, model.lens_left_m);
+    let local = pose.to_local(cube) - lens;
+    let face = local - local.normalize_or_zero() * (CUBE_SIZE_M / 2.0);
+    let drop = model.lens_height_m - CUBE_SIZE_M / 2.0;
+    TagSighting {
+        cube: index,
+        from_camera_m: (face.length_squared() + drop * drop).sqrt(),
+        right_m: -face.y,
+    }
+}
+
+/// The base code believes it holds a cube: on to carrying it home.
+fn take_hold(s: &mut State, world: &mut World, tally: &mut Tally) {
+    s.holding = true;
+    match s.grasped {
+        Some(i) => {
+            tally.pickups += 1;
+            world.alive[i] = false;
+            world.cubes[i] = AWAY;
+        }
+        None => tally.false_holds += 1,
+    }
+    s.process = Process::PickedUp;
+    s.obstacle.target_held();
+    s.pickup.reset();
+    s.pickup.ignore_center = false;
+    s.dropoff = DropOff::default();
+}
+
+/// The logic controller: the controller of highest priority with work drives.
+fn decide(
+    r: &mut Rover,
+    s: &mut State,
+    t: f64,
+    heading: f64,
+    config: &TrialConfig,
+    world: &mut World,
+    tally: &mut Tally,
+) -> Command {
+    if s.pickup.ignore_center {
+        s.obstacle.ignore_center = true;
+    }
+    let was = s.active;
+    s.active = Active::Other;
+    match s.process {
+        Process::Searching if s.pickup.found => {
+            tally.activity.picking_up += STEP_S;
+            let (cmd, locked) = s.pickup.step(t);
+            tally.pickup_attempts += usize::from(locked);
+            cmd
+        }
+        Process::Searching | Process::PickedUp if s.obstacle.has_work() => {
+            tally.activity.avoiding += STEP_S;
+            s.obstacle.step(r.believed, heading)
+        }
+        Process::Searching => {
+            tally.activity.searching += STEP_S;
+            s.active = Active::Search;
+            let reached = s
+                .search
+                .waypoint
+                .is_some_and(|w| w.distance(r.believed) < WAYPOINT_TOLERANCE_M);
+            if (was != Active::Search || reached || s.search.waypoint.is_none())
+                && !s.search.resume(r.believed)
+            {
+                let here = r.believed;
+                let next = next_waypoint(r, here, heading, config, &mut world.nodes, world.inside);
+                s.search.waypoint = Some(next);
+            }
+            Command::Waypoint(s.search.waypoint.unwrap_or(r.believed))
+        }
+        Process::PickedUp | Process::DropOff => {
+            if s.process == Process::PickedUp {
+                tally.activity.homing += STEP_S;
+            } else {
+                tally.activity.dropping += STEP_S;
+            }
+            let (cmd, event) = s.dropoff.step(t, s.home, r.believed);
+            match event {
+                DropOffEvent::None => {}
+                DropOffEvent::Entering => s.process = Process::DropOff,
+                DropOffEvent::Lost => s.process = Process::PickedUp,
+                DropOffEvent::Release => release(r, s, world, tally),
+                DropOffEvent::Done => {
+                    s.process = Process::Searching;
+                    s.holding = false;
+                    s.obstacle = Obstacle::default();
+                    s.dropoff = DropOff::default();
+                    s.pickup.reset();
+                }
+            }
+            cmd
+        }
+    }
+}
+
+/// The fingers open at home: the cube drops where the gripper is; on the plate it is retrieved
+/// (and the home tags put the rover's estimate right), elsewhere it is back in the arena.
+fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
+    let Some(i) = s.grasped.take() else {
+        return;
+    };
+    let at = r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * GRIPPER_AHEAD_M;
+    if at.abs().max_element() < HOME_SIZE_M / 2.0 {
+        tally.retrieved += 1;
+        r.believed = r.pose.position();
+    } else {
+        tally.dropped_outside += 1;
+        world.cubes[i] = at;
+        world.alive[i] = true;
+        make_room(world, i, DVec2::from_angle(r.pose.heading_rad));
+    }
+}
+
+/// Drives the rover one step: the wheels' limits, the walls, and the other rovers (`others`,
+/// where they stand now), which stop it; odometry counts the distance actually moved.
+#[allow(clippy::too_many_arguments)]
+fn move_rover(
+    r: &mut Rover,
+    s: &mut State,
+    v: f64,
+    w: f64,
+    heading: f64,
+    config: &TrialConfig,
+    others: &[Pose2],
+    tally: &mut Tally,
+) {
+    let (pose, v, w) = DiffDrive::default().step(&r.pose, v, w, STEP_S);
+    let wall = config.arena_m / 2.0 - BODY_RADIUS_M;
+    let mut p = pose
+        .position()
+        .clamp(DVec2::splat(-wall), DVec2::splat(wall));
+    let before = r.pose.position();
+    let blocked = others.iter().any(|o| {
+        let d = o.position();
+        p.distance(d) < 2.0 * BODY_RADIUS_M && p.distance(d) < before.distance(d)
+    });
+    if blocked {
+        p = before;
+        if !s.in_contact {
+            tally.collisions += 1;
+        }
+    }
+    s.in_contact = blocked;
+    let moved = (p - before).length() * v.signum();
+    r.believed += DVec2::from_angle(heading + w * STEP_S / 2.0) * moved;
+    r.pose = Pose2 {
+        x_m: p.x,
+        y_m: p.y,
+        heading_rad: pose.heading_rad,
+    };
+    r.last_command = (if blocked { 0.0 } else { v }, w);
+}
+
+/// The gripper: open and down during a pick-up it pushes a cube in its mouth ahead of it (and
+/// whatever cubes that one then meets); closing, it takes the cube between the fingers;
+/// opening, it lets go of one not yet held.
+fn handle_gripper(r: &Rover, s: &mut State, world: &mut World) {
+    let searching = s.process == Process::Searching;
+    let ahead = DVec2::from_angle(r.pose.heading_rad);
+    if searching && s.pickup.found && !s.pickup.closed {
+        for i in 0..world.cubes.len() {
+            let c = world.cubes[i];
+            if !world.alive[i] || c.distance(r.pose.position()) > 0.5 {
+                continue;
+            }
+            let l = r.pose.to_local(c);
+            if l.y.abs() < MOUTH_HALF_WIDTH_M
+                && l.x < GRIPPER_AHEAD_M
+                && l.x > GRIPPER_AHEAD_M - MOUTH_DEPTH_M
+            {
+                world.cubes[i] = r.pose.position() + ahead * GRIPPER_AHEAD_M + ahead.perp() * l.y;
+                make_room(world, i, ahead);
+            }
+        }
+    }
+    if searching && s.pickup.closed && s.grasped.is_none() {
+        s.grasped = (0..world.cubes.len()).find(|&i| {
+            let l = r.pose.to_local(world.cubes[i]);
+            world.alive[i]
+                && l.y.abs() < MOUTH_HALF_WIDTH_M
+                && (l.x - GRIPPER_AHEAD_M).abs() < MOUTH_DEPTH_M
+        });
+    }
+    if searching && !s.pickup.closed && !s.holding {
+        s.grasped = None;
+    }
+}
+
+/// Cube `i` was moved: a cube it now overlaps is pushed on along `dir` (unit) to just touch
+/// it, and so on down the line.
+fn make_room(world: &mut World, mut i: usize, dir: DVec2) {
+    for _ in 0..world.cubes.len() {
+        let c = world.cubes[i];
+        let Some(j) = (0..world.cubes.len())
+            .find(|&j| j != i && world.alive[j] && world.cubes[j].distance(c) < CUBE_SIZE_M)
+        else {
+            return;
+        };
+        world.cubes[j] = c + dir * (CUBE_SIZE_M + 1e-3);
+        i = j;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trial::Behaviour;
+    use swarmcam_core::fov::REPORT;
+    use swarmcam_core::layout::Distribution;
+
+    fn config(robots: usize, minutes: f64, arena_m: f64) -> TrialConfig {
+        TrialConfig {
+            robots,
+            minutes,
+            search: Search::Random,
+            distribution: Distribution::Clustered,
+            seed: 4,
+            arena_m,
+            magnetometer: Magnetometer::Ideal,
+            behaviour: Behaviour::BaseCode,
+        }
+    }
+
+    fn model() -> VisibilityModel {
+        VisibilityModel::new(REPORT)
+    }
+
+    /// One rover, one cube where its first waypoint (0.5 m behind it, away from home) turns it
+    /// to: it waits out the start delay, sees the cube, locks on, grasps and holds it, carries
+    /// it home, finds the home tags, drops it on the plate and backs out, once each.
+    #[test]
+    fn a_rover_fetches_a_cube_the_base_codes_way() {
+        let c = config(1, 3.0, 15.0);
+        // Rover 0 starts at (1.308, 0) facing home.
+        let cubes = vec![DVec2::new(2.6, 0.05)];
+        let r = run(&c, &mut model(), model(), cubes).unwrap();
+        assert_eq!(r.tags_detected, 1, "{r:?}");
+        assert_eq!(
+            (r.pickup_attempts, r.pickups, r.tags_retrieved),
+            (1, 1, 1),
+            "{r:?}"
+        );
+        assert_eq!(
+            (r.false_holds, r.collisions, r.dropped_outside_home),
+            (0, 0, 0)
+        );
+        let a = r.activity_s;
+        assert!((a.waiting - START_DELAY_S).abs() < 0.05, "{a:?}");
+        assert!(
+            a.picking_up > GRASP_S && a.homing > 1.0 && a.dropping > DROP_DONE_S,
+            "{a:?}"
+        );
+        let all = a.waiting + a.searching + a.picking_up + a.avoiding + a.homing + a.dropping;
+        assert!((all - 180.0).abs() < 0.05, "{a:?}");
+    }
+
+    /// A cube beside the gripper's path, nearer than the lock distance where it can no longer
+    /// be centred: the fingers close on nothing, the rover backs off and gives up or retries,
+    /// and nothing is taken for held.
+    #[test]
+    fn a_cube_outside_the_fingers_is_not_held() {
+        let mut s = State::new(&Pose2::new_deg(0.0, 0.0, 0.0));
+        let mut world = World {
+            cubes: vec![DVec2::new(GRIPPER_AHEAD_M, 0.04)],
+            alive: vec![true],
+            detected: vec![false],
+            nodes: Nodes::new(15.0),
+            model: model(),
+            disk: Vec::new(),
+            inside: 7.2,
+            arena_m: 15.0,
+            search: Search::Random,
+        };
+        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
+        let mut r = rovers.into_iter().next().unwrap();
+        r.pose = Pose2::new_deg(0.0, 0.0, 0.0);
+        s.pickup.found = true;
+        s.pickup.closed = true;
+        handle_gripper(&r, &mut s, &mut world);
+        assert_eq!(s.grasped, None);
+        world.cubes[0].y = 0.01;
+        handle_gripper(&r, &mut s, &mut world);
+        assert_eq!(s.grasped, Some(0));
+    }
+
+    /// Crowded: rovers meet, the sonars turn them away, and where they still touch (a pick-up
+    /// or a drop-off, which do not avoid) they stop rather than pass through each other. In a
+    /// 4 m arena every heading has a wall or a rover within the sonars' 0.8 m: the base code
+    /// turns on the spot for good.
+    #[test]
+    fn crowded_rovers_avoid_and_collide() {
+        let c = config(8, 5.0, 6.0);
+        let r = super::super::run(&c, &mut model(), &model()).unwrap();
+        let driving = 8.0 * (300.0 - START_DELAY_S);
+        assert!(r.activity_s.avoiding > 0.2 * driving, "{r:?}");
+        assert!(r.collisions > 0 && r.tags_retrieved > 0, "{r:?}");
+        assert_eq!(r, super::super::run(&c, &mut model(), &model()).unwrap());
+        let r = super::super::run(&config(8, 5.0, 4.0), &mut model(), &model()).unwrap();
+        assert!(r.activity_s.avoiding > 0.9 * driving, "{r:?}");
+        assert_eq!(r.pickup_attempts, 0, "{r:?}");
+    }
+
+    /// The base code's turn rates: its yaw PIDs' gains through the PWM scale.
+    #[test]
+    fn yaw_gains_follow_the_pids() {
+        assert!((yaw_gain(FAST_YAW_KP) - 1.389).abs() < 1e-3);
+        assert!((yaw_gain(SLOW_YAW_KP) - 1.620).abs() < 1e-3);
+    }
+}
