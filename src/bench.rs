@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 16] = [
+const CASES: [&str; 17] = [
     "still",
     "still_rgb",
     "still_start",
@@ -81,6 +81,7 @@ const CASES: [&str; 16] = [
     "detect_noisy",
     "blobs",
     "blobs_noisy",
+    "deblur",
     "map_paper",
     "map_camera",
     "map_tag_pose",
@@ -183,6 +184,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "map_tag_pose",
         "blobs",
         "blobs_noisy",
+        "deblur",
     ]
     .iter()
     .any(|c| wanted(c))
@@ -339,7 +341,9 @@ fn median_s(n: u32, mut f: impl FnMut()) -> f64 {
 
 /// `detect`, `detect_noisy`: the median time to detect the tags of one rendered frame (a view
 /// of a pile in the sun); `blobs`, `blobs_noisy`: the same frames through the tag-candidate
-/// blob detector; `map_paper`, `map_camera`: pixels a second through each ground model;
+/// blob detector; `deblur`: the noisy frame deblurred for a 60 deg/s turn in a 10 ms exposure
+/// (`swarmcam_core::deblur`: every tile deconvolved); `map_paper`, `map_camera`: pixels a
+/// second through each ground model;
 /// `map_tag_pose`: tags a second through the homography decomposition.
 fn detect_and_map_cases(
     renderer: &Renderer,
@@ -378,6 +382,20 @@ fn detect_and_map_cases(
             let _ = std::hint::black_box(swarmcam_core::blob::find_blobs(&gray, &config));
         });
         cases.push(Case::median(name, n, median));
+    }
+    {
+        use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
+        let gray = GrayImage::from_rgb(noisy.width, noisy.height, &noisy.rgb)?;
+        let settings = DeblurSettings {
+            motion: swarmcam_core::motion::Motion::new(0.0, 60.0)?,
+            exposure_s: 0.01,
+            nsr: None,
+        };
+        let mut deblurrer = Deblurrer::new(&cam);
+        let median = median_s(n, || {
+            let _ = std::hint::black_box(deblurrer.deblur(&gray, &settings));
+        });
+        cases.push(Case::median("deblur", n, median));
     }
     let pixels: Vec<Observation> = (0..frame.height)
         .flat_map(|y| (0..frame.width).map(move |x| (x, y)))
@@ -525,6 +543,7 @@ fn trial_case() -> Result<Case> {
         arena_m: 15.0,
         magnetometer: Magnetometer::Ideal,
         behaviour: Behaviour::BaseCode,
+        slow_on_blob: false,
     };
     let t = Instant::now();
     std::hint::black_box(trial::run(&config, &mut model.clone(), &model)?);

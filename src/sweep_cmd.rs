@@ -68,6 +68,23 @@ pub struct SweepArgs {
     /// every frame: the labelled and read tags it finds, and its candidates a frame.
     #[arg(long)]
     blobs: bool,
+    /// Also deblur every frame from its known motion (the swept or given speed and turn, the
+    /// shot's exposure) and read it again: the share read with and without deblurring.
+    #[arg(long)]
+    deblur: bool,
+    /// With `--deblur`: the Wiener filter's noise-to-signal ratio (default: the frame's noise
+    /// over a tag's contrast, plus 0.003 for what the blur model misses).
+    #[arg(long, requires = "deblur", allow_negative_numbers = true)]
+    deblur_nsr: Option<f64>,
+    /// With `--deblur`: deblur for this multiple of the true motion (1.1: the rover's odometry
+    /// reads 10 % high), to see what an error in the known motion costs.
+    #[arg(
+        long,
+        requires = "deblur",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    deblur_motion_scale: f64,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -110,6 +127,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         quad_sigma: args.quad_sigma,
         by_smear: args.by_smear,
         blobs: args.blobs,
+        deblur: args.deblur,
+        deblur_nsr: args.deblur_nsr,
+        deblur_motion_scale: args.deblur_motion_scale,
         frames_out: args.frames_out.clone(),
     };
     let cam = &sweep.camera;
@@ -177,6 +197,32 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                     b.fraction_read_found,
                     b.candidates_per_frame,
                     b.false_per_frame
+                );
+            }
+        }
+        if args.deblur {
+            crate::say!(
+                "\n{:>10} {:>9} {:>9} {:>9} {:>9} {:>9}",
+                args.param.name(),
+                "labelled",
+                "read",
+                "deblurred",
+                "gained",
+                "lost"
+            );
+            for (p, d) in result
+                .points
+                .iter()
+                .filter_map(|p| Some((p, p.deblurred.as_ref()?)))
+            {
+                crate::say!(
+                    "{:>10} {:>9} {:>9.3} {:>9.3} {:>9} {:>9}",
+                    p.value,
+                    p.labelled,
+                    p.fraction_read,
+                    d.fraction_read,
+                    d.gained,
+                    d.lost
                 );
             }
         }

@@ -48,6 +48,15 @@ pub struct TrialArgs {
     /// report, by tag and turn rate, how often the camera read the cubes the model offers.
     #[arg(long, requires = "camera_in_the_loop")]
     compare_model: bool,
+    /// With `--camera-in-the-loop`: base-code rovers look for tag candidates (dark square
+    /// blobs) in every frame, and after one with a candidate and no tag read, slow to 0.1 m/s
+    /// and stop turning while searching for 0.4 s (the report's proposed fix).
+    #[arg(long, requires = "camera_in_the_loop")]
+    slow_on_blob: bool,
+    /// With `--camera-in-the-loop`: also detect on every frame deblurred from the rover's
+    /// known motion (`swarmcam_core::deblur`), keeping what either reads.
+    #[arg(long, requires = "camera_in_the_loop")]
+    deblur: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -80,13 +89,14 @@ pub fn run(args: &TrialArgs) -> Result<()> {
         arena_m: args.arena_m,
         magnetometer: args.magnetometer,
         behaviour: args.behaviour,
+        slow_on_blob: args.slow_on_blob,
     };
     let camera = match (args.camera_in_the_loop, args.compare_model) {
         (false, _) => TrialCamera::Model,
         (true, false) => TrialCamera::Rendered,
         (true, true) => TrialCamera::CompareModel,
     };
-    let out = trial::run(&config, camera, args.gpu.adapter.as_deref())?;
+    let out = trial::run(&config, camera, args.gpu.adapter.as_deref(), args.deblur)?;
     if args.json {
         crate::say!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -126,6 +136,13 @@ pub fn run(args: &TrialArgs) -> Result<()> {
                 100.0 * a.avoiding / all,
                 100.0 * a.homing / all,
                 100.0 * a.dropping / all
+            );
+        }
+        if let Some(s) = &result.slow_down {
+            crate::say!(
+                "slow-down: {} frames with a tag candidate and no tag read; {:.0} rover-seconds driven slowed",
+                s.triggers,
+                s.slowed_s
             );
         }
         if let Some(c) = &out.model_check {

@@ -11,9 +11,12 @@ use serde_json::json;
 use swarmcam_app::vision::{read_gray, render_ground_points};
 use swarmcam_app::{files, plot};
 use swarmcam_core::blob::{find_blobs, BlobConfig};
+use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
 use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
 use swarmcam_core::fov::{self, Trapezoid};
+use swarmcam_core::gray::GrayImage;
 use swarmcam_core::map::{self, MapModel, Observation};
+use swarmcam_core::motion::Motion;
 use swarmcam_core::{CameraModel, Pose2};
 use swarmcam_renderer::{assets, Gpu, Renderer};
 
@@ -31,11 +34,77 @@ pub struct DetectArgs {
     /// light margin; `swarmcam_core::blob`), each with its box, centre, fill and margin.
     #[arg(long)]
     blobs: bool,
+    /// Deblur the image first from the rover's known motion during the exposure (`--speed`,
+    /// `--turn`, `--exposure-ms`, through the camera model: `swarmcam_core::deblur`), then
+    /// detect on the deblurred image.
+    #[arg(long, requires = "exposure_ms")]
+    deblur: bool,
+    /// With `--deblur`: the rover's forward speed during the exposure, m/s.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        requires = "deblur",
+        allow_negative_numbers = true
+    )]
+    speed: f64,
+    /// With `--deblur`: its turn rate, deg/s counter-clockwise.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        requires = "deblur",
+        allow_negative_numbers = true
+    )]
+    turn: f64,
+    /// With `--deblur`: the exposure, ms (a frame's labels give it as `shot.exposure_ms`).
+    #[arg(long, requires = "deblur", allow_negative_numbers = true)]
+    exposure_ms: Option<f64>,
+    /// With `--deblur`: the Wiener filter's noise-to-signal ratio (default: the image's noise
+    /// over a tag's contrast, plus 0.003 for what the blur model misses).
+    #[arg(long, requires = "deblur", allow_negative_numbers = true)]
+    deblur_nsr: Option<f64>,
+    /// With `--deblur`: the camera that took the image (its lens and mount give the blur).
+    #[arg(
+        long,
+        value_name = "NAME|FILE",
+        default_value = "swarmie",
+        requires = "deblur"
+    )]
+    camera: String,
+    /// With `--deblur`: also write the deblurred image here.
+    #[arg(long, value_name = "FILE.png", requires = "deblur")]
+    deblur_out: Option<PathBuf>,
+}
+
+/// The image deblurred as `detect --deblur` asks, written where `--deblur-out` says.
+fn deblurred(args: &DetectArgs, gray: GrayImage) -> Result<GrayImage> {
+    if !args.deblur {
+        return Ok(gray);
+    }
+    if let Some(p) = &args.deblur_out {
+        check_extension(p, "png", "--deblur-out")?;
+    }
+    let camera = CameraModel::from_name_or_file(&args.camera)?;
+    let settings = DeblurSettings {
+        motion: Motion::new(args.speed, args.turn)?,
+        exposure_s: args.exposure_ms.unwrap_or(f64::NAN) / 1e3,
+        nsr: args.deblur_nsr,
+    };
+    let sharp = Deblurrer::new(&camera)
+        .deblur(&gray, &settings)
+        .map_err(|e| anyhow!("{}: {e}", args.image.display()))?;
+    if let Some(p) = &args.deblur_out {
+        let img = image::GrayImage::from_raw(sharp.width(), sharp.height(), sharp.data().to_vec())
+            .ok_or_else(|| anyhow!("deblurred image of the wrong size"))?;
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+        files::write_all_or_nothing(&[(p.clone(), png)])?;
+    }
+    Ok(sharp)
 }
 
 /// Every tag in an image.
 pub fn detect(args: &DetectArgs) -> Result<()> {
-    let gray = read_gray(&args.image)?;
+    let gray = deblurred(args, read_gray(&args.image)?)?;
     let mut det = Detector::new(&DetectorConfig::default())?;
     let found: Vec<Detection> = det.detect(&gray);
     let blobs = if args.blobs {

@@ -140,11 +140,30 @@ fn issue_6_protocol_round_trips_and_bad_lines() {
             b"{\"id\": 9, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_degps\": 1e300}",
             "`turn_degps` = 1e300: use",
         ),
+        (
+            b"{\"id\": 11, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"deblur\": \"yes\"}",
+            "\"deblur\" must be true or false",
+        ),
     ] {
         let r = c.send_raw(line);
         assert_eq!(r["ok"], false, "{r}");
         assert!(r["error"].as_str().unwrap().contains(needle), "{r}");
     }
+    // Issue 22: turning at 90 deg/s the cube's tags smear past reading; `"deblur": true`
+    // detects on the frame deblurred from the request's motion, and reads them.
+    let mut turning = |deblur: bool| {
+        let mut f = frame(12, "deblurred", 0.0, 0.0, 0.0);
+        f["turn_degps"] = json!(90.0);
+        f["deblur"] = json!(deblur);
+        let r = c.call(f);
+        assert_eq!(r["ok"], true, "{r}");
+        r["targets"].as_array().unwrap().len()
+    };
+    let (blurred, deblurred) = (turning(false), turning(true));
+    assert!(
+        deblurred > blurred,
+        "{blurred} targets as taken, {deblurred} deblurred"
+    );
     let long = format!(
         "{{\"id\": 8, \"op\": \"camera_info\", \"pad\": \"{}\"}}",
         "x".repeat(1 << 20)
@@ -273,6 +292,21 @@ fn issue_6_stdio_and_the_python_client() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `swarmcam trial ARGS` fails with one line on standard error, which it returns.
+fn trial_refuses(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .arg("trial")
+        .args(args)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(
+        !o.status.success() && err.lines().count() == 1,
+        "{args:?}: {err}"
+    );
+    err
+}
+
 /// `swarmcam trial`: deterministic for its seed, JSON with the counts, the report's table, and
 /// bad values refused.
 #[test]
@@ -335,16 +369,7 @@ fn issue_6_trial_command() {
         &["--behaviour", "perfect"],
     ] {
         // Alone: `trial` above already passes --robots and --minutes.
-        let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
-            .args(["trial", "--json"])
-            .args(bad)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            !o.status.success() && err.lines().count() == 1,
-            "{bad:?}: {err}"
-        );
+        let err = trial_refuses(&[&["--json"][..], bad].concat());
         // The line names the flag and its value.
         let named = err.contains(bad[0]) && err.to_lowercase().contains(&bad[1].to_lowercase());
         assert!(named, "{bad:?}: {err}");
@@ -393,6 +418,32 @@ fn issue_22_base_code_rovers_with_the_camera_in_the_loop() {
     assert!((all - 180.0).abs() < 0.05, "{a}");
     let model = run(&[]);
     assert!(f(&model, "pickups") >= 1.0, "{model}");
+    assert!(model.get("slow_down").is_none(), "{model}");
+    // The report's proposed fixes in the loop: slowing down on tag candidates (here with the
+    // deblurred frames read too): frames with a candidate and no tag read slow the search.
+    let fixed = run(&["--camera-in-the-loop", "--slow-on-blob", "--deblur"]);
+    let s = &fixed["slow_down"];
+    assert!(f(s, "triggers") >= 1.0 && f(s, "slowed_s") > 0.0, "{fixed}");
+    assert!(
+        f(s, "slowed_s") <= 2.0 * 0.4 * f(s, "triggers") + 1e-9,
+        "{fixed}"
+    );
+    // Slowing down needs the candidate detector on rendered frames, and a base-code rover.
+    for (bad, named) in [
+        (&["--slow-on-blob"][..], "--camera-in-the-loop"),
+        (
+            &[
+                "--camera-in-the-loop",
+                "--slow-on-blob",
+                "--behaviour",
+                "ideal",
+            ],
+            "--slow-on-blob",
+        ),
+    ] {
+        let err = trial_refuses(&[&["--minutes", "1"][..], bad].concat());
+        assert!(err.contains(named), "{bad:?}: {err}");
+    }
 }
 
 /// `sweep --by-smear`: the visibility model's smear (turn x exposure x smear arm) and its tags'

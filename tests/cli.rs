@@ -327,6 +327,33 @@ fn issue_3_bad_input() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let far = d.join("far.png");
     fails_cleanly(&mut render_cmd(&far, &["--pose", "1e9,0,0"]), &far, "1e9");
+    // Issue 22: `detect --deblur` refuses a bad exposure, turn or ratio by its flag, an image
+    // of another size than the camera's by its size, and writes no deblurred image.
+    let sharp = d.join("sharp.png");
+    let deblur = |extra: &[&str]| {
+        let mut c = swarmcam();
+        c.args(["detect", tiny.to_str().unwrap(), "--deblur", "--deblur-out"])
+            .arg(&sharp)
+            .args(extra);
+        c
+    };
+    fails_cleanly(
+        &mut deblur(&["--exposure-ms", "0"]),
+        &sharp,
+        "--exposure-ms",
+    );
+    fails_cleanly(
+        &mut deblur(&["--exposure-ms", "10", "--turn", "1e4"]),
+        &sharp,
+        "--turn",
+    );
+    fails_cleanly(
+        &mut deblur(&["--exposure-ms", "10", "--deblur-nsr", "-1"]),
+        &sharp,
+        "--deblur-nsr",
+    );
+    fails_cleanly(&mut deblur(&["--exposure-ms", "10"]), &sharp, "4x3");
+    fails_cleanly(&mut deblur(&[]), &sharp, "--exposure-ms");
 }
 
 #[test]

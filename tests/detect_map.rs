@@ -265,6 +265,15 @@ fn issue_3_rendered_trapezoid_matches_model_and_report() {
     }
 }
 
+/// The points of `swarmcam sweep --param turn --frames 10 --json ARGS`.
+fn turn_sweep_points(args: &[&str]) -> Vec<serde_json::Value> {
+    let mut cmd = crate::common::swarmcam();
+    cmd.args(["sweep", "--param", "turn", "--frames", "10", "--json"]);
+    let out = crate::common::run_ok(cmd.args(args));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v["points"].as_array().unwrap().clone()
+}
+
 /// Issue 22, item 3: the cheap tag-candidate detector (`swarmcam_core::blob`) on the sweep's
 /// rendered frames, judged by their labels. Still, it puts a candidate on every tag AprilTag
 /// reads; turning at 60 deg/s, where the smear defeats AprilTag, it still finds most of the
@@ -276,15 +285,7 @@ fn issue_3_rendered_trapezoid_matches_model_and_report() {
 /// against AprilTag's 0.22; at noon none.
 #[test]
 fn issue_22_blob_candidates_find_the_tags_a_smear_hides() {
-    let sweep = |extra: &[&str]| -> Vec<serde_json::Value> {
-        let mut cmd = crate::common::swarmcam();
-        cmd.args([
-            "sweep", "--param", "turn", "--frames", "10", "--blobs", "--json",
-        ]);
-        let out = crate::common::run_ok(cmd.args(extra));
-        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v["points"].as_array().unwrap().clone()
-    };
+    let sweep = |extra: &[&str]| turn_sweep_points(&[&["--blobs"][..], extra].concat());
     let f = |p: &serde_json::Value, key: &str| p["blobs"][key].as_f64().unwrap();
     let indoor = sweep(&["--values", "0,60"]);
     let (still, turning) = (&indoor[0], &indoor[1]);
@@ -336,4 +337,92 @@ fn issue_22_blob_candidates_find_the_tags_a_smear_hides() {
         });
         assert!(on, "no candidate on the tag at {c:?}: {v}");
     }
+}
+
+/// Issue 22, item 2: known-motion deblurring. Where it is real: turning at 30 and 90 deg/s in
+/// the indoor light, deblurring each frame from its known motion reads far more of the labelled
+/// tags than the frames as they were (measured, 10 frames a value: 0.59 -> 0.74 at 30 deg/s,
+/// 0.07 -> 0.52 at 90), and loses none of those read before. Where it is not: still, there is
+/// nothing to undo (the frame comes back byte for byte, so the reads are the same); at noon the
+/// exposure is too short to blur, and the sun's wash-out is no blur; and a motion known 20 %
+/// short leaves a 90 deg/s turn almost as unread as before.
+#[test]
+fn issue_22_deblurring_reads_what_a_known_turn_smeared() {
+    let sweep = |extra: &[&str]| turn_sweep_points(&[&["--deblur"][..], extra].concat());
+    let f = |p: &serde_json::Value, key: &str| p["deblurred"][key].as_f64().unwrap();
+    let read = |p: &serde_json::Value| p["fraction_read"].as_f64().unwrap();
+    let indoor = sweep(&["--values", "0,30,90"]);
+    let (still, slow, fast) = (&indoor[0], &indoor[1], &indoor[2]);
+    assert_eq!(f(still, "fraction_read"), read(still), "{still}");
+    assert_eq!(
+        (f(still, "gained"), f(still, "lost")),
+        (0.0, 0.0),
+        "{still}"
+    );
+    assert!(f(slow, "fraction_read") >= read(slow) + 0.08, "{slow}");
+    assert!(f(fast, "fraction_read") >= read(fast) + 0.3, "{fast}");
+    for p in [slow, fast] {
+        assert!(f(p, "lost") <= 2.0, "{p}");
+    }
+    let noon = sweep(&["--values", "60", "--lighting", "midday-sun"]);
+    assert!(
+        (f(&noon[0], "fraction_read") - read(&noon[0])).abs() < 0.02,
+        "{}",
+        noon[0]
+    );
+    let short = sweep(&["--values", "90", "--deblur-motion-scale", "0.8"]);
+    assert!(
+        f(&short[0], "fraction_read") < read(&short[0]) + 0.1,
+        "{}",
+        short[0]
+    );
+    // `detect --deblur` on a frame rendered turning at 90 deg/s reads more tags than on the
+    // frame as it is, and writes the deblurred image.
+    let dir = crate::common::temp_dir("detect_map", "deblur");
+    let (png, labels, sharp) = (
+        dir.join("turn.png"),
+        dir.join("turn.json"),
+        dir.join("sharp.png"),
+    );
+    crate::common::run_ok(crate::common::swarmcam().args([
+        "render",
+        "--pose",
+        "0.8,-3.05,90",
+        "--lighting",
+        "indoor",
+        "--turn",
+        "90",
+        "--out",
+        png.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+    ]));
+    let shot: serde_json::Value = serde_json::from_slice(&std::fs::read(&labels).unwrap()).unwrap();
+    let exposure_ms = shot["shot"]["exposure_s"].as_f64().unwrap() * 1e3;
+    let count = |extra: &[&str]| -> usize {
+        let out = crate::common::run_ok(
+            crate::common::swarmcam()
+                .args(["detect", png.to_str().unwrap(), "--json"])
+                .args(extra),
+        );
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["detections"].as_array().unwrap().len()
+    };
+    let ms = format!("{exposure_ms}");
+    let before = count(&[]);
+    let after = count(&[
+        "--deblur",
+        "--turn",
+        "90",
+        "--exposure-ms",
+        &ms,
+        "--deblur-out",
+        sharp.to_str().unwrap(),
+    ]);
+    assert!(
+        after >= before + 2,
+        "{before} tags as it is, {after} deblurred"
+    );
+    let img = image::open(&sharp).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 240));
 }

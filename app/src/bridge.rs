@@ -7,7 +7,9 @@ use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
 use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::gray::GrayImage;
 use swarmcam_core::map::CameraMapper;
 use swarmcam_core::{CameraModel, Scene, SceneFile};
 use swarmcam_renderer::{assets, Gpu, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
@@ -156,7 +158,17 @@ fn frame_output(
     };
     let shot = Shot::from_spec(&gpu_scene.scene, target.camera(), request.pose, &spec)?;
     let frame = renderer.render_shot(gpu_scene, target, &shot)?;
-    let found = detect_frame(detector, &frame)?;
+    let found = if request.deblur {
+        let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+        let settings = DeblurSettings {
+            motion: shot.motion,
+            exposure_s: shot.exposure.exposure_s,
+            nsr: None,
+        };
+        detector.detect(&Deblurrer::new(target.camera()).deblur(&gray, &settings)?)
+    } else {
+        detect_frame(detector, &frame)?
+    };
     let sightings = map_detections(mapper, &request.pose, &found)
         .into_iter()
         .map(|m| Sighting {

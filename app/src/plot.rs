@@ -309,6 +309,7 @@ mod tests {
             mean_world_error_m: None,
             mean_exposure_ms: 10.0,
             blobs: None,
+            deblurred: None,
         }
     }
 

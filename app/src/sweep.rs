@@ -10,10 +10,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use swarmcam_core::blob::{find_blobs, Blob, BlobConfig};
+use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
 use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{detection_of, set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
+use swarmcam_core::motion::Motion;
 use swarmcam_core::scene::{CubeFile, Face, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, RenderTarget, Renderer, Shot, ShotSpec};
@@ -104,6 +106,15 @@ pub struct Sweep {
     /// Also run the tag-candidate blob detector ([`swarmcam_core::blob`]) on every frame and
     /// tally what it finds against the labels and the tags read.
     pub blobs: bool,
+    /// Also deblur every frame from its known motion and exposure
+    /// ([`swarmcam_core::deblur`]) and tally what the detector reads on it.
+    pub deblur: bool,
+    /// With [`Sweep::deblur`]: the Wiener filter's noise-to-signal ratio; `None` for
+    /// [`swarmcam_core::deblur::default_nsr`] of each frame.
+    pub deblur_nsr: Option<f64>,
+    /// With [`Sweep::deblur`]: the motion the deblurring assumes, as a multiple of the true
+    /// one (1: known exactly; 1.1: the rover's odometry 10 % high).
+    pub deblur_motion_scale: f64,
     /// Also write every rendered frame as DIR/VALUE_FRAME.png.
     pub frames_out: Option<PathBuf>,
 }
@@ -130,6 +141,22 @@ pub struct Point {
     /// With [`Sweep::blobs`]: what the tag-candidate detector found.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub blobs: Option<BlobPoint>,
+    /// With [`Sweep::deblur`]: what the detector read on the deblurred frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deblurred: Option<DeblurPoint>,
+}
+
+/// What the detector read on the same frames deblurred from their known motion.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DeblurPoint {
+    /// Labelled tags read.
+    pub detected: usize,
+    /// Their share of the labelled tags.
+    pub fraction_read: f64,
+    /// Labelled tags read on the deblurred frame and not on the frame as it was.
+    pub gained: usize,
+    /// Labelled tags read on the frame as it was and not on the deblurred one.
+    pub lost: usize,
 }
 
 /// What the tag-candidate blob detector found at one value: a labelled tag counts as found
@@ -172,6 +199,9 @@ struct PointSums {
     errors: usize,
     exposure_ms: f64,
     blobs: BlobSums,
+    deblur_detected: usize,
+    deblur_gained: usize,
+    deblur_lost: usize,
 }
 
 /// The blob detector's running sums.
@@ -223,6 +253,7 @@ struct Rig {
     detector: Detector,
     mapper: CameraMapper,
     model: VisibilityModel,
+    deblurrer: Option<Deblurrer>,
 }
 
 /// Edges of `--by-smear`'s bins, cells; the last bin is open.
@@ -417,6 +448,22 @@ impl Sweep {
                 "use 0 to 10 pixels",
             ));
         }
+        if !(self.deblur_motion_scale.is_finite()
+            && (0.0..=4.0).contains(&self.deblur_motion_scale))
+        {
+            return Err(Error::invalid(
+                "--deblur-motion-scale",
+                self.deblur_motion_scale,
+                "use 0 to 4 (1: the true motion)",
+            ));
+        }
+        if let Some(n) = self.deblur_nsr.filter(|n| !(n.is_finite() && *n > 0.0)) {
+            return Err(Error::invalid(
+                "--deblur-nsr",
+                n,
+                "use a ratio above 0, such as 0.003",
+            ));
+        }
         if self.param == Param::Distance {
             if let Some(v) = self.values.iter().find(|v| !DISTANCE_RANGE_M.contains(*v)) {
                 return Err(Error::invalid(
@@ -450,6 +497,7 @@ impl Sweep {
                 camera: self.camera.clone(),
             },
             model: VisibilityModel::of_camera(swarmcam_core::fov::REPORT, &self.camera),
+            deblurrer: self.deblur.then(|| Deblurrer::new(&self.camera)),
         };
         let mut points = Vec::new();
         let mut smear = SmearTally::default();
@@ -481,6 +529,16 @@ impl Sweep {
                 mean_world_error_m: (sums.errors > 0).then(|| sums.error_m / sums.errors as f64),
                 mean_exposure_ms: sums.exposure_ms / self.frames as f64,
                 blobs: self.blobs.then(|| sums.blobs.point(n, self.frames)),
+                deblurred: self.deblur.then(|| DeblurPoint {
+                    detected: sums.deblur_detected,
+                    fraction_read: if n > 0 {
+                        sums.deblur_detected as f64 / n as f64
+                    } else {
+                        0.0
+                    },
+                    gained: sums.deblur_gained,
+                    lost: sums.deblur_lost,
+                }),
             });
         }
         Ok(SweepResult {
@@ -575,6 +633,28 @@ impl Sweep {
         if self.blobs {
             let blobs = find_blobs(&gray, &BlobConfig::default())?;
             tally_blobs(&mut sums.blobs, &blobs, &labels, &found);
+        }
+        if let Some(deblurrer) = rig.deblurrer.as_mut() {
+            let k = self.deblur_motion_scale;
+            let settings = DeblurSettings {
+                motion: Motion {
+                    speed_mps: shot.motion.speed_mps * k,
+                    turn_radps: shot.motion.turn_radps * k,
+                },
+                exposure_s: shot.exposure.exposure_s,
+                nsr: self.deblur_nsr,
+            };
+            let sharp = deblurrer.deblur(&gray, &settings)?;
+            let found_sharp = rig.detector.detect(&sharp);
+            for l in labels.iter().filter(|l| labelled(l)) {
+                let (before, after) = (
+                    detection_of(l, &found).is_some(),
+                    detection_of(l, &found_sharp).is_some(),
+                );
+                sums.deblur_detected += usize::from(after);
+                sums.deblur_gained += usize::from(after && !before);
+                sums.deblur_lost += usize::from(before && !after);
+            }
         }
         if self.by_smear {
             let model = VisibilityModel {

@@ -24,7 +24,10 @@ use swarmcam_sim_bridge::trial::{
 use swarmcam_sim_bridge::BoxError;
 
 use crate::error::Result;
-use crate::sighting::{detect_frame, map_detections};
+use crate::sighting::map_detections;
+use swarmcam_core::blob::{find_blobs, BlobConfig};
+use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
+use swarmcam_core::gray::GrayImage;
 
 /// The visibility model of the real camera: its trapezoid of visible ground.
 pub fn visibility_model() -> Result<VisibilityModel> {
@@ -47,6 +50,21 @@ pub struct RenderedCamera {
     mapper: CameraMapper,
     camera: CameraModel,
     arena_m: f64,
+    /// Look for tag candidates in every frame ([`Camera::candidates`]).
+    blobs: bool,
+    /// Candidates in the last frame.
+    last_candidates: usize,
+    /// Also detect on every frame deblurred from its known motion.
+    deblurrer: Option<Deblurrer>,
+}
+
+/// What the rendered camera does besides rendering and detecting.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CameraOptions {
+    /// Look for tag candidates (`--slow-on-blob`).
+    pub blobs: bool,
+    /// Also detect on each frame deblurred from the rover's motion (`--deblur`).
+    pub deblur: bool,
 }
 
 /// What one rendered frame showed.
@@ -64,6 +82,15 @@ impl RenderedCamera {
     /// The real camera (`swarmie`) on the adapter whose name contains `adapter` (any, if
     /// `None`), for a trial in an arena `arena_m` across.
     pub fn new(adapter: Option<&str>, arena_m: f64) -> Result<Self> {
+        Self::with_options(adapter, arena_m, CameraOptions::default())
+    }
+
+    /// [`RenderedCamera::new`], looking for tag candidates or deblurring as `options` say.
+    pub fn with_options(
+        adapter: Option<&str>,
+        arena_m: f64,
+        options: CameraOptions,
+    ) -> Result<Self> {
         let camera = CameraModel::swarmie();
         let gpu = Gpu::new(adapter)?;
         let renderer = Renderer::new(&gpu, &assets::default_dir())?;
@@ -75,8 +102,11 @@ impl RenderedCamera {
             mapper: CameraMapper {
                 camera: camera.clone(),
             },
+            deblurrer: options.deblur.then(|| Deblurrer::new(&camera)),
             camera,
             arena_m,
+            blobs: options.blobs,
+            last_candidates: 0,
         })
     }
 
@@ -91,6 +121,7 @@ impl RenderedCamera {
         exact: bool,
     ) -> Result<Look> {
         let cubes = around.cubes;
+        self.last_candidates = 0;
         let Some((scene, near)) = near_scene(self.arena_m, pose, around)? else {
             return Ok(Look::default());
         };
@@ -102,7 +133,21 @@ impl RenderedCamera {
         };
         let shot = Shot::from_spec(&scene, &self.camera, *pose, &spec)?;
         let frame = self.renderer.render_shot(&gpu_scene, &self.target, &shot)?;
-        let found = detect_frame(&mut self.detector, &frame)?;
+        let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+        if self.blobs {
+            self.last_candidates = find_blobs(&gray, &BlobConfig::default())?.len();
+        }
+        let mut found = self.detector.detect(&gray);
+        if let Some(d) = self.deblurrer.as_mut() {
+            // The frame and its deblurred copy both: deblurring loses a few tags the frame
+            // reads (docs/report-future-work.md); each cube is matched once below.
+            let settings = DeblurSettings {
+                motion: shot.motion,
+                exposure_s: shot.exposure.exposure_s,
+                nsr: None,
+            };
+            found.extend(self.detector.detect(&d.deblur(&gray, &settings)?));
+        }
         let mut read = Vec::new();
         if exact {
             let mut labels = tag_labels(&scene, &self.camera, pose, &frame.range);
@@ -208,6 +253,10 @@ impl Camera for RenderedCamera {
     ) -> Result<Vec<(usize, DVec2)>, BoxError> {
         Ok(self.look(pose, speed_mps, turn_radps, around, false)?.seen)
     }
+
+    fn candidates(&self) -> Option<usize> {
+        self.blobs.then_some(self.last_candidates)
+    }
 }
 
 /// A trial's result, and the model check where asked for (`trial --json` writes it).
@@ -232,17 +281,23 @@ pub enum TrialCamera {
     CompareModel,
 }
 
-/// Runs a trial with `camera` (a rendered one on the adapter matching `adapter`).
+/// Runs a trial with `camera` (a rendered one on the adapter matching `adapter`, deblurring
+/// its frames with `deblur`; it looks for tag candidates when the trial slows down on them).
 pub fn run(
     config: &TrialConfig,
     camera: TrialCamera,
     adapter: Option<&str>,
+    deblur: bool,
 ) -> Result<TrialOutput> {
     let model = visibility_model()?;
+    let options = CameraOptions {
+        blobs: config.slow_on_blob,
+        deblur,
+    };
     let (result, model_check) = match camera {
         TrialCamera::Model => (trial::run(config, &mut model.clone(), &model)?, None),
         TrialCamera::Rendered => {
-            let mut cam = RenderedCamera::new(adapter, config.arena_m)?;
+            let mut cam = RenderedCamera::with_options(adapter, config.arena_m, options)?;
             (trial::run(config, &mut cam, &model)?, None)
         }
         TrialCamera::CompareModel => {
@@ -490,6 +545,7 @@ fn report_row(
             arena_m: 15.0,
             magnetometer,
             behaviour,
+            slow_on_blob: false,
         };
         let r = trial::run(&config, &mut model.clone(), model)?;
         retrieved.push(r.tags_retrieved as f64);

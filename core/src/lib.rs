@@ -12,6 +12,7 @@ pub mod blob;
 pub mod camera;
 pub mod colour;
 pub mod dataset;
+pub mod deblur;
 #[cfg(feature = "detect")]
 pub mod detect;
 pub mod error;

@@ -496,24 +496,76 @@ fn detect<'py>(py: Python<'py>, image: PyReadonlyArrayDyn<'py, u8>) -> PyResult<
         .unwrap_or_else(|_| image.as_array().iter().copied().collect());
     let found = py
         .detach(|| -> Result<_, Error> {
-            let gray = match shape[..] {
-                [h, w, 3] => GrayImage::from_rgb(w as u32, h as u32, &data)?,
-                [h, w] => GrayImage::new(w as u32, h as u32, data)?,
-                _ => {
-                    return Err(Error::Core(swarmcam_core::Error::invalid(
-                        "detect",
-                        "image",
-                        format!("{shape:?}"),
-                        "give a (rows, cols, 3) RGB or (rows, cols) grey uint8 array",
-                    )))
-                }
-            };
+            let gray = gray_of("detect", &shape, data)?;
             Ok(Detector::new(&DetectorConfig::default())?.detect(&gray))
         })
         .map_err(py_err)?;
     // Through a JSON value, as `swarmcam detect --json` writes them (f32 fields widened).
     let value = serde_json::to_value(&found).map_err(|e| PyValueError::new_err(e.to_string()))?;
     to_py(py, &value)
+}
+
+/// The grey image of `image`, from a (rows, cols, 3) RGB or (rows, cols) grey uint8 array.
+fn gray_of(op: &str, shape: &[usize], data: Vec<u8>) -> Result<GrayImage, Error> {
+    Ok(match shape[..] {
+        [h, w, 3] => GrayImage::from_rgb(w as u32, h as u32, &data)?,
+        [h, w] => GrayImage::new(w as u32, h as u32, data)?,
+        _ => {
+            return Err(Error::Core(swarmcam_core::Error::invalid(
+                op,
+                "image",
+                format!("{shape:?}"),
+                "give a (rows, cols, 3) RGB or (rows, cols) grey uint8 array",
+            )))
+        }
+    })
+}
+
+/// The image deblurred from the rover's known motion during the exposure
+/// (`swarmcam_core::deblur`: per tile, the camera model's blur path, a Wiener filter), as a
+/// (rows, cols) grey uint8 array: what `swarmcam detect --deblur` detects on.
+///
+/// Args:
+///     image: a (rows, cols, 3) RGB or (rows, cols) grey uint8 array of the camera's size.
+///     exposure_ms: the exposure (a frame's labels give it as `shot.exposure_s`).
+///     speed_mps: forward speed during the exposure.
+///     turn_degps: turn rate, counter-clockwise.
+///     camera: the camera that took it: a preset name or a camera_info YAML path.
+///     nsr: the Wiener filter's noise-to-signal ratio (default: the image's noise over a
+///         tag's contrast, plus 0.003).
+#[pyfunction]
+#[pyo3(signature = (image, exposure_ms, speed_mps=0.0, turn_degps=0.0, camera="swarmie", nsr=None))]
+fn deblur<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArrayDyn<'py, u8>,
+    exposure_ms: f64,
+    speed_mps: f64,
+    turn_degps: f64,
+    camera: &str,
+    nsr: Option<f64>,
+) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
+    let shape = image.shape().to_vec();
+    let data = image
+        .as_slice()
+        .map(<[u8]>::to_vec)
+        .unwrap_or_else(|_| image.as_array().iter().copied().collect());
+    let cam = crate::camera(camera)?;
+    let sharp = py
+        .detach(|| -> Result<_, Error> {
+            let gray = gray_of("deblur", &shape, data)?;
+            let settings = DeblurSettings {
+                motion: swarmcam_core::motion::Motion::new(speed_mps, turn_degps)?,
+                exposure_s: exposure_ms / 1e3,
+                nsr,
+            };
+            Ok(Deblurrer::new(&cam).deblur(&gray, &settings)?)
+        })
+        .map_err(py_err)?;
+    let (w, h) = (sharp.width() as usize, sharp.height() as usize);
+    let arr = Array2::from_shape_vec((h, w), sharp.data().to_vec())
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(arr.into_pyarray(py))
 }
 
 /// A camera's ROS `sensor_msgs/CameraInfo` fields (`height`, `width`, `distortion_model`, `D`,
@@ -715,6 +767,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Frame>()?;
     m.add_class::<Dataset>()?;
     m.add_function(wrap_pyfunction!(detect, m)?)?;
+    m.add_function(wrap_pyfunction!(deblur, m)?)?;
     m.add_function(wrap_pyfunction!(camera_info, m)?)?;
     m.add_function(wrap_pyfunction!(map_pixel, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

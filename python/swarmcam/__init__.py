@@ -18,6 +18,15 @@ _assets = _os.path.join(_os.path.dirname(__file__), "assets")
 if _os.path.isfile(_os.path.join(_assets, "cube.gltf")):
     _os.environ.setdefault("SWARMCAM_ASSETS", _assets)
 
-from ._native import Dataset, Frame, Renderer, __version__, camera_info, detect, map_pixel  # noqa: E402
+from ._native import (  # noqa: E402
+    Dataset,
+    Frame,
+    Renderer,
+    __version__,
+    camera_info,
+    deblur,
+    detect,
+    map_pixel,
+)
 
-__all__ = ["Dataset", "Frame", "Renderer", "camera_info", "detect", "map_pixel", "__version__"]
+__all__ = ["Dataset", "Frame", "Renderer", "camera_info", "deblur", "detect", "map_pixel", "__version__"]

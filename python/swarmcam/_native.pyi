@@ -83,6 +83,16 @@ class Dataset:
 def detect(image: npt.NDArray[np.uint8]) -> list[dict[str, Any]]:
     """Every tag36h11 tag in a (rows, cols, 3) RGB or (rows, cols) grey image."""
 
+def deblur(
+    image: npt.NDArray[np.uint8],
+    exposure_ms: float,
+    speed_mps: float = 0.0,
+    turn_degps: float = 0.0,
+    camera: str = "swarmie",
+    nsr: float | None = None,
+) -> npt.NDArray[np.uint8]:
+    """The image deblurred from the rover's known motion during the exposure (grey)."""
+
 def camera_info(camera: str = "swarmie") -> dict[str, Any]:
     """The camera's ROS sensor_msgs/CameraInfo fields."""
 

@@ -160,6 +160,24 @@ def test_issue_17_detect_finds_the_labelled_tags(renderer, tmp_path):
     assert [d["id"] for d in swarmcam.detect(grey)]
 
 
+def test_issue_22_deblur_equals_the_cli_and_reads_more(renderer, tmp_path):
+    f = renderer.render(pose=PILE, seed=0, turn_degps=90.0, lighting="indoor")
+    exposure_ms = f.labels["shot"]["exposure_s"] * 1e3
+    sharp = swarmcam.deblur(f.image, exposure_ms=exposure_ms, turn_degps=90.0)
+    assert sharp.shape == (240, 320) and sharp.dtype == np.uint8
+    assert len(swarmcam.detect(sharp)) > len(swarmcam.detect(f.image))
+    # The same bytes as `detect --deblur --deblur-out` on the same frame.
+    out, cli_sharp = tmp_path / "turn.png", tmp_path / "sharp.png"
+    cli("render", "--pose", pose_arg(PILE), "--turn", "90", "--lighting", "indoor", "--out", out)
+    cli(
+        "detect", out, "--deblur", "--turn", "90", "--exposure-ms", repr(exposure_ms),
+        "--deblur-out", cli_sharp,
+    )
+    assert np.array_equal(np.asarray(Image.open(cli_sharp)), sharp)
+    with pytest.raises(ValueError, match="--exposure-ms"):
+        swarmcam.deblur(f.image, exposure_ms=0.0)
+
+
 def test_issue_17_camera_info_and_map_pixel_equal_the_cli():
     info = swarmcam.camera_info("swarmie")
     assert info["width"] == 320 and info["height"] == 240 and info["distortion_model"] == "plumb_bob"

@@ -5,7 +5,9 @@
 //!   "heading_deg": 0}, "speed_mps": 0.0, "turn_degps": 0.0}` answers `{"id": 1, "ok": true,
 //!   "image_png_base64": "...", "targets": [...], "tags_world": [...]}`: the camera frame, the
 //!   detection core's detections shaped like the base code's `targets` topic (`id`,
-//!   `center_px`, `corners_px`), and the robot's tag map so far, each robot its own;
+//!   `center_px`, `corners_px`), and the robot's tag map so far, each robot its own; with
+//!   `"deblur": true` the detections are of the frame deblurred from the request's motion
+//!   (`swarmcam_core::deblur`; the image is the frame as the camera took it);
 //! - `load_scene` (`"scene"`: a scene file's TOML text), `reset` (forget every robot's map, or
 //!   one robot's with `"robot"`, and go back to the starting scene) and `camera_info` (the
 //!   camera as ROS `sensor_msgs/CameraInfo` fields).
@@ -65,6 +67,8 @@ pub struct FrameRequest {
     pub speed_mps: f64,
     /// Turn rate during the exposure, deg/s counter-clockwise.
     pub turn_degps: f64,
+    /// Detect on the frame deblurred from this motion and the shot's exposure.
+    pub deblur: bool,
 }
 
 /// What the backend makes of a frame request.
@@ -155,7 +159,10 @@ pub struct Bridge<B: Backend> {
 /// The keys each op takes besides `id` and `op`: any other is refused by name (a misspelt
 /// `turn_degps` would otherwise be a still frame, silently).
 const OP_KEYS: [(&str, &[&str]); 4] = [
-    ("frame", &["robot", "pose", "speed_mps", "turn_degps"]),
+    (
+        "frame",
+        &["robot", "pose", "speed_mps", "turn_degps", "deblur"],
+    ),
     ("load_scene", &["scene"]),
     ("reset", &["robot"]),
     ("camera_info", &[]),
@@ -304,11 +311,18 @@ impl<B: Backend> Bridge<B> {
         // The renderer's limits, named by this request's keys.
         Motion::new(speed_mps, 0.0).map_err(|e| e.rekeyed("frame", "speed_mps"))?;
         Motion::new(0.0, turn_degps).map_err(|e| e.rekeyed("frame", "turn_degps"))?;
+        let deblur = match obj.get("deblur") {
+            None => false,
+            Some(v) => v
+                .as_bool()
+                .ok_or_else(|| bad("\"deblur\" must be true or false"))?,
+        };
         let request = FrameRequest {
             robot: robot.clone(),
             pose: Pose2::new_deg(pose.x_m, pose.y_m, pose.heading_deg),
             speed_mps,
             turn_degps,
+            deblur,
         };
         let out = self.backend.frame(&request, timeout)?;
         let tags: Vec<MappedTag> = {

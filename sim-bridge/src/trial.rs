@@ -112,6 +112,10 @@ pub struct TrialConfig {
     pub magnetometer: Magnetometer,
     /// How the rovers behave.
     pub behaviour: Behaviour,
+    /// Base-code rovers slow down and stop turning while searching for the next frames after
+    /// one with a tag candidate and no tag read (the report's proposal; needs a camera that
+    /// looks for candidates, [`Camera::candidates`]).
+    pub slow_on_blob: bool,
 }
 
 /// What a trial did.
@@ -149,6 +153,19 @@ pub struct TrialResult {
     /// Rover-seconds spent on each activity (base code; summed over the rovers).
     #[serde(default)]
     pub activity_s: Activity,
+    /// With [`TrialConfig::slow_on_blob`]: camera frames with a tag candidate and no tag read
+    /// (each slows the rover down), and rover-seconds driven slowed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slow_down: Option<SlowDown>,
+}
+
+/// What slowing down on tag candidates did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SlowDown {
+    /// Camera frames with a candidate and no tag read.
+    pub triggers: usize,
+    /// Rover-seconds the search drove slowed.
+    pub slowed_s: f64,
 }
 
 /// Rover-seconds by what the base code's logic had the rover do.
@@ -193,6 +210,13 @@ pub trait Camera {
         around: Around<'_>,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, BoxError>;
+
+    /// Tag candidates (dark square blobs inside a light margin, `swarmcam_core::blob`) in the
+    /// last frame [`Camera::see`] took, where this camera looks for them; `None` where it
+    /// does not (the visibility model).
+    fn candidates(&self) -> Option<usize> {
+        None
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -322,6 +346,15 @@ fn check(config: &TrialConfig) -> Result<()> {
     }
     if !(config.arena_m.is_finite() && (3.0..=100.0).contains(&config.arena_m)) {
         return Err(invalid("--arena-m", config.arena_m, "use 3 to 100 m"));
+    }
+    if config.slow_on_blob && config.behaviour == Behaviour::Ideal {
+        return Err(swarmcam_core::Error::invalid(
+            "trial",
+            "--slow-on-blob",
+            "with --behaviour ideal",
+            "slowing down is a base-code rover's: drop --behaviour ideal",
+        )
+        .into());
     }
     Ok(())
 }
@@ -622,6 +655,7 @@ fn run_ideal(
         collisions: 0,
         dropped_outside_home: 0,
         activity_s: Activity::default(),
+        slow_down: None,
     })
 }
 
@@ -640,6 +674,7 @@ mod tests {
             arena_m: 15.0,
             magnetometer,
             behaviour: Behaviour::Ideal,
+            slow_on_blob: false,
         }
     }
 

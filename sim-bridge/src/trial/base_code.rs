@@ -1,9 +1,10 @@
 //! Rovers that behave like the Swarmathon base code (`BCLab-UNM/SwarmBaseCode-ROS`, the code the
 //! report's rovers ran): its logic controller's processes and priorities (LogicController.cpp),
-//! pick-up, obstacle avoidance, drop-off and the search's attempts ([`controllers`]), its drive
-//! controller's way of driving a waypoint, its three sonars ([`sensors`]), and the collisions
+//! pick-up, obstacle avoidance, drop-off and the search's attempts (`controllers.rs`), its drive
+//! controller's way of driving a waypoint, its three sonars (`sensors.rs`), and the collisions
 //! between rovers that follow from obstacle avoidance being off where the base code turns it
-//! off. Every constant is in [`constants`], with the source file and name it comes from.
+//! off. Every constant is in `constants.rs` (re-exported here), with the source file and name
+//! it comes from.
 //!
 //! What the trial decides itself, where Gazebo's physics decided in the report's runs: whether
 //! a cube is between the fingers when they close ([`MOUTH_HALF_WIDTH_M`], [`MOUTH_DEPTH_M`];
@@ -25,8 +26,8 @@ use controllers::{Command, DropOff, DropOffEvent, Obstacle, Pickup, SearchAttemp
 use sensors::Sonars;
 
 use super::{
-    next_waypoint, Activity, Around, Camera, Magnetometer, Nodes, Rover, Search, TrialConfig,
-    TrialResult, VisibilityModel, GRIPPER_AHEAD_M, STEP_S,
+    next_waypoint, Activity, Around, Camera, Magnetometer, Nodes, Rover, Search, SlowDown,
+    TrialConfig, TrialResult, VisibilityModel, GRIPPER_AHEAD_M, STEP_S,
 };
 use crate::kinematics::{DiffDrive, WHEEL_TRACK_M};
 use crate::{Error, Result};
@@ -68,6 +69,8 @@ pub(super) struct State {
     rotating: bool,
     waypoint: Option<DVec2>,
     in_contact: bool,
+    /// With `--slow-on-blob`: the search drives slowed until then.
+    slow_until: f64,
 }
 
 impl State {
@@ -89,6 +92,7 @@ impl State {
             rotating: true,
             waypoint: None,
             in_contact: false,
+            slow_until: f64::NEG_INFINITY,
         }
     }
 }
@@ -147,6 +151,7 @@ struct Tally {
     heading_n: u64,
     map_err: Vec<f64>,
     activity: Activity,
+    slow: SlowDown,
 }
 
 /// The world the rovers share.
@@ -160,6 +165,7 @@ struct World {
     inside: f64,
     arena_m: f64,
     search: Search,
+    slow_on_blob: bool,
 }
 
 /// Where a cube is kept while in a gripper (out of every camera's and gripper's reach).
@@ -184,7 +190,18 @@ pub(super) fn run(
         inside: config.arena_m / 2.0 - 0.3,
         arena_m: config.arena_m,
         search: config.search,
+        slow_on_blob: config.slow_on_blob,
     };
+    if config.slow_on_blob && camera.candidates().is_none() {
+        return Err(swarmcam_core::Error::invalid(
+            "trial",
+            "--slow-on-blob",
+            "with the visibility model",
+            "slowing down needs the tag-candidate detector on rendered frames: add \
+             --camera-in-the-loop",
+        )
+        .into());
+    }
     let mut rovers = super::start_rovers(config);
     let mut states: Vec<State> = rovers.iter().map(|r| State::new(&r.pose)).collect();
     let steps = (config.minutes * 60.0 / STEP_S).round() as u64;
@@ -215,7 +232,11 @@ pub(super) fn run(
                     r, s, ri, ticks, heading, t, &seen_by, camera, &mut world, &mut tally,
                 )?;
                 let cmd = decide(r, s, t, heading, config, &mut world, &mut tally);
-                let (v, w) = drive(cmd, s, r.believed, heading);
+                let (mut v, mut w) = drive(cmd, s, r.believed, heading);
+                if s.active == Active::Search && t < s.slow_until {
+                    (v, w) = (v.clamp(-SLOW_MPS, SLOW_MPS), 0.0);
+                    tally.slow.slowed_s += STEP_S;
+                }
                 move_rover(r, s, v, w, heading, config, &now, &mut tally);
                 handle_gripper(r, s, &mut world);
                 poses[ri] = r.pose;
@@ -244,6 +265,7 @@ pub(super) fn run(
         collisions: tally.collisions,
         dropped_outside_home: tally.dropped_outside,
         activity_s: tally.activity,
+        slow_down: config.slow_on_blob.then_some(tally.slow),
     })
 }
 
@@ -319,6 +341,10 @@ fn sense(
                 world.nodes.raise(mapped, world.arena_m);
             }
             sightings.push(tag_sighting(&world.model, &r.pose, world.cubes[i], i));
+        }
+        if world.slow_on_blob && sightings.is_empty() && camera.candidates().unwrap_or(0) > 0 {
+            s.slow_until = t + SLOW_FOR_S;
+            tally.slow.triggers += 1;
         }
         s.pickup.set_tags(t, &sightings, !home.is_empty());
         s.obstacle.set_home_tags(t, &home);
@@ -559,6 +585,7 @@ mod tests {
             arena_m,
             magnetometer: Magnetometer::Ideal,
             behaviour: Behaviour::BaseCode,
+            slow_on_blob: false,
         }
     }
 
@@ -611,6 +638,7 @@ mod tests {
             inside: 7.2,
             arena_m: 15.0,
             search: Search::Random,
+            slow_on_blob: false,
         };
         let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
         let mut r = rovers.into_iter().next().unwrap();

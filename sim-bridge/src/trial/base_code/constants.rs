@@ -148,5 +148,11 @@ pub const MOUTH_DEPTH_M: f64 = 0.03;
 /// The rover's body, for collisions: a disc of half the collision box's length (0.26 m,
 /// model.sdf.erb).
 pub const BODY_RADIUS_M: f64 = 0.13;
+/// With `--slow-on-blob` (the report proposes the idea, not its numbers): after a frame with
+/// a tag candidate and no tag read, the search drives this long slowed (two camera frames)...
+pub const SLOW_FOR_S: f64 = 0.4;
+/// ... at most this fast (the base code's slowest pick-up approach, [`APPROACH_MPS`]) and
+/// not turning.
+pub const SLOW_MPS: f64 = 0.1;
 /// The collision box's half length and half width (0.26 x 0.205 m), for the sonars.
 pub const BODY_HALF_M: [f64; 2] = [0.13, 0.1025];
