@@ -553,18 +553,23 @@ fn handle_gripper(r: &Rover, s: &mut State, world: &mut World) {
     }
 }
 
-/// Cube `i` was moved: a cube it now overlaps is pushed on along `dir` (unit) to just touch
-/// it, and so on down the line.
-fn make_room(world: &mut World, mut i: usize, dir: DVec2) {
-    for _ in 0..world.cubes.len() {
-        let c = world.cubes[i];
-        let Some(j) = (0..world.cubes.len())
-            .find(|&j| j != i && world.alive[j] && world.cubes[j].distance(c) < CUBE_SIZE_M)
-        else {
-            return;
-        };
-        world.cubes[j] = c + dir * (CUBE_SIZE_M + 1e-3);
-        i = j;
+/// Cube `i` was moved: every cube it now overlaps is pushed on along `dir` (unit) to just
+/// touch it, and every cube those overlap, and so on.
+fn make_room(world: &mut World, i: usize, dir: DVec2) {
+    let mut moved = vec![i];
+    let mut budget = 4 * world.cubes.len();
+    while let Some(a) = moved.pop() {
+        let c = world.cubes[a];
+        for j in 0..world.cubes.len() {
+            if j != a && world.alive[j] && world.cubes[j].distance(c) < CUBE_SIZE_M {
+                if budget == 0 {
+                    return;
+                }
+                budget -= 1;
+                world.cubes[j] = c + dir * (CUBE_SIZE_M + 1e-3);
+                moved.push(j);
+            }
+        }
     }
 }
 
@@ -650,6 +655,53 @@ mod tests {
         world.cubes[0].y = 0.01;
         handle_gripper(&r, &mut s, &mut world);
         assert_eq!(s.grasped, Some(0));
+    }
+
+    /// A rover driving its open gripper into a pile pushes the cubes in its mouth ahead, and
+    /// those push the ones they meet: no two cubes ever overlap (a rendered frame would refuse
+    /// them).
+    #[test]
+    fn pushed_cubes_never_overlap() {
+        let mut cubes = Vec::new();
+        for j in 0..6 {
+            for i in 0..6 {
+                cubes.push(DVec2::new(0.6 + 0.06 * i as f64, -0.15 + 0.06 * j as f64));
+            }
+        }
+        let n = cubes.len();
+        let mut world = World {
+            cubes,
+            alive: vec![true; n],
+            detected: vec![false; n],
+            nodes: Nodes::new(15.0),
+            model: model(),
+            disk: Vec::new(),
+            inside: 7.2,
+            arena_m: 15.0,
+            search: Search::Random,
+            slow_on_blob: false,
+        };
+        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
+        let mut r = rovers.into_iter().next().unwrap();
+        let mut s = State::new(&r.pose);
+        s.pickup.found = true;
+        for k in 0..60 {
+            r.pose = Pose2::new_deg(0.02 * k as f64, 0.01 * (k % 3) as f64, 2.0 * (k % 5) as f64);
+            handle_gripper(&r, &mut s, &mut world);
+            for a in 0..n {
+                for b in a + 1..n {
+                    let d = world.cubes[a].distance(world.cubes[b]);
+                    assert!(
+                        d >= CUBE_SIZE_M * 0.999,
+                        "step {k}: cubes {a} and {b} {d} m apart"
+                    );
+                }
+            }
+        }
+        let moved = (0..n)
+            .filter(|&i| world.cubes[i].x > 0.6 + 0.06 * 5.0 + 0.01)
+            .count();
+        assert!(moved > 0, "nothing pushed");
     }
 
     /// Crowded: rovers meet, the sonars turn them away, and where they still touch (a pick-up
