@@ -146,7 +146,7 @@ mod tests {
             DVec2::ZERO,
             DVec2::X,
             DVec2::new(1.0, 0.0),
-            1.5708,
+            std::f64::consts::FRAC_PI_2,
             BODY_HALF_M,
         );
         assert!((t.unwrap() - 0.8975).abs() < 1e-4);
