@@ -232,10 +232,13 @@ fn issue_6_eight_clients_each_with_its_robot() {
 
 #[test]
 fn issue_6_stdio_and_the_python_client() {
+    // A loaded machine compiles the first frame's shaders slowly: allow more than the
+    // default 30 s a request.
     let mut child = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
-        .args(["bridge", "--stdio"])
+        .args(["bridge", "--stdio", "--timeout-s", "300"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let mut stdin = child.stdin.take().unwrap();
@@ -244,7 +247,12 @@ fn issue_6_stdio_and_the_python_client() {
     writeln!(stdin, "nonsense").unwrap();
     drop(stdin);
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
     let replies: Vec<Value> = String::from_utf8_lossy(&out.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
