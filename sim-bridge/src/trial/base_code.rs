@@ -598,6 +598,25 @@ mod tests {
         VisibilityModel::new(REPORT)
     }
 
+    /// A 15 m arena holding only `cubes`, and a rover in it, for the gripper's tests.
+    fn gripper_world(cubes: Vec<DVec2>) -> (World, Rover) {
+        let n = cubes.len();
+        let world = World {
+            cubes,
+            alive: vec![true; n],
+            detected: vec![false; n],
+            nodes: Nodes::new(15.0),
+            model: model(),
+            disk: Vec::new(),
+            inside: 7.2,
+            arena_m: 15.0,
+            search: Search::Random,
+            slow_on_blob: false,
+        };
+        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
+        (world, rovers.into_iter().next().unwrap())
+    }
+
     /// One rover, one cube where its first waypoint (0.5 m behind it, away from home) turns it
     /// to: it waits out the start delay, sees the cube, locks on, grasps and holds it, carries
     /// it home, finds the home tags, drops it on the plate and backs out, once each.
@@ -633,20 +652,7 @@ mod tests {
     #[test]
     fn a_cube_outside_the_fingers_is_not_held() {
         let mut s = State::new(&Pose2::new_deg(0.0, 0.0, 0.0));
-        let mut world = World {
-            cubes: vec![DVec2::new(GRIPPER_AHEAD_M, 0.04)],
-            alive: vec![true],
-            detected: vec![false],
-            nodes: Nodes::new(15.0),
-            model: model(),
-            disk: Vec::new(),
-            inside: 7.2,
-            arena_m: 15.0,
-            search: Search::Random,
-            slow_on_blob: false,
-        };
-        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
-        let mut r = rovers.into_iter().next().unwrap();
+        let (mut world, mut r) = gripper_world(vec![DVec2::new(GRIPPER_AHEAD_M, 0.04)]);
         r.pose = Pose2::new_deg(0.0, 0.0, 0.0);
         s.pickup.found = true;
         s.pickup.closed = true;
@@ -669,20 +675,7 @@ mod tests {
             }
         }
         let n = cubes.len();
-        let mut world = World {
-            cubes,
-            alive: vec![true; n],
-            detected: vec![false; n],
-            nodes: Nodes::new(15.0),
-            model: model(),
-            disk: Vec::new(),
-            inside: 7.2,
-            arena_m: 15.0,
-            search: Search::Random,
-            slow_on_blob: false,
-        };
-        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
-        let mut r = rovers.into_iter().next().unwrap();
+        let (mut world, mut r) = gripper_world(cubes);
         let mut s = State::new(&r.pose);
         s.pickup.found = true;
         for k in 0..60 {
