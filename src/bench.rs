@@ -544,6 +544,7 @@ fn trial_case() -> Result<Case> {
         magnetometer: Magnetometer::Ideal,
         behaviour: Behaviour::BaseCode,
         slow_on_blob: false,
+        slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
     };
     let t = Instant::now();
     std::hint::black_box(trial::run(&config, &mut model.clone(), &model)?);

@@ -15,6 +15,7 @@ mod args;
 mod bench;
 mod bridge_cmd;
 mod dataset_cmd;
+mod fit_smear_cmd;
 mod replay_cmd;
 mod ros_cmd;
 mod sweep_cmd;
@@ -59,6 +60,9 @@ enum Command {
     ValidateProjection(validate_cmd::ValidateArgs),
     /// How detection degrades as one condition changes, over many rendered frames.
     Sweep(sweep_cmd::SweepArgs),
+    /// Fit the trial's visibility model's smear curve to the side tags a camera read in sweeps
+    /// (`sweep --by-smear --smear-tags`), beside the curve the model uses.
+    FitSmear(fit_smear_cmd::FitSmearArgs),
     /// Synthetic detection datasets: images, labels, COCO and a manifest, the same bytes every
     /// time; `dataset merge` combines shards.
     Dataset(dataset_cmd::DatasetArgs),
@@ -156,6 +160,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fov(args) => vision_cmd::fov(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Sweep(args) => sweep_cmd::run(&args),
+        Command::FitSmear(args) => fit_smear_cmd::run(&args),
         Command::Dataset(args) => dataset_cmd::run(&args),
         Command::Bridge(args) => bridge_cmd::run(&args),
         Command::Trial(args) => trial_cmd::run(&args),

@@ -85,6 +85,11 @@ pub struct SweepArgs {
         allow_negative_numbers = true
     )]
     deblur_motion_scale: f64,
+    /// With `--by-smear`: also write every side tag it counted (its smear and cell size from
+    /// its label and as the visibility model reckons them, and whether it read) as JSON, for
+    /// `swarmcam fit-smear`.
+    #[arg(long, value_name = "FILE.json", requires = "by_smear")]
+    smear_tags: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -111,6 +116,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if let Some(p) = &args.plot {
         check_extension(p, "png", "--plot")?;
     }
+    if let Some(p) = &args.smear_tags {
+        check_extension(p, "json", "--smear-tags")?;
+    }
     let sweep = Sweep {
         param: args.param,
         values,
@@ -134,19 +142,27 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     };
     let cam = &sweep.camera;
     let result = sweep.run(args.gpu.adapter.as_deref())?;
+    let head = serde_json::json!({
+        "param": args.param.name(),
+        "camera": cam.name,
+        "adapter": result.adapter,
+        "seed": args.seed,
+        "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
+            "min_exposure_ms": args.min_exposure_ms, "lighting": lighting_name(args.lighting), "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
+    });
+    let mut out = Vec::new();
     if let Some(p) = &args.plot {
-        files::write_all_or_nothing(&[(p.clone(), plot::sweep(args.param, &result.points)?)])?;
+        out.push((p.clone(), plot::sweep(args.param, &result.points)?));
     }
+    if let (Some(p), Some(tags)) = (&args.smear_tags, &result.smear_tags) {
+        let mut v = head.clone();
+        v["tags"] = serde_json::to_value(tags)?;
+        out.push((p.clone(), serde_json::to_vec_pretty(&v)?));
+    }
+    files::write_all_or_nothing(&out)?;
     if args.json {
-        let mut v = serde_json::json!({
-            "param": args.param.name(),
-            "camera": cam.name,
-            "adapter": result.adapter,
-            "seed": args.seed,
-            "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
-                "min_exposure_ms": args.min_exposure_ms, "lighting": lighting_name(args.lighting), "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
-            "points": result.points,
-        });
+        let mut v = head;
+        v["points"] = serde_json::to_value(&result.points)?;
         if let Some(rows) = &result.by_smear {
             v["by_smear"] = serde_json::to_value(rows)?;
         }

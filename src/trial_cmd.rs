@@ -7,7 +7,9 @@ use clap::{Args, ValueEnum};
 
 use swarmcam_app::trial::{self, TrialCamera, REPORT_SEEDS};
 use swarmcam_core::layout::Distribution;
-use swarmcam_sim_bridge::trial::{Behaviour, Magnetometer, Search, TrialConfig};
+use swarmcam_sim_bridge::trial::{
+    Behaviour, Magnetometer, Search, TrialConfig, DEFAULT_SLOW_COOLDOWN_S,
+};
 
 use crate::args::GpuArgs;
 
@@ -53,6 +55,10 @@ pub struct TrialArgs {
     /// and stop turning while searching for 0.4 s (the report's proposed fix).
     #[arg(long, requires = "camera_in_the_loop")]
     slow_on_blob: bool,
+    /// With `--slow-on-blob`: after a slow-down, ignore candidates this long, seconds (a
+    /// candidate still unread at the slow speed is not blur); 0 slows down again at once.
+    #[arg(long, requires = "slow_on_blob", default_value_t = DEFAULT_SLOW_COOLDOWN_S, allow_negative_numbers = true)]
+    slow_cooldown_s: f64,
     /// With `--camera-in-the-loop`: also detect on every frame deblurred from the rover's
     /// known motion (`swarmcam_core::deblur`), keeping what either reads.
     #[arg(long, requires = "camera_in_the_loop")]
@@ -90,6 +96,7 @@ pub fn run(args: &TrialArgs) -> Result<()> {
         magnetometer: args.magnetometer,
         behaviour: args.behaviour,
         slow_on_blob: args.slow_on_blob,
+        slow_cooldown_s: args.slow_cooldown_s,
     };
     let camera = match (args.camera_in_the_loop, args.compare_model) {
         (false, _) => TrialCamera::Model,

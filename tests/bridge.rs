@@ -428,14 +428,13 @@ fn issue_22_base_code_rovers_with_the_camera_in_the_loop() {
     assert!(f(&model, "pickups") >= 1.0, "{model}");
     assert!(model.get("slow_down").is_none(), "{model}");
     // The report's proposed fixes in the loop: slowing down on tag candidates (here with the
-    // deblurred frames read too): frames with a candidate and no tag read slow the search.
+    // deblurred frames read too): frames with a candidate and no tag read slow the search,
+    // each slow-down 0.4 s at most, none begun within its cooldown of the last.
     let fixed = run(&["--camera-in-the-loop", "--slow-on-blob", "--deblur"]);
     let s = &fixed["slow_down"];
     assert!(f(s, "triggers") >= 1.0 && f(s, "slowed_s") > 0.0, "{fixed}");
-    assert!(
-        f(s, "slowed_s") <= 2.0 * 0.4 * f(s, "triggers") + 1e-9,
-        "{fixed}"
-    );
+    assert!(f(s, "slowed_s") <= 0.4 * f(s, "triggers") + 1e-6, "{fixed}");
+    assert!(f(s, "candidate_frames") >= f(s, "triggers"), "{fixed}");
     // Slowing down needs the candidate detector on rendered frames, and a base-code rover.
     for (bad, named) in [
         (&["--slow-on-blob"][..], "--camera-in-the-loop"),
@@ -448,6 +447,16 @@ fn issue_22_base_code_rovers_with_the_camera_in_the_loop() {
             ],
             "--slow-on-blob",
         ),
+        (
+            &[
+                "--camera-in-the-loop",
+                "--slow-on-blob",
+                "--slow-cooldown-s",
+                "-1",
+            ],
+            "--slow-cooldown-s",
+        ),
+        (&["--slow-cooldown-s", "1"], "--slow-on-blob"),
     ] {
         let err = trial_refuses(&[&["--minutes", "1"][..], bad].concat());
         assert!(err.contains(named), "{bad:?}: {err}");
@@ -523,6 +532,98 @@ fn issue_6_sweep_by_smear_follows_the_visibility_model() {
         (camera - model).abs() <= 0.1,
         "far tags: camera {camera}, model {model}: {v}"
     );
+}
+
+/// `sweep --by-smear --smear-tags` writes every side tag it counted, and `fit-smear` fits the
+/// model's smear curve to them by maximum likelihood: the file holds the tags the bins count,
+/// the fit is at least as likely as the model's curve, its bins are the sweep's; bad files and
+/// flags are refused in one line.
+#[test]
+fn issue_22_fit_smear_refits_the_curve_to_the_camera() {
+    let dir = crate::common::temp_dir("fit", "smear");
+    let tags_path = dir.join("tags.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["sweep", "--param", "turn", "--values", "0,60,90"])
+        .args(["--frames", "6", "--by-smear", "--json", "--smear-tags"])
+        .arg(&tags_path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let file: Value = serde_json::from_slice(&std::fs::read(&tags_path).unwrap()).unwrap();
+    let tags = file["tags"].as_array().unwrap();
+    let bins = sweep["by_smear"].as_array().unwrap();
+    let count = |k: &str| -> u64 { bins.iter().map(|b| b[k].as_u64().unwrap()).sum() };
+    assert_eq!(tags.len() as u64, count("labelled"));
+    let reads = tags.iter().filter(|t| t["read"].as_bool().unwrap()).count();
+    assert_eq!(reads as u64, count("read"));
+    assert_eq!(file["camera"], "swarmie");
+
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["fit-smear", "--json"])
+        .arg(&tags_path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fit: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(fit["tags"].as_u64().unwrap(), tags.len() as u64);
+    let ll = |k: &str| fit[k]["log_likelihood"].as_f64().unwrap();
+    assert!(ll("fitted") >= ll("model"), "{fit}");
+    assert_eq!(fit["model"]["read_cells"].as_f64().unwrap(), 1.35);
+    for (b, s) in fit["bins"].as_array().unwrap().iter().zip(bins) {
+        assert_eq!(b["cells"], s["cells"]);
+        assert_eq!(b["tags"], s["labelled"]);
+        assert_eq!(b["camera"], s["fraction_read"]);
+        let model = (b["model"].as_f64().unwrap() - s["model"].as_f64().unwrap()).abs();
+        assert!(model < 1e-9, "{b} {s}");
+    }
+
+    // Bad files: one line naming the file (and the row), non-zero.
+    let not_tags = dir.join("points.json");
+    std::fs::write(&not_tags, br#"{"points": []}"#).unwrap();
+    let bad_row = dir.join("bad.json");
+    std::fs::write(
+        &bad_row,
+        br#"{"tags": [{"smear_cells": 0.5, "cell_px": 0, "read": true}]}"#,
+    )
+    .unwrap();
+    let missing = dir.join("missing.json");
+    for (path, named) in [
+        (&not_tags, "not a smear-tags file"),
+        (&bad_row, "tags[0].cell_px"),
+        (&missing, "cannot read"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+            .arg("fit-smear")
+            .arg(path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.lines().count() == 1, "{err}");
+        assert!(
+            err.contains(named) && err.contains(&*path.to_string_lossy()),
+            "{err}"
+        );
+    }
+    // Bad flags: refused before any frame, no file written.
+    let txt = dir.join("tags.txt");
+    for (args, named) in [
+        (
+            vec!["--by-smear", "--smear-tags", txt.to_str().unwrap()],
+            ".json",
+        ),
+        (vec!["--smear-tags", txt.to_str().unwrap()], "--by-smear"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+            .args(["sweep", "--param", "turn", "--values", "0", "--frames", "1"])
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.lines().count() == 1, "{err}");
+        assert!(err.contains(named), "{err}");
+        assert!(!txt.exists());
+    }
 }
 
 /// The visibility model against the camera in the loop (`--compare-model`): of the cubes the

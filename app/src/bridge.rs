@@ -103,6 +103,8 @@ fn render_thread(
     let mapper = CameraMapper {
         camera: camera.clone(),
     };
+    // One deblurrer for the thread: its FFT plans are made once, not per request.
+    let mut deblurrer = Deblurrer::new(&camera);
     for job in jobs {
         match job {
             Job::Frame(request, deadline, reply) => {
@@ -114,6 +116,7 @@ fn render_thread(
                     &gpu_scene,
                     &target,
                     &mut detector,
+                    &mut deblurrer,
                     &mapper,
                     &request,
                 );
@@ -148,6 +151,7 @@ fn frame_output(
     gpu_scene: &GpuScene,
     target: &RenderTarget,
     detector: &mut Detector,
+    deblurrer: &mut Deblurrer,
     mapper: &CameraMapper,
     request: &FrameRequest,
 ) -> Result<FrameOutput> {
@@ -165,7 +169,7 @@ fn frame_output(
             exposure_s: shot.exposure.exposure_s,
             nsr: None,
         };
-        detector.detect(&Deblurrer::new(target.camera()).deblur(&gray, &settings)?)
+        detector.detect(&deblurrer.deblur(&gray, &settings)?)
     } else {
         detect_frame(detector, &frame)?
     };

@@ -19,7 +19,7 @@ use swarmcam_core::motion::Motion;
 use swarmcam_core::scene::{CubeFile, Face, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, RenderTarget, Renderer, Shot, ShotSpec};
-use swarmcam_sim_bridge::trial::{combined_blur_cells, read_fraction_smeared, VisibilityModel};
+use swarmcam_sim_bridge::trial::{smear_bin, SmearCurve, VisibilityModel, SMEAR_BINS_CELLS};
 
 use crate::error::{Error, Result};
 use crate::files;
@@ -187,6 +187,9 @@ pub struct SweepResult {
     pub points: Vec<Point>,
     /// With [`Sweep::by_smear`]: side tags by smear, against the visibility model.
     pub by_smear: Option<Vec<SmearBin>>,
+    /// With [`Sweep::by_smear`]: every side tag it counted (`sweep --smear-tags`, what
+    /// `fit-smear` reads).
+    pub smear_tags: Option<Vec<SmearTagRow>>,
 }
 
 /// A point's running sums.
@@ -256,9 +259,6 @@ struct Rig {
     deblurrer: Option<Deblurrer>,
 }
 
-/// Edges of `--by-smear`'s bins, cells; the last bin is open.
-const SMEAR_BINS_CELLS: [f64; 11] = [0.0, 0.5, 0.85, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.7, 2.0];
-
 /// One `--by-smear` bin.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SmearBin {
@@ -295,35 +295,42 @@ struct SmearSums {
     model_cell_px: f64,
 }
 
-/// `--by-smear`'s tallies, a bin each.
+/// `--by-smear`'s tallies, a bin each, and the tags.
 #[derive(Clone, Default)]
 struct SmearTally {
     bins: [SmearSums; SMEAR_BINS_CELLS.len()],
+    tags: Vec<SmearTagRow>,
 }
 
-/// One side tag as `--by-smear` counts it: from its label, and as the visibility model sees it.
-struct SmearTag {
-    cells: f64,
-    cell_px: f64,
-    model_cells: f64,
-    model_cell_px: f64,
-    read: bool,
+/// One side tag as `--by-smear` counts it: from its label, and as the visibility model sees it
+/// (a row of `--smear-tags`; `fit-smear` reads `smear_cells`, `cell_px` and `read`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SmearTagRow {
+    /// The sweep's value of the frame.
+    pub value: f64,
+    /// How far the exposure smeared it, in its cells (its label's `blur_px` over a cell's side).
+    pub smear_cells: f64,
+    /// The side of its cells in the image, px, from its label.
+    pub cell_px: f64,
+    /// The smear as the visibility model reckons it (turn x exposure x smear arm), cells.
+    pub model_smear_cells: f64,
+    /// The cell size as the visibility model reckons it, px.
+    pub model_cell_px: f64,
+    /// Whether the detector read it.
+    pub read: bool,
 }
 
 impl SmearTally {
-    fn add(&mut self, t: &SmearTag) {
-        let bin = SMEAR_BINS_CELLS
-            .iter()
-            .rposition(|&e| t.cells >= e)
-            .unwrap_or(0);
-        let b = &mut self.bins[bin];
+    fn add(&mut self, t: SmearTagRow) {
+        let b = &mut self.bins[smear_bin(t.smear_cells)];
         b.tags += 1;
         b.read += t.read as usize;
-        b.cells += t.cells;
-        b.model_cells += t.model_cells;
-        b.chance += read_fraction_smeared(combined_blur_cells(t.cells, t.cell_px));
+        b.cells += t.smear_cells;
+        b.model_cells += t.model_smear_cells;
+        b.chance += SmearCurve::MODEL.chance(t.smear_cells, t.cell_px);
         b.cell_px += t.cell_px;
         b.model_cell_px += t.model_cell_px;
+        self.tags.push(t);
     }
 
     fn rows(&self) -> Vec<SmearBin> {
@@ -545,6 +552,7 @@ impl Sweep {
             adapter: rig.renderer.adapter_name().to_string(),
             points,
             by_smear: self.by_smear.then(|| smear.rows()),
+            smear_tags: self.by_smear.then_some(smear.tags),
         })
     }
 
@@ -662,7 +670,14 @@ impl Sweep {
                 ..rig.model
             };
             let turn_radps = shot.motion.turn_radps;
-            tally_smear(smear, &scene, &pose, &labels, &found, &model, turn_radps);
+            let seen = FrameSeen {
+                value,
+                scene: &scene,
+                pose: &pose,
+                labels: &labels,
+                found: &found,
+            };
+            tally_smear(smear, &seen, &model, turn_radps);
         }
         let faces = scene.tag_faces();
         for l in labels.iter().filter(|l| labelled(l)) {
@@ -693,19 +708,27 @@ impl Sweep {
     }
 }
 
+/// What a frame showed and what the detector read in it, at the sweep's `value`.
+struct FrameSeen<'a> {
+    value: f64,
+    scene: &'a Scene,
+    pose: &'a Pose2,
+    labels: &'a [TagLabel],
+    found: &'a [Detection],
+}
+
 /// Tallies a frame's side tags by smear: per cube, as the visibility model counts, the side
 /// tag most squarely turned to the lens (the largest image).
 fn tally_smear(
     smear: &mut SmearTally,
-    scene: &Scene,
-    pose: &Pose2,
-    labels: &[TagLabel],
-    found: &[Detection],
+    seen: &FrameSeen<'_>,
     model: &VisibilityModel,
     turn_radps: f64,
 ) {
+    let (scene, pose) = (seen.scene, seen.pose);
     let faces = scene.tag_faces();
-    let sides: Vec<&TagLabel> = labels
+    let sides: Vec<&TagLabel> = seen
+        .labels
         .iter()
         .filter(|l| labelled(l) && l.face != Face::PlusZ)
         .collect();
@@ -721,12 +744,13 @@ fn tally_smear(
             let cube = scene.cubes[index].position_m.extend(CUBE_SIZE_M / 2.0);
             let normal = (f.center - cube).normalize();
             let arm = model.smear_arm_m(pose, f.center, normal);
-            smear.add(&SmearTag {
-                cells: smear_cells(l),
+            smear.add(SmearTagRow {
+                value: seen.value,
+                smear_cells: smear_cells(l),
                 cell_px: cell_px(l),
-                model_cells: model.blur_cells(turn_radps, arm),
+                model_smear_cells: model.blur_cells(turn_radps, arm),
                 model_cell_px: model.cell_px(pose, f.center, normal),
-                read: detection_of(l, found).is_some(),
+                read: detection_of(l, seen.found).is_some(),
             });
         }
     }

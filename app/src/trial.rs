@@ -546,6 +546,7 @@ fn report_row(
             magnetometer,
             behaviour,
             slow_on_blob: false,
+            slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
         };
         let r = trial::run(&config, &mut model.clone(), model)?;
         retrieved.push(r.tags_retrieved as f64);

@@ -50,16 +50,17 @@ pub enum Error {
     #[error("the render thread has stopped")]
     BackendStopped,
     /// The backend failed to render, detect or load a scene.
+    /// (The cause is in the message, not also the error's source: a chain printed whole, as
+    /// `{:#}` prints it, says it once.)
     #[error("{0}")]
-    Backend(#[source] BoxError),
+    Backend(BoxError),
     /// A trial rover's camera failed: the trial stops rather than take it for "saw nothing".
-    #[error("rover {robot}'s camera failed: {source}")]
+    #[error("rover {robot}'s camera failed: {cause}")]
     Camera {
         /// The rover, from 0.
         robot: usize,
         /// Why.
-        #[source]
-        source: BoxError,
+        cause: BoxError,
     },
 }
 

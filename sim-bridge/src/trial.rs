@@ -116,7 +116,15 @@ pub struct TrialConfig {
     /// one with a tag candidate and no tag read (the report's proposal; needs a camera that
     /// looks for candidates, [`Camera::candidates`]).
     pub slow_on_blob: bool,
+    /// With [`TrialConfig::slow_on_blob`]: after a slow-down ends, candidates are ignored this
+    /// long (seconds): a candidate still unread at the slow speed is not blur. 0 slows down
+    /// again on the next such frame (the first try, which kept rovers near piles slowed for
+    /// minutes).
+    pub slow_cooldown_s: f64,
 }
+
+/// The default of [`TrialConfig::slow_cooldown_s`] (`trial --slow-cooldown-s`).
+pub const DEFAULT_SLOW_COOLDOWN_S: f64 = 2.0;
 
 /// What a trial did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -153,8 +161,8 @@ pub struct TrialResult {
     /// Rover-seconds spent on each activity (base code; summed over the rovers).
     #[serde(default)]
     pub activity_s: Activity,
-    /// With [`TrialConfig::slow_on_blob`]: camera frames with a tag candidate and no tag read
-    /// (each slows the rover down), and rover-seconds driven slowed.
+    /// With [`TrialConfig::slow_on_blob`]: the slow-downs begun, the camera frames with a tag
+    /// candidate and no tag read, and rover-seconds driven slowed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slow_down: Option<SlowDown>,
 }
@@ -162,8 +170,12 @@ pub struct TrialResult {
 /// What slowing down on tag candidates did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SlowDown {
-    /// Camera frames with a candidate and no tag read.
+    /// Slow-downs begun: frames with a candidate and no tag read, outside a slow-down and its
+    /// cooldown.
     pub triggers: usize,
+    /// Camera frames (while searching) with a candidate and no tag read, triggering or not.
+    #[serde(default)]
+    pub candidate_frames: usize,
     /// Rover-seconds the search drove slowed.
     pub slowed_s: f64,
 }
@@ -346,6 +358,13 @@ fn check(config: &TrialConfig) -> Result<()> {
     }
     if !(config.arena_m.is_finite() && (3.0..=100.0).contains(&config.arena_m)) {
         return Err(invalid("--arena-m", config.arena_m, "use 3 to 100 m"));
+    }
+    if !(config.slow_cooldown_s.is_finite() && (0.0..=60.0).contains(&config.slow_cooldown_s)) {
+        return Err(invalid(
+            "--slow-cooldown-s",
+            config.slow_cooldown_s,
+            "use 0 to 60 seconds",
+        ));
     }
     if config.slow_on_blob && config.behaviour == Behaviour::Ideal {
         return Err(swarmcam_core::Error::invalid(
@@ -582,7 +601,7 @@ fn run_ideal(
                 };
                 let seen = camera
                     .see(ri, &r.pose, v, w, around, &mut r.rng)
-                    .map_err(|source| Error::Camera { robot: ri, source })?;
+                    .map_err(|cause| Error::Camera { robot: ri, cause })?;
                 let mut best: Option<(usize, DVec2, f64)> = None;
                 for (i, local) in seen {
                     if !alive[i] {
@@ -675,6 +694,7 @@ mod tests {
             magnetometer,
             behaviour: Behaviour::Ideal,
             slow_on_blob: false,
+            slow_cooldown_s: DEFAULT_SLOW_COOLDOWN_S,
         }
     }
 
@@ -682,12 +702,14 @@ mod tests {
         VisibilityModel::new(REPORT)
     }
 
-    /// A camera that works for a while, then fails, as a GPU can.
-    struct Failing {
-        frames_left: usize,
+    /// A camera that reads nothing: it works for `frames_left` frames, then fails, as a GPU
+    /// can, and reports `candidates` tag candidates in every frame.
+    pub(in crate::trial) struct Scripted {
+        pub(in crate::trial) frames_left: usize,
+        pub(in crate::trial) candidates: Option<usize>,
     }
 
-    impl Camera for Failing {
+    impl Camera for Scripted {
         fn see(
             &mut self,
             _robot: usize,
@@ -703,6 +725,10 @@ mod tests {
             self.frames_left -= 1;
             Ok(Vec::new())
         }
+
+        fn candidates(&self) -> Option<usize> {
+            self.candidates
+        }
     }
 
     /// Issue 16: a camera's failure stops the trial with its cause; it is never taken for a
@@ -710,12 +736,23 @@ mod tests {
     #[test]
     fn issue_16_a_failing_camera_stops_the_trial() {
         let c = config(Search::Weighted, Magnetometer::Ideal);
-        let e = run(&c, &mut Failing { frames_left: 10 }, &model()).unwrap_err();
+        let mut failing = Scripted {
+            frames_left: 10,
+            candidates: None,
+        };
+        let e = run(&c, &mut failing, &model()).unwrap_err();
         let Error::Camera { robot, .. } = &e else {
             panic!("{e}");
         };
         assert!(*robot < c.robots);
-        assert!(e.to_string().contains("device lost"), "{e}");
+        // Said once, however the error is printed: alone, or with its chain of sources.
+        let mut chain = e.to_string();
+        let mut cause = std::error::Error::source(&e);
+        while let Some(c) = cause {
+            chain = format!("{chain}: {c}");
+            cause = c.source();
+        }
+        assert_eq!(chain.matches("device lost").count(), 1, "{chain}");
     }
 
     #[test]

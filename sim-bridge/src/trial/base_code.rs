@@ -166,6 +166,7 @@ struct World {
     arena_m: f64,
     search: Search,
     slow_on_blob: bool,
+    slow_cooldown_s: f64,
 }
 
 /// Where a cube is kept while in a gripper (out of every camera's and gripper's reach).
@@ -191,6 +192,7 @@ pub(super) fn run(
         arena_m: config.arena_m,
         search: config.search,
         slow_on_blob: config.slow_on_blob,
+        slow_cooldown_s: config.slow_cooldown_s,
     };
     if config.slow_on_blob && camera.candidates().is_none() {
         return Err(swarmcam_core::Error::invalid(
@@ -329,7 +331,7 @@ fn sense(
         };
         let seen = camera
             .see(ri, &r.pose, v, w, around, &mut r.rng)
-            .map_err(|source| Error::Camera { robot: ri, source })?;
+            .map_err(|cause| Error::Camera { robot: ri, cause })?;
         for (i, local) in seen {
             if !world.alive[i] {
                 continue;
@@ -343,8 +345,13 @@ fn sense(
             sightings.push(tag_sighting(&world.model, &r.pose, world.cubes[i], i));
         }
         if world.slow_on_blob && sightings.is_empty() && camera.candidates().unwrap_or(0) > 0 {
-            s.slow_until = t + SLOW_FOR_S;
-            tally.slow.triggers += 1;
+            tally.slow.candidate_frames += 1;
+            // Not during a slow-down or its cooldown (a frame time's rounding aside): a
+            // candidate still unread at the slow speed is not blur.
+            if t + 1e-9 >= s.slow_until + world.slow_cooldown_s {
+                s.slow_until = t + SLOW_FOR_S;
+                tally.slow.triggers += 1;
+            }
         }
         s.pickup.set_tags(t, &sightings, !home.is_empty());
         s.obstacle.set_home_tags(t, &home);
@@ -472,9 +479,10 @@ fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
         r.believed = r.pose.position();
     } else {
         tally.dropped_outside += 1;
-        world.cubes[i] = at;
         world.alive[i] = true;
-        make_room(world, i, DVec2::from_angle(r.pose.heading_rad));
+        if !place(world, i, at, DVec2::from_angle(r.pose.heading_rad)) {
+            world.cubes[i] = free_spot(world, at);
+        }
     }
 }
 
@@ -535,8 +543,8 @@ fn handle_gripper(r: &Rover, s: &mut State, world: &mut World) {
                 && l.x < GRIPPER_AHEAD_M
                 && l.x > GRIPPER_AHEAD_M - MOUTH_DEPTH_M
             {
-                world.cubes[i] = r.pose.position() + ahead * GRIPPER_AHEAD_M + ahead.perp() * l.y;
-                make_room(world, i, ahead);
+                let at = r.pose.position() + ahead * GRIPPER_AHEAD_M + ahead.perp() * l.y;
+                place(world, i, at, ahead);
             }
         }
     }
@@ -553,24 +561,101 @@ fn handle_gripper(r: &Rover, s: &mut State, world: &mut World) {
     }
 }
 
+/// How far a cube's centre may come to a wall's inner face: half its side and a millimetre.
+const CUBE_WALL_GAP_M: f64 = CUBE_SIZE_M / 2.0 + 1e-3;
+
+/// `p` moved inside the walls, where a cube centred there would cross one (a gripper at the
+/// wall pushes its cube against it, not through).
+fn inside_walls(world: &World, p: DVec2) -> DVec2 {
+    let half = world.arena_m / 2.0 - CUBE_WALL_GAP_M;
+    p.clamp(DVec2::splat(-half), DVec2::splat(half))
+}
+
+/// Where a cube pushed along `dir` (unit) by one at `c` comes to rest just touching it: ahead
+/// along `dir`, or where that crosses a wall, slid along the wall, always counter-clockwise
+/// round the arena (one way for every push, so that pushes do not undo each other).
+fn pushed_to(world: &World, c: DVec2, dir: DVec2) -> DVec2 {
+    let d = CUBE_SIZE_M + 1e-3;
+    let half = world.arena_m / 2.0 - CUBE_WALL_GAP_M;
+    let ahead = c + dir * d;
+    if ahead.abs().max_element() <= half {
+        return ahead;
+    }
+    // Counter-clockwise along each wall the push crosses; in a corner, the one that leaves it.
+    let crossed = |k: usize| ahead[k].abs() > half && dir[k] * ahead[k] > 0.0;
+    let along = [0, 1]
+        .into_iter()
+        .filter(|&k| crossed(k))
+        .map(|k| {
+            let outward = if k == 0 {
+                DVec2::X * ahead.x.signum()
+            } else {
+                DVec2::Y * ahead.y.signum()
+            };
+            outward.perp()
+        })
+        .find(|t| (c + *t * d).abs().max_element() <= half)
+        .unwrap_or(-dir);
+    inside_walls(world, c + along * d)
+}
+
+/// Moves cube `i` to `at` (inside the walls) and makes room for it ([`make_room`], pushing
+/// along `dir`); where the cubes jam (against a wall, in a corner) every cube stays where it
+/// was instead and this says false.
+fn place(world: &mut World, i: usize, at: DVec2, dir: DVec2) -> bool {
+    let before = world.cubes.clone();
+    world.cubes[i] = inside_walls(world, at);
+    let ok = make_room(world, i, dir);
+    if !ok {
+        world.cubes = before;
+    }
+    ok
+}
+
 /// Cube `i` was moved: every cube it now overlaps is pushed on along `dir` (unit) to just
-/// touch it, and every cube those overlap, and so on.
-fn make_room(world: &mut World, i: usize, dir: DVec2) {
+/// touch it (slid along a wall it would cross), and every cube those overlap, and so on;
+/// false where that does not settle (the cubes jam).
+fn make_room(world: &mut World, i: usize, dir: DVec2) -> bool {
     let mut moved = vec![i];
-    let mut budget = 4 * world.cubes.len();
+    let mut budget = world.cubes.len().pow(2);
     while let Some(a) = moved.pop() {
         let c = world.cubes[a];
         for j in 0..world.cubes.len() {
             if j != a && world.alive[j] && world.cubes[j].distance(c) < CUBE_SIZE_M {
                 if budget == 0 {
-                    return;
+                    return false;
                 }
                 budget -= 1;
-                world.cubes[j] = c + dir * (CUBE_SIZE_M + 1e-3);
+                world.cubes[j] = pushed_to(world, c, dir);
                 moved.push(j);
             }
         }
     }
+    true
+}
+
+/// The nearest spot to `at` inside the walls where a cube overlaps none (rings of 1 cm out to
+/// 2 m; `at` itself, walls applied, where none is free).
+fn free_spot(world: &World, at: DVec2) -> DVec2 {
+    let clear = |p: DVec2| {
+        world
+            .cubes
+            .iter()
+            .zip(&world.alive)
+            .all(|(c, alive)| !alive || c.distance(p) >= CUBE_SIZE_M + 1e-3)
+    };
+    let at = inside_walls(world, at);
+    (0..=200)
+        .flat_map(|ring| {
+            let r = 0.01 * ring as f64;
+            let n = (ring * 6).max(1);
+            (0..n).map(move |k| {
+                at + DVec2::from_angle(std::f64::consts::TAU * k as f64 / n as f64) * r
+            })
+        })
+        .map(|p| inside_walls(world, p))
+        .find(|p| clear(*p))
+        .unwrap_or(at)
 }
 
 #[cfg(test)]
@@ -591,6 +676,7 @@ mod tests {
             magnetometer: Magnetometer::Ideal,
             behaviour: Behaviour::BaseCode,
             slow_on_blob: false,
+            slow_cooldown_s: crate::trial::DEFAULT_SLOW_COOLDOWN_S,
         }
     }
 
@@ -612,6 +698,7 @@ mod tests {
             arena_m: 15.0,
             search: Search::Random,
             slow_on_blob: false,
+            slow_cooldown_s: 0.0,
         };
         let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
         (world, rovers.into_iter().next().unwrap())
@@ -663,27 +750,26 @@ mod tests {
         assert_eq!(s.grasped, Some(0));
     }
 
-    /// A rover driving its open gripper into a pile pushes the cubes in its mouth ahead, and
-    /// those push the ones they meet: no two cubes ever overlap (a rendered frame would refuse
-    /// them).
-    #[test]
-    fn pushed_cubes_never_overlap() {
-        let mut cubes = Vec::new();
-        for j in 0..6 {
-            for i in 0..6 {
-                cubes.push(DVec2::new(0.6 + 0.06 * i as f64, -0.15 + 0.06 * j as f64));
-            }
-        }
+    /// Drives rover `r` with its gripper open through `poses`, checking after every step that
+    /// no two cubes overlap (a rendered frame would refuse them) and that every cube stays
+    /// inside the walls; returns the cubes where they ended.
+    fn push_through(cubes: Vec<DVec2>, poses: &[Pose2]) -> Vec<DVec2> {
         let n = cubes.len();
         let (mut world, mut r) = gripper_world(cubes);
         let mut s = State::new(&r.pose);
         s.pickup.found = true;
-        for k in 0..60 {
-            r.pose = Pose2::new_deg(0.02 * k as f64, 0.01 * (k % 3) as f64, 2.0 * (k % 5) as f64);
+        let half = world.arena_m / 2.0;
+        for (k, pose) in poses.iter().enumerate() {
+            r.pose = *pose;
             handle_gripper(&r, &mut s, &mut world);
             for a in 0..n {
+                let c = world.cubes[a];
+                assert!(
+                    c.abs().max_element() + CUBE_SIZE_M / 2.0 <= half,
+                    "step {k}: cube {a} at {c} crosses the wall"
+                );
                 for b in a + 1..n {
-                    let d = world.cubes[a].distance(world.cubes[b]);
+                    let d = c.distance(world.cubes[b]);
                     assert!(
                         d >= CUBE_SIZE_M * 0.999,
                         "step {k}: cubes {a} and {b} {d} m apart"
@@ -691,10 +777,75 @@ mod tests {
                 }
             }
         }
-        let moved = (0..n)
-            .filter(|&i| world.cubes[i].x > 0.6 + 0.06 * 5.0 + 0.01)
+        world.cubes
+    }
+
+    /// A 6 x 6 pile, 0.06 m apart, its near corner at `at`.
+    fn pile(at: DVec2) -> Vec<DVec2> {
+        (0..36)
+            .map(|k| at + DVec2::new(0.06 * (k % 6) as f64, 0.06 * (k / 6) as f64))
+            .collect()
+    }
+
+    /// A rover driving its open gripper into a pile pushes the cubes in its mouth ahead, and
+    /// those push the ones they meet: no two cubes ever overlap.
+    #[test]
+    fn pushed_cubes_never_overlap() {
+        let poses: Vec<Pose2> = (0..60)
+            .map(|k| Pose2::new_deg(0.02 * k as f64, 0.01 * (k % 3) as f64, 2.0 * (k % 5) as f64))
+            .collect();
+        let cubes = push_through(pile(DVec2::new(0.6, -0.15)), &poses);
+        let moved = cubes
+            .iter()
+            .filter(|c| c.x > 0.6 + 0.06 * 5.0 + 0.01)
             .count();
         assert!(moved > 0, "nothing pushed");
+    }
+
+    /// A rover pushing a pile into a wall, square on and into a corner, drives as far as the
+    /// walls let its body (the trial's clamp): the cubes slide along the wall, none crosses it
+    /// (a rendered frame would refuse it) and none overlaps another.
+    #[test]
+    fn cubes_pushed_into_a_wall_stay_inside() {
+        let wall = 7.5 - BODY_RADIUS_M;
+        let square_on: Vec<Pose2> = (0..60)
+            .map(|k| Pose2::new_deg((6.9 + 0.01 * k as f64).min(wall), 0.1, 0.0))
+            .collect();
+        let cubes = push_through(pile(DVec2::new(7.13, 0.0)), &square_on);
+        assert!(cubes.iter().any(|c| c.x > 7.4), "nothing reached the wall");
+        assert!(
+            cubes.iter().any(|c| c.x > 7.4 && c.y > 0.35),
+            "nothing slid along the wall"
+        );
+        let corner: Vec<Pose2> = (0..60)
+            .map(|k| {
+                let p = (6.9 + 0.01 * k as f64).min(wall);
+                Pose2::new_deg(p, p, 45.0 + 3.0 * (k % 3) as f64)
+            })
+            .collect();
+        push_through(pile(DVec2::new(7.13, 7.13)), &corner);
+    }
+
+    /// Where the cubes cannot make room (a box that holds 3 x 3 of them, full), a push does not
+    /// happen: every cube stays where it was, none overlaps.
+    #[test]
+    fn a_jammed_push_leaves_every_cube_where_it_was() {
+        let grid: Vec<DVec2> = (0..9)
+            .map(|k| {
+                DVec2::new(
+                    0.052 * (k % 3) as f64 - 0.052,
+                    0.052 * (k / 3) as f64 - 0.052,
+                )
+            })
+            .collect();
+        let (mut world, _) = gripper_world(grid.clone());
+        world.arena_m = 0.16;
+        assert!(!place(&mut world, 0, DVec2::new(0.0, 0.01), DVec2::X));
+        assert_eq!(world.cubes, grid);
+        // With room (the 15 m arena), the same push happens.
+        world.arena_m = 15.0;
+        assert!(place(&mut world, 0, DVec2::new(0.0, 0.01), DVec2::X));
+        assert_eq!(world.cubes[0], DVec2::new(0.0, 0.01));
     }
 
     /// Crowded: rovers meet, the sonars turn them away, and where they still touch (a pick-up
@@ -712,6 +863,41 @@ mod tests {
         let r = super::super::run(&config(8, 5.0, 4.0), &mut model(), &model()).unwrap();
         assert!(r.activity_s.avoiding > 0.9 * driving, "{r:?}");
         assert_eq!(r.pickup_attempts, 0, "{r:?}");
+    }
+
+    /// `--slow-on-blob`: with no cooldown a candidate that is never read keeps the search
+    /// slowed throughout; a cooldown slows it for [`SLOW_FOR_S`] in every `SLOW_FOR_S +
+    /// cooldown`, one slow-down per cycle, every candidate frame counted.
+    #[test]
+    fn an_unread_candidate_slows_once_per_cooldown() {
+        let slowed = |cooldown_s: f64| {
+            let c = TrialConfig {
+                slow_on_blob: true,
+                slow_cooldown_s: cooldown_s,
+                ..config(1, 3.0, 15.0)
+            };
+            let mut camera = crate::trial::tests::Scripted {
+                frames_left: usize::MAX,
+                candidates: Some(1),
+            };
+            let r = run(&c, &mut camera, model(), Vec::new()).unwrap();
+            (r.slow_down.unwrap(), r.activity_s.searching)
+        };
+        let (s, searching) = slowed(0.0);
+        assert!(s.slowed_s > 0.95 * searching, "{s:?} of {searching} s");
+        let frames = s.candidate_frames as f64;
+        assert!(
+            (frames - searching * super::super::CAMERA_HZ).abs() < 3.0,
+            "{s:?}"
+        );
+        assert!((s.triggers as f64 - frames / 2.0).abs() < 2.0, "{s:?}");
+        for cooldown_s in [1.6, 4.6] {
+            let (s, searching) = slowed(cooldown_s);
+            let share = SLOW_FOR_S / (SLOW_FOR_S + cooldown_s);
+            let cycles = searching / (SLOW_FOR_S + cooldown_s);
+            assert!((s.slowed_s / searching - share).abs() < 0.03, "{s:?}");
+            assert!((s.triggers as f64 - cycles).abs() < 2.0, "{s:?}");
+        }
     }
 
     /// The base code's turn rates: its yaw PIDs' gains through the PWM scale.

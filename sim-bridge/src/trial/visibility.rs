@@ -14,6 +14,9 @@ use swarmcam_core::Pose2;
 
 use super::Camera;
 
+mod smear;
+pub use smear::{smear_bin, SmearCurve, SmearTag, SMEAR_BINS_CELLS};
+
 /// The chance a side tag in view, clear of the sides and unoccluded, reads with the image still;
 /// measured by `sweep --by-smear` and `trial --compare-model`: docs/trials.md#still-chance.
 pub const READ_CHANCE_STILL: f64 = 0.97;
@@ -210,8 +213,7 @@ impl VisibilityModel {
 /// A tag's blur in its cells: a smear of `smear_cells` and the image's own
 /// [`IMAGE_BLUR_PX`], in quadrature, for cells of `cell_px` pixels.
 pub fn combined_blur_cells(smear_cells: f64, cell_px: f64) -> f64 {
-    let own = IMAGE_BLUR_PX / cell_px.max(1e-6);
-    smear_cells.hypot(own)
+    SmearCurve::MODEL.combined_cells(smear_cells, cell_px)
 }
 
 /// The normal of a cube's side face turned most towards `lens_xy` (cubes square to the axes).
@@ -228,8 +230,7 @@ fn side_facing(lens_xy: DVec2, cube: DVec2) -> DVec2 {
 /// ([`combined_blur_cells`]: the exposure's smear and the image's own blur; `swarmcam sweep
 /// --by-smear` measures it on rendered frames).
 pub fn read_fraction_smeared(blur_cells: f64) -> f64 {
-    let f = (BLUR_CELLS_UNREAD - blur_cells) / (BLUR_CELLS_UNREAD - BLUR_CELLS_READ);
-    READ_CHANCE_STILL * f.clamp(0.0, 1.0)
+    SmearCurve::MODEL.chance_at(blur_cells)
 }
 
 /// Whether the segment from `a` to `b` passes through the axis-aligned box `lo`..`hi` (slabs).
