@@ -180,14 +180,9 @@ pub fn run(args: &FitSmearArgs) -> Result<()> {
         "fitted"
     );
     for b in &f.bins {
-        let range = match b.cells {
-            [Some(lo), Some(hi)] => format!("{lo}-{hi}"),
-            [Some(lo), None] => format!("> {lo}"),
-            _ => String::new(),
-        };
         crate::say!(
             "{:<12} {:>6} {:>7.2} {:>6.2} {:>7.2}",
-            range,
+            crate::sweep_cmd::smear_range(b.cells),
             b.tags,
             b.camera,
             b.model,

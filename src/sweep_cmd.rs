@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 
-use swarmcam_app::sweep::{Param, Sweep};
+use swarmcam_app::sweep::{Param, Sweep, SweepResult};
 use swarmcam_app::{files, plot};
 use swarmcam_core::scene::Lighting;
 use swarmcam_core::CameraModel;
@@ -168,105 +168,114 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         }
         crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
+        print_tables(args, &result);
+    }
+    Ok(())
+}
+
+/// A smear bin's range as the tables print it: `LO-HI`, or `> LO` for the open last bin.
+pub(crate) fn smear_range(cells: [Option<f64>; 2]) -> String {
+    match cells {
+        [Some(lo), Some(hi)] => format!("{lo}-{hi}"),
+        [Some(lo), None] => format!("> {lo}"),
+        _ => "-".into(),
+    }
+}
+
+/// The sweep's tables as text: a row a value, then the blob, deblur and smear tables asked for.
+fn print_tables(args: &SweepArgs, result: &SweepResult) {
+    crate::say!(
+        "{:>10} {:>9} {:>9} {:>9} {:>9} {:>12} {:>12}",
+        args.param.name(),
+        "labelled",
+        "read",
+        "fraction",
+        "blur_px",
+        "error_m",
+        "exposure_ms"
+    );
+    for p in &result.points {
         crate::say!(
-            "{:>10} {:>9} {:>9} {:>9} {:>9} {:>12} {:>12}",
+            "{:>10} {:>9} {:>9} {:>9.3} {:>9.2} {:>12} {:>12.3}",
+            p.value,
+            p.labelled,
+            p.detected,
+            p.fraction_read,
+            p.mean_blur_px,
+            p.mean_world_error_m
+                .map(|e| format!("{e:.4}"))
+                .unwrap_or_else(|| "-".into()),
+            p.mean_exposure_ms
+        );
+    }
+    if args.blobs {
+        crate::say!(
+            "\n{:>10} {:>15} {:>12} {:>16} {:>16}",
+            args.param.name(),
+            "labelled_found",
+            "read_found",
+            "candidates/frame",
+            "false/frame"
+        );
+        for (p, b) in result
+            .points
+            .iter()
+            .filter_map(|p| Some((p, p.blobs.as_ref()?)))
+        {
+            crate::say!(
+                "{:>10} {:>15.3} {:>12.3} {:>16.2} {:>16.2}",
+                p.value,
+                b.fraction_labelled_found,
+                b.fraction_read_found,
+                b.candidates_per_frame,
+                b.false_per_frame
+            );
+        }
+    }
+    if args.deblur {
+        crate::say!(
+            "\n{:>10} {:>9} {:>9} {:>9} {:>9} {:>9}",
             args.param.name(),
             "labelled",
             "read",
-            "fraction",
-            "blur_px",
-            "error_m",
-            "exposure_ms"
+            "deblurred",
+            "gained",
+            "lost"
         );
-        for p in &result.points {
+        for (p, d) in result
+            .points
+            .iter()
+            .filter_map(|p| Some((p, p.deblurred.as_ref()?)))
+        {
             crate::say!(
-                "{:>10} {:>9} {:>9} {:>9.3} {:>9.2} {:>12} {:>12.3}",
+                "{:>10} {:>9} {:>9.3} {:>9.3} {:>9} {:>9}",
                 p.value,
                 p.labelled,
-                p.detected,
                 p.fraction_read,
-                p.mean_blur_px,
-                p.mean_world_error_m
-                    .map(|e| format!("{e:.4}"))
-                    .unwrap_or_else(|| "-".into()),
-                p.mean_exposure_ms
+                d.fraction_read,
+                d.gained,
+                d.lost
             );
-        }
-        if args.blobs {
-            crate::say!(
-                "\n{:>10} {:>15} {:>12} {:>16} {:>16}",
-                args.param.name(),
-                "labelled_found",
-                "read_found",
-                "candidates/frame",
-                "false/frame"
-            );
-            for (p, b) in result
-                .points
-                .iter()
-                .filter_map(|p| Some((p, p.blobs.as_ref()?)))
-            {
-                crate::say!(
-                    "{:>10} {:>15.3} {:>12.3} {:>16.2} {:>16.2}",
-                    p.value,
-                    b.fraction_labelled_found,
-                    b.fraction_read_found,
-                    b.candidates_per_frame,
-                    b.false_per_frame
-                );
-            }
-        }
-        if args.deblur {
-            crate::say!(
-                "\n{:>10} {:>9} {:>9} {:>9} {:>9} {:>9}",
-                args.param.name(),
-                "labelled",
-                "read",
-                "deblurred",
-                "gained",
-                "lost"
-            );
-            for (p, d) in result
-                .points
-                .iter()
-                .filter_map(|p| Some((p, p.deblurred.as_ref()?)))
-            {
-                crate::say!(
-                    "{:>10} {:>9} {:>9.3} {:>9.3} {:>9} {:>9}",
-                    p.value,
-                    p.labelled,
-                    p.fraction_read,
-                    d.fraction_read,
-                    d.gained,
-                    d.lost
-                );
-            }
-        }
-        if let Some(rows) = &result.by_smear {
-            crate::say!(
-                "\n{:>11} {:>9} {:>9} {:>9} {:>9}",
-                "smear_cells",
-                "labelled",
-                "read",
-                "fraction",
-                "model"
-            );
-            for b in rows {
-                let cells = match b.cells {
-                    [Some(lo), Some(hi)] => format!("{lo}-{hi}"),
-                    [Some(lo), None] => format!("> {lo}"),
-                    _ => "-".into(),
-                };
-                crate::say!(
-                    "{:>11} {:>9} {:>9} {:>9.3} {:>9.3}",
-                    cells,
-                    b.labelled,
-                    b.read,
-                    b.fraction_read,
-                    b.model
-                );
-            }
         }
     }
-    Ok(())
+    if let Some(rows) = &result.by_smear {
+        crate::say!(
+            "\n{:>11} {:>9} {:>9} {:>9} {:>9}",
+            "smear_cells",
+            "labelled",
+            "read",
+            "fraction",
+            "model"
+        );
+        for b in rows {
+            crate::say!(
+                "{:>11} {:>9} {:>9} {:>9.3} {:>9.3}",
+                smear_range(b.cells),
+                b.labelled,
+                b.read,
+                b.fraction_read,
+                b.model
+            );
+        }
+    }
 }
