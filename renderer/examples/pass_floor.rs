@@ -7,6 +7,11 @@
 //! copies one texel: no geometry but one triangle a pass, no lighting, no shadow, no filtering.
 //! So its time is a lower bound on any renderer with that structure, whatever its shading.
 //!
+//! Beside today's structures it builds two that issue 19 proposes, to put a floor under them
+//! before they are built: 16 stills as tiles of shared targets (one pass a stage for all of
+//! them) against 16 stills each in targets of its own, and a blur16 frame whose sub-frames
+//! re-project the reference sub-frame's radiance instead of being shaded.
+//!
 //! ```text
 //! cargo run --release -p swarmcam-renderer --example pass_floor [-- FRAMES]
 //! ```
@@ -81,6 +86,19 @@ struct Visibility {
     }
     return Three(sum, sum.g, u32(sum.r));
 }
+// A sub-frame's radiance re-projected from the reference sub-frame's (issue 19, item 3): TAPS
+// texels of the reference near the fragment's place in it (its range, and the radiance's
+// bilinear taps).
+@fragment fn fs_reproject(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    var sum = vec4<f32>(0.0);
+    for (var t = 0u; t < TAPS; t++) {
+        sum += at(p.xy + vec2<f32>(f32(t % 2u), f32(t / 2u)) / SCALE);
+    }
+    return sum;
+}
+// Depth alone (a depth pre-pass, or the depth and stencil test of a pass that shades almost
+// nothing).
+@fragment fn fs_depth() {}
 // A copy (glare passes, sensor) or, with TAPS > 1, the coarse resolve's sum over the tiles.
 @fragment fn fs_copy(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
     var sum = vec4<f32>(0.0);
@@ -317,9 +335,21 @@ fn full(size: (u32, u32)) -> Vec<[u32; 4]> {
     vec![[0, 0, size.0, size.1]]
 }
 
+/// How the re-projected blur16 finds each sub-frame's pixels in the reference (see
+/// `Floor::blur16_reused`).
+#[derive(Clone, Copy)]
+enum Reuse {
+    Raster,
+    Search,
+}
+
+/// Tiles a row of the shared targets when views are tiled.
+const TILE_COLUMNS: u32 = 4;
+
 /// The probe at the sizes the renderer draws the swarmie camera at, and the frames a case.
-struct Floor {
-    probe: Probe,
+#[derive(Clone, Copy)]
+struct Floor<'a> {
+    probe: &'a Probe,
     /// The renderer's pinhole image.
     pinhole: swarmcam_renderer::renderer::Pinhole,
     /// The output image's size.
@@ -370,7 +400,7 @@ impl Probe {
     }
 }
 
-impl Floor {
+impl Floor<'_> {
     /// Every frame ends the same way: the lens's outputs (radiance, range, instance ids), the
     /// glare halo's two textures, the sensor's 8-bit image. Returns the first's index.
     fn tail(&self, texs: &mut Vec<Tex>) -> usize {
@@ -388,67 +418,96 @@ impl Floor {
         first
     }
 
-    /// The halo's three passes from the lens's radiance, and the sensor pass.
-    fn tail_passes(&self, texs: &[Tex], t: usize) -> Vec<Pass> {
-        let copy = |read: usize, scale: f32, write: usize, size: (u32, u32)| {
+    /// The halo's three passes from the lens's radiance, and the sensor pass, each drawn into
+    /// `glare` and `out` (the whole targets, or a tile a view).
+    fn tail_passes(
+        &self,
+        texs: &[Tex],
+        t: usize,
+        glare: Vec<[u32; 4]>,
+        out: Vec<[u32; 4]>,
+    ) -> Vec<Pass> {
+        let copy = |read: usize, scale: f32, write: usize, at: &Vec<[u32; 4]>| {
             self.probe.pass(
                 texs,
                 "fs_copy",
                 (read, scale, 1),
                 &[Some(write)],
                 None,
-                full(size),
+                at.clone(),
             )
         };
         vec![
-            copy(t, 16.0, t + 3, self.glare),
-            copy(t + 3, 1.0, t + 4, self.glare),
-            copy(t + 4, 1.0, t + 3, self.glare),
-            copy(t, 1.0, t + 5, self.out),
+            copy(t, 16.0, t + 3, &glare),
+            copy(t + 3, 1.0, t + 4, &glare),
+            copy(t + 4, 1.0, t + 3, &glare),
+            copy(t, 1.0, t + 5, &out),
         ]
     }
 
     /// The still at `scale` pinhole pixels an output pixel (the renderer's is PINHOLE_SCALE),
     /// with or without the surface outputs (range and instance ids) the labels are made from.
     fn still(&self, scale: f64, surface: bool) -> f64 {
+        self.stills(scale, surface, 1, false)
+    }
+
+    /// `views` stills in one submission, milliseconds a view: each in targets of its own (its
+    /// own passes, as `Renderer::render_shots` draws them), or `tiled`, as the tiles of shared
+    /// targets (issue 19, item 2): one pass a stage for all views, a viewport a view, one copy
+    /// of each output for the readback.
+    fn stills(&self, scale: f64, surface: bool, views: u32, tiled: bool) -> f64 {
         let s = scale / PINHOLE_SCALE;
         let ph = (
             (self.pinhole.width as f64 * s).ceil() as u32,
             (self.pinhole.height as f64 * s).ceil() as u32,
         );
-        // 0-3 the pinhole image (radiance, range, instance, depth), then the tail.
-        let mut texs: Vec<Tex> = [F16, R32F, R32U, DEPTH]
-            .into_iter()
-            .map(|f| self.probe.tex(ph, f))
-            .collect();
-        let t = self.tail(&mut texs);
-        let on = |i: usize| surface.then_some(i);
-        let mut passes = vec![
-            self.probe.pass(
+        let (cols, rows) = if tiled {
+            (TILE_COLUMNS.min(views), views.div_ceil(TILE_COLUMNS))
+        } else {
+            (1, 1)
+        };
+        let atlas = |(w, h): (u32, u32)| (w * cols, h * rows);
+        let tiles = |(w, h): (u32, u32)| -> Vec<[u32; 4]> {
+            (0..if tiled { views } else { 1 })
+                .map(|k| [(k % cols) * w, (k / cols) * h, w, h])
+                .collect()
+        };
+        let floor = Floor {
+            out: atlas(self.out),
+            glare: atlas(self.glare),
+            ..*self
+        };
+        let mut texs = Vec::new();
+        let mut passes = Vec::new();
+        let mut copies = Vec::new();
+        for _ in 0..if tiled { 1 } else { views } {
+            // The pinhole image (radiance, range, instance, depth), then the tail.
+            let p = texs.len();
+            for f in [F16, R32F, R32U, DEPTH] {
+                texs.push(self.probe.tex(atlas(ph), f));
+            }
+            let t = floor.tail(&mut texs);
+            let on = |i: usize| surface.then_some(i);
+            passes.push(self.probe.pass(
                 &texs,
                 "fs_scene",
                 (t, 1.0, 1),
-                &[Some(0), on(1), on(2)],
-                Some(3),
-                full(ph),
-            ),
-            self.probe.pass(
+                &[Some(p), on(p + 1), on(p + 2)],
+                Some(p + 3),
+                tiles(ph),
+            ));
+            passes.push(self.probe.pass(
                 &texs,
                 "fs_lens",
-                (0, scale as f32, 1),
+                (p, scale as f32, 1),
                 &[Some(t), on(t + 1), on(t + 2)],
                 None,
-                full(self.out),
-            ),
-        ];
-        passes.extend(self.tail_passes(&texs, t));
-        let copies = [Some(t + 5), on(t + 1)];
-        self.probe.time(
-            &texs,
-            &passes,
-            &copies.into_iter().flatten().collect::<Vec<_>>(),
-            self.frames,
-        )
+                tiles(self.out),
+            ));
+            passes.extend(floor.tail_passes(&texs, t, tiles(self.glare), tiles(self.out)));
+            copies.extend([Some(t + 5), on(t + 1)].into_iter().flatten());
+        }
+        self.probe.time(&texs, &passes, &copies, self.frames) / views as f64
     }
 
     /// The still drawn as issue 19's deferred shading does: the visibility pass at 2x (range,
@@ -501,19 +560,32 @@ impl Floor {
 
     /// The frame of `passes` and the tail (glare, sensor, copies of the image and range).
     fn time_with_tail(&self, texs: &[Tex], mut passes: Vec<Pass>, t: usize) -> f64 {
-        passes.extend(self.tail_passes(texs, t));
+        passes.extend(self.tail_passes(texs, t, full(self.glare), full(self.out)));
         self.probe.time(texs, &passes, &[t + 5, t + 1], self.frames)
     }
 
-    /// blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
-    /// resolve summing the tiles, then the same glare, sensor and copies.
-    fn blur16(&self) -> f64 {
+    /// A coarse sub-frame's tile and the atlas of [`COARSE_TILES`] of them, as the renderer
+    /// sizes them for the pinhole image.
+    fn coarse_atlas(&self) -> ((u32, u32), (u32, u32)) {
         let tile = (
             self.pinhole.width.div_ceil(2) + 1,
             self.pinhole.height.div_ceil(2) + 1,
         );
         let cols = COARSE_ATLAS_COLUMNS;
-        let atlas = (tile.0 * cols, tile.1 * COARSE_TILES.div_ceil(cols));
+        (tile, (tile.0 * cols, tile.1 * COARSE_TILES.div_ceil(cols)))
+    }
+
+    /// The viewports of the atlas's tiles `k`.
+    fn coarse_tiles(tile: (u32, u32), k: std::ops::Range<u32>) -> Vec<[u32; 4]> {
+        let cols = COARSE_ATLAS_COLUMNS;
+        k.map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
+            .collect()
+    }
+
+    /// blur16: 17 coarse sub-frames in the atlas, the middle one's surface outputs at 2x, the
+    /// resolve summing the tiles, then the same glare, sensor and copies.
+    fn blur16(&self) -> f64 {
+        let (tile, atlas) = self.coarse_atlas();
         let ph = (self.pinhole.width, self.pinhole.height);
         // 0-1 the atlas and its depth, 2-4 the 2x surface outputs and depth, then the tail.
         let mut texs = vec![
@@ -524,9 +596,7 @@ impl Floor {
             self.probe.tex(ph, DEPTH),
         ];
         let t = self.tail(&mut texs);
-        let tiles = (0..17)
-            .map(|k| [(k % cols) * tile.0, (k / cols) * tile.1, tile.0, tile.1])
-            .collect();
+        let tiles = Self::coarse_tiles(tile, 0..17);
         let passes = vec![
             self.probe.pass(
                 &texs,
@@ -556,6 +626,107 @@ impl Floor {
         ];
         self.time_with_tail(&texs, passes, t)
     }
+
+    /// blur16 as issue 19's item 3 would draw it: only the reference sub-frame shaded (at 2x
+    /// when `fine`, else in its coarse tile); the other 16 each re-project the reference's
+    /// radiance, then the reference's lens pass, the resolve and the same tail. `Raster`: each
+    /// sub-frame rasterised (a depth pre-pass, a pass that reads the reference's range and four
+    /// bilinear taps of its radiance where its surface falls there, and a pass that would shade
+    /// what the reference did not see, here its depth test alone); `Search`: no geometry, each
+    /// pixel found in the reference by a fixed-point search on its range (three range reads,
+    /// four taps), disocclusions taking the reference's nearer surface.
+    fn blur16_reused(&self, fine: bool, reuse: Reuse) -> f64 {
+        let (tile, atlas) = self.coarse_atlas();
+        let ph = (self.pinhole.width, self.pinhole.height);
+        // 0-1 the atlas and its depth; 2 the reference's radiance (2x or a coarse tile); 3-5 the
+        // 2x surface outputs and depth; 6 the coarse reference's depth; then the tail.
+        let mut texs = vec![
+            self.probe.tex(atlas, F16),
+            self.probe.tex(atlas, DEPTH),
+            self.probe.tex(if fine { ph } else { tile }, F16),
+            self.probe.tex(ph, R32F),
+            self.probe.tex(ph, R32U),
+            self.probe.tex(ph, DEPTH),
+            self.probe.tex(tile, DEPTH),
+        ];
+        let t = self.tail(&mut texs);
+        let others = Self::coarse_tiles(tile, 1..17);
+        let mut passes = if fine {
+            vec![self.probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(2), Some(3), Some(4)],
+                Some(5),
+                full(ph),
+            )]
+        } else {
+            vec![
+                self.probe.pass(
+                    &texs,
+                    "fs_scene",
+                    (t, 1.0, 1),
+                    &[Some(2), None, None],
+                    Some(6),
+                    full(tile),
+                ),
+                self.probe.pass(
+                    &texs,
+                    "fs_surface",
+                    (t, 1.0, 1),
+                    &[None, Some(3), Some(4)],
+                    Some(5),
+                    full(ph),
+                ),
+            ]
+        };
+        let scale = if fine { 2.0 } else { 1.0 };
+        match reuse {
+            Reuse::Raster => passes.extend([
+                self.probe
+                    .pass(&texs, "fs_depth", (t, 1.0, 1), &[], Some(1), others.clone()),
+                self.probe.pass(
+                    &texs,
+                    "fs_reproject",
+                    (2, scale, 5),
+                    &[Some(0)],
+                    Some(1),
+                    others.clone(),
+                ),
+                self.probe
+                    .pass(&texs, "fs_depth", (t, 1.0, 1), &[], Some(1), others),
+            ]),
+            Reuse::Search => passes.push(self.probe.pass(
+                &texs,
+                "fs_reproject",
+                (2, scale, 7),
+                &[Some(0)],
+                None,
+                others,
+            )),
+        }
+        passes.push(if fine {
+            self.probe.pass(
+                &texs,
+                "fs_lens",
+                (2, 2.0, 1),
+                &[Some(t), Some(t + 1), Some(t + 2)],
+                None,
+                full(self.out),
+            )
+        } else {
+            self.probe.pass(
+                &texs,
+                "fs_lens_surface",
+                (3, 2.0, 1),
+                &[None, Some(t + 1), Some(t + 2)],
+                None,
+                full(self.out),
+            )
+        });
+        passes.push(self.sum_into_radiance(&texs, t, 1.0, 17));
+        self.time_with_tail(&texs, passes, t)
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -572,8 +743,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let camera = CameraModel::swarmie();
     let out = (camera.resolution.width, camera.resolution.height);
+    let probe = Probe::new(&gpu);
     let floor = Floor {
-        probe: Probe::new(&gpu),
+        probe: &probe,
         pinhole: renderer.target(&camera)?.pinhole(),
         out,
         glare: (out.0.div_ceil(16), out.1.div_ceil(16)),
@@ -581,7 +753,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("adapter: {}", gpu.adapter_name);
     println!("frames timed a case: {frames}, after 20 of warm-up");
-    println!("case                                  ms/frame   frames/s");
+    println!("case                                    ms/frame   frames/s");
     for (name, ms) in [
         ("still, 2x pinhole (the renderer's)", floor.still(2.0, true)),
         ("still, 2x, radiance alone", floor.still(2.0, false)),
@@ -600,8 +772,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             floor.still_deferred(16, 6),
         ),
         ("blur16 (17 coarse sub-frames)", floor.blur16()),
+        (
+            "blur16 re-projected, 2x reference",
+            floor.blur16_reused(true, Reuse::Raster),
+        ),
+        (
+            "blur16 re-projected, coarse reference",
+            floor.blur16_reused(false, Reuse::Raster),
+        ),
+        (
+            "blur16 searched, 2x reference",
+            floor.blur16_reused(true, Reuse::Search),
+        ),
+        (
+            "blur16 searched, coarse reference",
+            floor.blur16_reused(false, Reuse::Search),
+        ),
+        (
+            "16 stills, own targets, a view",
+            floor.stills(2.0, true, 16, false),
+        ),
+        ("16 stills tiled, a view", floor.stills(2.0, true, 16, true)),
     ] {
-        println!("{name:37} {ms:9.3} {:10.1}", 1e3 / ms);
+        println!("{name:39} {ms:9.3} {:10.1}", 1e3 / ms);
     }
     // (The device reports validation errors here rather than panicking.)
     match gpu.errors.take() {

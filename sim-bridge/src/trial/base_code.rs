@@ -277,9 +277,12 @@ pub(super) fn run(
 fn heading_estimate(r: &mut Rover, config: &TrialConfig, tally: &mut Tally) -> f64 {
     let h = match config.magnetometer {
         Magnetometer::Ideal => r.pose.heading_rad,
-        _ => {
-            super::magnetometer_heading(r.pose.heading_rad, r.hard_iron, r.calibration, &mut r.rng)
-        }
+        _ => super::magnetometer::magnetometer_heading(
+            r.pose.heading_rad,
+            r.hard_iron,
+            r.calibration,
+            &mut r.rng,
+        ),
     };
     let e = wrap_angle(h - r.pose.heading_rad);
     tally.heading_err2 += e * e;

@@ -25,14 +25,15 @@ pub const READ_CHANCE_STILL: f64 = 0.97;
 /// docs/trials.md#side-margins.
 pub const LATERAL_MARGIN_M: [f64; 2] = [0.045, 0.075];
 /// Up to this combined blur (a turn's smear and the image's own), in tag cells, a tag reads with
-/// the still chance; fitted by `sweep --by-smear`: docs/trials.md#smear.
+/// the still chance; fitted to the default (colour) webcam by `sweep --by-smear --smear-tags`
+/// and `fit-smear`: docs/trials.md#smear.
 pub const BLUR_CELLS_READ: f64 = 1.35;
 /// From this combined blur, in tag cells, no tag reads (linear from [`BLUR_CELLS_READ`]);
-/// fitted by `sweep --by-smear`: docs/trials.md#smear.
-pub const BLUR_CELLS_UNREAD: f64 = 1.7;
-/// The image's own blur (pixel footprint, anti-aliasing), px, added in quadrature to a turn's
-/// smear; fitted by `sweep --by-smear`: docs/trials.md#smear.
-pub const IMAGE_BLUR_PX: f64 = 1.5;
+/// fitted with it (1.7 on the monochrome webcam): docs/trials.md#smear.
+pub const BLUR_CELLS_UNREAD: f64 = 1.65;
+/// The image's own blur (pixel footprint, anti-aliasing, the demosaic), px, added in quadrature
+/// to a turn's smear; fitted with it (1.5 on the monochrome webcam): docs/trials.md#smear.
+pub const IMAGE_BLUR_PX: f64 = 1.55;
 /// A cube's top tag, seen at a slant, reads only this near ahead of the lens; measured by
 /// `trial --compare-model`: docs/trials.md#top-tags.
 pub const TOP_TAG_RANGE_AHEAD_OF_LENS_M: f64 = 0.5;
@@ -446,25 +447,33 @@ mod tests {
         assert!((far(1.075) - READ_CHANCE_STILL / 2.0).abs() < 1e-9);
         assert_eq!(far(1.1), 0.0);
         // Still, or turning slowly: the still chance; the smear in cells grows with the turn
-        // rate, the exposure and the smear arm, and the chance falls to nothing by 1.7 cells
-        // (cells so large here that the image's own blur is nothing to them).
+        // rate, the exposure and the smear arm, and the chance falls linearly to nothing by
+        // BLUR_CELLS_UNREAD (cells so large here that the image's own blur is nothing to them).
         let big = 1e6;
+        let (read, unread) = (BLUR_CELLS_READ, BLUR_CELLS_UNREAD);
+        let mid = (read + unread) / 2.0;
         assert_eq!(m.read_fraction(0.0, 1.0, 4.0), READ_CHANCE_STILL);
         let cell = swarmcam_core::scene::TAG_SIZE_M / 8.0;
         let w = |cells: f64, arm: f64| cells * cell / (m.exposure_s * arm);
         assert!((m.blur_cells(w(1.0, 0.5), 0.5) - 1.0).abs() < 1e-12);
-        assert_eq!(m.read_fraction(w(1.3, 0.5), 0.5, big), READ_CHANCE_STILL);
-        let half = m.read_fraction(w(1.525, 0.9), 0.9, big);
+        assert_eq!(
+            m.read_fraction(w(read - 0.05, 0.5), 0.5, big),
+            READ_CHANCE_STILL
+        );
+        let half = m.read_fraction(w(mid, 0.9), 0.9, big);
         assert!((half - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{half}");
-        assert_eq!(m.read_fraction(-w(1.7, 0.3), 0.3, big), 0.0);
+        assert_eq!(m.read_fraction(-w(unread, 0.3), 0.3, big), 0.0);
         // The image's own blur adds in quadrature: 1.2 cells of smear read in full on cells of
-        // 5 px (1.24 cells together), less on cells of 2 px (1.42); a still tag whose cells are
-        // a pixel (1.5 cells of its own blur) reads half the still chance.
-        assert!((combined_blur_cells(1.2, 2.0) - 1.2f64.hypot(0.75)).abs() < 1e-12);
+        // 5 px (1.24 cells together), less on cells of 2 px (1.43); a still tag whose cells are
+        // so small that its own blur is `mid` cells reads half the still chance.
+        let own = IMAGE_BLUR_PX / 2.0;
+        assert!((combined_blur_cells(1.2, 2.0) - 1.2f64.hypot(own)).abs() < 1e-12);
         assert_eq!(m.read_fraction(w(1.2, 0.5), 0.5, 5.0), READ_CHANCE_STILL);
         let small = m.read_fraction(w(1.2, 0.5), 0.5, 2.0);
-        assert!((small - READ_CHANCE_STILL * (1.7 - 1.2f64.hypot(0.75)) / 0.35).abs() < 1e-9);
-        let one_px = m.read_fraction(0.0, 1.0, IMAGE_BLUR_PX / 1.525);
+        let expected = READ_CHANCE_STILL * (unread - 1.2f64.hypot(own)) / (unread - read);
+        assert!(expected > 0.1 && expected < 0.9 * READ_CHANCE_STILL);
+        assert!((small - expected).abs() < 1e-9, "{small} {expected}");
+        let one_px = m.read_fraction(0.0, 1.0, IMAGE_BLUR_PX / mid);
         assert!((one_px - READ_CHANCE_STILL / 2.0).abs() < 1e-9, "{one_px}");
         // The arm (the lens here on the centre line): a tag square to the lens 0.5 m ahead of
         // it is 0.62 m from the base link; one seen at 60 deg from its normal has cells sqrt(2)
