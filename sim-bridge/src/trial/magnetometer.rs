@@ -9,6 +9,7 @@ use rand::Rng;
 pub const HARD_IRON_FRACTION: f64 = 0.3;
 /// Magnetometer noise, fraction of the field, per axis.
 pub const MAGNETOMETER_NOISE: f64 = 0.01;
+
 /// The magnetometer reading's heading (radians) for a true heading, with offset and noise.
 pub(super) fn magnetometer_heading(
     true_heading: f64,

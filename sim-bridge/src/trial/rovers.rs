@@ -11,6 +11,7 @@ use swarmcam_core::Pose2;
 use super::magnetometer::{calibrate, HARD_IRON_FRACTION};
 use super::{Magnetometer, Search, TrialConfig, MAX_NODE_M, WALK_SIGMA_RAD, WALK_STEP_M};
 
+/// What a rover is doing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Task {
     /// Searching towards a goal (believed world position).
@@ -21,15 +22,20 @@ pub(super) enum Task {
     Home,
 }
 
+/// One rover: where it is, what it believes, what it is doing, its random stream and its
+/// magnetometer.
 pub(super) struct Rover {
+    /// Where it truly is.
     pub(super) pose: Pose2,
     /// Where it believes it is (dead reckoning with the magnetometer's heading).
     pub(super) believed: DVec2,
     pub(super) task: Task,
+    /// Holding a cube.
     pub(super) carrying: bool,
     pub(super) rng: ChaCha8Rng,
     /// Node of the weighted search it is heading to.
     pub(super) node: Option<usize>,
+    /// Its sector of the arena: the two directions from home that bound it.
     pub(super) region: (DVec2, DVec2),
     /// Hard-iron offset its heading sees, and the offset its calibration removes.
     pub(super) hard_iron: DVec2,
