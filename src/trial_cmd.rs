@@ -2,16 +2,19 @@
 //! detection from the visibility model taken from the rendered camera, or the renderer and
 //! detector in the loop ([`swarmcam_app::trial`]); `--report` runs the report's comparison.
 
+use std::path::PathBuf;
+
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 
+use swarmcam_app::files;
 use swarmcam_app::trial::{self, TrialCamera, REPORT_SEEDS};
 use swarmcam_core::layout::Distribution;
 use swarmcam_sim_bridge::trial::{
     Behaviour, Magnetometer, Search, TrialConfig, DEFAULT_SLOW_COOLDOWN_S,
 };
 
-use crate::args::GpuArgs;
+use crate::args::{check_extension, GpuArgs};
 
 /// Arguments of `swarmcam trial`.
 #[derive(Args)]
@@ -50,6 +53,11 @@ pub struct TrialArgs {
     /// report, by tag and turn rate, how often the camera read the cubes the model offers.
     #[arg(long, requires = "camera_in_the_loop")]
     compare_model: bool,
+    /// With `--compare-model`: also write every candidate the model offered, one by one (the
+    /// tag, the rover's speed and turn, where the cube is in the view, the model's smear and
+    /// chance, what the camera read), as JSON, for refitting the model's margins.
+    #[arg(long, value_name = "FILE.json", requires = "compare_model")]
+    model_candidates: Option<PathBuf>,
     /// With `--camera-in-the-loop`: base-code rovers look for tag candidates (dark square
     /// blobs) in every frame, and after one with a candidate and no tag read, slow to 0.1 m/s
     /// and stop turning while searching for 0.4 s (the report's proposed fix).
@@ -98,12 +106,25 @@ pub fn run(args: &TrialArgs) -> Result<()> {
         slow_on_blob: args.slow_on_blob,
         slow_cooldown_s: args.slow_cooldown_s,
     };
+    if let Some(p) = &args.model_candidates {
+        check_extension(p, "json", "--model-candidates")?;
+    }
     let camera = match (args.camera_in_the_loop, args.compare_model) {
         (false, _) => TrialCamera::Model,
         (true, false) => TrialCamera::Rendered,
         (true, true) => TrialCamera::CompareModel,
     };
     let out = trial::run(&config, camera, args.gpu.adapter.as_deref(), args.deblur)?;
+    if let (Some(p), Some(rows)) = (&args.model_candidates, &out.model_candidates) {
+        let v = serde_json::json!({
+            "trial": {"robots": config.robots, "minutes": config.minutes,
+                "search": name(args.search), "distribution": args.distribution.name(),
+                "seed": config.seed, "arena_m": config.arena_m,
+                "behaviour": name(args.behaviour), "magnetometer": name(args.magnetometer)},
+            "candidates": rows,
+        });
+        files::write_all_or_nothing(&[(p.clone(), serde_json::to_vec_pretty(&v)?)])?;
+    }
     if args.json {
         crate::say!("{}", serde_json::to_string_pretty(&out)?);
     } else {

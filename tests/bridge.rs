@@ -629,9 +629,14 @@ fn issue_22_fit_smear_refits_the_curve_to_the_camera() {
 /// The visibility model against the camera in the loop (`--compare-model`): of the cubes the
 /// model offers with their side tag while driving straight, the renderer and the detection
 /// core read about the share the model gives (about 0.93 here, tolerance over 4 standard deviations
-/// of the sample), and few reads are of cubes the model does not offer.
+/// of the sample), and few reads are of cubes the model does not offer. `--model-candidates`
+/// writes the same candidates one by one: tallied again from the file, they give the bins.
 #[test]
 fn issue_6_the_visibility_model_agrees_with_the_camera() {
+    let dir = std::env::temp_dir().join(format!("swarmcam-check-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rows_file = dir.join("candidates.json");
     let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
         .args([
             "trial",
@@ -654,6 +659,8 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
             "ideal",
             "--json",
         ])
+        .arg("--model-candidates")
+        .arg(&rows_file)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -701,6 +708,62 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
         still["camera_fraction_offered_tag"].as_f64().unwrap() >= camera - 0.05,
         "{check}"
     );
+    let file: Value = serde_json::from_slice(&std::fs::read(&rows_file).unwrap()).unwrap();
+    assert_eq!(file["trial"]["seed"], 3, "{}", file["trial"]);
+    let rows = file["candidates"].as_array().unwrap();
+    let total: f64 = bins.iter().map(|b| b["candidates"].as_f64().unwrap()).sum();
+    assert_eq!(rows.len() as f64, total);
+    for b in bins {
+        let (lo, hi) = (
+            b["turn_degps"][0].as_f64().unwrap(),
+            b["turn_degps"][1].as_f64().unwrap(),
+        );
+        let here: Vec<&Value> = rows
+            .iter()
+            .filter(|r| r["tag"] == b["tag"])
+            .filter(|r| (lo..hi).contains(&r["turn_degps"].as_f64().unwrap()))
+            .collect();
+        let n = here.len() as f64;
+        assert_eq!(n, b["candidates"].as_f64().unwrap(), "{b}");
+        let share = |key: &str| here.iter().filter(|r| r[key] == true).count() as f64 / n;
+        let chance = here
+            .iter()
+            .map(|r| r["model_chance"].as_f64().unwrap())
+            .sum::<f64>()
+            / n;
+        assert!((share("camera_read") - b["camera_fraction"].as_f64().unwrap()).abs() < 1e-9);
+        assert!(
+            (share("camera_read_offered") - b["camera_fraction_offered_tag"].as_f64().unwrap())
+                .abs()
+                < 1e-9
+        );
+        assert!(
+            (chance - b["model_chance"].as_f64().unwrap()).abs() < 1e-9,
+            "{b}"
+        );
+    }
+    // Offered cubes lie in the view: ahead of the lens, inside its sides, on both sides.
+    for r in rows {
+        assert!(r["ahead_m"].as_f64().unwrap() > 0.1, "{r}");
+        assert!(r["edge_margin_m"].as_f64().unwrap() >= 0.0, "{r}");
+    }
+    assert!(rows.iter().any(|r| r["left"] == true) && rows.iter().any(|r| r["left"] == false));
+    // A file that is not JSON is refused before the trial, in one line naming the flag.
+    let bad = dir.join("candidates.txt");
+    let o = Command::new(env!("CARGO_BIN_EXE_swarmcam"))
+        .args(["trial", "--camera-in-the-loop", "--compare-model"])
+        .arg("--model-candidates")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--model-candidates"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!bad.exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `swarmcam replay`: a recorded trajectory rendered a frame every 1/fps seconds, each frame's

@@ -268,6 +268,10 @@ pub struct TrialOutput {
     /// With [`TrialCamera::CompareModel`]: the model against the camera.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model_check: Option<CheckSummary>,
+    /// With [`TrialCamera::CompareModel`]: every candidate the model offered, one by one (not
+    /// printed with the rest: `trial --model-candidates FILE.json` writes them).
+    #[serde(skip)]
+    pub model_candidates: Option<Vec<CandidateRow>>,
 }
 
 /// What the rovers see with.
@@ -294,22 +298,23 @@ pub fn run(
         blobs: config.slow_on_blob,
         deblur,
     };
-    let (result, model_check) = match camera {
-        TrialCamera::Model => (trial::run(config, &mut model.clone(), &model)?, None),
+    let (result, model_check, model_candidates) = match camera {
+        TrialCamera::Model => (trial::run(config, &mut model.clone(), &model)?, None, None),
         TrialCamera::Rendered => {
             let mut cam = RenderedCamera::with_options(adapter, config.arena_m, options)?;
-            (trial::run(config, &mut cam, &model)?, None)
+            (trial::run(config, &mut cam, &model)?, None, None)
         }
         TrialCamera::CompareModel => {
             let cam = RenderedCamera::new(adapter, config.arena_m)?;
             let mut check = ModelCheck::new(cam, model);
             let result = trial::run(config, &mut check, &model)?;
-            (result, Some(check.summary()))
+            (result, Some(check.summary()), Some(check.rows))
         }
     };
     Ok(TrialOutput {
         result,
         model_check,
+        model_candidates,
     })
 }
 
@@ -327,6 +332,36 @@ pub struct ModelCheck {
     reads_outside_model: usize,
     /// [face][turn bin].
     tally: [[Tally; CHECK_TURN_BINS.len() - 1]; 2],
+    /// Every candidate, one by one.
+    rows: Vec<CandidateRow>,
+}
+
+/// One candidate the visibility model offered in a rendered frame, as the model reckons it,
+/// and what the camera read of its cube: what a refit of the model's margins needs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CandidateRow {
+    /// `side` or `top`: the tag the model offered.
+    pub tag: &'static str,
+    /// The rover's speed, m/s.
+    pub speed_mps: f64,
+    /// Its turn rate's size, deg/s.
+    pub turn_degps: f64,
+    /// How far ahead of the lens the cube is, metres.
+    pub ahead_m: f64,
+    /// How far inside the view's nearer side, metres.
+    pub edge_margin_m: f64,
+    /// Whether that side is the left (the cube left of the line ahead of the lens).
+    pub left: bool,
+    /// The turn's smear of its tag, in the tag's cells.
+    pub smear_cells: f64,
+    /// The side of its tag's cells in the image, px.
+    pub cell_px: f64,
+    /// The model's chance of reading it.
+    pub model_chance: f64,
+    /// The camera read some tag of the cube.
+    pub camera_read: bool,
+    /// The camera read the offered tag.
+    pub camera_read_offered: bool,
 }
 
 /// One bin's counts.
@@ -381,6 +416,7 @@ impl ModelCheck {
             camera_reads: 0,
             reads_outside_model: 0,
             tally: Default::default(),
+            rows: Vec::new(),
         }
     }
 
@@ -434,11 +470,27 @@ impl Camera for ModelCheck {
             .unwrap_or(CHECK_TURN_BINS.len() - 2);
         for c in &offered {
             let top = c.face == Face::Top;
+            let read = look.read.iter().any(|(j, _)| *j == c.index);
+            let read_offered = look.read.contains(&(c.index, top));
+            let chance = self.model.read_chance(c, turn_radps);
             let t = &mut self.tally[usize::from(top)][bin];
             t.candidates += 1;
-            t.read += usize::from(look.read.iter().any(|(j, _)| *j == c.index));
-            t.read_offered += usize::from(look.read.contains(&(c.index, top)));
-            t.chance += self.model.read_chance(c, turn_radps);
+            t.read += usize::from(read);
+            t.read_offered += usize::from(read_offered);
+            t.chance += chance;
+            self.rows.push(CandidateRow {
+                tag: if top { "top" } else { "side" },
+                speed_mps,
+                turn_degps: w,
+                ahead_m: c.ahead_m,
+                edge_margin_m: c.edge_margin_m,
+                left: pose.to_local(cubes[c.index]).y > self.model.lens_left_m,
+                smear_cells: self.model.blur_cells(turn_radps, c.smear_arm_m),
+                cell_px: c.cell_px,
+                model_chance: chance,
+                camera_read: read,
+                camera_read_offered: read_offered,
+            });
         }
         let mut read: Vec<usize> = look.read.iter().map(|(j, _)| *j).collect();
         read.sort_unstable();
