@@ -2,8 +2,8 @@
 
 mod common;
 
-/// The live bridge on loopback and standard input and output, its Python client, trials and
-/// the visibility model (issue 6).
+/// The live bridge on loopback and standard input and output, its Python client, replay
+/// (issue 6).
 mod bridge;
 /// Bad input on the command line: one clear line, non-zero exit, no output file.
 mod cli;
@@ -31,3 +31,6 @@ mod rovers;
 mod slurm;
 /// The arena's floors and walls (issue 21).
 mod surfaces;
+/// Swarm trials, the visibility model against the camera, the smear curve refitted (issues 6,
+/// 22).
+mod trials;
