@@ -70,12 +70,13 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 17] = [
+const CASES: [&str; 20] = [
     "still",
     "still_rgb",
     "still_start",
     "still_deferred",
     "batch16",
+    "batch16_targets",
     "blur16",
     "detect",
     "detect_noisy",
@@ -87,6 +88,8 @@ const CASES: [&str; 17] = [
     "map_tag_pose",
     "bridge",
     "trial",
+    "trial_camera",
+    "trial_camera_alone",
     "dataset",
 ];
 
@@ -164,8 +167,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         renderer.set_shading(before);
         cases.push(case?);
     }
-    if wanted("batch16") {
-        cases.push(batch16_case(&renderer, &gpu_scene, &scene, args.frames)?);
+    for (name, own_targets) in [("batch16", false), ("batch16_targets", true)] {
+        if wanted(name) {
+            let case = batch16_case(&renderer, &gpu_scene, &scene, args.frames, own_targets);
+            cases.push(case?);
+        }
     }
     if wanted("blur16") {
         cases.push(blur16_case(
@@ -198,6 +204,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if wanted("trial") {
         cases.push(trial_case()?);
     }
+    for (name, alone) in [("trial_camera", false), ("trial_camera_alone", true)] {
+        if wanted(name) {
+            cases.push(trial_camera_case(name, alone, args)?);
+        }
+    }
     if wanted("dataset") {
         cases.push(dataset_case(args)?);
     }
@@ -206,29 +217,34 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         cases,
         peak_rss_mb: peak_rss_mb(),
     };
-    if args.json {
-        crate::say!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        crate::say!("adapter: {}", report.adapter);
+    print(&report, args.json)
+}
+
+/// Prints `report`, as JSON or a table.
+fn print(report: &Report, json: bool) -> Result<()> {
+    if json {
+        crate::say!("{}", serde_json::to_string_pretty(report)?);
+        return Ok(());
+    }
+    crate::say!("adapter: {}", report.adapter);
+    crate::say!(
+        "{:<18} {:>8} {:>12} {:>12}",
+        "case",
+        "frames",
+        "frames/s",
+        "ms/frame"
+    );
+    for c in &report.cases {
         crate::say!(
-            "{:<14} {:>8} {:>12} {:>12}",
-            "case",
-            "frames",
-            "frames/s",
-            "ms/frame"
+            "{:<18} {:>8} {:>12.1} {:>12.3}",
+            c.name,
+            c.frames,
+            c.frames_per_s,
+            c.ms_per_frame
         );
-        for c in &report.cases {
-            crate::say!(
-                "{:<14} {:>8} {:>12.1} {:>12.3}",
-                c.name,
-                c.frames,
-                c.frames_per_s,
-                c.ms_per_frame
-            );
-        }
-        if let Some(m) = report.peak_rss_mb {
-            crate::say!("peak memory: {m:.0} MB");
-        }
+    }
+    if let Some(m) = report.peak_rss_mb {
+        crate::say!("peak memory: {m:.0} MB");
     }
     Ok(())
 }
@@ -295,25 +311,34 @@ fn still_case(
 /// Views in a `batch16` submission.
 const BATCH: usize = 16;
 
-/// `batch16`: [`still_views`] 16 at a time, each batch one submission into 16 targets
-/// ([`Renderer::render_shots`]), after one warm-up batch; `frames` counts views.
+/// `batch16`: [`still_views`] 16 at a time, each batch one submission through one target
+/// ([`Renderer::render_many`]), after one warm-up batch; `frames` counts views. With
+/// `own_targets` (`batch16_targets`), each view of a batch into its own target
+/// ([`Renderer::render_shots`], 16 targets' memory).
 fn batch16_case(
     renderer: &Renderer,
     gpu_scene: &swarmcam_renderer::gpu_scene::GpuScene,
     scene: &Scene,
     frames: u32,
+    own_targets: bool,
 ) -> Result<Case> {
     let cam = CameraModel::swarmie();
     let views = still_views(scene, STILL_VIEWS, 0);
-    let targets = (0..BATCH)
+    let count = if own_targets { BATCH } else { 1 };
+    let targets = (0..count)
         .map(|_| renderer.target(&cam))
         .collect::<Result<Vec<_>, _>>()?;
     let batch = |b: usize| -> Result<()> {
         let shots: Vec<Shot> = (0..BATCH)
             .map(|k| Shot::still(scene, &cam, views[(b * BATCH + k) % views.len()]))
             .collect();
-        let jobs: Vec<_> = targets.iter().zip(&shots).collect();
-        std::hint::black_box(renderer.render_shots(gpu_scene, &jobs)?);
+        if own_targets {
+            let jobs: Vec<_> = targets.iter().zip(&shots).collect();
+            std::hint::black_box(renderer.render_shots(gpu_scene, &jobs)?);
+        } else {
+            let jobs: Vec<_> = shots.iter().map(|s| (gpu_scene, s)).collect();
+            std::hint::black_box(renderer.render_many(&targets[0], &jobs)?);
+        }
         Ok(())
     };
     batch(0)?;
@@ -323,7 +348,12 @@ fn batch16_case(
         batch(b)?;
     }
     let s = t0.elapsed().as_secs_f64();
-    Ok(Case::timed("batch16", (batches * BATCH) as u32, s))
+    let name = if own_targets {
+        "batch16_targets"
+    } else {
+        "batch16"
+    };
+    Ok(Case::timed(name, (batches * BATCH) as u32, s))
 }
 
 /// The median of `n` timed calls of `f`, seconds.
@@ -551,6 +581,38 @@ fn trial_case() -> Result<Case> {
     let s = t.elapsed().as_secs_f64();
     let simulated = 30 * 60;
     Ok(Case::timed("trial", simulated, s))
+}
+
+/// `trial_camera`: 3 base-code rovers for 2 simulated minutes with the camera in the loop
+/// (rendered and detected frames), the weighted search on the clustered layout, a camera
+/// tick's frames in one submission; `trial_camera_alone` the same with each frame alone (the
+/// same trial). "Frames" are simulated seconds.
+fn trial_camera_case(name: &'static str, alone: bool, args: &BenchArgs) -> Result<Case> {
+    use swarmcam_app::trial::{CameraOptions, RenderedCamera};
+    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    let model = swarmcam_app::trial::visibility_model()?;
+    let config = TrialConfig {
+        robots: 3,
+        minutes: 2.0,
+        search: Search::Weighted,
+        distribution: swarmcam_core::layout::Distribution::Clustered,
+        seed: 1,
+        arena_m: 15.0,
+        magnetometer: Magnetometer::Ideal,
+        behaviour: Behaviour::BaseCode,
+        slow_on_blob: false,
+        slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
+    };
+    let options = CameraOptions {
+        alone,
+        ..CameraOptions::default()
+    };
+    let mut camera =
+        RenderedCamera::with_options(args.gpu.adapter.as_deref(), config.arena_m, options)?;
+    let t = Instant::now();
+    std::hint::black_box(trial::run(&config, &mut camera, &model)?);
+    let s = t.elapsed().as_secs_f64();
+    Ok(Case::timed(name, 2 * 60, s))
 }
 
 #[cfg(test)]

@@ -199,6 +199,9 @@ fn issue_6_protocol_round_trips_and_bad_lines() {
 fn issue_6_eight_clients_each_with_its_robot() {
     let server = Server::start();
     let addr = server.addr.clone();
+    // Each robot at its own pile view; ids interleave across clients, and the render thread
+    // renders the requests waiting together in one submission (issue 19).
+    let pose = |k: u64| (0.8, -3.05, 90.0 + k as f64);
     let handles: Vec<_> = (0..8)
         .map(|k| {
             let addr = addr.clone();
@@ -211,8 +214,8 @@ fn issue_6_eight_clients_each_with_its_robot() {
                 let robot = format!("rover{k}");
                 let mut last = Value::Null;
                 for i in 0..3 {
-                    // Each robot at its own pile view; ids interleave across clients.
-                    let r = c.call(frame(100 * k + i, &robot, 0.8, -3.05, 90.0 + k as f64));
+                    let (x, y, h) = pose(k);
+                    let r = c.call(frame(100 * k + i, &robot, x, y, h));
                     assert_eq!(r["id"].as_u64(), Some(100 * k + i), "{r}");
                     assert_eq!(r["ok"], true, "{r}");
                     last = r;
@@ -221,12 +224,21 @@ fn issue_6_eight_clients_each_with_its_robot() {
             })
         })
         .collect();
-    for h in handles {
+    let mut alone = server.connect();
+    for (k, h) in handles.into_iter().enumerate() {
         let last = h.join().unwrap();
         // Three frames from one pose: every mapped tag seen three times, by this robot alone.
         let tags = last["tags_world"].as_array().unwrap();
         assert!(!tags.is_empty());
         assert!(tags.iter().all(|t| t["sightings"] == 3), "{tags:?}");
+        // The image is the one the same request gives alone (a still's noise is seed 0).
+        let (x, y, h) = pose(k as u64);
+        let r = alone.call(frame(900 + k as u64, "alone", x, y, h));
+        assert_eq!(r["ok"], true, "{r}");
+        assert!(
+            r["image_png_base64"] == last["image_png_base64"],
+            "robot {k}: its frame differs from the same request alone"
+        );
     }
 }
 

@@ -300,3 +300,86 @@ fn issue_19_views_in_one_submission_have_the_bytes_of_each_alone() {
         other => panic!("{:?}", other.map(|f| f.len())),
     }
 }
+
+#[test]
+fn issue_19_many_views_through_one_target_have_the_bytes_of_each_alone() {
+    use swarmcam_core::scene::Lighting;
+    use swarmcam_renderer::{Shot, ShotSpec, VIEWS_A_SUBMISSION};
+    let r = crate::common::renderer();
+    // Two scenes: the arena under the midday sun (whose shadow map moves with the rover, so
+    // that views in other cells draw it over each other's) and indoors.
+    let mut sunny = swarmcam_core::Scene::default_arena();
+    sunny.set_lighting(Lighting::MiddaySun);
+    let indoor = swarmcam_core::Scene::default_arena();
+    let scenes = [
+        (r.upload_scene(&sunny).expect("upload"), &sunny),
+        (r.upload_scene(&indoor).expect("upload"), &indoor),
+    ];
+    let specs = [
+        ShotSpec::default(),
+        ShotSpec {
+            turn_degps: 60.0,
+            seed: 3,
+            ..ShotSpec::default()
+        },
+        // Drawn coarse.
+        ShotSpec {
+            turn_degps: 200.0,
+            seed: 4,
+            ..ShotSpec::default()
+        },
+        ShotSpec {
+            speed_mps: 0.3,
+            hdr: true,
+            seed: 9,
+            ..ShotSpec::default()
+        },
+        ShotSpec {
+            jpeg_quality: Some(70),
+            rolling_shutter_ms: 20.0,
+            ..ShotSpec::default()
+        },
+        ShotSpec {
+            polarizer: true,
+            noise: false,
+            ..ShotSpec::default()
+        },
+    ];
+    let poses = [
+        Pose2::new_deg(0.8, -3.05, 90.0),
+        Pose2::new_deg(-4.0, 3.0, 200.0),
+        Pose2::new_deg(1.308, 0.0, 180.0),
+    ];
+    for (cam, count) in [
+        (CameraModel::swarmie(), VIEWS_A_SUBMISSION + 3),
+        (CameraModel::swarmie_rgb(), 5),
+    ] {
+        let shots: Vec<(usize, Shot)> = (0..count)
+            .map(|k| {
+                let (_, scene) = &scenes[k % 2];
+                let pose = poses[k % poses.len()];
+                let shot = Shot::from_spec(scene, &cam, pose, &specs[k % specs.len()]);
+                (k % 2, shot.expect("shot"))
+            })
+            .collect();
+        let views: Vec<_> = shots
+            .iter()
+            .map(|(s, shot)| (&scenes[*s].0, shot))
+            .collect();
+        let target = r.target(&cam).expect("target");
+        let many = r.render_many(&target, &views).expect("many");
+        assert_eq!(many.len(), count);
+        let fresh = r.target(&cam).expect("target");
+        for (k, (frame, (scene, shot))) in many.iter().zip(&views).enumerate() {
+            let alone = r.render_shot(scene, &fresh, shot).expect("alone");
+            assert!(
+                *frame == alone,
+                "{} view {k}: differs from its render alone",
+                cam.name
+            );
+        }
+        assert!(many[3].hdr.is_some() && many[3].ids.is_some());
+        // The same views again through the same target: the same bytes.
+        assert!(r.render_many(&target, &views).expect("again") == many);
+    }
+}

@@ -471,3 +471,48 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
     assert!(!bad.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 19: with the camera in the loop, a camera tick's rovers' frames are rendered ahead in
+/// one submission (`Camera::look_ahead`), each used where the rover's look asks for the same
+/// frame: the trial is the same, count for count, as with each frame rendered alone.
+#[test]
+fn issue_19_a_camera_ticks_frames_in_one_submission_change_nothing() {
+    use swarmcam_app::trial::{visibility_model, CameraOptions, RenderedCamera};
+    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    let config = TrialConfig {
+        robots: 3,
+        minutes: 1.0,
+        search: Search::Weighted,
+        distribution: swarmcam_core::layout::Distribution::Clustered,
+        seed: 1,
+        arena_m: 15.0,
+        magnetometer: Magnetometer::Ideal,
+        behaviour: Behaviour::BaseCode,
+        slow_on_blob: true,
+        slow_cooldown_s: trial::DEFAULT_SLOW_COOLDOWN_S,
+    };
+    let model = visibility_model().expect("model");
+    let run = |alone: bool| {
+        let options = CameraOptions {
+            blobs: true,
+            deblur: false,
+            alone,
+        };
+        let mut camera =
+            RenderedCamera::with_options(None, config.arena_m, options).expect("camera");
+        let result = trial::run(&config, &mut camera, &model).expect("trial");
+        (
+            serde_json::to_value(&result).expect("json"),
+            camera.frames_ahead(),
+        )
+    };
+    let (alone, none_ahead) = run(true);
+    let (together, (ahead, used)) = run(false);
+    assert_eq!(none_ahead, (0, 0));
+    assert!(together == alone, "{together}\n{alone}");
+    assert!(
+        used >= 20 && used <= ahead,
+        "{used} of {ahead} frames rendered ahead used"
+    );
+    assert!(alone["tags_detected"].as_u64() >= Some(2), "{alone}");
+}

@@ -1,7 +1,8 @@
 //! The bridge's render backend: the renderer and the detection core behind
 //! `swarmcam-sim-bridge`'s protocol. One render thread owns the GPU: connections hand it their
 //! requests through a channel and wait for the answer, at most the request timeout (a request
-//! that waited past it is dropped unrendered).
+//! that waited past it is dropped unrendered). The frame requests waiting when the thread
+//! takes one (several robots' at once) are rendered together, in one submission.
 
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
@@ -12,7 +13,9 @@ use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::map::CameraMapper;
 use swarmcam_core::{CameraModel, Scene, SceneFile};
-use swarmcam_renderer::{assets, Gpu, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
+use swarmcam_renderer::{
+    assets, Frame, Gpu, GpuScene, RenderTarget, Renderer, Shot, ShotSpec, VIEWS_A_SUBMISSION,
+};
 use swarmcam_sim_bridge::bridge::{
     Backend, Bridge, FrameOutput, FrameRequest, Limits, Sighting, Target,
 };
@@ -90,7 +93,7 @@ fn render_thread(
         let detector = Detector::new(&DetectorConfig::default())?;
         Ok((renderer, target, gpu_scene, detector))
     })();
-    let (renderer, target, mut gpu_scene, mut detector) = match setup {
+    let (renderer, target, mut gpu_scene, detector) = match setup {
         Ok(s) => {
             let _ = ready.send(Ok(()));
             s
@@ -100,30 +103,42 @@ fn render_thread(
             return;
         }
     };
-    let mapper = CameraMapper {
-        camera: camera.clone(),
+    let mut rig = Rig {
+        renderer,
+        target,
+        detector,
+        mapper: CameraMapper {
+            camera: camera.clone(),
+        },
+        // One deblurrer for the thread: its FFT plans are made once, not per request.
+        deblurrer: Deblurrer::new(&camera),
     };
-    // One deblurrer for the thread: its FFT plans are made once, not per request.
-    let mut deblurrer = Deblurrer::new(&camera);
-    for job in jobs {
+    let mut next = None;
+    while let Some(job) = next.take().or_else(|| jobs.recv().ok()) {
         match job {
             Job::Frame(request, deadline, reply) => {
-                if Instant::now() > deadline {
-                    continue; // its client has stopped waiting
+                // With the frame requests already waiting behind it, up to a submission's.
+                let mut batch = vec![(request, deadline, reply)];
+                while batch.len() < VIEWS_A_SUBMISSION {
+                    match jobs.try_recv() {
+                        Ok(Job::Frame(r, d, tx)) => batch.push((r, d, tx)),
+                        Ok(other) => {
+                            next = Some(other);
+                            break;
+                        }
+                        Err(_) => break,
+                    }
                 }
-                let r = frame_output(
-                    &renderer,
-                    &gpu_scene,
-                    &target,
-                    &mut detector,
-                    &mut deblurrer,
-                    &mapper,
-                    &request,
-                );
-                let _ = reply.send(r.map_err(backend_error));
+                // Those whose clients have stopped waiting are dropped.
+                let now = Instant::now();
+                batch.retain(|(_, deadline, _)| now <= *deadline);
+                let requests: Vec<&FrameRequest> = batch.iter().map(|(r, ..)| r).collect();
+                for (r, (.., reply)) in rig.frames(&gpu_scene, &requests).into_iter().zip(&batch) {
+                    let _ = reply.send(r.map_err(backend_error));
+                }
             }
             Job::LoadScene(scene, reply) => {
-                let r = renderer.upload_scene(&scene).map(|g| {
+                let r = rig.renderer.upload_scene(&scene).map(|g| {
                     let n = scene.cubes.len();
                     gpu_scene = g;
                     n
@@ -131,7 +146,7 @@ fn render_thread(
                 let _ = reply.send(r.map_err(|e| backend_error(e.into())));
             }
             Job::Reset(reply) => {
-                let r = renderer.upload_scene(&start_scene).map(|g| {
+                let r = rig.renderer.upload_scene(&start_scene).map(|g| {
                     gpu_scene = g;
                 });
                 let _ = reply.send(r.map_err(|e| backend_error(e.into())));
@@ -140,58 +155,105 @@ fn render_thread(
     }
 }
 
+/// What the render thread renders, detects and maps frames with.
+struct Rig {
+    renderer: Renderer,
+    target: RenderTarget,
+    detector: Detector,
+    mapper: CameraMapper,
+    deblurrer: Deblurrer,
+}
+
+impl Rig {
+    /// Renders `requests` in one submission, then detects and maps each frame: one result a
+    /// request (a shot a request refuses fails that request alone).
+    fn frames(
+        &mut self,
+        gpu_scene: &GpuScene,
+        requests: &[&FrameRequest],
+    ) -> Vec<Result<FrameOutput>> {
+        let shots: Vec<Result<Shot>> = requests
+            .iter()
+            .map(|request| {
+                let spec = ShotSpec {
+                    speed_mps: request.speed_mps,
+                    turn_degps: request.turn_degps,
+                    ..ShotSpec::default()
+                };
+                let camera = self.target.camera();
+                Ok(Shot::from_spec(
+                    &gpu_scene.scene,
+                    camera,
+                    request.pose,
+                    &spec,
+                )?)
+            })
+            .collect();
+        let views: Vec<_> = shots
+            .iter()
+            .filter_map(|s| s.as_ref().ok())
+            .map(|s| (gpu_scene, s))
+            .collect();
+        let mut frames = match self.renderer.render_many(&self.target, &views) {
+            Ok(frames) => frames.into_iter(),
+            Err(e) => {
+                let line = e.to_string();
+                let failed = || Error::Render(swarmcam_renderer::RenderError::Gpu(line.clone()));
+                return shots.into_iter().map(|_| Err(failed())).collect();
+            }
+        };
+        shots
+            .into_iter()
+            .zip(requests)
+            .map(|(shot, request)| {
+                let shot = shot?;
+                let frame = frames.next().ok_or_else(|| {
+                    swarmcam_renderer::RenderError::Gpu("a frame went missing".into())
+                })?;
+                self.output(&shot, frame, request)
+            })
+            .collect()
+    }
+
+    /// Detects and maps a rendered frame of `request`.
+    fn output(&mut self, shot: &Shot, frame: Frame, request: &FrameRequest) -> Result<FrameOutput> {
+        let found = if request.deblur {
+            let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+            let settings = DeblurSettings {
+                motion: shot.motion,
+                exposure_s: shot.exposure.exposure_s,
+                nsr: None,
+            };
+            self.detector
+                .detect(&self.deblurrer.deblur(&gray, &settings)?)
+        } else {
+            detect_frame(&mut self.detector, &frame)?
+        };
+        let sightings = map_detections(&self.mapper, &request.pose, &found)
+            .into_iter()
+            .map(|m| Sighting {
+                id: m.id,
+                world_m: m.world_m,
+            })
+            .collect();
+        Ok(FrameOutput {
+            png: files::encode_png(&frame.to_image())?,
+            targets: found
+                .iter()
+                .map(|d| Target {
+                    id: d.id,
+                    center_px: d.center_px,
+                    corners_px: d.corners_px,
+                })
+                .collect(),
+            sightings,
+        })
+    }
+}
+
 /// A failure of this backend as the bridge reports it.
 fn backend_error(e: Error) -> BridgeError {
     BridgeError::Backend(Box::new(e))
-}
-
-/// Renders, detects and maps one frame request.
-fn frame_output(
-    renderer: &Renderer,
-    gpu_scene: &GpuScene,
-    target: &RenderTarget,
-    detector: &mut Detector,
-    deblurrer: &mut Deblurrer,
-    mapper: &CameraMapper,
-    request: &FrameRequest,
-) -> Result<FrameOutput> {
-    let spec = ShotSpec {
-        speed_mps: request.speed_mps,
-        turn_degps: request.turn_degps,
-        ..ShotSpec::default()
-    };
-    let shot = Shot::from_spec(&gpu_scene.scene, target.camera(), request.pose, &spec)?;
-    let frame = renderer.render_shot(gpu_scene, target, &shot)?;
-    let found = if request.deblur {
-        let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
-        let settings = DeblurSettings {
-            motion: shot.motion,
-            exposure_s: shot.exposure.exposure_s,
-            nsr: None,
-        };
-        detector.detect(&deblurrer.deblur(&gray, &settings)?)
-    } else {
-        detect_frame(detector, &frame)?
-    };
-    let sightings = map_detections(mapper, &request.pose, &found)
-        .into_iter()
-        .map(|m| Sighting {
-            id: m.id,
-            world_m: m.world_m,
-        })
-        .collect();
-    Ok(FrameOutput {
-        png: files::encode_png(&frame.to_image())?,
-        targets: found
-            .iter()
-            .map(|d| Target {
-                id: d.id,
-                center_px: d.center_px,
-                corners_px: d.corners_px,
-            })
-            .collect(),
-        sightings,
-    })
 }
 
 /// The bridge with the render thread started, ready to serve.

@@ -15,15 +15,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use swarmcam_core::camera::PixelRays;
-use swarmcam_core::dataset::{bop, yolo, DatasetConfig, Format, PathWorld};
-use swarmcam_core::CameraModel;
-use swarmcam_renderer::{assets, Frame, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
+use swarmcam_core::dataset::{DatasetConfig, Format};
 
 use crate::error::{Error, Result};
-use crate::{files, frame};
+use crate::files;
 
 mod files_on_disk;
+mod maker;
 mod merge;
 
 use files_on_disk::{
@@ -31,11 +29,12 @@ use files_on_disk::{
     Manifest,
 };
 pub use files_on_disk::{DatasetLabels, FileRecord, FrameRecord};
+pub use maker::{DatasetFrame, FrameMaker};
 pub use merge::merge;
 
 /// Frames a job takes from the queue at a time (consecutive, so that a random-walk path's
-/// scene is uploaded once for several of its frames).
-const CHUNK: usize = 4;
+/// scene is uploaded once for several of its frames), rendered in one submission.
+const CHUNK: usize = 8;
 /// The most frames one dataset may hold (six-digit file names).
 pub const MAX_COUNT: u64 = 1_000_000;
 
@@ -83,211 +82,6 @@ pub fn shard_range(count: u64, shard: Option<(u64, u64)>) -> std::ops::Range<u64
             at(i)..at(i + 1)
         }
     }
-}
-
-/// Renders dataset frames by index: a renderer with its render targets (one a camera) and
-/// the last random-walk path's world, kept on the GPU while consecutive frames share it. Each
-/// frame depends only on (config, seed, index), whatever came before.
-pub struct FrameMaker {
-    renderer: Renderer,
-    /// Each camera's render target and pixel rays, by camera name.
-    targets: Vec<(String, RenderTarget, PixelRays)>,
-    world: Option<(u64, PathWorld, GpuScene)>,
-}
-
-/// One dataset frame in memory: what made it, the rendered frame and its files' bytes.
-pub struct DatasetFrame {
-    /// The scenario drawn for the frame.
-    pub scenario: swarmcam_core::dataset::Scenario,
-    /// The rendered frame.
-    pub frame: Frame,
-    /// Its labels, as `render --labels` writes them.
-    pub labels: swarmcam_core::labels::FrameLabels,
-    /// The image as PNG (the bytes of `images/frame_NNNNNN.png`).
-    pub png: Vec<u8>,
-    /// The OpenEXR file, when the config asks for one.
-    pub exr: Option<Vec<u8>>,
-    /// The frame's files in the export formats, each with its path in the dataset folder.
-    pub exports: Vec<(String, Vec<u8>)>,
-    /// Its BOP records, when BOP is among the formats.
-    pub bop: Option<bop::BopFrame>,
-}
-
-impl FrameMaker {
-    /// A frame maker on the adapter whose name contains `adapter` (any, if `None`).
-    pub fn new(adapter: Option<&str>) -> Result<Self> {
-        let gpu = swarmcam_renderer::Gpu::new(adapter)?;
-        Ok(FrameMaker {
-            renderer: Renderer::new(&gpu, &assets::default_dir())?,
-            targets: Vec::new(),
-            world: None,
-        })
-    }
-
-    /// The adapter it renders on.
-    pub fn adapter_name(&self) -> &str {
-        self.renderer.adapter_name()
-    }
-
-    /// The index in `targets` of the camera's render target, made on first use.
-    fn target_index(&mut self, camera: &CameraModel) -> Result<usize> {
-        if let Some(i) = self.targets.iter().position(|(n, ..)| *n == camera.name) {
-            return Ok(i);
-        }
-        let t = self.renderer.target(camera)?;
-        self.targets
-            .push((camera.name.clone(), t, camera.pixel_rays()));
-        Ok(self.targets.len() - 1)
-    }
-
-    /// Frame `index` of the dataset of `config` and `seed`.
-    pub fn frame(&mut self, config: &DatasetConfig, seed: u64, index: u64) -> Result<DatasetFrame> {
-        let (path, _) = config.path_of(index);
-        // The path's world, kept from the last frame when it is the same path.
-        let (world, gpu_scene) = match self.world.take() {
-            Some((p, w, g)) if p == path => (w, g),
-            _ => {
-                let w = config.world(seed, path)?;
-                let g = self.renderer.upload_scene(&w.scene)?;
-                (w, g)
-            }
-        };
-        let result = self.render(config, seed, index, &world, &gpu_scene);
-        self.world = Some((path, world, gpu_scene));
-        result
-    }
-
-    fn render(
-        &mut self,
-        config: &DatasetConfig,
-        seed: u64,
-        index: u64,
-        world: &PathWorld,
-        gpu_scene: &GpuScene,
-    ) -> Result<DatasetFrame> {
-        let scenario = config.scenario(seed, index, world)?;
-        let camera = scenario.camera.model();
-        let ti = self.target_index(&camera)?;
-        let (_, target, rays) = &self.targets[ti];
-        // A frame with other rovers has a scene of its own (they are drawn frame by frame).
-        let own: Option<(swarmcam_core::Scene, GpuScene)> = match scenario.other_rovers.is_empty() {
-            true => None,
-            false => {
-                let scene = scenario.scene(world);
-                let g = self.renderer.upload_scene(&scene)?;
-                Some((scene, g))
-            }
-        };
-        let (scene, gpu_scene) = match &own {
-            Some((s, g)) => (s, g),
-            None => (&world.scene, gpu_scene),
-        };
-        let spec = ShotSpec {
-            noise: scenario.noise,
-            polarizer: scenario.polarizer,
-            speed_mps: scenario.speed_mps,
-            turn_degps: scenario.turn_degps,
-            exposure_ms: scenario.exposure_ms,
-            min_exposure_ms: scenario.min_exposure_ms,
-            seed: scenario.noise_seed,
-            rolling_shutter_ms: scenario.rolling_shutter_ms,
-            jpeg_quality: scenario.jpeg_quality,
-            // BOP's masks come from the instance ids, which come with the HDR output.
-            hdr: config.file().output.exr || config.file().output.has(Format::Bop),
-        };
-        let shot = Shot::from_spec(scene, &camera, scenario.pose(), &spec)?;
-        let frame = self.renderer.render_shot(gpu_scene, target, &shot)?;
-        let labels = frame::labels(self.renderer.adapter_name(), scene, &camera, &shot, &frame);
-        let png = files::encode_png(&frame.to_image())?;
-        let exr = match config.file().output.exr {
-            true => frame::exr(rays, &frame)?,
-            false => None,
-        };
-        let mut exports = exports(config, index, &labels);
-        let bop = match config.file().output.has(Format::Bop) {
-            true => Some(bop_exports(
-                scene,
-                (&camera, rays),
-                &shot,
-                (&frame, &labels),
-                index,
-                &mut exports,
-            )?),
-            false => None,
-        };
-        Ok(DatasetFrame {
-            scenario,
-            frame,
-            labels,
-            png,
-            exr,
-            exports,
-            bop,
-        })
-    }
-}
-
-/// Frame `index`'s BOP records, adding its depth PNG and visible masks to `exports`.
-fn bop_exports(
-    scene: &swarmcam_core::Scene,
-    (camera, rays): (&CameraModel, &PixelRays),
-    shot: &Shot,
-    (frame, labels): (&Frame, &swarmcam_core::labels::FrameLabels),
-    index: u64,
-    exports: &mut Vec<(String, Vec<u8>)>,
-) -> Result<bop::BopFrame> {
-    let ids = frame.ids.as_deref().unwrap_or_default();
-    let shows: Vec<bop::Shows> = ids
-        .iter()
-        .map(
-            |&id| match swarmcam_renderer::gpu_scene::decode_instance_id(id) {
-                Some(("cube", i)) => bop::Shows::Cube(i as usize),
-                Some(("home_tag", i)) => bop::Shows::HomeTag(i as usize),
-                _ => bop::Shows::Other,
-            },
-        )
-        .collect();
-    let (records, masks) = bop::frame(
-        scene,
-        camera,
-        rays,
-        &shot.pose,
-        (&labels.tags, &frame.range, &shows),
-    );
-    let (w, h) = (frame.width, frame.height);
-    let depth = frame::depth_m(rays, frame)
-        .into_iter()
-        .map(|z| bop::depth_units(z as f64))
-        .collect();
-    exports.push((
-        format!("bop/depth/{index:06}.png"),
-        files::encode_gray_png::<image::Luma<u16>>(w, h, depth)?,
-    ));
-    for (k, m) in masks.into_iter().enumerate() {
-        exports.push((
-            format!("bop/mask_visib/{index:06}_{k:06}.png"),
-            files::encode_gray_png::<image::Luma<u8>>(w, h, m)?,
-        ));
-    }
-    Ok(records)
-}
-
-/// Frame `index`'s files in the config's export formats: its YOLO label file.
-fn exports(
-    config: &DatasetConfig,
-    index: u64,
-    labels: &swarmcam_core::labels::FrameLabels,
-) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let name = frame_name(index);
-    if config.file().output.has(Format::Yolo) {
-        let (w, h) = (labels.camera.width, labels.camera.height);
-        out.push((
-            format!("yolo/labels/{name}.txt"),
-            yolo::label_file(&labels.tags, &labels.rovers, w, h).into_bytes(),
-        ));
-    }
-    out
 }
 
 /// The label file of frame `index` made from `config_json` (the canonical config) and `seed`:
@@ -339,10 +133,8 @@ impl FrameMaker {
     }
 }
 
-/// Makes frame `index` and writes its image, EXR and label file (last: it marks the frame
-/// complete).
-fn make_frame(maker: &mut FrameMaker, run: &Run, config_json: &str, index: u64) -> Result<()> {
-    let made = maker.frame(&run.config, run.seed, index)?;
+/// Writes made frame `index`'s image, EXR and label file (last: it marks the frame complete).
+fn write_frame(run: &Run, config_json: &str, index: u64, made: DatasetFrame) -> Result<()> {
     let labels = label_file(config_json, run.seed, index, &made);
     let mut files = Vec::new();
     if let (Some(rel), Some(bytes)) = (&labels.frame.exr, made.exr) {
@@ -358,6 +150,40 @@ fn make_frame(maker: &mut FrameMaker, run: &Run, config_json: &str, index: u64) 
         label_bytes(&labels)?,
     ));
     files::write_all_or_nothing(&files)
+}
+
+/// Makes the frames of `chunk` (in one submission) and writes each, sending its index, or the
+/// first failure, to `tx`; false after a failure.
+fn make_chunk(
+    maker: &mut FrameMaker,
+    (run, config_json): (&Run, &str),
+    chunk: &[u64],
+    stop: &AtomicBool,
+    tx: &mpsc::Sender<Result<u64>>,
+) -> bool {
+    let failed = |index: u64, e: Error| Error::Frame {
+        index,
+        source: Box::new(e),
+    };
+    let made = match maker.frames(&run.config, run.seed, chunk) {
+        Ok(made) => made,
+        Err((index, e)) => {
+            let _ = tx.send(Err(failed(index, e)));
+            return false;
+        }
+    };
+    for (&i, frame) in chunk.iter().zip(made) {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        let r = write_frame(run, config_json, i, frame);
+        let ok = r.is_ok();
+        let _ = tx.send(r.map(|_| i).map_err(|e| failed(i, e)));
+        if !ok {
+            return false;
+        }
+    }
+    true
 }
 
 /// Makes (or, with `resume`, finishes) a dataset folder; `progress(done, total)` after each
@@ -475,21 +301,8 @@ fn render_frames(
                 while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(chunk) = chunks.get(k) else { break };
-                    for &i in *chunk {
-                        if stop.load(Ordering::Relaxed) {
-                            return;
-                        }
-                        let r = make_frame(&mut maker, run, config_json, i)
-                            .map(|_| i)
-                            .map_err(|e| Error::Frame {
-                                index: i,
-                                source: Box::new(e),
-                            });
-                        let failed = r.is_err();
-                        let _ = tx.send(r);
-                        if failed {
-                            return;
-                        }
+                    if !make_chunk(&mut maker, (run, config_json), chunk, stop, &tx) {
+                        return;
                     }
                 }
             });

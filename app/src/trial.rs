@@ -16,9 +16,9 @@ use swarmcam_core::scene::{
     ArenaFile, CubeFile, Face as CubeFace, HomeFile, SceneFile, TagObject, RESOURCE_TAG_ID,
 };
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
+use swarmcam_renderer::{assets, Frame, Gpu, Renderer, Shot, ShotSpec};
 use swarmcam_sim_bridge::trial::{
-    self, Around, Behaviour, Camera, Face, Magnetometer, Search, TrialConfig, TrialResult,
+    self, Around, Behaviour, Camera, Face, Glance, Magnetometer, Search, TrialConfig, TrialResult,
     VisibilityModel,
 };
 use swarmcam_sim_bridge::BoxError;
@@ -56,6 +56,13 @@ pub struct RenderedCamera {
     last_candidates: usize,
     /// Also detect on every frame deblurred from its known motion.
     deblurrer: Option<Deblurrer>,
+    /// Render each frame alone, not a camera tick's frames together ([`Camera::look_ahead`]).
+    alone: bool,
+    /// The frames [`Camera::look_ahead`] rendered together, by the scene and shot that made
+    /// them, until a look asks for one.
+    ahead: Vec<(Scene, Shot, Frame)>,
+    /// Frames rendered ahead, and of them those a look used.
+    ahead_counts: (usize, usize),
 }
 
 /// What the rendered camera does besides rendering and detecting.
@@ -65,6 +72,9 @@ pub struct CameraOptions {
     pub blobs: bool,
     /// Also detect on each frame deblurred from the rover's motion (`--deblur`).
     pub deblur: bool,
+    /// Render each rover's frame alone (the same frames, one submission each) rather than a
+    /// camera tick's rovers' frames in one submission.
+    pub alone: bool,
 }
 
 /// What one rendered frame showed.
@@ -107,7 +117,73 @@ impl RenderedCamera {
             arena_m,
             blobs: options.blobs,
             last_candidates: 0,
+            alone: options.alone,
+            ahead: Vec::new(),
+            ahead_counts: (0, 0),
         })
+    }
+
+    /// Frames rendered ahead of the rovers' looks ([`Camera::look_ahead`]), and of them those
+    /// a look used.
+    pub fn frames_ahead(&self) -> (usize, usize) {
+        self.ahead_counts
+    }
+
+    /// The shot of a rover at `pose` moving with `speed_mps` and `turn_radps` in `scene`.
+    fn shot(&self, scene: &Scene, pose: &Pose2, speed_mps: f64, turn_radps: f64) -> Result<Shot> {
+        let spec = ShotSpec {
+            speed_mps,
+            turn_degps: turn_radps.to_degrees(),
+            ..ShotSpec::default()
+        };
+        Ok(Shot::from_spec(scene, &self.camera, *pose, &spec)?)
+    }
+
+    /// Renders the frames of `glances` in one submission, kept for the looks that ask for them.
+    fn render_ahead(&mut self, glances: &[Glance<'_>]) -> Result<()> {
+        self.ahead.clear();
+        let mut asked = Vec::new();
+        for g in glances {
+            if let Some((scene, _)) = near_scene(self.arena_m, &g.pose, g.around)? {
+                let shot = self.shot(&scene, &g.pose, g.speed_mps, g.turn_radps)?;
+                asked.push((scene, shot));
+            }
+        }
+        // One frame gains nothing from a submission of its own ahead of time.
+        if asked.len() < 2 {
+            return Ok(());
+        }
+        let scenes = asked
+            .iter()
+            .map(|(scene, _)| self.renderer.upload_scene(scene))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let views: Vec<_> = scenes
+            .iter()
+            .zip(&asked)
+            .map(|(g, (_, s))| (g, s))
+            .collect();
+        let frames = self.renderer.render_many(&self.target, &views)?;
+        self.ahead_counts.0 += frames.len();
+        self.ahead = asked
+            .into_iter()
+            .zip(frames)
+            .map(|((scene, shot), frame)| (scene, shot, frame))
+            .collect();
+        Ok(())
+    }
+
+    /// The frame of `shot` in `scene`: rendered ahead if it was, else now.
+    fn frame(&mut self, scene: &Scene, shot: &Shot) -> Result<Frame> {
+        if let Some(i) = self
+            .ahead
+            .iter()
+            .position(|(s, sh, _)| s == scene && sh == shot)
+        {
+            self.ahead_counts.1 += 1;
+            return Ok(self.ahead.swap_remove(i).2);
+        }
+        let gpu_scene = self.renderer.upload_scene(scene)?;
+        Ok(self.renderer.render_shot(&gpu_scene, &self.target, shot)?)
     }
 
     /// Renders the frame of a rover at `pose`, detects and maps it; with `exact`, also
@@ -125,14 +201,8 @@ impl RenderedCamera {
         let Some((scene, near)) = near_scene(self.arena_m, pose, around)? else {
             return Ok(Look::default());
         };
-        let gpu_scene = self.renderer.upload_scene(&scene)?;
-        let spec = ShotSpec {
-            speed_mps,
-            turn_degps: turn_radps.to_degrees(),
-            ..ShotSpec::default()
-        };
-        let shot = Shot::from_spec(&scene, &self.camera, *pose, &spec)?;
-        let frame = self.renderer.render_shot(&gpu_scene, &self.target, &shot)?;
+        let shot = self.shot(&scene, pose, speed_mps, turn_radps)?;
+        let frame = self.frame(&scene, &shot)?;
         let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
         if self.blobs {
             self.last_candidates = find_blobs(&gray, &BlobConfig::default())?.len();
@@ -254,6 +324,13 @@ impl Camera for RenderedCamera {
         Ok(self.look(pose, speed_mps, turn_radps, around, false)?.seen)
     }
 
+    fn look_ahead(&mut self, glances: &[Glance<'_>]) -> Result<(), BoxError> {
+        if !self.alone {
+            self.render_ahead(glances)?;
+        }
+        Ok(())
+    }
+
     fn candidates(&self) -> Option<usize> {
         self.blobs.then_some(self.last_candidates)
     }
@@ -297,6 +374,7 @@ pub fn run(
     let options = CameraOptions {
         blobs: config.slow_on_blob,
         deblur,
+        alone: false,
     };
     let (result, model_check, model_candidates) = match camera {
         TrialCamera::Model => (trial::run(config, &mut model.clone(), &model)?, None, None),
@@ -449,6 +527,10 @@ impl ModelCheck {
 }
 
 impl Camera for ModelCheck {
+    fn look_ahead(&mut self, glances: &[Glance<'_>]) -> Result<(), BoxError> {
+        self.camera.look_ahead(glances)
+    }
+
     fn see(
         &mut self,
         _robot: usize,

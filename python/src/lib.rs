@@ -9,11 +9,9 @@ use std::sync::Mutex;
 
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyFileNotFoundError, PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
 
-use swarmcam_app::dataset::FrameMaker;
 use swarmcam_app::{frame, Error};
 use swarmcam_core::dataset::{DatasetConfig, DatasetFile};
 use swarmcam_core::detect::{Detector, DetectorConfig};
@@ -21,8 +19,10 @@ use swarmcam_core::gray::GrayImage;
 use swarmcam_core::map::{self, MapModel, Observation};
 use swarmcam_core::scene::Lighting;
 use swarmcam_core::{CameraModel, Pose2, Scene, SceneFile};
+mod dataset;
+
 use swarmcam_renderer::{
-    assets, Gpu, GpuScene, RenderError, RenderTarget, Renderer, Shot, ShotSpec,
+    assets, Gpu, GpuScene, RenderError, RenderTarget, Renderer, Shot, ShotSpec, VIEWS_A_SUBMISSION,
 };
 
 /// An error as the Python exception that fits it, with the one line the command line prints:
@@ -223,26 +223,49 @@ struct Ask {
 
 impl State {
     fn render(&mut self, ask: &Ask) -> Result<Rendered, Error> {
-        if ask.lighting != self.lit {
+        let mut one = self.render_many(std::slice::from_ref(ask))?;
+        one.pop()
+            .ok_or_else(|| RenderError::Gpu("a frame went missing".into()).into())
+    }
+
+    /// Renders `asks` (of one lighting) through the target in one submission
+    /// (`Renderer::render_many`), each with its labels.
+    fn render_many(&mut self, asks: &[Ask]) -> Result<Vec<Rendered>, Error> {
+        let Some(lighting) = asks.first().map(|a| a.lighting) else {
+            return Ok(Vec::new());
+        };
+        if lighting != self.lit {
             let mut scene = self.scene.clone();
-            if let Some(l) = ask.lighting {
+            if let Some(l) = lighting {
                 scene.set_lighting(l);
             }
             self.gpu_scene = self.renderer.upload_scene(&scene)?;
-            self.lit = ask.lighting;
+            self.lit = lighting;
         }
         let scene = &self.gpu_scene.scene;
-        let mut shot = Shot::from_spec(scene, &self.camera, ask.pose, &ask.spec)?;
-        shot.ids = true;
-        shot.hdr = ask.exr;
-        let f = self
-            .renderer
-            .render_shot(&self.gpu_scene, &self.target, &shot)?;
-        let labels = frame::labels(self.renderer.adapter_name(), scene, &self.camera, &shot, &f);
-        Ok(Rendered {
-            frame: f,
-            labels_json: frame::labels_json(&labels)?,
-        })
+        let shots = asks
+            .iter()
+            .map(|ask| {
+                let mut shot = Shot::from_spec(scene, &self.camera, ask.pose, &ask.spec)?;
+                shot.ids = true;
+                shot.hdr = ask.exr;
+                Ok(shot)
+            })
+            .collect::<Result<Vec<Shot>, Error>>()?;
+        let views: Vec<_> = shots.iter().map(|s| (&self.gpu_scene, s)).collect();
+        let frames = self.renderer.render_many(&self.target, &views)?;
+        frames
+            .into_iter()
+            .zip(&shots)
+            .map(|(f, shot)| {
+                let labels =
+                    frame::labels(self.renderer.adapter_name(), scene, &self.camera, shot, &f);
+                Ok(Rendered {
+                    frame: f,
+                    labels_json: frame::labels_json(&labels)?,
+                })
+            })
+            .collect()
     }
 }
 
@@ -463,14 +486,18 @@ impl PyRenderer {
             .enumerate()
             .map(|(k, &pose)| settings.at(pose, seed.wrapping_add(k as u64)))
             .collect::<PyResult<Vec<Ask>>>()?;
-        // Each frame converted as it is made, while its data is warm; the renderer batches no
-        // views into one submission yet, so this is as fast a view as `render`.
-        asks.iter()
-            .map(|a| {
-                let rendered = py.detach(|| self.lock().render(a)).map_err(py_err)?;
-                rendered.into_py(py)
-            })
-            .collect()
+        // A submission of views at a time (`Renderer::render_many`), each batch's frames
+        // converted while their data is warm.
+        let mut frames = Vec::with_capacity(asks.len());
+        for batch in asks.chunks(VIEWS_A_SUBMISSION) {
+            let rendered = py
+                .detach(|| self.lock().render_many(batch))
+                .map_err(py_err)?;
+            for r in rendered {
+                frames.push(r.into_py(py)?);
+            }
+        }
+        Ok(frames)
     }
 }
 
@@ -639,133 +666,12 @@ fn glam_pixel(row: f64, col: f64) -> glam::DVec2 {
     glam::DVec2::new(col, row)
 }
 
-/// The frame maker of this process: made on first use, and again in a forked child (a GPU
-/// device does not survive a fork).
-struct Maker {
-    pid: u32,
-    maker: FrameMaker,
-}
-
-/// A synthetic detection dataset as a map-style sequence: `len(ds)` frames, `ds[i]` the image
-/// and labels of frame i of `swarmcam dataset --seed SEED --config CONFIG`, the same bytes, in
-/// any order. Picklable: each process makes its own renderer on first use, so a PyTorch
-/// `DataLoader(ds, num_workers=N)` works as it is.
-///
-/// Args:
-///     config: None for the built-in config, the path of a TOML dataset config, or its text.
-///     seed: the dataset's seed.
-///     count: frames in the dataset.
-///     adapter: use the Vulkan adapter whose name contains this.
-#[pyclass(module = "swarmcam")]
-struct Dataset {
-    config_arg: Option<String>,
-    config: DatasetConfig,
-    seed: u64,
-    count: u64,
-    adapter: Option<String>,
-    maker: Mutex<Option<Maker>>,
-}
-
-#[pymethods]
-impl Dataset {
-    #[new]
-    #[pyo3(signature = (config=None, seed=0, count=1000, adapter=None))]
-    fn new(
-        config: Option<String>,
-        seed: u64,
-        count: u64,
-        adapter: Option<String>,
-    ) -> PyResult<Self> {
-        if count == 0 || count > swarmcam_app::dataset::MAX_COUNT {
-            return Err(bad(
-                "count",
-                count,
-                &format!("use 1 to {}", swarmcam_app::dataset::MAX_COUNT),
-            ));
-        }
-        Ok(Dataset {
-            config: Source::of(config.clone()).dataset()?,
-            config_arg: config,
-            seed,
-            count,
-            adapter,
-            maker: Mutex::new(None),
-        })
-    }
-
-    fn __len__(&self) -> usize {
-        self.count as usize
-    }
-
-    /// Frame `index` (negative counts from the end): `(image, labels)`, the image a (rows,
-    /// cols, 3) uint8 array, the labels the dict of its `labels/frame_NNNNNN.json`.
-    fn __getitem__<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
-        let i = if index < 0 {
-            index + self.count as i64
-        } else {
-            index
-        };
-        if i < 0 || i >= self.count as i64 {
-            return Err(PyIndexError::new_err(format!(
-                "frame {index}: the dataset has {} frames",
-                self.count
-            )));
-        }
-        let (made, labels) = py
-            .detach(|| -> Result<_, Error> {
-                let mut guard = self.maker.lock().unwrap_or_else(|p| p.into_inner());
-                let pid = std::process::id();
-                let fresh = || -> Result<Maker, Error> {
-                    Ok(Maker {
-                        pid,
-                        maker: FrameMaker::new(self.adapter.as_deref())?,
-                    })
-                };
-                let mut m = match guard.take() {
-                    Some(m) if m.pid == pid => m,
-                    Some(old) => {
-                        // Made before a fork: its device is the parent's; let it go unfreed.
-                        std::mem::forget(old);
-                        fresh()?
-                    }
-                    None => fresh()?,
-                };
-                let made = m.maker.labelled_frame(&self.config, self.seed, i as u64);
-                *guard = Some(m);
-                made
-            })
-            .map_err(py_err)?;
-        let f = made.frame;
-        let (w, h) = (f.width as usize, f.height as usize);
-        let image = Array3::from_shape_vec((h, w, 3), f.rgb)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let image = image.into_pyarray(py).into_any();
-        let labels = json_to_py(py, &labels)?;
-        PyTuple::new(py, [image, labels])
-    }
-
-    /// Pickles as its arguments: a copy makes its own renderer.
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
-        let py = slf.py();
-        let d = slf.borrow();
-        let args = (d.config_arg.clone(), d.seed, d.count, d.adapter.clone()).into_pyobject(py)?;
-        PyTuple::new(py, [slf.get_type().into_any(), args.into_any()])
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "<swarmcam.Dataset of {} frames, seed {}>",
-            self.count, self.seed
-        )
-    }
-}
-
 /// The extension module; `swarmcam/__init__.py` re-exports it.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRenderer>()?;
     m.add_class::<Frame>()?;
-    m.add_class::<Dataset>()?;
+    m.add_class::<dataset::Dataset>()?;
     m.add_function(wrap_pyfunction!(detect, m)?)?;
     m.add_function(wrap_pyfunction!(deblur, m)?)?;
     m.add_function(wrap_pyfunction!(camera_info, m)?)?;

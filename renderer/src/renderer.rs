@@ -16,6 +16,10 @@ use crate::passes::shade::ShadePass;
 use crate::passes::shadow::ShadowPass;
 use swarmcam_core::scene::{GroundMaterial, WallMaterial, GROUND_TEXELS};
 
+/// The most views one submission of [`Renderer::render_many`] draws through a target (more
+/// are drawn a submission of this many at a time): each view's uniforms have slots of their
+/// own in the target's buffers, made for this many.
+pub const VIEWS_A_SUBMISSION: usize = 16;
 /// Pinhole pixels per output pixel at the image centre: with the lens pass's 2 x 2 taps, the
 /// supersampling that anti-aliases the image (cheaper than MSAA on lavapipe; BENCHMARKS.md).
 pub const PINHOLE_SCALE: f64 = 2.0;
@@ -293,9 +297,11 @@ impl Renderer {
 }
 
 mod frame;
+mod pinhole;
 mod shot;
 mod target;
 
 pub use frame::{Frame, Hdr};
+pub use pinhole::Pinhole;
 pub use shot::{subframe_jitter, Shot, ShotSpec, MAX_ROLLING_SHUTTER_MS, POLARIZER_UNPOLARISED_T};
-pub use target::{Pinhole, RenderTarget};
+pub use target::RenderTarget;

@@ -203,6 +203,21 @@ pub struct Around<'a> {
     pub rovers: &'a [Pose2],
 }
 
+/// What a rover's camera would look at: its true pose and motion and what is around it.
+#[derive(Clone, Copy, Debug)]
+pub struct Glance<'a> {
+    /// The rover.
+    pub robot: usize,
+    /// Its true pose.
+    pub pose: Pose2,
+    /// Its forward speed.
+    pub speed_mps: f64,
+    /// Its turn rate, rad/s counter-clockwise.
+    pub turn_radps: f64,
+    /// What is around it.
+    pub around: Around<'a>,
+}
+
 /// What rovers see: the ids of cubes read in one camera frame, with where the rover's camera
 /// put them relative to itself (robot frame, x forward, y left).
 pub trait Camera {
@@ -218,6 +233,15 @@ pub trait Camera {
         around: Around<'_>,
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<(usize, DVec2)>, BoxError>;
+
+    /// Told, before the rovers of a camera tick look one by one, what each would look at if
+    /// nothing moved before its turn: a camera may make those frames together (a renderer in
+    /// one submission) and use each where the rover's [`Camera::see`] turns out to ask for the
+    /// same frame, so that what rovers see is the same as without it. By default, nothing.
+    fn look_ahead(&mut self, glances: &[Glance<'_>]) -> Result<(), BoxError> {
+        let _ = glances;
+        Ok(())
+    }
 
     /// Tag candidates (dark square blobs inside a light margin, `swarmcam_core::blob`) in the
     /// last frame [`Camera::see`] took, where this camera looks for them; `None` where it

@@ -1,14 +1,14 @@
 //! The readback: the 8-bit image and the surface output (and, for HDR, the instance ids and
-//! the radiance) copied into one buffer in the frame's submission, then mapped and unpacked
-//! into a [`Frame`] on the host.
+//! the radiance) copied into one buffer in the frame's submission, a region a view, then
+//! mapped once and unpacked into a [`Frame`] a view on the host.
 
 use swarmcam_core::labels::RangeImage;
 
 use crate::error::{RenderError, Result};
 use crate::renderer::{Frame, Hdr, RenderTarget, SurfaceOutput, NO_HIT_M};
 
-/// Byte offsets in the readback buffer of the image, the surface output, the instance ids, the
-/// radiance and a colour sensor's photosites.
+/// Byte offsets in a view's region of the readback buffer of the image, the surface output,
+/// the instance ids, the radiance and a colour sensor's photosites.
 fn offsets(target: &RenderTarget) -> [u64; 5] {
     let h = target.camera.resolution.height;
     let mut offsets = [0u64; 5];
@@ -29,14 +29,20 @@ pub(crate) struct Wanted {
     pub(crate) photosites: bool,
 }
 
-/// Records the copies of the frame's outputs into the readback buffer: the image, the surface
-/// output, and what is `wanted`.
-pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, wanted: Wanted) {
+/// Records the copies of the frame's outputs into view `view`'s region of `buffer` (the
+/// target's readback buffer): the image, the surface output, and what is `wanted`.
+pub(crate) fn record(
+    enc: &mut wgpu::CommandEncoder,
+    target: &RenderTarget,
+    (buffer, view): (&wgpu::Buffer, usize),
+    wanted: Wanted,
+) {
     let (w, h) = (
         target.camera.resolution.width,
         target.camera.resolution.height,
     );
-    let offsets = offsets(target);
+    let base = view as u64 * target.view_readback_bytes();
+    let offsets = offsets(target).map(|o| base + o);
     let copies = [
         Some(&target.output),
         Some(&target.range),
@@ -54,7 +60,7 @@ pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, want
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &target.readback,
+                buffer,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: offsets[i],
                     bytes_per_row: Some(target.row_bytes[i]),
@@ -70,15 +76,17 @@ pub(crate) fn record(enc: &mut wgpu::CommandEncoder, target: &RenderTarget, want
     }
 }
 
-/// Waits for the submitted frame, maps the readback buffer and unpacks it; `check` reports
+/// Waits for the submitted frames, maps the regions of `buffer` (the target's readback
+/// buffer) of as many views as `wanted` has, once, and unpacks each view's; `check` reports
 /// the device's errors since the last check.
 pub(crate) fn read(
     device: &wgpu::Device,
     check: impl Fn() -> Result<()>,
-    target: &RenderTarget,
-    wanted: Wanted,
-) -> Result<Frame> {
-    let slice = target.readback.slice(..);
+    (target, buffer): (&RenderTarget, &wgpu::Buffer),
+    wanted: &[Wanted],
+) -> Result<Vec<Frame>> {
+    let bytes = target.view_readback_bytes();
+    let slice = buffer.slice(..bytes * wanted.len() as u64);
     let (tx, rx) = std::sync::mpsc::channel();
     slice.map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
@@ -89,12 +97,16 @@ pub(crate) fn read(
         .map_err(|e| gpu(&e))?;
     check()?;
     rx.recv().map_err(|e| gpu(&e))?.map_err(|e| gpu(&e))?;
-    let frame = {
+    let frames = {
         let data = slice.get_mapped_range().map_err(|e| gpu(&e))?;
-        unpack(&data, target, wanted)
+        wanted
+            .iter()
+            .zip(data.chunks_exact(bytes as usize))
+            .map(|(w, region)| unpack(region, target, *w))
+            .collect()
     };
-    target.readback.unmap();
-    Ok(frame)
+    buffer.unmap();
+    Ok(frames)
 }
 
 /// The frame in the mapped readback buffer `data`.

@@ -43,6 +43,21 @@ pub(crate) struct SensorUniforms {
     pub(crate) _pad_2: f32,
 }
 
+/// Bytes between views' sensor uniforms (a multiple of the dynamic-offset alignment).
+pub(crate) const SENSOR_STRIDE: u32 =
+    (std::mem::size_of::<SensorUniforms>() as u32).div_ceil(256) * 256;
+
+/// The sensor uniforms' entry: one view's slot, picked by a dynamic offset.
+fn sensor_uniform_entry() -> wgpu::BindGroupLayoutEntry {
+    let mut e = uniform_entry(1, wgpu::ShaderStages::FRAGMENT);
+    e.ty = wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset: true,
+        min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<SensorUniforms>() as u64),
+    };
+    e
+}
+
 /// A row of three as a vec4.
 fn row4(r: [f64; 3]) -> [f32; 4] {
     [r[0] as f32, r[1] as f32, r[2] as f32, 0.0]
@@ -137,7 +152,7 @@ impl SensorPass {
             "sensor layout",
             &[
                 texture_entry(0, FLOAT, D2),
-                uniform_entry(1, wgpu::ShaderStages::FRAGMENT),
+                sensor_uniform_entry(),
                 texture_entry(2, UNFILTERABLE, D2),
                 texture_entry(3, FLOAT, D2),
                 sampler_entry(4, wgpu::SamplerBindingType::Filtering),
@@ -176,7 +191,7 @@ impl SensorPass {
             "isp layout",
             &[
                 texture_entry(0, UNFILTERABLE, D2),
-                uniform_entry(1, wgpu::ShaderStages::FRAGMENT),
+                sensor_uniform_entry(),
                 texture_entry(2, UNFILTERABLE, D2),
             ],
         );
@@ -203,27 +218,36 @@ impl SensorPass {
         }
     }
 
-    /// Writes `shot`'s sensor uniforms; the pass that reads them is recorded by [`Self::record`].
-    pub(crate) fn write_uniforms(&self, queue: &wgpu::Queue, target: &RenderTarget, shot: &Shot) {
+    /// Writes `shot`'s sensor uniforms into view `view`'s slot; the pass that reads them is
+    /// recorded by [`Self::record`].
+    pub(crate) fn write_uniforms(
+        &self,
+        queue: &wgpu::Queue,
+        target: &RenderTarget,
+        view: usize,
+        shot: &Shot,
+    ) {
         queue.write_buffer(
             &target.sensor_uniforms,
-            0,
+            RenderTarget::sensor_base(view) as u64,
             bytemuck::bytes_of(&SensorUniforms::of(shot)),
         );
     }
 
-    /// The lens image to 8-bit codes with `shot`'s sensor.
+    /// The lens image to 8-bit codes with `shot`'s sensor (its uniforms view `view`'s).
     pub(crate) fn record(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
+        view: usize,
         shot: &Shot,
     ) {
+        let at = RenderTarget::sensor_base(view);
         let sensor = &shot.sensor;
         let sensor_noise = sensor.shot_noise || sensor.read_noise_e > 0.0;
         let output_noise = sensor.output_noise_stddev > 0.0;
         if sensor.colour.is_some() {
-            self.record_colour(enc, target, sensor_noise, output_noise);
+            self.record_colour(enc, target, at, [sensor_noise, output_noise]);
             return;
         }
         let v = variant(output_noise, sensor_noise);
@@ -236,17 +260,18 @@ impl SensorPass {
             )],
             &self.pipelines[v],
             &target.sensor_bind_group,
-            &[],
+            &[at],
         );
     }
 
-    /// A colour sensor: its mosaic, the white balance's two reductions, the ISP.
+    /// A colour sensor: its mosaic, the white balance's two reductions, the ISP (its uniforms
+    /// at `at`).
     fn record_colour(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
-        sensor_noise: bool,
-        output_noise: bool,
+        at: u32,
+        [sensor_noise, output_noise]: [bool; 2],
     ) {
         let clear = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
         let isp = &target.isp;
@@ -273,7 +298,14 @@ impl SensorPass {
             ),
         ];
         for (label, view, pipeline, group) in steps {
-            fullscreen_draw(enc, label, &[attachment(view, clear)], pipeline, group, &[]);
+            fullscreen_draw(
+                enc,
+                label,
+                &[attachment(view, clear)],
+                pipeline,
+                group,
+                &[at],
+            );
         }
     }
 }

@@ -18,11 +18,11 @@ use crate::passes::shade::ShadeAt;
 use crate::passes::{readback, subframe_offset, FrameUniforms, FRAME_UNIFORM_STRIDE};
 use crate::shaders;
 
+use super::pinhole::Pinhole;
 use super::shot::subframe_jitter;
-use super::target::Pinhole;
 use super::{
     RenderTarget, Renderer, Shading, Shot, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO, SHADOW_AHEAD_M,
-    SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT,
+    SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT, VIEWS_A_SUBMISSION,
 };
 
 /// A rendered frame, on the host.
@@ -181,16 +181,47 @@ impl Renderer {
         target: &RenderTarget,
         shot: &Shot,
     ) -> Result<Frame> {
-        let mut frames = self.render_shots(scene, &[(target, shot)])?;
+        let mut frames = self.render_many(target, &[(scene, shot)])?;
         frames
             .pop()
             .ok_or_else(|| RenderError::Gpu("a frame went missing".into()))
     }
 
+    /// Renders many exposures through one target, each of its own scene and shot (the same
+    /// camera), [`VIEWS_A_SUBMISSION`] to a submission: the views share the target's textures
+    /// (each view's passes run after the last's), each with its own uniforms and region of one
+    /// readback buffer, mapped once a submission. So the submission's and the wait's fixed cost
+    /// is paid once a batch, and the memory is one target's whatever the count. Each frame has
+    /// the bytes [`Self::render_shot`] gives for its view alone.
+    pub fn render_many(
+        &self,
+        target: &RenderTarget,
+        views: &[(&GpuScene, &Shot)],
+    ) -> Result<Vec<Frame>> {
+        let mut frames = Vec::with_capacity(views.len());
+        for batch in views.chunks(VIEWS_A_SUBMISSION) {
+            for (scene, _) in batch {
+                self.check_shading(scene)?;
+            }
+            let buffer = target.readback_for(&self.device, batch.len());
+            let mut enc = self.encoder();
+            for (v, (scene, shot)) in batch.iter().enumerate() {
+                self.record_shot(&mut enc, scene, (target, v, &buffer), shot);
+            }
+            self.queue.submit([enc.finish()]);
+            let wanted: Vec<_> = batch.iter().map(|(_, shot)| wanted(shot)).collect();
+            let read = readback::read(&self.device, || self.check(), (target, &buffer), &wanted)?;
+            for (frame, (_, shot)) in read.into_iter().zip(batch) {
+                frames.push(compressed(frame, shot)?);
+            }
+        }
+        Ok(frames)
+    }
+
     /// Renders several exposures of `scene` in one submission, each into its own target, and
-    /// reads them all back: the fixed cost of a submission and its wait is paid once for the
-    /// batch. Each frame has the bytes [`Self::render_shot`] gives for its view alone. A target
-    /// may appear once only (its uniforms and shadow map hold one view's).
+    /// reads them all back. Each frame has the bytes [`Self::render_shot`] gives for its view
+    /// alone. A target may appear once only (its uniforms and shadow map hold one view's);
+    /// [`Self::render_many`] renders many views through one target.
     pub fn render_shots(
         &self,
         scene: &GpuScene,
@@ -201,6 +232,44 @@ impl Renderer {
                 return Err(RenderError::SharedTarget { view: i, other: j });
             }
         }
+        self.check_shading(scene)?;
+        let buffers: Vec<wgpu::Buffer> = views
+            .iter()
+            .map(|(target, _)| target.readback_for(&self.device, 1))
+            .collect();
+        let mut enc = self.encoder();
+        for ((target, shot), buffer) in views.iter().zip(&buffers) {
+            self.record_shot(&mut enc, scene, (target, 0, buffer), shot);
+        }
+        self.queue.submit([enc.finish()]);
+        views
+            .iter()
+            .zip(&buffers)
+            .map(|((target, shot), buffer)| {
+                let mut frame = readback::read(
+                    &self.device,
+                    || self.check(),
+                    (target, buffer),
+                    &[wanted(shot)],
+                )?;
+                let frame = frame
+                    .pop()
+                    .ok_or_else(|| RenderError::Gpu("a frame went missing".into()))?;
+                compressed(frame, shot)
+            })
+            .collect()
+    }
+
+    /// A command encoder for a submission of frames.
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frames"),
+            })
+    }
+
+    /// Refuses a scene deferred shading cannot draw.
+    fn check_shading(&self, scene: &GpuScene) -> Result<()> {
         let default_print = scene.scene.tags == swarmcam_core::scene::TagPrint::default();
         if self.shading == Shading::Deferred && (!scene.materials.is_empty() || !default_print) {
             return Err(RenderError::DeferredSurfaces {
@@ -208,38 +277,21 @@ impl Renderer {
                 walls: scene.scene.walls.name().into(),
             });
         }
-        let mut enc = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("frames"),
-            });
-        for (target, shot) in views {
-            self.record_shot(&mut enc, scene, target, shot);
-        }
-        self.queue.submit([enc.finish()]);
-        views
-            .iter()
-            .map(|(target, shot)| {
-                let mut frame =
-                    readback::read(&self.device, || self.check(), target, wanted(shot))?;
-                if let Some(q) = shot.jpeg_quality {
-                    frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
-                }
-                Ok(frame)
-            })
-            .collect()
+        Ok(())
     }
 
-    /// Records one exposure into `enc`: shadow map, scene and lens passes (supersampled, or the
-    /// coarse atlas and its resolve), glare, sensor, and the copies into the readback buffer.
+    /// Records one exposure into `enc` as view `view` of `target`: shadow map, scene and lens
+    /// passes (supersampled, or the coarse atlas and its resolve), glare, sensor, and the
+    /// copies into the view's region of `readback`.
     fn record_shot(
         &self,
         enc: &mut wgpu::CommandEncoder,
         scene: &GpuScene,
-        target: &RenderTarget,
+        (target, view, readback): (&RenderTarget, usize, &wgpu::Buffer),
         shot: &Shot,
     ) {
-        let plan = self.plan(scene, target, shot);
+        let plan = self.plan(scene, (target, view), shot);
+        let base = RenderTarget::frame_base(view);
         let models = &self.models;
         let draw = SceneDraw {
             target,
@@ -247,14 +299,14 @@ impl Renderer {
             scene,
             lighting: plan.lighting,
         };
-        self.sensor.write_uniforms(&self.queue, target, shot);
-        let reference = subframe_offset(plan.reference);
+        self.sensor.write_uniforms(&self.queue, target, view, shot);
+        let reference = base + subframe_offset(plan.reference);
         self.shadow
             .record(enc, target, models, scene, plan.shadow_key, reference);
         // The supersampled sub-frames (none when they are coarse): the first starts the sum,
         // every one adds its share, and only the reference writes the surface outputs.
         for k in plan.supersampled() {
-            let offset = subframe_offset(k);
+            let offset = base + subframe_offset(k);
             let (first, writes_surface) = (k == 0, k == plan.reference);
             if self.shading == Shading::Deferred {
                 self.scene.record_visibility(enc, &draw, offset);
@@ -275,7 +327,7 @@ impl Renderer {
         }
         // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
         if plan.coarse {
-            let offset = subframe_offset(plan.surface_slot);
+            let offset = base + subframe_offset(plan.surface_slot);
             self.scene.record_pinhole(enc, &draw, offset, None);
             self.lens.record_surface(enc, target, offset);
         }
@@ -283,20 +335,21 @@ impl Renderer {
         // then one pass that adds all their shares.
         for (b, tiles) in plan.coarse_batches.iter().enumerate() {
             self.scene.record_coarse(enc, &draw, tiles, plan.background);
-            let at = b as u32 * COARSE_BATCH_STRIDE;
+            let at = RenderTarget::coarse_base(view) + b as u32 * COARSE_BATCH_STRIDE;
             let variant = [b == 0, plan.photosites];
             self.lens.record_coarse_resolve(enc, target, variant, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
             self.glare.record(enc, target);
         }
-        self.sensor.record(enc, target, shot);
-        readback::record(enc, target, wanted(shot));
+        self.sensor.record(enc, target, view, shot);
+        readback::record(enc, target, (readback, view), wanted(shot));
     }
 
-    /// How `shot` is drawn: its sub-frames, their uniforms and the coarse batches' (both
-    /// written to the target's buffers here), the lighting and the shadow map's key.
-    fn plan(&self, scene: &GpuScene, target: &RenderTarget, shot: &Shot) -> Plan {
+    /// How `shot` is drawn as view `view`: its sub-frames, their uniforms and the coarse
+    /// batches' (both written to the view's slots of the target's buffers here), the lighting
+    /// and the shadow map's key.
+    fn plan(&self, scene: &GpuScene, (target, view): (&RenderTarget, usize), shot: &Shot) -> Plan {
         let (n, coarse) = shot.sampling(&target.camera);
         // The sub-frames cover the exposure of every row: the exposure plus the read-out time.
         let span = shot.exposure.exposure_s + shot.rolling_shutter_s;
@@ -362,8 +415,10 @@ impl Renderer {
                 put(surface_slot, &fine);
             }
         }
-        self.queue.write_buffer(&target.frame_uniforms, 0, &data);
-        let coarse_batches = self.coarse_batches(target, shot, &coarse_subframes, &times, slice);
+        let base = RenderTarget::frame_base(view) as u64;
+        self.queue.write_buffer(&target.frame_uniforms, base, &data);
+        let coarse_batches =
+            self.coarse_batches((target, view), shot, &coarse_subframes, &times, slice);
         Plan {
             n,
             coarse,
@@ -392,7 +447,7 @@ impl Renderer {
     /// uniforms written to the target's buffer.
     fn coarse_batches(
         &self,
-        target: &RenderTarget,
+        (target, view): (&RenderTarget, usize),
         shot: &Shot,
         coarse_subframes: &[(usize, DVec2)],
         times: &[f64],
@@ -437,14 +492,15 @@ impl Renderer {
                     .iter()
                     .enumerate()
                     .map(|(t, (k, _))| CoarseTile {
-                        offset: subframe_offset(*k),
+                        offset: RenderTarget::frame_base(view) + subframe_offset(*k),
                         origin: origin(t),
                     })
                     .collect(),
             );
         }
         if !bytes.is_empty() {
-            self.queue.write_buffer(&target.coarse_uniforms, 0, &bytes);
+            let at = RenderTarget::coarse_base(view) as u64;
+            self.queue.write_buffer(&target.coarse_uniforms, at, &bytes);
         }
         batches
     }
@@ -503,6 +559,14 @@ fn sun_clip_from_world(l: DVec3, focus: DVec3) -> DMat4 {
         [0.0, 0.0, 0.0, 1.0],
     ])
     .transpose()
+}
+
+/// The frame as its shot delivers it: through the JPEG encoder if the shot asks for one.
+fn compressed(mut frame: Frame, shot: &Shot) -> Result<Frame> {
+    if let Some(q) = shot.jpeg_quality {
+        frame.rgb = jpeg_round_trip(&frame.rgb, frame.width, frame.height, q)?;
+    }
+    Ok(frame)
 }
 
 /// The image through a JPEG encoder at `quality` and back (what an MJPEG webcam delivers).

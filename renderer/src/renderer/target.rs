@@ -1,15 +1,16 @@
-//! The per-camera render target: the pinhole camera the scene is drawn with, the lens
-//! look-up tables, and every texture, buffer and bind group one camera needs.
+//! The per-camera render target: every texture, buffer and bind group one camera needs (its
+//! pinhole camera and lens look-up tables are `pinhole`'s), with room for the views of one
+//! submission.
 
-use glam::{DMat4, DVec2, DVec4};
+use glam::DVec2;
 
 use swarmcam_core::motion::MAX_SUBFRAMES;
 use swarmcam_core::CameraModel;
 
-use crate::error::{RenderError, Result};
+use crate::error::Result;
 use crate::passes::lens::{CoarseBatchUniforms, COARSE_BATCH_STRIDE};
 use crate::passes::scene::{TEXTURE_COORDS_FORMAT, VISIBILITY_FORMAT};
-use crate::passes::sensor::{SensorUniforms, MEANS_FORMAT, MOSAIC_FORMAT};
+use crate::passes::sensor::{MEANS_FORMAT, MOSAIC_FORMAT, SENSOR_STRIDE};
 use crate::passes::shade::EDGE_MASK_FORMAT;
 use crate::passes::{
     entry, subframe_binding, DEPTH_FORMAT, FRAME_UNIFORM_STRIDE, INSTANCE_FORMAT, OUTPUT_FORMAT,
@@ -17,142 +18,14 @@ use crate::passes::{
 };
 use crate::shaders::{self, DISTORT_TAPS};
 
-use super::{
-    Renderer, SurfaceOutput, COARSE_ATLAS_COLUMNS, COARSE_SCALE, FAR_M, NEAR_M, PINHOLE_MARGIN_PX,
-    PINHOLE_SCALE, SHADOW_MAP_TEXELS,
-};
-
-/// The pinhole camera the scene is first drawn with: wide enough to cover the lens's whole
-/// field once undistorted. Pixel coordinates in the corner convention.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pinhole {
-    /// Columns.
-    pub width: u32,
-    /// Rows.
-    pub height: u32,
-    /// Focal length, pixels (square pixels).
-    pub focal_px: f64,
-    /// Principal point (corner convention).
-    pub centre_px: DVec2,
-}
-
-impl Pinhole {
-    /// Pinhole pixel of an undistorted normalised coordinate.
-    pub fn pixel(&self, n: DVec2) -> DVec2 {
-        n * self.focal_px + self.centre_px
-    }
-
-    /// The coarse sub-frames' pinhole: the same view at [`COARSE_SCALE`] of the pixels a side,
-    /// its principal point shifted by `jitter` (its own pixels), with room for that shift.
-    pub fn coarse(&self, jitter: DVec2) -> Pinhole {
-        Pinhole {
-            width: (self.width as f64 * COARSE_SCALE).ceil() as u32 + 1,
-            height: (self.height as f64 * COARSE_SCALE).ceil() as u32 + 1,
-            focal_px: self.focal_px * COARSE_SCALE,
-            centre_px: self.centre_px * COARSE_SCALE + jitter,
-        }
-    }
-
-    /// Clip from camera (OpenCV axes), depth 0 at [`NEAR_M`] and 1 at [`FAR_M`].
-    pub(crate) fn clip_from_camera(&self) -> DMat4 {
-        let (w, h) = (self.width as f64, self.height as f64);
-        let (f, c) = (self.focal_px, self.centre_px);
-        let a = FAR_M / (FAR_M - NEAR_M);
-        DMat4::from_cols(
-            DVec4::new(2.0 * f / w, 0.0, 0.0, 0.0),
-            DVec4::new(0.0, -2.0 * f / h, 0.0, 0.0),
-            DVec4::new(2.0 * c.x / w - 1.0, 1.0 - 2.0 * c.y / h, a, 1.0),
-            DVec4::new(0.0, 0.0, -a * NEAR_M, 0.0),
-        )
-    }
-}
-
-/// Pinhole pixel positions, for one camera, of each output pixel centre and of each of its
-/// [`DISTORT_TAPS`] x [`DISTORT_TAPS`] sub-pixels.
-struct Luts {
-    pinhole: Pinhole,
-    centre: Vec<[f32; 2]>,
-    /// cos^4 of each pixel centre's off-axis angle (natural vignetting).
-    vignette: Vec<f32>,
-    subpixel: Vec<[f32; 2]>,
-}
-
-fn build_luts(cam: &CameraModel) -> Result<Luts> {
-    let (w, h) = (cam.resolution.width, cam.resolution.height);
-    let undist = |px: DVec2| {
-        cam.undistort(px)
-            .map_err(|source| RenderError::Undistortion {
-                camera: cam.name.clone(),
-                x_px: px.x,
-                y_px: px.y,
-                source,
-            })
-    };
-    let mut centre = Vec::with_capacity((w * h) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            centre.push(undist(DVec2::new(x as f64 + 0.5, y as f64 + 0.5))?);
-        }
-    }
-    let s = DISTORT_TAPS;
-    let mut subpixel = Vec::with_capacity((w * s * h * s) as usize);
-    for y in 0..h * s {
-        for x in 0..w * s {
-            let px = DVec2::new((x as f64 + 0.5) / s as f64, (y as f64 + 0.5) / s as f64);
-            subpixel.push(undist(px)?);
-        }
-    }
-    // The image's outer edge bounds the footprint.
-    let mut lo = DVec2::INFINITY;
-    let mut hi = DVec2::NEG_INFINITY;
-    let (wf, hf) = (w as f64, h as f64);
-    let steps = 64;
-    for i in 0..=steps {
-        let t = i as f64 / steps as f64;
-        for p in [
-            DVec2::new(t * wf, 0.0),
-            DVec2::new(t * wf, hf),
-            DVec2::new(0.0, t * hf),
-            DVec2::new(wf, t * hf),
-        ] {
-            let n = undist(p)?;
-            lo = lo.min(n);
-            hi = hi.max(n);
-        }
-    }
-    for n in centre.iter().chain(&subpixel) {
-        lo = lo.min(*n);
-        hi = hi.max(*n);
-    }
-    let focal_px = cam.intrinsics.fx_px.max(cam.intrinsics.fy_px) * PINHOLE_SCALE;
-    let m = PINHOLE_MARGIN_PX;
-    let pinhole = Pinhole {
-        width: ((hi.x - lo.x) * focal_px + 2.0 * m).ceil() as u32,
-        height: ((hi.y - lo.y) * focal_px + 2.0 * m).ceil() as u32,
-        focal_px,
-        centre_px: DVec2::new(m - lo.x * focal_px, m - lo.y * focal_px),
-    };
-    let map = |v: &[DVec2]| -> Vec<[f32; 2]> {
-        v.iter()
-            .map(|n| pinhole.pixel(*n).as_vec2().to_array())
-            .collect()
-    };
-    let vignette = centre
-        .iter()
-        .map(|n| {
-            let c2 = 1.0 / (1.0 + n.length_squared());
-            (c2 * c2) as f32
-        })
-        .collect();
-    Ok(Luts {
-        vignette,
-        centre: map(&centre),
-        subpixel: map(&subpixel),
-        pinhole,
-    })
-}
+use super::pinhole::{build_luts, Luts, Pinhole};
+use super::{Renderer, SurfaceOutput, COARSE_ATLAS_COLUMNS, SHADOW_MAP_TEXELS, VIEWS_A_SUBMISSION};
 
 /// Everything that belongs to one camera: its targets, look-up tables and readback buffers.
+/// Up to [`VIEWS_A_SUBMISSION`] views share its textures in one submission
+/// ([`Renderer::render_many`]): each view has its own slots of the uniform buffers and its own
+/// region of the readback buffer, and the passes of one view run after the last's, so that
+/// the intermediate targets are drawn over, not made again.
 pub struct RenderTarget {
     pub(crate) surface: SurfaceOutput,
     pub(crate) camera: CameraModel,
@@ -188,7 +61,9 @@ pub struct RenderTarget {
     pub(crate) glare_bind_groups: [wgpu::BindGroup; 3],
     /// A colour sensor's ISP targets.
     pub(crate) isp: IspTargets,
-    pub(crate) readback: wgpu::Buffer,
+    /// The readback buffer: one region of [`Self::view_readback_bytes`] a view, for as many
+    /// views as the largest submission so far (made again when a larger one comes).
+    pub(crate) readback: std::cell::RefCell<(wgpu::Buffer, usize)>,
     /// Bytes a row in the readback buffer of: the 8-bit image, the surface output, the
     /// instance ids, the radiance, a colour sensor's photosites.
     pub(crate) row_bytes: [u32; 5],
@@ -229,6 +104,43 @@ impl RenderTarget {
     pub fn pinhole(&self) -> Pinhole {
         self.pinhole
     }
+
+    /// The byte offset of view `view`'s sub-frame slots in the frame uniform buffer.
+    pub(crate) fn frame_base(view: usize) -> u32 {
+        view as u32 * (MAX_SUBFRAMES as u32 + 1) * FRAME_UNIFORM_STRIDE
+    }
+
+    /// The byte offset of view `view`'s coarse batches in the coarse uniform buffer.
+    pub(crate) fn coarse_base(view: usize) -> u32 {
+        view as u32 * coarse_batches_a_view() * COARSE_BATCH_STRIDE
+    }
+
+    /// The byte offset of view `view`'s sensor uniforms.
+    pub(crate) fn sensor_base(view: usize) -> u32 {
+        view as u32 * SENSOR_STRIDE
+    }
+
+    /// Bytes a view's region of the readback buffer holds (a multiple of the copy alignment).
+    pub(crate) fn view_readback_bytes(&self) -> u64 {
+        (self.row_bytes.iter().sum::<u32>() * self.camera.resolution.height) as u64
+    }
+
+    /// The readback buffer, made again with room for `views` if it has less.
+    pub(crate) fn readback_for(&self, device: &wgpu::Device, views: usize) -> wgpu::Buffer {
+        let mut slot = self.readback.borrow_mut();
+        if slot.1 < views {
+            *slot = (
+                readback_buffer(device, self.view_readback_bytes() * views as u64),
+                views,
+            );
+        }
+        slot.0.clone()
+    }
+}
+
+/// Coarse batches one view may need.
+fn coarse_batches_a_view() -> u32 {
+    (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES)
 }
 
 impl Renderer {
@@ -250,15 +162,16 @@ impl Renderer {
         let p = luts.pinhole;
         let pc = p.coarse(DVec2::ZERO);
         let t = self.textures(camera, surface, &luts);
+        let views = VIEWS_A_SUBMISSION;
         let frame_uniforms = uniform_buffer(
             d,
-            "frame uniforms, one slot a sub-frame and one for the surface outputs",
-            (MAX_SUBFRAMES as u32 + 1) * FRAME_UNIFORM_STRIDE,
+            "frame uniforms, a view's slots: one a sub-frame and one for the surface outputs",
+            RenderTarget::frame_base(views),
         );
         let sensor_uniforms = uniform_buffer(
             d,
-            "sensor uniforms",
-            std::mem::size_of::<SensorUniforms>() as u32,
+            "sensor uniforms, a slot a view",
+            RenderTarget::sensor_base(views),
         );
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         let shadow_view = view(&t.shadow);
@@ -320,7 +233,7 @@ impl Renderer {
             layout: &self.sensor.layout,
             entries: &[
                 entry(0, R::TextureView(&radiance_view)),
-                entry(1, sensor_uniforms.as_entire_binding()),
+                entry(1, sensor_binding(&sensor_uniforms)),
                 entry(2, R::TextureView(&vignette_view)),
                 entry(3, R::TextureView(&glare_views[0])),
                 entry(4, R::Sampler(&self.linear_clamp)),
@@ -335,7 +248,9 @@ impl Renderer {
             })
         });
         let isp = self.isp_targets(w, h, &sensor_uniforms);
-        let (readback, row_bytes) = readback_buffer(d, surface, w, h);
+        let row_bytes = readback_rows(surface, w);
+        let one_view = (row_bytes.iter().sum::<u32>() * h) as u64;
+        let readback = std::cell::RefCell::new((readback_buffer(d, one_view), 1));
         self.check()?;
         Ok(RenderTarget {
             surface,
@@ -407,7 +322,7 @@ impl Renderer {
                     layout: &self.sensor.isp_layout,
                     entries: &[
                         entry(0, wgpu::BindingResource::TextureView(source)),
-                        entry(1, sensor_uniforms.as_entire_binding()),
+                        entry(1, sensor_binding(sensor_uniforms)),
                         entry(2, wgpu::BindingResource::TextureView(gains)),
                     ],
                 })
@@ -427,11 +342,10 @@ impl Renderer {
         atlas: &wgpu::TextureView,
         centre: &wgpu::TextureView,
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
-        let batches = (MAX_SUBFRAMES as u32).div_ceil(shaders::COARSE_TILES);
         let uniforms = uniform_buffer(
             &self.device,
-            "coarse batch uniforms, one slot a batch",
-            batches * COARSE_BATCH_STRIDE,
+            "coarse batch uniforms, a view's slots: one a batch",
+            RenderTarget::coarse_base(VIEWS_A_SUBMISSION),
         );
         let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("coarse bind group"),
@@ -760,31 +674,38 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u32) -> wgpu::Buffer
     })
 }
 
-/// The readback buffer of a `w` x `h` target: the 8-bit image, the surface output, the
-/// instance ids, the radiance and a colour sensor's photosites, one after the other, each row aligned for the copy; and the
-/// bytes a row of each.
-fn readback_buffer(
-    device: &wgpu::Device,
-    surface: SurfaceOutput,
-    w: u32,
-    h: u32,
-) -> (wgpu::Buffer, [u32; 5]) {
+/// The sensor uniforms' binding (one view's slot, moved by the dynamic offset).
+fn sensor_binding(buffer: &wgpu::Buffer) -> wgpu::BindingResource<'_> {
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer,
+        offset: 0,
+        size: wgpu::BufferSize::new(SENSOR_STRIDE as u64),
+    })
+}
+
+/// Bytes a row, in a view's region of the readback buffer of a target `w` pixels wide, of the
+/// 8-bit image, the surface output, the instance ids, the radiance and a colour sensor's
+/// photosites (one after the other), each row aligned for the copy.
+fn readback_rows(surface: SurfaceOutput, w: u32) -> [u32; 5] {
     let align = |b: u32| {
         b.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
     };
     let texel = surface.format().block_copy_size(None).unwrap_or(16);
-    let row_bytes = [
+    [
         align(w * 4),
         align(w * texel),
         align(w * 4),
         align(w * 8),
         align(w * 8),
-    ];
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
+    ]
+}
+
+/// A readback buffer of `bytes`.
+fn readback_buffer(device: &wgpu::Device, bytes: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
-        size: (row_bytes.iter().sum::<u32>() * h) as u64,
+        size: bytes,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
-    });
-    (readback, row_bytes)
+    })
 }

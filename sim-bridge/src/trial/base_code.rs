@@ -28,7 +28,7 @@ use gripper::{free_spot, handle_gripper, place};
 use sensors::Sonars;
 
 use super::{
-    next_waypoint, Activity, Around, Camera, Magnetometer, Nodes, Rover, Search, SlowDown,
+    next_waypoint, Activity, Around, Camera, Glance, Magnetometer, Nodes, Rover, Search, SlowDown,
     TrialConfig, TrialResult, VisibilityModel, GRIPPER_AHEAD_M, STEP_S,
 };
 use crate::kinematics::{DiffDrive, WHEEL_TRACK_M};
@@ -216,6 +216,9 @@ pub(super) fn run(
     for step in 0..steps {
         let t = step as f64 * STEP_S;
         let at_start = poses.clone();
+        if step % camera_every == 0 && t >= START_DELAY_S {
+            look_ahead(camera, &rovers, &states, &at_start, &world)?;
+        }
         for ri in 0..rovers.len() {
             let ticks = (step % sonar_every == 0, step % camera_every == 0);
             let r = &mut rovers[ri];
@@ -270,6 +273,46 @@ pub(super) fn run(
         dropped_outside_home: tally.dropped_outside,
         activity_s: tally.activity,
         slow_down: config.slow_on_blob.then_some(tally.slow),
+    })
+}
+
+/// Tells `camera` what the searching rovers' frames of this camera tick show if nothing moves
+/// before each one's turn: each rover's true pose and last command (what `sense` looks with),
+/// the others where they stood as the tick began, the cubes as they lie now.
+fn look_ahead(
+    camera: &mut dyn Camera,
+    rovers: &[Rover],
+    states: &[State],
+    at_start: &[Pose2],
+    world: &World,
+) -> Result<()> {
+    let searching: Vec<usize> = (0..rovers.len())
+        .filter(|&ri| states[ri].process == Process::Searching)
+        .collect();
+    let others: Vec<Vec<Pose2>> = searching
+        .iter()
+        .map(|&ri| {
+            let not_ri = at_start.iter().enumerate().filter(|&(j, _)| j != ri);
+            not_ri.map(|(_, p)| *p).collect()
+        })
+        .collect();
+    let glances: Vec<Glance<'_>> = searching
+        .iter()
+        .zip(&others)
+        .map(|(&ri, others)| Glance {
+            robot: ri,
+            pose: rovers[ri].pose,
+            speed_mps: rovers[ri].last_command.0,
+            turn_radps: rovers[ri].last_command.1,
+            around: Around {
+                cubes: &world.cubes,
+                rovers: others,
+            },
+        })
+        .collect();
+    camera.look_ahead(&glances).map_err(|cause| Error::Camera {
+        robot: searching.first().copied().unwrap_or(0),
+        cause,
     })
 }
 

@@ -1,0 +1,136 @@
+//! `swarmcam.Dataset`: a dataset's frames by index, as a map-style sequence.
+
+use std::sync::Mutex;
+
+use numpy::ndarray::Array3;
+use numpy::IntoPyArray;
+use pyo3::exceptions::{PyIndexError, PyRuntimeError};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use swarmcam_app::dataset::FrameMaker;
+use swarmcam_app::Error;
+use swarmcam_core::dataset::DatasetConfig;
+
+use crate::{bad, json_to_py, py_err, Source};
+
+/// The frame maker of this process: made on first use, and again in a forked child (a GPU
+/// device does not survive a fork).
+struct Maker {
+    pid: u32,
+    maker: FrameMaker,
+}
+
+/// A synthetic detection dataset as a map-style sequence: `len(ds)` frames, `ds[i]` the image
+/// and labels of frame i of `swarmcam dataset --seed SEED --config CONFIG`, the same bytes, in
+/// any order. Picklable: each process makes its own renderer on first use, so a PyTorch
+/// `DataLoader(ds, num_workers=N)` works as it is.
+///
+/// Args:
+///     config: None for the built-in config, the path of a TOML dataset config, or its text.
+///     seed: the dataset's seed.
+///     count: frames in the dataset.
+///     adapter: use the Vulkan adapter whose name contains this.
+#[pyclass(module = "swarmcam")]
+pub(crate) struct Dataset {
+    config_arg: Option<String>,
+    config: DatasetConfig,
+    seed: u64,
+    count: u64,
+    adapter: Option<String>,
+    maker: Mutex<Option<Maker>>,
+}
+
+#[pymethods]
+impl Dataset {
+    #[new]
+    #[pyo3(signature = (config=None, seed=0, count=1000, adapter=None))]
+    fn new(
+        config: Option<String>,
+        seed: u64,
+        count: u64,
+        adapter: Option<String>,
+    ) -> PyResult<Self> {
+        if count == 0 || count > swarmcam_app::dataset::MAX_COUNT {
+            return Err(bad(
+                "count",
+                count,
+                &format!("use 1 to {}", swarmcam_app::dataset::MAX_COUNT),
+            ));
+        }
+        Ok(Dataset {
+            config: Source::of(config.clone()).dataset()?,
+            config_arg: config,
+            seed,
+            count,
+            adapter,
+            maker: Mutex::new(None),
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.count as usize
+    }
+
+    /// Frame `index` (negative counts from the end): `(image, labels)`, the image a (rows,
+    /// cols, 3) uint8 array, the labels the dict of its `labels/frame_NNNNNN.json`.
+    fn __getitem__<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
+        let i = if index < 0 {
+            index + self.count as i64
+        } else {
+            index
+        };
+        if i < 0 || i >= self.count as i64 {
+            return Err(PyIndexError::new_err(format!(
+                "frame {index}: the dataset has {} frames",
+                self.count
+            )));
+        }
+        let (made, labels) = py
+            .detach(|| -> Result<_, Error> {
+                let mut guard = self.maker.lock().unwrap_or_else(|p| p.into_inner());
+                let pid = std::process::id();
+                let fresh = || -> Result<Maker, Error> {
+                    Ok(Maker {
+                        pid,
+                        maker: FrameMaker::new(self.adapter.as_deref())?,
+                    })
+                };
+                let mut m = match guard.take() {
+                    Some(m) if m.pid == pid => m,
+                    Some(old) => {
+                        // Made before a fork: its device is the parent's; let it go unfreed.
+                        std::mem::forget(old);
+                        fresh()?
+                    }
+                    None => fresh()?,
+                };
+                let made = m.maker.labelled_frame(&self.config, self.seed, i as u64);
+                *guard = Some(m);
+                made
+            })
+            .map_err(py_err)?;
+        let f = made.frame;
+        let (w, h) = (f.width as usize, f.height as usize);
+        let image = Array3::from_shape_vec((h, w, 3), f.rgb)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let image = image.into_pyarray(py).into_any();
+        let labels = json_to_py(py, &labels)?;
+        PyTuple::new(py, [image, labels])
+    }
+
+    /// Pickles as its arguments: a copy makes its own renderer.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let d = slf.borrow();
+        let args = (d.config_arg.clone(), d.seed, d.count, d.adapter.clone()).into_pyobject(py)?;
+        PyTuple::new(py, [slf.get_type().into_any(), args.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<swarmcam.Dataset of {} frames, seed {}>",
+            self.count, self.seed
+        )
+    }
+}
