@@ -32,8 +32,8 @@ pub use files_on_disk::{DatasetLabels, FileRecord, FrameRecord};
 pub use maker::{DatasetFrame, FrameMaker};
 pub use merge::merge;
 
-/// Frames a job takes from the queue at a time (consecutive, so that a random-walk path's
-/// scene is uploaded once for several of its frames), rendered in one submission.
+/// The most frames a job takes from the queue at a time (consecutive, so that a random-walk
+/// path's scene is uploaded once for several of its frames), rendered in one submission.
 const CHUNK: usize = 8;
 /// The most frames one dataset may hold (six-digit file names).
 pub const MAX_COUNT: u64 = 1_000_000;
@@ -279,7 +279,9 @@ fn render_frames(
     todo: &[u64],
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<()> {
-    let chunks: Vec<&[u64]> = todo.chunks(CHUNK).collect();
+    // Smaller chunks where there are too few frames for every job to have a whole one.
+    let chunk = CHUNK.min(todo.len().div_ceil(run.jobs.max(1))).max(1);
+    let chunks: Vec<&[u64]> = todo.chunks(chunk).collect();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Result<u64>>();

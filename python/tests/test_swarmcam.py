@@ -90,9 +90,10 @@ def test_issue_17_exr_outputs_equal_the_cli_exr(renderer, tmp_path):
 
 
 def test_issue_17_render_many_equals_render(renderer):
-    poses = [PILE, (1.308, 0.0, 180.0), (0.5, -2.9, 100.0)]
+    # 18 poses: more than one GPU submission's 16 views (issue 19).
+    poses = [PILE, (1.308, 0.0, 180.0), (0.5, -2.9, 100.0)] * 6
     many = renderer.render_many(poses, turn_degps=20.0, seed=5)
-    assert len(many) == 3
+    assert len(many) == 18
     for k, (pose, f) in enumerate(zip(poses, many)):
         one = renderer.render(pose=pose, turn_degps=20.0, seed=5 + k)
         assert np.array_equal(one.image, f.image)

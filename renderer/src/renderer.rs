@@ -1,8 +1,9 @@
 //! The long-lived renderer: pipelines, layouts and models, built once from a device. Its
-//! per-camera state is in `target` (the pinhole camera, lens look-up tables, textures); what
-//! an exposure is and how its shutter is sampled in `shot`; and an exposure's passes in `frame`:
+//! per-camera state is in `target` (textures, buffers, bind groups, with room for the views of
+//! one submission) and `pinhole` (the pinhole camera and the lens look-up tables); what an
+//! exposure is and how its shutter is sampled in `shot`; and an exposure's passes in `frame`:
 //! shadow map, the sub-frames' scene and lens passes (or the coarse ones' atlas and resolve),
-//! sensor, readback, all in one submission.
+//! sensor, readback, one exposure or many in one submission.
 
 use crate::assets::{self, MaterialData, Model, TextureData, MODELS};
 use crate::device::Gpu;
