@@ -127,9 +127,29 @@ impl FrameMaker {
         seed: u64,
         index: u64,
     ) -> Result<(DatasetFrame, Vec<u8>)> {
-        let made = self.frame(config, seed, index)?;
-        let labels = label_file(&canonical_config(config)?, seed, index, &made);
-        Ok((made, label_bytes(&labels)?))
+        let mut made = self.labelled_frames(config, seed, &[index])?;
+        made.pop().ok_or_else(|| {
+            swarmcam_renderer::RenderError::Gpu("a frame went missing".into()).into()
+        })
+    }
+
+    /// [`Self::labelled_frame`] of each of `indices`, rendered together
+    /// ([`FrameMaker::frames`]): each the bytes it has alone.
+    pub fn labelled_frames(
+        &mut self,
+        config: &DatasetConfig,
+        seed: u64,
+        indices: &[u64],
+    ) -> Result<Vec<(DatasetFrame, Vec<u8>)>> {
+        let config_json = canonical_config(config)?;
+        let made = self.frames(config, seed, indices).map_err(|(_, e)| e)?;
+        made.into_iter()
+            .zip(indices)
+            .map(|(made, &index)| {
+                let labels = label_file(&config_json, seed, index, &made);
+                Ok((made, label_bytes(&labels)?))
+            })
+            .collect()
     }
 }
 

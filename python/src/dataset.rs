@@ -12,6 +12,8 @@ use swarmcam_app::dataset::FrameMaker;
 use swarmcam_app::Error;
 use swarmcam_core::dataset::DatasetConfig;
 
+use swarmcam_renderer::VIEWS_A_SUBMISSION;
+
 use crate::{bad, json_to_py, py_err, Source};
 
 /// The frame maker of this process: made on first use, and again in a forked child (a GPU
@@ -39,6 +41,51 @@ pub(crate) struct Dataset {
     count: u64,
     adapter: Option<String>,
     maker: Mutex<Option<Maker>>,
+}
+
+impl Dataset {
+    /// Frame `index` (negative counts from the end), checked.
+    fn index(&self, index: i64) -> PyResult<u64> {
+        let i = if index < 0 {
+            index + self.count as i64
+        } else {
+            index
+        };
+        if i < 0 || i >= self.count as i64 {
+            return Err(PyIndexError::new_err(format!(
+                "frame {index}: the dataset has {} frames",
+                self.count
+            )));
+        }
+        Ok(i as u64)
+    }
+
+    /// Runs `f` with this process's frame maker, made on first use and again in a forked child.
+    fn with_maker<T>(
+        &self,
+        f: impl FnOnce(&mut FrameMaker) -> Result<T, Error>,
+    ) -> Result<T, Error> {
+        let mut guard = self.maker.lock().unwrap_or_else(|p| p.into_inner());
+        let pid = std::process::id();
+        let fresh = || -> Result<Maker, Error> {
+            Ok(Maker {
+                pid,
+                maker: FrameMaker::new(self.adapter.as_deref())?,
+            })
+        };
+        let mut m = match guard.take() {
+            Some(m) if m.pid == pid => m,
+            Some(old) => {
+                // Made before a fork: its device is the parent's; let it go unfreed.
+                std::mem::forget(old);
+                fresh()?
+            }
+            None => fresh()?,
+        };
+        let made = f(&mut m.maker);
+        *guard = Some(m);
+        made
+    }
 }
 
 #[pymethods]
@@ -75,48 +122,38 @@ impl Dataset {
     /// Frame `index` (negative counts from the end): `(image, labels)`, the image a (rows,
     /// cols, 3) uint8 array, the labels the dict of its `labels/frame_NNNNNN.json`.
     fn __getitem__<'py>(&self, py: Python<'py>, index: i64) -> PyResult<Bound<'py, PyTuple>> {
-        let i = if index < 0 {
-            index + self.count as i64
-        } else {
-            index
-        };
-        if i < 0 || i >= self.count as i64 {
-            return Err(PyIndexError::new_err(format!(
-                "frame {index}: the dataset has {} frames",
-                self.count
-            )));
+        let mut one = self.__getitems__(py, vec![index])?;
+        one.pop()
+            .ok_or_else(|| PyRuntimeError::new_err("the renderer returned no frame"))
+    }
+
+    /// Frames `indices` as a list of `ds[i]`, rendered a GPU submission of frames at a time
+    /// (what PyTorch's `DataLoader` calls for a batch).
+    fn __getitems__<'py>(
+        &self,
+        py: Python<'py>,
+        indices: Vec<i64>,
+    ) -> PyResult<Vec<Bound<'py, PyTuple>>> {
+        let wanted = indices
+            .iter()
+            .map(|&index| self.index(index))
+            .collect::<PyResult<Vec<u64>>>()?;
+        let mut out = Vec::with_capacity(wanted.len());
+        for batch in wanted.chunks(VIEWS_A_SUBMISSION) {
+            let made = py
+                .detach(|| self.with_maker(|m| m.labelled_frames(&self.config, self.seed, batch)))
+                .map_err(py_err)?;
+            for (made, labels) in made {
+                let f = made.frame;
+                let (w, h) = (f.width as usize, f.height as usize);
+                let image = Array3::from_shape_vec((h, w, 3), f.rgb)
+                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+                let image = image.into_pyarray(py).into_any();
+                let labels = json_to_py(py, &labels)?;
+                out.push(PyTuple::new(py, [image, labels])?);
+            }
         }
-        let (made, labels) = py
-            .detach(|| -> Result<_, Error> {
-                let mut guard = self.maker.lock().unwrap_or_else(|p| p.into_inner());
-                let pid = std::process::id();
-                let fresh = || -> Result<Maker, Error> {
-                    Ok(Maker {
-                        pid,
-                        maker: FrameMaker::new(self.adapter.as_deref())?,
-                    })
-                };
-                let mut m = match guard.take() {
-                    Some(m) if m.pid == pid => m,
-                    Some(old) => {
-                        // Made before a fork: its device is the parent's; let it go unfreed.
-                        std::mem::forget(old);
-                        fresh()?
-                    }
-                    None => fresh()?,
-                };
-                let made = m.maker.labelled_frame(&self.config, self.seed, i as u64);
-                *guard = Some(m);
-                made
-            })
-            .map_err(py_err)?;
-        let f = made.frame;
-        let (w, h) = (f.width as usize, f.height as usize);
-        let image = Array3::from_shape_vec((h, w, 3), f.rgb)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let image = image.into_pyarray(py).into_any();
-        let labels = json_to_py(py, &labels)?;
-        PyTuple::new(py, [image, labels])
+        Ok(out)
     }
 
     /// Pickles as its arguments: a copy makes its own renderer.

@@ -126,6 +126,20 @@ def test_issue_17_dataset_frames_equal_the_cli_in_any_order(cli_dataset):
         ds[8]
 
 
+def test_issue_19_dataset_batches_equal_its_frames(cli_dataset):
+    # What PyTorch's DataLoader asks for a batch: 18 frames, over two GPU submissions.
+    ds = swarmcam.Dataset(seed=5, count=8)
+    indices = list(range(8)) * 2 + [5, -1]
+    got = ds.__getitems__(indices)
+    assert len(got) == len(indices)
+    for i, (image, labels) in zip(indices, got):
+        want_image, want_labels = frame_of(cli_dataset, i % 8)
+        assert np.array_equal(image, want_image), i
+        assert labels == want_labels, i
+    with pytest.raises(IndexError):
+        ds.__getitems__([0, 8])
+
+
 def _get(args):
     ds, i = args
     image, labels = ds[i]
