@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 20] = [
+const CASES: [&str; 21] = [
     "still",
     "still_rgb",
     "still_start",
@@ -87,6 +87,7 @@ const CASES: [&str; 20] = [
     "map_camera",
     "map_tag_pose",
     "bridge",
+    "bridge8",
     "trial",
     "trial_camera",
     "trial_camera_alone",
@@ -200,6 +201,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     if wanted("bridge") {
         cases.push(bridge_case(args)?);
+    }
+    if wanted("bridge8") {
+        cases.push(bridge8_case(args)?);
     }
     if wanted("trial") {
         cases.push(trial_case()?);
@@ -518,10 +522,8 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
     Ok(Case::timed("dataset", frames, s))
 }
 
-/// `bridge`: the round trip of one `frame` request on loopback (a JSON line to a bridge in this
-/// process, rendered, detected, mapped, the PNG in base64 back), median over the frames.
-fn bridge_case(args: &BenchArgs) -> Result<Case> {
-    use std::io::{BufRead, BufReader, Write};
+/// A bridge in this process listening on a free loopback port, and its address.
+fn start_bridge(args: &BenchArgs) -> Result<std::net::SocketAddr> {
     let bridge = swarmcam_app::bridge::start(
         Scene::default_arena(),
         CameraModel::swarmie(),
@@ -531,31 +533,89 @@ fn bridge_case(args: &BenchArgs) -> Result<Case> {
     let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
     let addr = listener.local_addr()?;
     std::thread::spawn(move || bridge.serve_tcp(listener));
-    let stream = std::net::TcpStream::connect(addr)?;
-    stream.set_nodelay(true)?;
-    let mut reader = BufReader::new(stream.try_clone()?);
-    let mut writer = stream;
-    let n = args.frames.clamp(10, 1000);
-    let mut times = Vec::with_capacity(n as usize);
-    let start = rover_start_poses(3)[0];
-    for i in 0..n + 10 {
+    Ok(addr)
+}
+
+/// A bridge client: sends `frame` requests of robot `robot` round the first start pose.
+struct BridgeClient {
+    reader: std::io::BufReader<std::net::TcpStream>,
+    writer: std::net::TcpStream,
+    robot: String,
+}
+
+impl BridgeClient {
+    fn connect(addr: std::net::SocketAddr, robot: &str) -> Result<Self> {
+        let stream = std::net::TcpStream::connect(addr)?;
+        stream.set_nodelay(true)?;
+        Ok(BridgeClient {
+            reader: std::io::BufReader::new(stream.try_clone()?),
+            writer: stream,
+            robot: robot.into(),
+        })
+    }
+
+    /// Request `i`: the rover at the first start pose, turned `i` half degrees; its round trip.
+    fn frame(&mut self, i: u32) -> Result<f64> {
+        use std::io::{BufRead, Write};
+        let start = rover_start_poses(3)[0];
         let heading = start.heading_rad.to_degrees() + i as f64 * 0.5;
-        let request = serde_json::json!({"id": i, "op": "frame", "robot": "bench",
+        let request = serde_json::json!({"id": i, "op": "frame", "robot": self.robot,
             "pose": {"x_m": start.x_m, "y_m": start.y_m, "heading_deg": heading}});
         let t = Instant::now();
-        writeln!(writer, "{request}")?;
+        writeln!(self.writer, "{request}")?;
         let mut reply = String::new();
-        reader.read_line(&mut reply)?;
-        if i >= 10 {
-            times.push(t.elapsed().as_secs_f64());
-        }
+        self.reader.read_line(&mut reply)?;
         if !reply.contains("\"ok\":true") {
             anyhow::bail!("bridge bench: {reply}");
         }
+        Ok(t.elapsed().as_secs_f64())
     }
+}
+
+/// `bridge`: the round trip of one `frame` request on loopback (a JSON line to a bridge in this
+/// process, rendered, detected, mapped, the PNG in base64 back), median over the frames.
+fn bridge_case(args: &BenchArgs) -> Result<Case> {
+    let mut client = BridgeClient::connect(start_bridge(args)?, "bench")?;
+    let n = args.frames.clamp(10, 1000);
+    for i in 0..10 {
+        client.frame(i)?;
+    }
+    let mut times = (10..n + 10)
+        .map(|i| client.frame(i))
+        .collect::<Result<Vec<f64>>>()?;
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
     Ok(Case::median("bridge", n, median))
+}
+
+/// Clients of `bridge8`.
+const BRIDGE_CLIENTS: u32 = 8;
+
+/// `bridge8`: eight clients, each with its robot, sending `frame` requests one after another
+/// at once (the render thread renders the requests waiting together); frames/s over all,
+/// after two warm-up requests each.
+fn bridge8_case(args: &BenchArgs) -> Result<Case> {
+    let addr = start_bridge(args)?;
+    let each = (args.frames / BRIDGE_CLIENTS).clamp(2, 200);
+    let mut clients = (0..BRIDGE_CLIENTS)
+        .map(|k| BridgeClient::connect(addr, &format!("rover{k}")))
+        .collect::<Result<Vec<_>>>()?;
+    let run = |clients: &mut [BridgeClient], from: u32, to: u32| -> Result<()> {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = clients
+                .iter_mut()
+                .map(|c| s.spawn(move || (from..to).try_for_each(|i| c.frame(i).map(|_| ()))))
+                .collect();
+            handles
+                .into_iter()
+                .try_for_each(|h| h.join().map_err(|_| anyhow::anyhow!("a client panicked"))?)
+        })
+    };
+    run(&mut clients, 0, 2)?;
+    let t = Instant::now();
+    run(&mut clients, 2, 2 + each)?;
+    let s = t.elapsed().as_secs_f64();
+    Ok(Case::timed("bridge8", each * BRIDGE_CLIENTS, s))
 }
 
 /// `trial`: 6 base-code rovers for 30 simulated minutes with the visibility model, the weighted
