@@ -8,15 +8,26 @@
 // interpolation). The average over the shutter is then also the average over each pixel's area,
 // as a path tracer samples pixel and time together. TILES (sub-frames a batch at most) is
 // prepended by the renderer.
+//
+// Re-projected (issue 19, item 3): only the middle sub-frame is drawn, shaded at the fine
+// pinhole as a still's (its depth kept), and each other sub-frame's sample (the centre of the
+// texel that holds the point, in its own jittered coarse pinhole, as drawn) is found in it: the
+// fine pinhole position whose surface point that sub-frame's camera sees there, by a fixed-point
+// search on the middle one's depth, and its radiance sampled there (bilinear). Over an exposure
+// the lighting does not change, only the camera moves (but for the glossy layer's view, a few
+// millimetres over the exposure). Where the middle one does not see the point (a
+// disocclusion), the search ends on the nearest surface it does see.
 
 struct CoarseTile {
     // The tile's jitter: its pinhole's principal point shift, coarse pixels.
     jitter_px: vec2<f32>,
     // Its origin in the atlas, pixels.
     origin_px: vec2<f32>,
-    // The sub-frame's slice of time (start, end), seconds from the frame's time; 16 bytes, so
-    // that the tiles' stride is the uniform array's 32.
+    // The sub-frame's slice of time (start, end), seconds from the frame's time.
     @size(16) slice_s: vec2<f32>,
+    // A re-projected tile's pixel (x w, y w, depth, w) from the fine reference's pixel and depth
+    // (x, y, depth, 1).
+    from_reference: mat4x4<f32>,
 }
 
 struct CoarseBatch {
@@ -28,12 +39,15 @@ struct CoarseBatch {
     exposure_s: f32,
     // The rolling shutter's read-out time, seconds.
     readout_s: f32,
-    // A tile's size, pixels (16 bytes: the tiles start 16-aligned, as a uniform array must).
+    // A tile's size, pixels (16 bytes: the photosites' rows start 16-aligned).
     @size(16) tile_size_px: vec2<f32>,
     // A colour sensor's filters' response rows (photosites.wgsl; zero without colour).
     photosite_r: vec4<f32>,
     photosite_g: vec4<f32>,
     photosite_b: vec4<f32>,
+    // The batch's first tiles that were drawn: all, or none where they are re-projected from
+    // the reference (16 bytes: the tiles start 16-aligned, as a uniform array must).
+    @size(16) drawn_tiles: u32,
     tiles: array<CoarseTile, TILES>,
 }
 
@@ -41,6 +55,31 @@ struct CoarseBatch {
 // Fine pinhole pixel position (corner convention) of each output pixel's centre.
 @group(0) @binding(1) var centre_lut: texture_2d<f32>;
 @group(0) @binding(2) var<uniform> batch: CoarseBatch;
+// The reference of re-projected sub-frames: the middle sub-frame's radiance at the fine
+// pinhole, a bilinear sampler, its depth.
+@group(0) @binding(3) var pinhole: texture_2d<f32>;
+@group(0) @binding(4) var pinhole_sampler: sampler;
+@group(0) @binding(5) var pinhole_depth: texture_depth_2d;
+
+// Steps of the fixed-point search: over an exposure the image moves a few pixels, nearly a
+// shift, so each step cuts the error many times over.
+const SEARCH_STEPS: u32 = 2u;
+
+// The radiance tile `tile`'s sample at its texel `texel` sees, found in the reference: from the
+// same place less the tile's jitter, each step moves the guess by how far the point it sees
+// (its depth in the reference) lands from the sample in the tile's camera.
+fn reprojected(tile: CoarseTile, texel: vec2<i32>) -> vec3<f32> {
+    let want = vec2<f32>(texel) + 0.5;
+    var q = (want - tile.jitter_px) / batch.coarse_scale;
+    let size = vec2<f32>(textureDimensions(pinhole_depth));
+    let maxq = vec2<i32>(size) - 1;
+    for (var s = 0u; s < SEARCH_STEPS; s += 1u) {
+        let t = clamp(vec2<i32>(floor(q)), vec2<i32>(0), maxq);
+        let h = tile.from_reference * vec4<f32>(q, textureLoad(pinhole_depth, t, 0), 1.0);
+        q += (want - h.xy / h.w) / batch.coarse_scale;
+    }
+    return textureSampleLevel(pinhole, pinhole_sampler, q / size, 0.0).rgb;
+}
 
 struct ResolveOut {
     @location(0) radiance: vec4<f32>,
@@ -56,11 +95,16 @@ fn fs_resolve_coarse(in: FullscreenOut) -> ResolveOut {
     let row = in.position.y / f32(textureDimensions(centre_lut).y);
     let maxc = vec2<i32>(batch.tile_size_px) - 1;
     var sum = vec3<f32>(0.0);
-    for (var i = 0u; i < batch.tile_count; i += 1u) {
+    for (var i = 0u; i < batch.drawn_tiles; i += 1u) {
         let tile = batch.tiles[i];
         let texel = clamp(vec2<i32>(floor(p + tile.jitter_px)), vec2<i32>(0), maxc);
         let c = textureLoad(atlas, texel + vec2<i32>(tile.origin_px), 0).rgb;
         sum += c * shutter_share(row, tile.slice_s, batch.exposure_s, batch.readout_s);
+    }
+    for (var i = batch.drawn_tiles; i < batch.tile_count; i += 1u) {
+        let tile = batch.tiles[i];
+        let texel = clamp(vec2<i32>(floor(p + tile.jitter_px)), vec2<i32>(0), maxc);
+        sum += reprojected(tile, texel) * shutter_share(row, tile.slice_s, batch.exposure_s, batch.readout_s);
     }
     var out: ResolveOut;
     out.radiance = vec4<f32>(sum, 1.0);

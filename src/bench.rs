@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use swarmcam_core::scene::rover_start_poses;
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shading, Shot};
+use swarmcam_renderer::{assets, Gpu, Renderer, Shading, Shot, SubFrames};
 
 /// Arguments of `swarmcam bench`.
 #[derive(Args)]
@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 21] = [
+const CASES: [&str; 22] = [
     "still",
     "still_rgb",
     "still_start",
@@ -78,6 +78,7 @@ const CASES: [&str; 21] = [
     "batch16",
     "batch16_targets",
     "blur16",
+    "blur16_drawn",
     "detect",
     "detect_noisy",
     "blobs",
@@ -174,14 +175,25 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             cases.push(case?);
         }
     }
-    if wanted("blur16") {
-        cases.push(blur16_case(
-            &renderer,
-            &gpu_scene,
-            &target,
-            &scene,
-            args.frames / 10,
-        )?);
+    // blur16's sub-frames re-projected from the middle one (the default), and all drawn (the
+    // renderer before issue 19's item 3).
+    for (name, subframes) in [
+        ("blur16", renderer.subframes()),
+        ("blur16_drawn", SubFrames::Drawn),
+    ] {
+        if wanted(name) {
+            let before = renderer.subframes();
+            renderer.set_subframes(subframes);
+            let case = blur16_case(
+                (name, &renderer),
+                &gpu_scene,
+                &target,
+                &scene,
+                args.frames / 10,
+            );
+            renderer.set_subframes(before);
+            cases.push(case?);
+        }
     }
     if [
         "detect",
@@ -473,7 +485,7 @@ fn detect_and_map_cases(
 /// `blur16`: the still case's views while turning, with 16 sub-frames (17: the count is made odd
 /// so that one falls on the frame's time) and the full sensor chain, noise included.
 fn blur16_case(
-    renderer: &Renderer,
+    (name, renderer): (&'static str, &Renderer),
     scene: &swarmcam_renderer::gpu_scene::GpuScene,
     target: &swarmcam_renderer::RenderTarget,
     plain: &Scene,
@@ -496,7 +508,7 @@ fn blur16_case(
         std::hint::black_box(renderer.render_shot(scene, target, &shot)?);
     }
     let s = t0.elapsed().as_secs_f64();
-    Ok(Case::timed("blur16", frames, s))
+    Ok(Case::timed(name, frames, s))
 }
 
 /// `dataset`: end to end, the default config into a temporary folder with two jobs (render,

@@ -113,6 +113,17 @@ fn issue_2_missing_asset() {
 }
 
 #[test]
+fn issue_19_bad_subframes_variable() {
+    let d = temp_dir("subframes");
+    let out = d.join("a.png");
+    fails_cleanly(
+        render_cmd(&out, &["--pose", "0,0,0", "--turn", "90"]).env("SWARMCAM_SUBFRAMES", "some"),
+        &out,
+        "SWARMCAM_SUBFRAMES=\"some\": use `reprojected` (the default) or `drawn`",
+    );
+}
+
+#[test]
 fn issue_2_unknown_camera() {
     let d = temp_dir("camera");
     let out = d.join("a.png");

@@ -157,9 +157,11 @@ fn issue_21_each_photosite_sees_the_lens_image_at_its_centre() {
 }
 
 /// The photosites through each of the renderer's paths: an exposure drawn coarse (its
-/// jittered sub-frames, each a sample of the pixel for all four photosites) and one shaded once
-/// per output pixel (deferred: each photosite the surface its sub-pixel sees) give each
-/// channel the supersampled forward path's light over the frame, within 0.5 %.
+/// jittered sub-frames, each a sample of the pixel for all four photosites; in one resolve
+/// pass, or two for 31 sub-frames), several supersampled sub-frames added one pass at a time,
+/// and one shaded once per output pixel (deferred: each photosite the surface its sub-pixel
+/// sees) give each channel the supersampled forward path's light over the frame, within 0.5 %.
+/// (The blue photosite, the fourth channel, once kept only the last pass's share.)
 #[test]
 fn issue_21_every_path_writes_the_photosites() {
     let s = scene(
@@ -175,7 +177,7 @@ fn issue_21_every_path_writes_the_photosites() {
         shot.sensor = shot.sensor.noise_free();
         shot.subframes = subframes;
         shot.hdr = true;
-        assert_eq!(shot.coarse_subframes(&cam), subframes.is_some());
+        assert_eq!(shot.coarse_subframes(&cam), subframes > Some(5));
         let f = r.render_shot(&gpu, &t, &shot).unwrap();
         let mut sum = [0.0f64; 4];
         for q in f.hdr.unwrap().photosites.unwrap() {
@@ -186,11 +188,15 @@ fn issue_21_every_path_writes_the_photosites() {
         sum
     };
     let fine = sums(renderer(), None);
-    let coarse = sums(renderer(), Some(17));
-    let deferred = sums(crate::common::deferred_renderer(), None);
-    eprintln!("photosites: forward {fine:?}, coarse {coarse:?}, deferred {deferred:?}");
+    let paths = [
+        ("coarse", sums(renderer(), Some(17))),
+        ("coarse, two batches", sums(renderer(), Some(31))),
+        ("5 supersampled sub-frames", sums(renderer(), Some(5))),
+        ("deferred", sums(crate::common::deferred_renderer(), None)),
+    ];
+    eprintln!("photosites: forward {fine:?}, {paths:?}");
     for k in 0..4 {
-        for (path, other) in [("coarse", coarse), ("deferred", deferred)] {
+        for (path, other) in &paths {
             let d = other[k] / fine[k] - 1.0;
             assert!(d.abs() < 0.005, "{path} photosite {k}: {d:+.4}");
         }

@@ -6,25 +6,32 @@ use std::sync::OnceLock;
 use swarmcam_core::{CameraModel, Pose2, Scene, SceneFile};
 use swarmcam_renderer::{assets, Frame, Gpu, Renderer};
 
+/// A renderer on the first Vulkan adapter, set up by `set`.
+fn new_renderer(set: impl FnOnce(&mut Renderer)) -> Renderer {
+    let gpu = Gpu::new(None).expect("a Vulkan adapter: apt-get install -y mesa-vulkan-drivers");
+    let mut r = Renderer::new(&gpu, &assets::default_dir()).expect("renderer");
+    set(&mut r);
+    r
+}
+
 /// The renderer every test shares (device creation costs most of a second on lavapipe).
 pub fn renderer() -> &'static Renderer {
     static R: OnceLock<Renderer> = OnceLock::new();
-    R.get_or_init(|| {
-        let gpu = Gpu::new(None).expect("a Vulkan adapter: apt-get install -y mesa-vulkan-drivers");
-        Renderer::new(&gpu, &assets::default_dir()).expect("renderer")
-    })
+    R.get_or_init(|| new_renderer(|_| {}))
 }
 
 /// A second renderer, for the tests that compare it with the first: it shades once per output
 /// pixel from the visibility buffer (`Shading::Deferred`, issue 19).
 pub fn deferred_renderer() -> &'static Renderer {
     static R: OnceLock<Renderer> = OnceLock::new();
-    R.get_or_init(|| {
-        let gpu = Gpu::new(None).expect("a Vulkan adapter: apt-get install -y mesa-vulkan-drivers");
-        let mut r = Renderer::new(&gpu, &assets::default_dir()).expect("renderer");
-        r.set_shading(swarmcam_renderer::Shading::Deferred);
-        r
-    })
+    R.get_or_init(|| new_renderer(|r| r.set_shading(swarmcam_renderer::Shading::Deferred)))
+}
+
+/// A third renderer, for the tests that compare it with the first: its coarse sub-frames are
+/// all drawn (`SubFrames::Drawn`; the first's are re-projected from the middle one, issue 19).
+pub fn drawing_renderer() -> &'static Renderer {
+    static R: OnceLock<Renderer> = OnceLock::new();
+    R.get_or_init(|| new_renderer(|r| r.set_subframes(swarmcam_renderer::SubFrames::Drawn)))
 }
 
 /// Renders one frame.

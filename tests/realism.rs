@@ -5,11 +5,11 @@ use glam::DVec2;
 use swarmcam_core::frames::world_from_camera;
 use swarmcam_core::motion::{subframe_times, Motion};
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{Frame, Shot};
+use swarmcam_renderer::{Frame, Renderer, Shot};
 
 use crate::common::{renderer, scene};
 
-fn srgb_to_linear(c: u8) -> f64 {
+pub(crate) fn srgb_to_linear(c: u8) -> f64 {
     let c = c as f64 / 255.0;
     if c <= 0.04045 {
         c / 12.92
@@ -18,8 +18,11 @@ fn srgb_to_linear(c: u8) -> f64 {
     }
 }
 
-fn shoot(s: &Scene, cam: &CameraModel, shot: &Shot) -> Frame {
-    let r = renderer();
+pub(crate) fn shoot(s: &Scene, cam: &CameraModel, shot: &Shot) -> Frame {
+    shoot_on(renderer(), s, cam, shot)
+}
+
+pub(crate) fn shoot_on(r: &Renderer, s: &Scene, cam: &CameraModel, shot: &Shot) -> Frame {
     let g = r.upload_scene(s).unwrap();
     let t = r.target(cam).unwrap();
     r.render_shot(&g, &t, shot).unwrap()
@@ -27,7 +30,7 @@ fn shoot(s: &Scene, cam: &CameraModel, shot: &Shot) -> Frame {
 
 /// A shot with the webcam's exposure (down to its row floor) but no noise and no vignetting:
 /// the pure signal.
-fn clean_shot(s: &Scene, cam: &CameraModel, pose: Pose2) -> Shot {
+pub(crate) fn clean_shot(s: &Scene, cam: &CameraModel, pose: Pose2) -> Shot {
     let mut shot = Shot::still(s, cam, pose);
     crate::common::at_the_row_floor(s, &mut shot);
     shot.sensor.shot_noise = false;
@@ -43,7 +46,7 @@ fn cube_scene() -> Scene {
 }
 
 /// The green channel of a row, linear.
-fn row(frame: &Frame, y: u32) -> Vec<f64> {
+pub(crate) fn row(frame: &Frame, y: u32) -> Vec<f64> {
     (0..frame.width)
         .map(|x| srgb_to_linear(frame.rgb[((y * frame.width + x) * 3 + 1) as usize]))
         .collect()
@@ -51,7 +54,7 @@ fn row(frame: &Frame, y: u32) -> Vec<f64> {
 
 /// The still image (linear green) smeared by a horizontal box of `length` px centred on each
 /// pixel, linear interpolation between pixels.
-fn box_blur_row(v: &[f64], x: usize, length: f64) -> f64 {
+pub(crate) fn box_blur_row(v: &[f64], x: usize, length: f64) -> f64 {
     const TAPS: usize = 64;
     (0..TAPS)
         .map(|k| {
@@ -69,14 +72,20 @@ fn box_blur_row(v: &[f64], x: usize, length: f64) -> f64 {
 /// that fits the blurred frame best matches the analytic image motion within half a pixel.
 #[test]
 fn issue_4_blurred_image_matches_the_analytic_blur_length() {
+    blur_matches_the_analytic_length(renderer());
+}
+
+/// The test above on renderer `r`.
+pub(crate) fn blur_matches_the_analytic_length(r: &Renderer) {
     let cam = CameraModel::swarmie();
     let s = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
     let pose = Pose2::new_deg(0.0, 0.0, 0.0);
     let still = clean_shot(&s, &cam, pose);
     let mut turning = still.clone();
     turning.motion = Motion::new(0.0, 90.0).unwrap();
-    let a = shoot(&s, &cam, &still);
-    let b = shoot(&s, &cam, &turning);
+    assert!(turning.coarse_subframes(&cam));
+    let a = shoot_on(r, &s, &cam, &still);
+    let b = shoot_on(r, &s, &cam, &turning);
     // Analytic: the image path of the centre's ray while the shutter is open.
     let centre = DVec2::new(160.0, 120.0);
     let ray = cam.ray(centre).unwrap();
@@ -510,7 +519,7 @@ fn issue_4_sheen_is_polarised_towards_grazing() {
 }
 
 /// The linear green channel of a frame.
-fn linear_green(f: &Frame) -> Vec<f64> {
+pub(crate) fn linear_green(f: &Frame) -> Vec<f64> {
     f.rgb
         .iter()
         .skip(1)
@@ -521,7 +530,7 @@ fn linear_green(f: &Frame) -> Vec<f64> {
 
 /// The shift (px, along x or y) of `a`, bilinearly resampled, that best fits `b`, in steps of
 /// 0.05 px.
-fn best_shift(a: &[f64], b: &[f64], w: usize, h: usize, along_y: bool) -> f64 {
+pub(crate) fn best_shift(a: &[f64], b: &[f64], w: usize, h: usize, along_y: bool) -> f64 {
     let cost = |sh: f64| {
         let mut c = 0.0;
         for y in 20..h - 20 {
@@ -547,13 +556,13 @@ fn best_shift(a: &[f64], b: &[f64], w: usize, h: usize, along_y: bool) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-fn rms(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn rms(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
 }
 
 /// Corner errors (px) against the labels of every tag the detector reads in `f`: the tag's
 /// centre, its shorter side, its largest corner error.
-fn corner_errors(
+pub(crate) fn corner_errors(
     detector: &mut swarmcam_core::detect::Detector,
     f: &Frame,
     labels: &[swarmcam_core::labels::TagLabel],

@@ -25,6 +25,8 @@ mod house;
 mod realism;
 /// The rendered image against the core camera model and the detector.
 mod render;
+/// Coarse sub-frames re-projected from the middle one against drawn ones (issue 19).
+mod reprojection;
 /// Other rovers in view: scenes, labels, COCO, the tags they hide (issue 21).
 mod rovers;
 /// The dataset's Slurm job array on a real single-node Slurm (issue 20).

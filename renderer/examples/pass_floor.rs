@@ -646,6 +646,49 @@ impl Floor<'_> {
         passes.push(self.sum_into_radiance(&texs, t, 1.0, 17));
         self.time_with_tail(&texs, passes, t)
     }
+
+    /// blur16 as the renderer draws it since issue 19's item 3: the reference sub-frame shaded
+    /// at 2x (as a still's) and through the lens, then one resolve pass in which each output
+    /// pixel finds each of the 16 other sub-frames' samples in the reference (two depth reads
+    /// and a bilinear tap each: 48 fetches), and the same tail.
+    fn blur16_searched_in_resolve(&self) -> f64 {
+        let ph = (self.pinhole.width, self.pinhole.height);
+        // 0-3 the 2x radiance, surface outputs and depth, then the tail.
+        let mut texs = vec![
+            self.probe.tex(ph, F16),
+            self.probe.tex(ph, R32F),
+            self.probe.tex(ph, R32U),
+            self.probe.tex(ph, DEPTH),
+        ];
+        let t = self.tail(&mut texs);
+        let passes = vec![
+            self.probe.pass(
+                &texs,
+                "fs_scene",
+                (t, 1.0, 1),
+                &[Some(0), Some(1), Some(2)],
+                Some(3),
+                full(ph),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_lens",
+                (0, 2.0, 1),
+                &[Some(t), Some(t + 1), Some(t + 2)],
+                None,
+                full(self.out),
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_reproject",
+                (0, 2.0, 48),
+                &[Some(t)],
+                None,
+                full(self.out),
+            ),
+        ];
+        self.time_with_tail(&texs, passes, t)
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -706,6 +749,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (
             "blur16 searched, coarse reference",
             floor.blur16_reused(false, Reuse::Search),
+        ),
+        (
+            "blur16 searched in the resolve (built)",
+            floor.blur16_searched_in_resolve(),
         ),
         (
             "16 stills, own targets, a view",

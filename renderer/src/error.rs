@@ -53,6 +53,15 @@ pub enum RenderError {
         /// The variable's value.
         value: String,
     },
+    /// `SWARMCAM_SUBFRAMES` names no way of making sub-frames.
+    #[error(
+        "{}={value:?}: use `reprojected` (the default) or `drawn`",
+        crate::renderer::SUBFRAMES_ENV
+    )]
+    SubFrames {
+        /// The variable's value.
+        value: String,
+    },
     /// Deferred shading asked of a scene with its own floor, walls or tag print.
     #[error("{}=deferred draws the default concrete floor, painted walls and tag print only; this scene has {ground} and {walls} (or [tags]): unset {} (forward shading draws every material)", crate::renderer::SHADING_ENV, crate::renderer::SHADING_ENV)]
     DeferredSurfaces {

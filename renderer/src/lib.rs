@@ -19,6 +19,6 @@ pub use device::Gpu;
 pub use error::{RenderError, Result};
 pub use gpu_scene::{rover_instance_id, GpuScene};
 pub use renderer::{
-    Frame, RenderTarget, Renderer, Shading, Shot, ShotSpec, SurfaceOutput, POLARIZER_UNPOLARISED_T,
-    VIEWS_A_SUBMISSION,
+    Frame, RenderTarget, Renderer, Shading, Shot, ShotSpec, SubFrames, SurfaceOutput,
+    POLARIZER_UNPOLARISED_T, VIEWS_A_SUBMISSION,
 };

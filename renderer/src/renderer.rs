@@ -89,6 +89,9 @@ pub(crate) const NO_HIT_M: f32 = 1.0e30;
 /// The environment variable that picks the renderer's [`Shading`]: `forward` (the default) or
 /// `deferred`, for every front end at once.
 pub const SHADING_ENV: &str = "SWARMCAM_SHADING";
+/// The environment variable that picks the renderer's [`SubFrames`]: `reprojected` (the
+/// default) or `drawn`, for every front end at once.
+pub const SUBFRAMES_ENV: &str = "SWARMCAM_SUBFRAMES";
 /// How many floor materials (material and seed) a renderer keeps made.
 pub const SURFACE_CACHE: usize = 24;
 
@@ -106,15 +109,56 @@ pub enum Shading {
 impl Shading {
     /// The shading [`SHADING_ENV`] names, [`Shading::Forward`] where it is unset.
     pub fn from_env() -> Result<Self> {
-        match std::env::var(SHADING_ENV) {
-            Err(std::env::VarError::NotPresent) => Ok(Shading::Forward),
-            Ok(v) if v == "forward" => Ok(Shading::Forward),
-            Ok(v) if v == "deferred" => Ok(Shading::Deferred),
-            Ok(value) => Err(RenderError::Shading { value }),
-            Err(std::env::VarError::NotUnicode(v)) => Err(RenderError::Shading {
-                value: v.to_string_lossy().into_owned(),
-            }),
-        }
+        let choices = [
+            ("forward", Shading::Forward),
+            ("deferred", Shading::Deferred),
+        ];
+        env_choice(SHADING_ENV, &choices, |value| RenderError::Shading {
+            value,
+        })
+    }
+}
+
+/// Which of `choices` the environment variable `var` names (the first where it is unset), or
+/// `bad` of what it holds.
+fn env_choice<T: Copy>(
+    var: &str,
+    choices: &[(&str, T)],
+    bad: fn(String) -> RenderError,
+) -> Result<T> {
+    match std::env::var(var) {
+        Err(std::env::VarError::NotPresent) => Ok(choices[0].1),
+        Ok(v) => match choices.iter().find(|(name, _)| *name == v) {
+            Some(&(_, choice)) => Ok(choice),
+            None => Err(bad(v)),
+        },
+        Err(std::env::VarError::NotUnicode(v)) => Err(bad(v.to_string_lossy().into_owned())),
+    }
+}
+
+/// How the coarse sub-frames of a motion-blurred exposure get their radiance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SubFrames {
+    /// Every sub-frame drawn and shaded in its own tile of the coarse atlas (the renderer
+    /// before issue 19's item 3).
+    Drawn,
+    /// Only the middle sub-frame drawn and shaded, at the fine pinhole as a still's; every
+    /// other one finds, for each of its samples, the place in the middle one that sees the same
+    /// point (a fixed-point search on the middle one's depth) and takes its radiance there: the
+    /// lighting does not change over an exposure, only the camera moves (issue 19, item 3).
+    Reprojected,
+}
+
+impl SubFrames {
+    /// The sub-frames [`SUBFRAMES_ENV`] names, [`SubFrames::Reprojected`] where it is unset.
+    pub fn from_env() -> Result<Self> {
+        let choices = [
+            ("reprojected", SubFrames::Reprojected),
+            ("drawn", SubFrames::Drawn),
+        ];
+        env_choice(SUBFRAMES_ENV, &choices, |value| RenderError::SubFrames {
+            value,
+        })
     }
 }
 
@@ -137,6 +181,8 @@ pub struct Renderer {
     pub(crate) materials: wgpu::BindGroup,
     /// How supersampled sub-frames are shaded.
     pub(crate) shading: Shading,
+    /// How coarse sub-frames get their radiance.
+    pub(crate) subframes: SubFrames,
     pub(crate) glare: GlarePass,
     pub(crate) sensor: SensorPass,
     pub(crate) shadow_sampler: wgpu::Sampler,
@@ -152,7 +198,8 @@ impl Renderer {
     }
 
     /// Builds pipelines and uploads already loaded models (in [`assets::MODELS`] order). Its
-    /// shading is the one [`SHADING_ENV`] names (forward where unset).
+    /// shading is the one [`SHADING_ENV`] names (forward where unset), its sub-frames the ones
+    /// [`SUBFRAMES_ENV`] names (re-projected where unset).
     pub fn with_models(gpu: &Gpu, models: &[Model]) -> Result<Self> {
         let device = gpu.device.clone();
         let queue = gpu.queue.clone();
@@ -177,6 +224,7 @@ impl Renderer {
             shade,
             materials,
             shading: Shading::from_env()?,
+            subframes: SubFrames::from_env()?,
             glare: GlarePass::new(&device),
             sensor: SensorPass::new(&device),
             shadow_sampler: sampler(
@@ -294,6 +342,16 @@ impl Renderer {
     /// Shades supersampled sub-frames as `shading` says.
     pub fn set_shading(&mut self, shading: Shading) {
         self.shading = shading;
+    }
+
+    /// How coarse sub-frames get their radiance now.
+    pub fn subframes(&self) -> SubFrames {
+        self.subframes
+    }
+
+    /// Gives coarse sub-frames their radiance as `subframes` says.
+    pub fn set_subframes(&mut self, subframes: SubFrames) {
+        self.subframes = subframes;
     }
 }
 

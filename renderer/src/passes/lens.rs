@@ -8,15 +8,20 @@ use crate::renderer::{RenderTarget, SurfaceOutput, COARSE_SCALE};
 use crate::shaders;
 
 use super::{
-    attachment, bind_group_layout, clear_first, flag, fullscreen_draw, fullscreen_pipeline,
-    sampler_entry, shader_module, subframe_uniform_entry, texture_entry, ADD_SHARE, D2, FLOAT,
-    INSTANCE_FORMAT, PHOTOSITES_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
+    attachment, bind_group_layout, clear_first, clear_photosites_first, flag, fullscreen_draw,
+    fullscreen_pipeline, sampler_entry, shader_module, subframe_uniform_entry, texture_entry,
+    ADD_SHARE, D2, FLOAT, INSTANCE_FORMAT, PHOTOSITES_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
 };
 
-/// A colour sensor's photosites' light, summed over the sub-frames as the radiance is.
+/// A colour sensor's photosites' light, summed over the sub-frames as the radiance is: all four
+/// channels (the blue photosite is the fourth; a blend that replaced alpha, as the radiance's
+/// does, kept only the last sub-frame's share of blue).
 pub(crate) const ADD_PHOTOSITES: wgpu::ColorTargetState = wgpu::ColorTargetState {
     format: PHOTOSITES_FORMAT,
-    blend: Some(ADD_SHARE),
+    blend: Some(wgpu::BlendState {
+        color: ADD_SHARE.color,
+        alpha: ADD_SHARE.color,
+    }),
     write_mask: wgpu::ColorWrites::ALL,
 };
 
@@ -29,10 +34,12 @@ pub(crate) struct CoarseBatchUniforms {
     pub(crate) exposure_s: f32,
     pub(crate) readout_s: f32,
     pub(crate) tile_size_px: [f32; 2],
-    pub(crate) _pad: [f32; 2],
+    pub(crate) _pad_size: [f32; 2],
     pub(crate) photosite_r: [f32; 4],
     pub(crate) photosite_g: [f32; 4],
     pub(crate) photosite_b: [f32; 4],
+    pub(crate) drawn_tiles: u32,
+    pub(crate) _pad: [u32; 3],
     pub(crate) tiles: [CoarseTileUniforms; shaders::COARSE_TILES as usize],
 }
 
@@ -44,14 +51,18 @@ pub(crate) struct CoarseTileUniforms {
     pub(crate) origin_px: [f32; 2],
     pub(crate) slice_s: [f32; 2],
     pub(crate) _pad: [f32; 2],
+    /// A re-projected tile's pixel (x w, y w, depth, w) from the fine reference's pixel and
+    /// depth (x, y, depth, 1), columns (coarse.wgsl's `from_reference`).
+    pub(crate) from_reference: [[f32; 4]; 4],
 }
 
 impl CoarseBatchUniforms {
-    /// A batch of `tiles` (each its jitter, atlas origin and slice of time) of an exposure of
-    /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels, for a sensor whose
-    /// colour filters' rows are `photosite_rows` ([`super::sensor::filter_rows`]).
+    /// A batch of `tiles` (each its jitter, atlas origin and slice of time; the first `drawn`
+    /// drawn in their own tiles, the rest re-projected from the reference) of an exposure of `exposure_s` read out over `readout_s`, in tiles
+    /// of `tile` pixels, for a sensor whose colour filters' rows are `photosite_rows`
+    /// ([`super::sensor::filter_rows`]).
     pub(crate) fn new(
-        tiles: &[CoarseTileUniforms],
+        (tiles, drawn): (&[CoarseTileUniforms], usize),
         exposure_s: f64,
         readout_s: f64,
         tile: (u32, u32),
@@ -63,10 +74,12 @@ impl CoarseBatchUniforms {
             exposure_s: exposure_s as f32,
             readout_s: readout_s as f32,
             tile_size_px: [tile.0 as f32, tile.1 as f32],
-            _pad: [0.0; 2],
+            _pad_size: [0.0; 2],
             photosite_r,
             photosite_g,
             photosite_b,
+            drawn_tiles: drawn as u32,
+            _pad: [0; 3],
             tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
         };
         u.tiles[..tiles.len()].copy_from_slice(tiles);
@@ -83,7 +96,8 @@ pub(crate) struct LensPass {
     /// The warp's bind group: pinhole radiance, its sampler, the look-up tables, the pinhole
     /// range and ids, the sub-frame uniforms.
     pub(crate) layout: wgpu::BindGroupLayout,
-    /// The coarse resolve's: the atlas, the centre look-up table, the batch uniforms.
+    /// The coarse resolve's: the atlas, the centre look-up table, the batch uniforms, the
+    /// pinhole's radiance, its sampler and its depth.
     pub(crate) coarse_layout: wgpu::BindGroupLayout,
     /// By [`SurfaceOutput`], by whether the sub-frame writes the surface output, by whether it
     /// writes a colour sensor's photosites.
@@ -120,6 +134,9 @@ impl LensPass {
             &[
                 texture_entry(0, UNFILTERABLE, D2),
                 texture_entry(1, UNFILTERABLE, D2),
+                texture_entry(3, FLOAT, D2),
+                sampler_entry(4, wgpu::SamplerBindingType::Filtering),
+                texture_entry(5, wgpu::TextureSampleType::Depth, D2),
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
                     visibility: frag,
@@ -235,7 +252,7 @@ impl LensPass {
                 attachment(&target.range_view, surface_load),
                 attachment(&target.instance_view, surface_load),
                 photosites
-                    .then(|| attachment(&target.photosites_view, clear_first(first)))
+                    .then(|| attachment(&target.photosites_view, clear_photosites_first(first)))
                     .flatten(),
             ],
             &self.pipelines[target.surface.index()][usize::from(writes_surface)]
@@ -282,7 +299,7 @@ impl LensPass {
             &[
                 attachment(&target.radiance_view, clear_first(first)),
                 photosites
-                    .then(|| attachment(&target.photosites_view, clear_first(first)))
+                    .then(|| attachment(&target.photosites_view, clear_photosites_first(first)))
                     .flatten(),
             ],
             &self.coarse_resolve[usize::from(photosites)],

@@ -304,6 +304,16 @@ pub(crate) fn clear_first(first: bool) -> wgpu::LoadOp<wgpu::Color> {
     }
 }
 
+/// The photosites' target's load op: cleared to zero in all four channels (the blue photosite
+/// is the fourth) by the first sub-frame, loaded by the others.
+pub(crate) fn clear_photosites_first(first: bool) -> wgpu::LoadOp<wgpu::Color> {
+    if first {
+        wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+    } else {
+        wgpu::LoadOp::Load
+    }
+}
+
 /// One full-screen draw into `targets` with `pipeline` and `group` (at `offsets`).
 pub(crate) fn fullscreen_draw(
     enc: &mut wgpu::CommandEncoder,
@@ -508,10 +518,12 @@ mod uniform_layout_tests {
                 exposure_s,
                 readout_s,
                 tile_size_px,
-                _pad,
+                _pad_size,
                 photosite_r,
                 photosite_g,
                 photosite_b,
+                drawn_tiles,
+                _pad,
                 tiles,
             }),
         );
@@ -524,6 +536,7 @@ mod uniform_layout_tests {
                 origin_px,
                 slice_s,
                 _pad,
+                from_reference,
             }),
         );
     }

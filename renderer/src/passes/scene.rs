@@ -442,13 +442,14 @@ impl ScenePasses {
 
     /// One sub-frame at the fine pinhole (uniforms at `offset`), cleared first: shaded, with
     /// radiance cleared to `background`, or (`None`) the surface outputs alone, unshaded (the
-    /// reference of an exposure drawn coarse).
+    /// reference of an exposure drawn coarse); with `keep_depth`, its depth kept (the reference
+    /// that re-projected sub-frames are found in).
     pub(crate) fn record_pinhole(
         &self,
         enc: &mut wgpu::CommandEncoder,
         at: &SceneDraw<'_>,
         offset: u32,
-        background: Option<wgpu::Color>,
+        (background, keep_depth): (Option<wgpu::Color>, bool),
     ) {
         let surface = at.target.surface;
         let (label, pass) = match background {
@@ -458,7 +459,7 @@ impl ScenePasses {
         let mut render = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some(label),
             color_attachments: &pinhole_targets(at.target, background),
-            depth_stencil_attachment: depth(&at.target.depth_view),
+            depth_stencil_attachment: depth(&at.target.depth_view, keep_depth),
             ..Default::default()
         });
         let pipelines = self.pipelines.get(pass, at.lighting);
@@ -484,7 +485,7 @@ impl ScenePasses {
                 attachment(&at.target.pinhole_vis_view, zero),
                 attachment(&at.target.pinhole_uv_view, zero),
             ],
-            depth_stencil_attachment: depth(&at.target.depth_view),
+            depth_stencil_attachment: depth(&at.target.depth_view, false),
             ..Default::default()
         });
         let pipelines = self
@@ -509,7 +510,7 @@ impl ScenePasses {
                 None,
                 None,
             ],
-            depth_stencil_attachment: depth(&target.coarse_depth_view),
+            depth_stencil_attachment: depth(&target.coarse_depth_view, false),
             ..Default::default()
         });
         let (tw, th) = target.coarse_tile;
@@ -532,13 +533,20 @@ pub(crate) struct SceneDraw<'a> {
     pub(crate) lighting: Lighting,
 }
 
-/// A depth attachment, cleared and discarded.
-fn depth(view: &wgpu::TextureView) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
+/// A depth attachment, cleared, and discarded unless `keep`.
+fn depth(
+    view: &wgpu::TextureView,
+    keep: bool,
+) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
     Some(wgpu::RenderPassDepthStencilAttachment {
         view,
         depth_ops: Some(wgpu::Operations {
             load: wgpu::LoadOp::Clear(1.0),
-            store: wgpu::StoreOp::Discard,
+            store: if keep {
+                wgpu::StoreOp::Store
+            } else {
+                wgpu::StoreOp::Discard
+            },
         }),
         stencil_ops: None,
     })

@@ -17,9 +17,9 @@ use crate::shaders::{self, NORMAL_BITS};
 use super::lens::ADD_PHOTOSITES;
 use super::scene::{in_order, roughness, Lighting, DIELECTRIC_F0};
 use super::{
-    attachment, bind_group_layout, clear_first, flag, fullscreen_pipeline_with, pipeline_layout,
-    sampler_entry, shader_module, texture_entry, ADD_SHARE, D2, FLOAT, INSTANCE_FORMAT,
-    RADIANCE_FORMAT, UNFILTERABLE,
+    attachment, bind_group_layout, clear_first, clear_photosites_first, flag,
+    fullscreen_pipeline_with, pipeline_layout, sampler_entry, shader_module, texture_entry,
+    ADD_SHARE, D2, FLOAT, INSTANCE_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
 };
 
 /// A primitive's material, as the shading passes read it (a column of shade.wgsl's
@@ -340,7 +340,7 @@ impl ShadePass {
                     &target.edge_mask_view,
                     wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                 ),
-                photosites(clear_first(first)),
+                photosites(clear_photosites_first(first)),
             ],
             ..Default::default()
         });

@@ -21,8 +21,8 @@ use crate::shaders;
 use super::pinhole::Pinhole;
 use super::shot::subframe_jitter;
 use super::{
-    RenderTarget, Renderer, Shading, Shot, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO, SHADOW_AHEAD_M,
-    SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT, VIEWS_A_SUBMISSION,
+    RenderTarget, Renderer, Shading, Shot, SubFrames, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO,
+    SHADOW_AHEAD_M, SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT, VIEWS_A_SUBMISSION,
 };
 
 /// A rendered frame, on the host.
@@ -109,10 +109,8 @@ impl Renderer {
         pinhole: &Pinhole,
         colours: &LightColours,
     ) -> FrameUniforms {
-        let cam = &target.camera;
-        let world_from_cam = world_from_camera(pose, &cam.mount);
-        let cam_from_world = DMat4::from(world_from_cam.inverse());
-        let clip_from_world = pinhole.clip_from_camera() * cam_from_world;
+        let world_from_cam = world_from_camera(pose, &target.camera.mount);
+        let clip_from_world = clip_from_world(target, pose, pinhole);
         let s = &scene.scene;
         let (sun_dir, sun_lux, sun_clip) = match (s.sun, cell) {
             (Some(sun), Some(cell)) => {
@@ -320,23 +318,33 @@ impl Renderer {
                 self.shade.record(enc, &at, offset, first, writes_surface);
             } else {
                 self.scene
-                    .record_pinhole(enc, &draw, offset, Some(plan.background));
+                    .record_pinhole(enc, &draw, offset, (Some(plan.background), false));
                 let variant = [first, writes_surface, plan.photosites];
                 self.lens.record_subframe(enc, target, offset, variant);
             }
         }
-        // An exposure drawn coarse takes its surface outputs from the reference at 2x, unshaded.
+        // An exposure drawn coarse takes its surface outputs from the reference at 2x: unshaded,
+        // or, re-projected, shaded (its depth kept), adding its share as a still does.
         if plan.coarse {
             let offset = base + subframe_offset(plan.surface_slot);
-            self.scene.record_pinhole(enc, &draw, offset, None);
-            self.lens.record_surface(enc, target, offset);
+            if plan.reprojected {
+                self.scene
+                    .record_pinhole(enc, &draw, offset, (Some(plan.background), true));
+                let variant = [true, true, plan.photosites];
+                self.lens.record_subframe(enc, target, offset, variant);
+            } else {
+                self.scene.record_pinhole(enc, &draw, offset, (None, false));
+                self.lens.record_surface(enc, target, offset);
+            }
         }
-        // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass,
-        // then one pass that adds all their shares.
+        // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass
+        // (re-projected, none), then one pass that adds all their shares.
         for (b, tiles) in plan.coarse_batches.iter().enumerate() {
-            self.scene.record_coarse(enc, &draw, tiles, plan.background);
+            if !tiles.is_empty() {
+                self.scene.record_coarse(enc, &draw, tiles, plan.background);
+            }
             let at = RenderTarget::coarse_base(view) + b as u32 * COARSE_BATCH_STRIDE;
-            let variant = [b == 0, plan.photosites];
+            let variant = [b == 0 && !plan.reprojected, plan.photosites];
             self.lens.record_coarse_resolve(enc, target, variant, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
@@ -367,10 +375,18 @@ impl Renderer {
         let mut data = vec![0u8; (n + 1) * FRAME_UNIFORM_STRIDE as usize];
         let mut bg = [0.0f32; 3];
         let mut sun_lux = 0.0f32;
-        // Drawn coarse, every sub-frame's radiance is (with its own jitter), and the reference
-        // still draws the surface outputs at 2x: (sub-frame, jitter).
-        let coarse_subframes: Vec<(usize, DVec2)> = if coarse {
-            (0..n).map(|k| (k, subframe_jitter(k, n))).collect()
+        let mut reference_clip = DMat4::IDENTITY;
+        // Drawn coarse, every sub-frame's radiance is (with its own jitter, its clip from world
+        // set below), and the reference still draws the surface outputs at 2x, its clip from
+        // world through the fine pinhole the one re-projected sub-frames are found through.
+        let mut coarse_subframes: Vec<CoarseSubframe> = if coarse {
+            (0..n)
+                .map(|k| CoarseSubframe {
+                    k,
+                    jitter: subframe_jitter(k, n),
+                    clip_from_world: DMat4::IDENTITY,
+                })
+                .collect()
         } else {
             Vec::new()
         };
@@ -382,8 +398,12 @@ impl Renderer {
         for (k, t) in times.iter().enumerate() {
             let pose = shot.motion.pose_at(&shot.pose, *t);
             // A coarse sub-frame's view is its coarse pinhole, shifted by its jitter.
-            let pinhole = match coarse_subframes.get(k) {
-                Some(&(_, jitter)) => target.pinhole.coarse(jitter),
+            let pinhole = match coarse_subframes.get_mut(k) {
+                Some(c) => {
+                    let pinhole = target.pinhole.coarse(c.jitter);
+                    c.clip_from_world = clip_from_world(target, &pose, &pinhole);
+                    pinhole
+                }
                 None => target.pinhole,
             };
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole, &colours);
@@ -407,6 +427,7 @@ impl Renderer {
                     &target.pinhole,
                     &colours,
                 );
+                reference_clip = clip_from_world(target, &pose, &target.pinhole);
                 fine.slice_start_s = u.slice_start_s;
                 fine.slice_end_s = u.slice_end_s;
                 fine.exposure_s = u.exposure_s;
@@ -417,11 +438,23 @@ impl Renderer {
         }
         let base = RenderTarget::frame_base(view) as u64;
         self.queue.write_buffer(&target.frame_uniforms, base, &data);
-        let coarse_batches =
-            self.coarse_batches((target, view), shot, &coarse_subframes, &times, slice);
+        // Re-projected, the reference is shaded at the fine pinhole, the others found in it.
+        let reprojected = coarse && self.subframes == SubFrames::Reprojected;
+        if reprojected {
+            coarse_subframes.retain(|c| c.k != reference);
+        }
+        let from = reprojected.then_some(reference_clip);
+        let coarse_batches = self.coarse_batches(
+            (target, view),
+            shot,
+            (&coarse_subframes, from),
+            &times,
+            slice,
+        );
         Plan {
             n,
             coarse,
+            reprojected,
             reference,
             surface_slot,
             // The pipelines' constants for what every sub-frame shares: the sun (the shader's
@@ -443,42 +476,55 @@ impl Renderer {
         }
     }
 
-    /// The coarse sub-frames' batches: each sub-frame's uniform slot and tile, and the batches'
-    /// uniforms written to the target's buffer.
+    /// The coarse sub-frames' batches, for their resolve (written to the target's buffer):
+    /// each sub-frame's tile, slice and jitter; and the tiles drawn, a batch at a time: all of
+    /// them, or, where they are re-projected from the reference at the fine pinhole (its clip
+    /// from world `from`), none.
     fn coarse_batches(
         &self,
         (target, view): (&RenderTarget, usize),
         shot: &Shot,
-        coarse_subframes: &[(usize, DVec2)],
+        (subframes, from): (&[CoarseSubframe], Option<DMat4>),
         times: &[f64],
         slice: f64,
     ) -> Vec<Vec<CoarseTile>> {
         let (tw, th) = target.coarse_tile;
         let per_batch = shaders::COARSE_TILES as usize;
         let mut bytes =
-            vec![0u8; coarse_subframes.len().div_ceil(per_batch) * COARSE_BATCH_STRIDE as usize];
+            vec![0u8; subframes.len().div_ceil(per_batch) * COARSE_BATCH_STRIDE as usize];
+        let origin = |t: usize| {
+            let c = COARSE_ATLAS_COLUMNS as usize;
+            ((t % c) as u32 * tw, (t / c) as u32 * th)
+        };
+        // A re-projected tile's pixel from the fine reference's pixel and depth.
+        let fine = pixel_from_clip((target.pinhole.width, target.pinhole.height));
+        let reference = from.map(|clip| clip.inverse() * fine.inverse());
+        let pixel = pixel_from_clip((tw, th));
+        let from_reference = |c: &CoarseSubframe| match reference {
+            Some(r) => (pixel * c.clip_from_world * r).as_mat4(),
+            None => glam::Mat4::IDENTITY,
+        };
+        let reprojected = from.is_some();
         let mut batches = Vec::new();
-        for (b, batch) in coarse_subframes.chunks(per_batch).enumerate() {
-            let origin = |t: usize| {
-                let c = COARSE_ATLAS_COLUMNS as usize;
-                ((t % c) as u32 * tw, (t / c) as u32 * th)
-            };
+        for (b, batch) in subframes.chunks(per_batch).enumerate() {
+            let drawn = if reprojected { 0 } else { batch.len() };
             let uniforms: Vec<CoarseTileUniforms> = batch
                 .iter()
                 .enumerate()
-                .map(|(t, (k, jitter))| {
+                .map(|(t, c)| {
                     let (x, y) = origin(t);
-                    let (t0, t1) = (times[*k] - slice / 2.0, times[*k] + slice / 2.0);
+                    let (t0, t1) = (times[c.k] - slice / 2.0, times[c.k] + slice / 2.0);
                     CoarseTileUniforms {
-                        jitter_px: [jitter.x as f32, jitter.y as f32],
+                        jitter_px: [c.jitter.x as f32, c.jitter.y as f32],
                         origin_px: [x as f32, y as f32],
                         slice_s: [t0 as f32, t1 as f32],
                         _pad: [0.0; 2],
+                        from_reference: from_reference(c).to_cols_array_2d(),
                     }
                 })
                 .collect();
             let u = CoarseBatchUniforms::new(
-                &uniforms,
+                (&uniforms, drawn),
                 shot.exposure.exposure_s,
                 shot.rolling_shutter_s,
                 (tw, th),
@@ -488,11 +534,11 @@ impl Renderer {
             bytes[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&u));
             batches.push(
-                batch
+                batch[..drawn]
                     .iter()
                     .enumerate()
-                    .map(|(t, (k, _))| CoarseTile {
-                        offset: RenderTarget::frame_base(view) + subframe_offset(*k),
+                    .map(|(t, c)| CoarseTile {
+                        offset: RenderTarget::frame_base(view) + subframe_offset(c.k),
                         origin: origin(t),
                     })
                     .collect(),
@@ -506,12 +552,21 @@ impl Renderer {
     }
 }
 
+/// One coarse sub-frame: its index, its pinhole's jitter and its clip from world.
+struct CoarseSubframe {
+    k: usize,
+    jitter: DVec2,
+    clip_from_world: DMat4,
+}
+
 /// How one exposure is drawn (see [`Renderer::render_shot`]).
 struct Plan {
     /// Sub-frames.
     n: usize,
     /// Drawn coarse.
     coarse: bool,
+    /// Drawn coarse, the sub-frames but the reference re-projected from it.
+    reprojected: bool,
     /// The sub-frame at the frame's time.
     reference: usize,
     /// The uniform slot of the surface outputs of an exposure drawn coarse.
@@ -535,6 +590,24 @@ impl Plan {
             0..self.n
         }
     }
+}
+
+/// Clip from world for `target`'s camera on the rover at `pose`, through `pinhole`.
+fn clip_from_world(target: &RenderTarget, pose: &Pose2, pinhole: &Pinhole) -> DMat4 {
+    let world_from_cam = world_from_camera(pose, &target.camera.mount);
+    pinhole.clip_from_camera() * DMat4::from(world_from_cam.inverse())
+}
+
+/// A coarse tile's pixel (homogeneous: x w, y w, depth, w) from its clip coordinates: the
+/// viewport's map for a tile of `size` pixels.
+fn pixel_from_clip((w, h): (u32, u32)) -> DMat4 {
+    let (w, h) = (w as f64, h as f64);
+    DMat4::from_cols(
+        DVec4::new(w / 2.0, 0.0, 0.0, 0.0),
+        DVec4::new(0.0, -h / 2.0, 0.0, 0.0),
+        DVec4::new(0.0, 0.0, 1.0, 0.0),
+        DVec4::new(w / 2.0, h / 2.0, 0.0, 1.0),
+    )
 }
 
 /// Orthographic clip from world for the sun `l` (unit, towards the sun), centred on `focus`.

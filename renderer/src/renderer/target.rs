@@ -226,7 +226,7 @@ impl Renderer {
         ]);
         let coarse_view = view(&t.coarse);
         let (coarse_uniforms, coarse_bind_group) =
-            self.coarse_bind_group(&coarse_view, &centre_view);
+            self.coarse_bind_group([&coarse_view, &centre_view], [&pinhole_view, &depth_view]);
         let glare_views = [view(&t.glare[0]), view(&t.glare[1])];
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sensor bind group"),
@@ -336,11 +336,12 @@ impl Renderer {
     }
 
     /// The coarse resolve's batch uniforms (one slot a batch) and its group: the atlas, the
-    /// centre look-up table, the batch's uniforms.
+    /// centre look-up table, the batch's uniforms; the pinhole's radiance, its sampler and its
+    /// depth (the reference that re-projected sub-frames are found in).
     fn coarse_bind_group(
         &self,
-        atlas: &wgpu::TextureView,
-        centre: &wgpu::TextureView,
+        [atlas, centre]: [&wgpu::TextureView; 2],
+        [pinhole, pinhole_depth]: [&wgpu::TextureView; 2],
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
         let uniforms = uniform_buffer(
             &self.device,
@@ -353,6 +354,9 @@ impl Renderer {
             entries: &[
                 entry(0, wgpu::BindingResource::TextureView(atlas)),
                 entry(1, wgpu::BindingResource::TextureView(centre)),
+                entry(3, wgpu::BindingResource::TextureView(pinhole)),
+                entry(4, wgpu::BindingResource::Sampler(&self.linear_clamp)),
+                entry(5, wgpu::BindingResource::TextureView(pinhole_depth)),
                 entry(
                     2,
                     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -451,7 +455,7 @@ impl Renderer {
             p.width,
             p.height,
             DEPTH_FORMAT,
-            U::RENDER_ATTACHMENT,
+            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
         );
         let [radiance, photosites] = [
             ("radiance", RADIANCE_FORMAT),

@@ -1,0 +1,130 @@
+//! Coarse sub-frames re-projected from the middle one (issue 19, item 3) against the same
+//! sub-frames drawn, and both against every sub-frame supersampled.
+
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::labels::tag_labels;
+use swarmcam_core::motion::Motion;
+use swarmcam_core::{CameraModel, Pose2, Scene};
+
+use crate::common::{drawing_renderer, renderer, scene};
+use crate::realism::{best_shift, clean_shot, corner_errors, linear_green, rms, shoot_on};
+
+/// One blurred view: its scene, camera, pose, motion and sub-frames (None: as many as the
+/// motion needs).
+struct View {
+    name: &'static str,
+    scene: Scene,
+    cam: CameraModel,
+    pose: Pose2,
+    motion: Motion,
+    subframes: Option<usize>,
+}
+
+fn views() -> Vec<View> {
+    let three = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
+    let near = scene("[[cube]]\nposition_m = [0.36, 0.02]\n[[cube]]\nposition_m = [0.9, -0.1]\n");
+    vec![
+        View {
+            name: "three cubes turning",
+            scene: three.clone(),
+            cam: CameraModel::swarmie_rgb(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::new(0.1, 90.0).unwrap(),
+            subframes: None,
+        },
+        View {
+            name: "the sunlit pile turning, colour, 17 sub-frames",
+            scene: Scene::default_arena(),
+            cam: CameraModel::swarmie(),
+            pose: Pose2::new_deg(0.8, -3.05, 90.0),
+            motion: Motion::new(0.0, 60.0).unwrap(),
+            subframes: Some(17),
+        },
+        View {
+            name: "a near cube, driving and turning, 31 sub-frames",
+            scene: near,
+            cam: CameraModel::swarmie_rgb(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::new(0.3, -120.0).unwrap(),
+            subframes: Some(31),
+        },
+    ]
+}
+
+/// Each view's sub-frames drawn (the path before issue 19's item 3), re-projected (the
+/// default), and every one supersampled (the
+/// reference both are judged against; 17 or 31 sub-frames, as many as the coarse ones). The
+/// re-projected frame: really re-projected (other bytes than drawn), the same surface outputs,
+/// as bright (0.5 %), not shifted (0.1 px), as close to the supersampled frame as the drawn one
+/// is (RMS within a tenth, FLIP within 0.005), the same tags read, their corners as close to
+/// their labels (on average within 0.25 px of the drawn frame's: these are blurred tags), and
+/// the same bytes twice.
+#[test]
+fn issue_19_reprojected_subframes_match_drawn_ones() {
+    assert!(
+        renderer().subframes() == swarmcam_renderer::SubFrames::Reprojected,
+        "the shared renderer draws its sub-frames: unset SWARMCAM_SUBFRAMES"
+    );
+    let mut detector = Detector::new(&DetectorConfig::default()).unwrap();
+    for v in views() {
+        let mut drawn = clean_shot(&v.scene, &v.cam, v.pose);
+        drawn.motion = v.motion;
+        drawn.subframes = v.subframes;
+        let mut fine = drawn.clone();
+        fine.fine_subframes = true;
+        assert!(drawn.coarse_subframes(&v.cam) && !fine.coarse_subframes(&v.cam));
+        let truth = shoot_on(renderer(), &v.scene, &v.cam, &fine);
+        let a = shoot_on(drawing_renderer(), &v.scene, &v.cam, &drawn);
+        let b = shoot_on(renderer(), &v.scene, &v.cam, &drawn);
+        let name = v.name;
+        assert!(a.rgb != b.rgb, "{name}: not re-projected");
+        assert!(
+            a.range == b.range && a.ids == b.ids,
+            "{name}: surface outputs differ"
+        );
+        let (lt, la, lb) = (linear_green(&truth), linear_green(&a), linear_green(&b));
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let brightness = mean(&lb) / mean(&la);
+        assert!(
+            (brightness - 1.0).abs() < 0.005,
+            "{name}: {brightness} as bright"
+        );
+        let (w, h) = (a.width as usize, a.height as usize);
+        for along_y in [false, true] {
+            let shift = best_shift(&la, &lb, w, h, along_y);
+            assert!(shift.abs() <= 0.1, "{name}: shifted {shift} px");
+        }
+        let (ra, rb) = (rms(&la, &lt), rms(&lb, &lt));
+        assert!(
+            rb <= 1.1 * ra,
+            "{name}: {rb} RMS from supersampled, drawn {ra}"
+        );
+        let (_, flip_a, _) = crate::golden::flip(&truth.to_image(), &a.to_image());
+        let (_, flip_b, _) = crate::golden::flip(&truth.to_image(), &b.to_image());
+        assert!(
+            flip_b <= flip_a + 0.005,
+            "{name}: FLIP {flip_b} from supersampled, drawn {flip_a}"
+        );
+        eprintln!(
+            "{name}: RMS from supersampled {rb:.4} (drawn {ra:.4}), FLIP {flip_b:.4} (drawn {flip_a:.4}), brightness {brightness:.4}"
+        );
+        let labels = tag_labels(&v.scene, &v.cam, &v.pose, &b.range);
+        let ea = corner_errors(&mut detector, &a, &labels);
+        let eb = corner_errors(&mut detector, &b, &labels);
+        assert_eq!(ea.len(), eb.len(), "{name}: tags read");
+        let worst = |e: &[(glam::DVec2, f64, f64)]| {
+            e.iter().map(|t| t.2).sum::<f64>() / e.len().max(1) as f64
+        };
+        let (wa, wb) = (worst(&ea), worst(&eb));
+        assert!(wb <= wa + 0.25, "{name}: corners {wb} px off, drawn {wa}");
+        let again = shoot_on(renderer(), &v.scene, &v.cam, &drawn);
+        assert!(again == b, "{name}: other bytes the second time");
+    }
+}
+
+/// A turn with its sub-frames drawn is as long as the analytic image motion (issue 4's test,
+/// which re-projects them).
+#[test]
+fn issue_19_drawn_blur_matches_the_analytic_length() {
+    crate::realism::blur_matches_the_analytic_length(drawing_renderer());
+}
