@@ -60,25 +60,40 @@ struct CoarseBatch {
 @group(0) @binding(3) var pinhole: texture_2d<f32>;
 @group(0) @binding(4) var pinhole_sampler: sampler;
 @group(0) @binding(5) var pinhole_depth: texture_depth_2d;
+// Fine re-projected sub-frames: the fine pinhole positions of each output pixel's 2 x 2
+// sub-pixels, two a texel (as distort.wgsl reads them).
+@group(0) @binding(6) var subpixel_lut: texture_2d<f32>;
 
 // Steps of the fixed-point search: over an exposure the image moves a few pixels, nearly a
 // shift, so each step cuts the error many times over.
 const SEARCH_STEPS: u32 = 2u;
 
-// The radiance tile `tile`'s sample at its texel `texel` sees, found in the reference: from the
-// same place less the tile's jitter, each step moves the guess by how far the point it sees
-// (its depth in the reference) lands from the sample in the tile's camera.
-fn reprojected(tile: CoarseTile, texel: vec2<i32>) -> vec3<f32> {
-    let want = vec2<f32>(texel) + 0.5;
-    var q = (want - tile.jitter_px) / batch.coarse_scale;
-    let size = vec2<f32>(textureDimensions(pinhole_depth));
-    let maxq = vec2<i32>(size) - 1;
+// The fine pinhole position whose surface point (its depth in the reference) tile `tile`'s
+// camera sees at `want`, its own pixel: from `start`, each step moves the guess by how far the
+// point it sees lands from `want` (`per_px` fine pixels a pixel of the tile's own).
+fn search(tile: CoarseTile, want: vec2<f32>, start: vec2<f32>, per_px: f32) -> vec2<f32> {
+    let maxq = vec2<i32>(textureDimensions(pinhole_depth)) - 1;
+    var q = start;
     for (var s = 0u; s < SEARCH_STEPS; s += 1u) {
         let t = clamp(vec2<i32>(floor(q)), vec2<i32>(0), maxq);
         let h = tile.from_reference * vec4<f32>(q, textureLoad(pinhole_depth, t, 0), 1.0);
-        q += (want - h.xy / h.w) / batch.coarse_scale;
+        q += (want - h.xy / h.w) * per_px;
     }
+    return q;
+}
+
+// The reference's radiance at fine pinhole position q (bilinear).
+fn reference_at(q: vec2<f32>) -> vec3<f32> {
+    let size = vec2<f32>(textureDimensions(pinhole));
     return textureSampleLevel(pinhole, pinhole_sampler, q / size, 0.0).rgb;
+}
+
+// The radiance coarse tile `tile`'s sample at its texel `texel` sees, found in the reference:
+// the search starts from the same place less the tile's jitter.
+fn reprojected(tile: CoarseTile, texel: vec2<i32>) -> vec3<f32> {
+    let want = vec2<f32>(texel) + 0.5;
+    let start = (want - tile.jitter_px) / batch.coarse_scale;
+    return reference_at(search(tile, want, start, 1.0 / batch.coarse_scale));
 }
 
 struct ResolveOut {
@@ -111,5 +126,36 @@ fn fs_resolve_coarse(in: FullscreenOut) -> ResolveOut {
     if PHOTOSITES {
         out.photosites = through_filters(sum, batch.photosite_r.xyz, batch.photosite_g.xyz, batch.photosite_b.xyz);
     }
+    return out;
+}
+
+// Fine sub-frames re-projected (a lightly blurred exposure, its few sub-frames supersampled
+// when drawn): each output pixel's 2 x 2 sub-pixels, at the fine pinhole positions the lens
+// maps them to (the warp's taps, distort.wgsl), found in the reference and tapped there, each
+// a quarter of the sub-frame's share; a colour sensor's photosites each their own tap.
+@fragment
+fn fs_resolve_fine(in: FullscreenOut) -> ResolveOut {
+    let px = vec2<i32>(floor(in.position.xy));
+    let row = in.position.y / f32(textureDimensions(centre_lut).y);
+    let top = textureLoad(subpixel_lut, vec2<i32>(px.x, px.y * 2), 0);
+    let bottom = textureLoad(subpixel_lut, vec2<i32>(px.x, px.y * 2 + 1), 0);
+    var sum = vec3<f32>(0.0);
+    var quad = vec4<f32>(0.0);
+    for (var i = 0u; i < batch.tile_count; i += 1u) {
+        let tile = batch.tiles[i];
+        let share = shutter_share(row, tile.slice_s, batch.exposure_s, batch.readout_s);
+        let a = reference_at(search(tile, top.xy, top.xy, 1.0));
+        let b = reference_at(search(tile, top.zw, top.zw, 1.0));
+        let c = reference_at(search(tile, bottom.xy, bottom.xy, 1.0));
+        let d = reference_at(search(tile, bottom.zw, bottom.zw, 1.0));
+        sum += (a + b + c + d) * (0.25 * share);
+        if PHOTOSITES {
+            let g = batch.photosite_g.xyz;
+            quad += vec4<f32>(dot(batch.photosite_r.xyz, a), dot(g, b), dot(g, c), dot(batch.photosite_b.xyz, d)) * share;
+        }
+    }
+    var out: ResolveOut;
+    out.radiance = vec4<f32>(sum, 1.0);
+    out.photosites = quad;
     return out;
 }

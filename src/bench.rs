@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 22] = [
+const CASES: [&str; 24] = [
     "still",
     "still_rgb",
     "still_start",
@@ -79,6 +79,8 @@ const CASES: [&str; 22] = [
     "batch16_targets",
     "blur16",
     "blur16_drawn",
+    "blur5",
+    "blur5_drawn",
     "detect",
     "detect_noisy",
     "blobs",
@@ -175,17 +177,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             cases.push(case?);
         }
     }
-    // blur16's sub-frames re-projected from the middle one (the default), and all drawn (the
-    // renderer before issue 19's item 3).
-    for (name, subframes) in [
-        ("blur16", renderer.subframes()),
-        ("blur16_drawn", SubFrames::Drawn),
+    // blur16 (coarse sub-frames) and blur5 (a lightly blurred exposure's, supersampled when
+    // drawn): re-projected from the middle one (the default), and all drawn (the renderer
+    // before issue 19's item 3).
+    for (name, subframes, blur) in [
+        ("blur16", renderer.subframes(), BLUR16),
+        ("blur16_drawn", SubFrames::Drawn, BLUR16),
+        ("blur5", renderer.subframes(), BLUR5),
+        ("blur5_drawn", SubFrames::Drawn, BLUR5),
     ] {
         if wanted(name) {
             let before = renderer.subframes();
             renderer.set_subframes(subframes);
-            let case = blur16_case(
-                (name, &renderer),
+            let case = blur_case(
+                (name, &renderer, blur),
                 &gpu_scene,
                 &target,
                 &scene,
@@ -482,10 +487,18 @@ fn detect_and_map_cases(
     Ok(cases)
 }
 
-/// `blur16`: the still case's views while turning, with 16 sub-frames (17: the count is made odd
-/// so that one falls on the frame's time) and the full sensor chain, noise included.
-fn blur16_case(
-    (name, renderer): (&'static str, &Renderer),
+/// A blurred case's motion: forward speed (m/s), turn (deg/s), sub-frames asked for.
+type Blur = (f64, f64, usize);
+/// `blur16`: driving 0.2 m/s and turning 60 deg/s, 16 sub-frames (17: the count is made odd so
+/// that one falls on the frame's time), drawn coarse.
+const BLUR16: Blur = (0.2, 60.0, 16);
+/// `blur5`: driving 0.2 m/s and turning 20 deg/s, 5 sub-frames, supersampled when drawn.
+const BLUR5: Blur = (0.2, 20.0, 5);
+
+/// A blurred case: the first rover's start pose, turning a little more every frame, moving
+/// during the exposure as `blur` says, the full sensor chain, noise included.
+fn blur_case(
+    (name, renderer, (speed, turn, subframes)): (&'static str, &Renderer, Blur),
     scene: &swarmcam_renderer::gpu_scene::GpuScene,
     target: &swarmcam_renderer::RenderTarget,
     plain: &Scene,
@@ -495,8 +508,8 @@ fn blur16_case(
     let cam = CameraModel::swarmie();
     let start = rover_start_poses(3)[0];
     let mut shot = swarmcam_renderer::Shot::still(plain, &cam, start);
-    shot.motion = swarmcam_core::motion::Motion::new(0.2, 60.0)?;
-    shot.subframes = Some(16);
+    shot.motion = swarmcam_core::motion::Motion::new(speed, turn)?;
+    shot.subframes = Some(subframes);
     for i in 0..3 {
         shot.seed = i;
         renderer.render_shot(scene, target, &shot)?;

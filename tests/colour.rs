@@ -159,7 +159,8 @@ fn issue_21_each_photosite_sees_the_lens_image_at_its_centre() {
 /// The photosites through each of the renderer's paths: an exposure drawn coarse (its
 /// jittered sub-frames, each a sample of the pixel for all four photosites; in one resolve
 /// pass, or two for 31 sub-frames), several supersampled sub-frames added one pass at a time,
-/// and one shaded once per output pixel (deferred: each photosite the surface its sub-pixel
+/// both re-projected from the middle sub-frame (the default) and drawn, and one shaded once per
+/// output pixel (deferred: each photosite the surface its sub-pixel
 /// sees) give each channel the supersampled forward path's light over the frame, within 0.5 %.
 /// (The blue photosite, the fourth channel, once kept only the last pass's share.)
 #[test]
@@ -188,10 +189,17 @@ fn issue_21_every_path_writes_the_photosites() {
         sum
     };
     let fine = sums(renderer(), None);
+    let drawing = crate::common::drawing_renderer();
     let paths = [
-        ("coarse", sums(renderer(), Some(17))),
-        ("coarse, two batches", sums(renderer(), Some(31))),
-        ("5 supersampled sub-frames", sums(renderer(), Some(5))),
+        ("coarse, re-projected", sums(renderer(), Some(17))),
+        (
+            "coarse, re-projected, two batches",
+            sums(renderer(), Some(31)),
+        ),
+        ("5 sub-frames re-projected", sums(renderer(), Some(5))),
+        ("coarse, drawn", sums(drawing, Some(17))),
+        ("coarse, drawn, two batches", sums(drawing, Some(31))),
+        ("5 supersampled sub-frames", sums(drawing, Some(5))),
         ("deferred", sums(crate::common::deferred_renderer(), None)),
     ];
     eprintln!("photosites: forward {fine:?}, {paths:?}");

@@ -599,9 +599,13 @@ pub(crate) fn corner_errors(
 /// the coarse footprint would add a 0.75 px box); close by FLIP; and the detector reads at
 /// least as many tags, as close to their labels (0.5 px where the tag is resolved, issue 3's
 /// bound, and on average within 0.05 px of the supersampled frame's error). Then a blurred
-/// turn, coarse against supersampled sub-frames.
+/// turn, coarse against supersampled sub-frames. All drawn (`SubFrames::Drawn`: the default
+/// re-projects them, tests/reprojection.rs).
 #[test]
 fn issue_4_coarse_jittered_subframes_match_supersampled_ones() {
+    let shoot = |s: &Scene, cam: &CameraModel, shot: &Shot| {
+        shoot_on(crate::common::drawing_renderer(), s, cam, shot)
+    };
     use swarmcam_core::detect::{Detector, DetectorConfig};
     use swarmcam_core::labels::tag_labels;
     let cam = CameraModel::swarmie_rgb();

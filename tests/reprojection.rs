@@ -20,6 +20,11 @@ struct View {
     subframes: Option<usize>,
 }
 
+/// The mean of the tags' worst corner errors ([`corner_errors`]).
+fn mean_worst(e: &[(glam::DVec2, f64, f64)]) -> f64 {
+    e.iter().map(|t| t.2).sum::<f64>() / e.len().max(1) as f64
+}
+
 fn views() -> Vec<View> {
     let three = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
     let near = scene("[[cube]]\nposition_m = [0.36, 0.02]\n[[cube]]\nposition_m = [0.9, -0.1]\n");
@@ -73,7 +78,7 @@ fn issue_19_reprojected_subframes_match_drawn_ones() {
         let mut fine = drawn.clone();
         fine.fine_subframes = true;
         assert!(drawn.coarse_subframes(&v.cam) && !fine.coarse_subframes(&v.cam));
-        let truth = shoot_on(renderer(), &v.scene, &v.cam, &fine);
+        let truth = shoot_on(drawing_renderer(), &v.scene, &v.cam, &fine);
         let a = shoot_on(drawing_renderer(), &v.scene, &v.cam, &drawn);
         let b = shoot_on(renderer(), &v.scene, &v.cam, &drawn);
         let name = v.name;
@@ -112,10 +117,7 @@ fn issue_19_reprojected_subframes_match_drawn_ones() {
         let ea = corner_errors(&mut detector, &a, &labels);
         let eb = corner_errors(&mut detector, &b, &labels);
         assert_eq!(ea.len(), eb.len(), "{name}: tags read");
-        let worst = |e: &[(glam::DVec2, f64, f64)]| {
-            e.iter().map(|t| t.2).sum::<f64>() / e.len().max(1) as f64
-        };
-        let (wa, wb) = (worst(&ea), worst(&eb));
+        let (wa, wb) = (mean_worst(&ea), mean_worst(&eb));
         assert!(wb <= wa + 0.25, "{name}: corners {wb} px off, drawn {wa}");
         let again = shoot_on(renderer(), &v.scene, &v.cam, &drawn);
         assert!(again == b, "{name}: other bytes the second time");
@@ -127,4 +129,86 @@ fn issue_19_reprojected_subframes_match_drawn_ones() {
 #[test]
 fn issue_19_drawn_blur_matches_the_analytic_length() {
     crate::realism::blur_matches_the_analytic_length(drawing_renderer());
+}
+
+/// A lightly blurred exposure's few sub-frames, re-projected from the middle one at the fine
+/// pinhole (each output pixel's 2 x 2 sub-pixels found in it), against the same sub-frames
+/// supersampled (drawn): really re-projected, the same surface outputs, as bright (0.5 %), not
+/// shifted (0.1 px), within 0.006 RMS and 0.02 FLIP (measured 0.0013 to 0.0042 and 0.0016 to
+/// 0.012; the drawn frame adds 21 sub-frames one half-float blend at a time, the re-projected
+/// in single precision in one pass), the same tags read with their corners as close (on
+/// average within 0.05 px).
+#[test]
+fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
+    let mut detector = Detector::new(&DetectorConfig::default()).unwrap();
+    let three = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.6, 0.12]\n[[cube]]\nposition_m = [0.6, -0.2]\n");
+    let views = [
+        (
+            "three cubes turning 20 deg/s",
+            three.clone(),
+            CameraModel::swarmie_rgb(),
+            Pose2::new_deg(0.0, 0.0, 0.0),
+            Motion::new(0.0, 20.0).unwrap(),
+            None,
+        ),
+        (
+            "the pile driving and turning, colour, 5 sub-frames",
+            Scene::default_arena(),
+            CameraModel::swarmie(),
+            Pose2::new_deg(0.8, -3.05, 90.0),
+            Motion::new(0.25, -30.0).unwrap(),
+            Some(5),
+        ),
+        (
+            "three cubes, 21 sub-frames (two batches)",
+            three,
+            CameraModel::swarmie_rgb(),
+            Pose2::new_deg(0.0, 0.0, 0.0),
+            Motion::new(0.1, 25.0).unwrap(),
+            Some(21),
+        ),
+    ];
+    for (name, s, cam, pose, motion, subframes) in views {
+        let mut shot = clean_shot(&s, &cam, pose);
+        shot.motion = motion;
+        shot.subframes = subframes;
+        shot.fine_subframes = true;
+        assert!(
+            !shot.coarse_subframes(&cam) && shot.subframes(&cam) > 1,
+            "{name}"
+        );
+        let a = shoot_on(drawing_renderer(), &s, &cam, &shot);
+        let b = shoot_on(renderer(), &s, &cam, &shot);
+        let (la, lb) = (linear_green(&a), linear_green(&b));
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let brightness = mean(&lb) / mean(&la);
+        let (w, h) = (a.width as usize, a.height as usize);
+        let shift = [false, true].map(|y| best_shift(&la, &lb, w, h, y));
+        let e = rms(&la, &lb);
+        let (_, flip, _) = crate::golden::flip(&a.to_image(), &b.to_image());
+        let labels = tag_labels(&s, &cam, &pose, &b.range);
+        let ea = corner_errors(&mut detector, &a, &labels);
+        let eb = corner_errors(&mut detector, &b, &labels);
+        eprintln!("{name}: {} sub-frames, brightness {brightness:.4}, shift {shift:?}, RMS {e:.4}, FLIP {flip:.4}, tags {} {}", shot.subframes(&cam), ea.len(), eb.len());
+        assert!(a.rgb != b.rgb, "{name}: not re-projected");
+        assert!(
+            a.range == b.range && a.ids == b.ids,
+            "{name}: surface outputs differ"
+        );
+        assert!(
+            (brightness - 1.0).abs() < 0.005,
+            "{name}: {brightness} as bright"
+        );
+        assert!(
+            shift.iter().all(|s| s.abs() <= 0.1),
+            "{name}: shifted {shift:?} px"
+        );
+        assert!(e < 0.006 && flip < 0.02, "{name}: RMS {e}, FLIP {flip}");
+        assert_eq!(ea.len(), eb.len(), "{name}: tags read");
+        let (wa, wb) = (mean_worst(&ea), mean_worst(&eb));
+        assert!(
+            wb <= wa + 0.05,
+            "{name}: corners {wb} px off, supersampled {wa}"
+        );
+    }
 }

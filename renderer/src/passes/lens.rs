@@ -58,9 +58,9 @@ pub(crate) struct CoarseTileUniforms {
 
 impl CoarseBatchUniforms {
     /// A batch of `tiles` (each its jitter, atlas origin and slice of time; the first `drawn`
-    /// drawn in their own tiles, the rest re-projected from the reference) of an exposure of `exposure_s` read out over `readout_s`, in tiles
-    /// of `tile` pixels, for a sensor whose colour filters' rows are `photosite_rows`
-    /// ([`super::sensor::filter_rows`]).
+    /// drawn in their own tiles, the rest re-projected from the reference) of an exposure of
+    /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels, for a sensor whose
+    /// colour filters' rows are `photosite_rows` ([`super::sensor::filter_rows`]).
     pub(crate) fn new(
         (tiles, drawn): (&[CoarseTileUniforms], usize),
         exposure_s: f64,
@@ -97,15 +97,17 @@ pub(crate) struct LensPass {
     /// range and ids, the sub-frame uniforms.
     pub(crate) layout: wgpu::BindGroupLayout,
     /// The coarse resolve's: the atlas, the centre look-up table, the batch uniforms, the
-    /// pinhole's radiance, its sampler and its depth.
+    /// pinhole's radiance, its sampler and its depth, the sub-pixel look-up table.
     pub(crate) coarse_layout: wgpu::BindGroupLayout,
     /// By [`SurfaceOutput`], by whether the sub-frame writes the surface output, by whether it
     /// writes a colour sensor's photosites.
     pipelines: [[[wgpu::RenderPipeline; 2]; 2]; 2],
     /// By [`SurfaceOutput`]: the surface outputs alone.
     surface_pipelines: [wgpu::RenderPipeline; 2],
-    /// By whether it writes a colour sensor's photosites.
-    coarse_resolve: [wgpu::RenderPipeline; 2],
+    /// By whether the sub-frames are coarse or fine (re-projected at the fine pinhole, each
+    /// pixel's sub-pixels as the warp takes them), by whether it writes a colour sensor's
+    /// photosites.
+    coarse_resolve: [[wgpu::RenderPipeline; 2]; 2],
 }
 
 impl LensPass {
@@ -137,6 +139,7 @@ impl LensPass {
                 texture_entry(3, FLOAT, D2),
                 sampler_entry(4, wgpu::SamplerBindingType::Filtering),
                 texture_entry(5, wgpu::TextureSampleType::Depth, D2),
+                texture_entry(6, UNFILTERABLE, D2),
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
                     visibility: frag,
@@ -205,23 +208,25 @@ impl LensPass {
             )
         });
         let coarse = shader_module(device, "coarse.wgsl", shaders::coarse());
-        let coarse_resolve = [false, true].map(|photosites| {
-            fullscreen_pipeline(
-                device,
-                "coarse resolve pipeline",
-                &coarse,
-                "fs_resolve_coarse",
-                &coarse_layout,
-                &[
-                    Some(wgpu::ColorTargetState {
-                        format: RADIANCE_FORMAT,
-                        blend: Some(ADD_SHARE),
-                        write_mask: wgpu::ColorWrites::ALL,
-                    }),
-                    photosites.then_some(ADD_PHOTOSITES),
-                ],
-                &[("PHOTOSITES", flag(photosites))],
-            )
+        let coarse_resolve = ["fs_resolve_coarse", "fs_resolve_fine"].map(|entry| {
+            [false, true].map(|photosites| {
+                fullscreen_pipeline(
+                    device,
+                    "coarse resolve pipeline",
+                    &coarse,
+                    entry,
+                    &coarse_layout,
+                    &[
+                        Some(wgpu::ColorTargetState {
+                            format: RADIANCE_FORMAT,
+                            blend: Some(ADD_SHARE),
+                            write_mask: wgpu::ColorWrites::ALL,
+                        }),
+                        photosites.then_some(ADD_PHOTOSITES),
+                    ],
+                    &[("PHOTOSITES", flag(photosites))],
+                )
+            })
         });
         LensPass {
             layout,
@@ -284,13 +289,14 @@ impl LensPass {
         );
     }
 
-    /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`; with
-    /// `photosites`, to a colour sensor's photosites too); `first` starts the sum.
+    /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`; `fine`: the
+    /// sub-frames re-projected at the fine pinhole; with `photosites`, to a colour sensor's
+    /// photosites too); `first` starts the sum.
     pub(crate) fn record_coarse_resolve(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
-        [first, photosites]: [bool; 2],
+        [first, fine, photosites]: [bool; 3],
         at: u32,
     ) {
         fullscreen_draw(
@@ -302,7 +308,7 @@ impl LensPass {
                     .then(|| attachment(&target.photosites_view, clear_photosites_first(first)))
                     .flatten(),
             ],
-            &self.coarse_resolve[usize::from(photosites)],
+            &self.coarse_resolve[usize::from(fine)][usize::from(photosites)],
             &target.coarse_bind_group,
             &[at],
         );

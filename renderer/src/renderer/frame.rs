@@ -301,11 +301,13 @@ impl Renderer {
         let reference = base + subframe_offset(plan.reference);
         self.shadow
             .record(enc, target, models, scene, plan.shadow_key, reference);
-        // The supersampled sub-frames (none when they are coarse): the first starts the sum,
-        // every one adds its share, and only the reference writes the surface outputs.
+        // The supersampled sub-frames (none when they are coarse, the reference alone when the
+        // others are re-projected from it, its depth kept): the first starts the sum, every one
+        // adds its share, and only the reference writes the surface outputs.
+        let keep_depth = plan.reprojection == Some(true);
         for k in plan.supersampled() {
             let offset = base + subframe_offset(k);
-            let (first, writes_surface) = (k == 0, k == plan.reference);
+            let (first, writes_surface) = (k == plan.supersampled().start, k == plan.reference);
             if self.shading == Shading::Deferred {
                 self.scene.record_visibility(enc, &draw, offset);
                 let at = ShadeAt {
@@ -318,7 +320,7 @@ impl Renderer {
                 self.shade.record(enc, &at, offset, first, writes_surface);
             } else {
                 self.scene
-                    .record_pinhole(enc, &draw, offset, (Some(plan.background), false));
+                    .record_pinhole(enc, &draw, offset, (Some(plan.background), keep_depth));
                 let variant = [first, writes_surface, plan.photosites];
                 self.lens.record_subframe(enc, target, offset, variant);
             }
@@ -327,7 +329,7 @@ impl Renderer {
         // or, re-projected, shaded (its depth kept), adding its share as a still does.
         if plan.coarse {
             let offset = base + subframe_offset(plan.surface_slot);
-            if plan.reprojected {
+            if plan.reprojection.is_some() {
                 self.scene
                     .record_pinhole(enc, &draw, offset, (Some(plan.background), true));
                 let variant = [true, true, plan.photosites];
@@ -344,7 +346,8 @@ impl Renderer {
                 self.scene.record_coarse(enc, &draw, tiles, plan.background);
             }
             let at = RenderTarget::coarse_base(view) + b as u32 * COARSE_BATCH_STRIDE;
-            let variant = [b == 0 && !plan.reprojected, plan.photosites];
+            let first = b == 0 && plan.reprojection.is_none();
+            let variant = [first, plan.reprojection == Some(true), plan.photosites];
             self.lens.record_coarse_resolve(enc, target, variant, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
@@ -375,21 +378,10 @@ impl Renderer {
         let mut data = vec![0u8; (n + 1) * FRAME_UNIFORM_STRIDE as usize];
         let mut bg = [0.0f32; 3];
         let mut sun_lux = 0.0f32;
+        // Each sub-frame's clip from world (a coarse one's through its jittered coarse pinhole),
+        // and the reference's through the fine pinhole: re-projected sub-frames are found there.
+        let mut clips = Vec::with_capacity(n);
         let mut reference_clip = DMat4::IDENTITY;
-        // Drawn coarse, every sub-frame's radiance is (with its own jitter, its clip from world
-        // set below), and the reference still draws the surface outputs at 2x, its clip from
-        // world through the fine pinhole the one re-projected sub-frames are found through.
-        let mut coarse_subframes: Vec<CoarseSubframe> = if coarse {
-            (0..n)
-                .map(|k| CoarseSubframe {
-                    k,
-                    jitter: subframe_jitter(k, n),
-                    clip_from_world: DMat4::IDENTITY,
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
         let mut put = |slot: usize, u: &FrameUniforms| {
             let at = slot * FRAME_UNIFORM_STRIDE as usize;
             data[at..at + std::mem::size_of::<FrameUniforms>()]
@@ -398,14 +390,14 @@ impl Renderer {
         for (k, t) in times.iter().enumerate() {
             let pose = shot.motion.pose_at(&shot.pose, *t);
             // A coarse sub-frame's view is its coarse pinhole, shifted by its jitter.
-            let pinhole = match coarse_subframes.get_mut(k) {
-                Some(c) => {
-                    let pinhole = target.pinhole.coarse(c.jitter);
-                    c.clip_from_world = clip_from_world(target, &pose, &pinhole);
-                    pinhole
-                }
-                None => target.pinhole,
+            let pinhole = match coarse {
+                true => target.pinhole.coarse(subframe_jitter(k, n)),
+                false => target.pinhole,
             };
+            clips.push(clip_from_world(target, &pose, &pinhole));
+            if k == reference {
+                reference_clip = clip_from_world(target, &pose, &target.pinhole);
+            }
             let mut u = self.frame_uniforms(scene, target, &pose, shadow_cell, &pinhole, &colours);
             [u.photosite_r, u.photosite_g, u.photosite_b] = photosite_rows;
             u.slice_start_s = (t - slice / 2.0) as f32;
@@ -427,7 +419,6 @@ impl Renderer {
                     &target.pinhole,
                     &colours,
                 );
-                reference_clip = clip_from_world(target, &pose, &target.pinhole);
                 fine.slice_start_s = u.slice_start_s;
                 fine.slice_end_s = u.slice_end_s;
                 fine.exposure_s = u.exposure_s;
@@ -438,23 +429,19 @@ impl Renderer {
         }
         let base = RenderTarget::frame_base(view) as u64;
         self.queue.write_buffer(&target.frame_uniforms, base, &data);
-        // Re-projected, the reference is shaded at the fine pinhole, the others found in it.
-        let reprojected = coarse && self.subframes == SubFrames::Reprojected;
-        if reprojected {
-            coarse_subframes.retain(|c| c.k != reference);
-        }
-        let from = reprojected.then_some(reference_clip);
+        let reprojection = self.reprojection(target, (n, coarse), reference_clip);
+        let resolved = resolved_subframes((n, coarse, reference), reprojection, &clips);
         let coarse_batches = self.coarse_batches(
             (target, view),
             shot,
-            (&coarse_subframes, from),
+            (&resolved, reprojection),
             &times,
             slice,
         );
         Plan {
             n,
             coarse,
-            reprojected,
+            reprojection: reprojection.map(|r| r.fine),
             reference,
             surface_slot,
             // The pipelines' constants for what every sub-frame shares: the sun (the shader's
@@ -476,15 +463,43 @@ impl Renderer {
         }
     }
 
+    /// How an exposure of `n` sub-frames (`coarse` or not, its middle one's clip from world
+    /// through the fine pinhole `reference_clip`) re-projects its sub-frames but the middle
+    /// one: coarse ones, or a lightly blurred exposure's fine ones (supersampled when drawn;
+    /// shaded forward: deferred shading draws its own), or none.
+    fn reprojection(
+        &self,
+        target: &RenderTarget,
+        (n, coarse): (usize, bool),
+        reference_clip: DMat4,
+    ) -> Option<Reprojection> {
+        if self.subframes != SubFrames::Reprojected || n < 2 {
+            return None;
+        }
+        let fine = !coarse;
+        if fine && self.shading == Shading::Deferred {
+            return None;
+        }
+        let size = if fine {
+            (target.pinhole.width, target.pinhole.height)
+        } else {
+            target.coarse_tile
+        };
+        Some(Reprojection {
+            fine,
+            reference_clip,
+            size,
+        })
+    }
+
     /// The coarse sub-frames' batches, for their resolve (written to the target's buffer):
     /// each sub-frame's tile, slice and jitter; and the tiles drawn, a batch at a time: all of
-    /// them, or, where they are re-projected from the reference at the fine pinhole (its clip
-    /// from world `from`), none.
+    /// them, or, where they are re-projected from the reference at the fine pinhole, none.
     fn coarse_batches(
         &self,
         (target, view): (&RenderTarget, usize),
         shot: &Shot,
-        (subframes, from): (&[CoarseSubframe], Option<DMat4>),
+        (subframes, reprojection): (&[CoarseSubframe], Option<Reprojection>),
         times: &[f64],
         slice: f64,
     ) -> Vec<Vec<CoarseTile>> {
@@ -496,15 +511,16 @@ impl Renderer {
             let c = COARSE_ATLAS_COLUMNS as usize;
             ((t % c) as u32 * tw, (t / c) as u32 * th)
         };
-        // A re-projected tile's pixel from the fine reference's pixel and depth.
+        // A re-projected sub-frame's pixel from the fine reference's pixel and depth.
         let fine = pixel_from_clip((target.pinhole.width, target.pinhole.height));
-        let reference = from.map(|clip| clip.inverse() * fine.inverse());
-        let pixel = pixel_from_clip((tw, th));
-        let from_reference = |c: &CoarseSubframe| match reference {
-            Some(r) => (pixel * c.clip_from_world * r).as_mat4(),
+        let from_reference = |c: &CoarseSubframe| match reprojection {
+            Some(r) => {
+                let reference = r.reference_clip.inverse() * fine.inverse();
+                (pixel_from_clip(r.size) * c.clip_from_world * reference).as_mat4()
+            }
             None => glam::Mat4::IDENTITY,
         };
-        let reprojected = from.is_some();
+        let reprojected = reprojection.is_some();
         let mut batches = Vec::new();
         for (b, batch) in subframes.chunks(per_batch).enumerate() {
             let drawn = if reprojected { 0 } else { batch.len() };
@@ -552,11 +568,48 @@ impl Renderer {
     }
 }
 
-/// One coarse sub-frame: its index, its pinhole's jitter and its clip from world.
+/// One sub-frame the resolve adds: its index, its pinhole's jitter (coarse) and its clip from
+/// world.
 struct CoarseSubframe {
     k: usize,
     jitter: DVec2,
     clip_from_world: DMat4,
+}
+
+/// How an exposure's sub-frames are re-projected from the reference (see
+/// [`Renderer::reprojection`]).
+#[derive(Clone, Copy)]
+struct Reprojection {
+    /// The sub-frames are fine (a lightly blurred exposure's), not coarse.
+    fine: bool,
+    /// The reference's clip from world through the fine pinhole.
+    reference_clip: DMat4,
+    /// The re-projected sub-frames' views, pixels: the coarse tile or the fine pinhole.
+    size: (u32, u32),
+}
+
+/// The sub-frames the resolve adds, of an exposure of `n` (`coarse` or not, the middle one
+/// `reference`, each's clip from world in `clips`): drawn coarse, all; re-projected, all but
+/// the reference (coarse ones with their jitter); else none.
+fn resolved_subframes(
+    (n, coarse, reference): (usize, bool, usize),
+    reprojection: Option<Reprojection>,
+    clips: &[DMat4],
+) -> Vec<CoarseSubframe> {
+    let subframe = |k: usize| CoarseSubframe {
+        k,
+        jitter: if coarse {
+            subframe_jitter(k, n)
+        } else {
+            DVec2::ZERO
+        },
+        clip_from_world: clips[k],
+    };
+    match (coarse, reprojection) {
+        (_, Some(_)) => (0..n).filter(|&k| k != reference).map(subframe).collect(),
+        (true, None) => (0..n).map(subframe).collect(),
+        (false, None) => Vec::new(),
+    }
 }
 
 /// How one exposure is drawn (see [`Renderer::render_shot`]).
@@ -565,8 +618,9 @@ struct Plan {
     n: usize,
     /// Drawn coarse.
     coarse: bool,
-    /// Drawn coarse, the sub-frames but the reference re-projected from it.
-    reprojected: bool,
+    /// The sub-frames but the reference re-projected from it: `Some(fine)`, fine ones (a
+    /// lightly blurred exposure's) or coarse ones.
+    reprojection: Option<bool>,
     /// The sub-frame at the frame's time.
     reference: usize,
     /// The uniform slot of the surface outputs of an exposure drawn coarse.
@@ -582,12 +636,13 @@ struct Plan {
 }
 
 impl Plan {
-    /// The supersampled sub-frames: all, or none when they are coarse.
+    /// The supersampled sub-frames: all; none when they are coarse; the reference alone when
+    /// the others are fine and re-projected from it.
     fn supersampled(&self) -> std::ops::Range<usize> {
-        if self.coarse {
-            0..0
-        } else {
-            0..self.n
+        match (self.coarse, self.reprojection) {
+            (true, _) => 0..0,
+            (false, Some(true)) => self.reference..self.reference + 1,
+            (false, _) => 0..self.n,
         }
     }
 }
@@ -598,8 +653,8 @@ fn clip_from_world(target: &RenderTarget, pose: &Pose2, pinhole: &Pinhole) -> DM
     pinhole.clip_from_camera() * DMat4::from(world_from_cam.inverse())
 }
 
-/// A coarse tile's pixel (homogeneous: x w, y w, depth, w) from its clip coordinates: the
-/// viewport's map for a tile of `size` pixels.
+/// A pixel (homogeneous: x w, y w, depth, w) from clip coordinates: the viewport's map for a
+/// view of `size` pixels (a coarse tile, or the fine pinhole).
 fn pixel_from_clip((w, h): (u32, u32)) -> DMat4 {
     let (w, h) = (w as f64, h as f64);
     DMat4::from_cols(

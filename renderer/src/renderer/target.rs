@@ -225,8 +225,10 @@ impl Renderer {
             &edge_mask_view,
         ]);
         let coarse_view = view(&t.coarse);
-        let (coarse_uniforms, coarse_bind_group) =
-            self.coarse_bind_group([&coarse_view, &centre_view], [&pinhole_view, &depth_view]);
+        let (coarse_uniforms, coarse_bind_group) = self.coarse_bind_group(
+            [&coarse_view, &centre_view, &subpixel_view],
+            [&pinhole_view, &depth_view],
+        );
         let glare_views = [view(&t.glare[0]), view(&t.glare[1])];
         let sensor_bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sensor bind group"),
@@ -336,11 +338,11 @@ impl Renderer {
     }
 
     /// The coarse resolve's batch uniforms (one slot a batch) and its group: the atlas, the
-    /// centre look-up table, the batch's uniforms; the pinhole's radiance, its sampler and its
-    /// depth (the reference that re-projected sub-frames are found in).
+    /// centre and sub-pixel look-up tables, the batch's uniforms; the pinhole's radiance, its
+    /// sampler and its depth (the reference that re-projected sub-frames are found in).
     fn coarse_bind_group(
         &self,
-        [atlas, centre]: [&wgpu::TextureView; 2],
+        [atlas, centre, subpixel]: [&wgpu::TextureView; 3],
         [pinhole, pinhole_depth]: [&wgpu::TextureView; 2],
     ) -> (wgpu::Buffer, wgpu::BindGroup) {
         let uniforms = uniform_buffer(
@@ -357,6 +359,7 @@ impl Renderer {
                 entry(3, wgpu::BindingResource::TextureView(pinhole)),
                 entry(4, wgpu::BindingResource::Sampler(&self.linear_clamp)),
                 entry(5, wgpu::BindingResource::TextureView(pinhole_depth)),
+                entry(6, wgpu::BindingResource::TextureView(subpixel)),
                 entry(
                     2,
                     wgpu::BindingResource::Buffer(wgpu::BufferBinding {
