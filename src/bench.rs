@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 24] = [
+const CASES: [&str; 26] = [
     "still",
     "still_rgb",
     "still_start",
@@ -79,6 +79,8 @@ const CASES: [&str; 24] = [
     "batch16_targets",
     "blur16",
     "blur16_drawn",
+    "blur16_near",
+    "blur16_near_drawn",
     "blur5",
     "blur5_drawn",
     "detect",
@@ -177,29 +179,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             cases.push(case?);
         }
     }
-    // blur16 (coarse sub-frames) and blur5 (a lightly blurred exposure's, supersampled when
-    // drawn): re-projected from the middle one (the default), and all drawn (the renderer
-    // before issue 19's item 3).
-    for (name, subframes, blur) in [
-        ("blur16", renderer.subframes(), BLUR16),
-        ("blur16_drawn", SubFrames::Drawn, BLUR16),
-        ("blur5", renderer.subframes(), BLUR5),
-        ("blur5_drawn", SubFrames::Drawn, BLUR5),
-    ] {
-        if wanted(name) {
-            let before = renderer.subframes();
-            renderer.set_subframes(subframes);
-            let case = blur_case(
-                (name, &renderer, blur),
-                &gpu_scene,
-                &target,
-                &scene,
-                args.frames / 10,
-            );
-            renderer.set_subframes(before);
-            cases.push(case?);
-        }
-    }
+    cases.extend(blur_cases(
+        &mut renderer,
+        (&gpu_scene, &target, &scene),
+        args.frames / 10,
+        &wanted,
+    )?);
     if [
         "detect",
         "detect_noisy",
@@ -487,6 +472,59 @@ fn detect_and_map_cases(
     Ok(cases)
 }
 
+/// The blurred cases that `wanted` names, through `renderer` (its sub-frames set as each asks,
+/// then restored) on `scene` (uploaded as `gpu_scene`) into `target`, `frames` each.
+fn blur_cases(
+    renderer: &mut Renderer,
+    (gpu_scene, target, scene): (
+        &swarmcam_renderer::gpu_scene::GpuScene,
+        &swarmcam_renderer::RenderTarget,
+        &Scene,
+    ),
+    frames: u32,
+    wanted: &dyn Fn(&str) -> bool,
+) -> Result<Vec<Case>> {
+    let mut cases = Vec::new();
+    // blur16 (coarse sub-frames) and blur5 (a lightly blurred exposure's, supersampled when
+    // drawn): re-projected from the middle one (the default), and all drawn (the renderer
+    // before issue 19's item 3).
+    // blur16_near: blur16's motion over the views of `still` (cubes near), indoors (a 10 ms
+    // exposure, so the lens travels a few millimetres): re-projected sub-frames draw the near
+    // cubes' parts of their tiles directly.
+    let indoor = Scene {
+        sun: None,
+        ambient_lux: swarmcam_core::scene::INDOOR_ILLUMINANCE_LUX,
+        ..scene.clone()
+    };
+    let near_views = still_views(&indoor, STILL_VIEWS, 0);
+    let indoor_gpu = if wanted("blur16_near") || wanted("blur16_near_drawn") {
+        Some(renderer.upload_scene(&indoor)?)
+    } else {
+        None
+    };
+    for (name, subframes, blur, near) in [
+        ("blur16", renderer.subframes(), BLUR16, false),
+        ("blur16_drawn", SubFrames::Drawn, BLUR16, false),
+        ("blur16_near", renderer.subframes(), BLUR16, true),
+        ("blur16_near_drawn", SubFrames::Drawn, BLUR16, true),
+        ("blur5", renderer.subframes(), BLUR5, false),
+        ("blur5_drawn", SubFrames::Drawn, BLUR5, false),
+    ] {
+        if wanted(name) {
+            let before = renderer.subframes();
+            renderer.set_subframes(subframes);
+            let (gpu, plain, views) = match (near, &indoor_gpu) {
+                (true, Some(g)) => (g, &indoor, Some(&near_views[..])),
+                _ => (gpu_scene, scene, None),
+            };
+            let case = blur_case((name, renderer, blur), gpu, target, (plain, views), frames);
+            renderer.set_subframes(before);
+            cases.push(case?);
+        }
+    }
+    Ok(cases)
+}
+
 /// A blurred case's motion: forward speed (m/s), turn (deg/s), sub-frames asked for.
 type Blur = (f64, f64, usize);
 /// `blur16`: driving 0.2 m/s and turning 60 deg/s, 16 sub-frames (17: the count is made odd so
@@ -495,29 +533,38 @@ const BLUR16: Blur = (0.2, 60.0, 16);
 /// `blur5`: driving 0.2 m/s and turning 20 deg/s, 5 sub-frames, supersampled when drawn.
 const BLUR5: Blur = (0.2, 20.0, 5);
 
-/// A blurred case: the first rover's start pose, turning a little more every frame, moving
-/// during the exposure as `blur` says, the full sensor chain, noise included.
+/// A blurred case: the first rover's start pose, turning a little more every frame (or, given
+/// `views`, each in turn), moving during the exposure as `blur` says, the full sensor chain,
+/// noise included.
 fn blur_case(
     (name, renderer, (speed, turn, subframes)): (&'static str, &Renderer, Blur),
     scene: &swarmcam_renderer::gpu_scene::GpuScene,
     target: &swarmcam_renderer::RenderTarget,
-    plain: &Scene,
+    (plain, views): (&Scene, Option<&[Pose2]>),
     frames: u32,
 ) -> Result<Case> {
     let frames = frames.max(5);
     let cam = CameraModel::swarmie();
     let start = rover_start_poses(3)[0];
-    let mut shot = swarmcam_renderer::Shot::still(plain, &cam, start);
+    let pose = |i: u32| match views {
+        Some(v) => v[i as usize % v.len()],
+        None => Pose2 {
+            heading_rad: start.heading_rad + i as f64 * 0.01,
+            ..start
+        },
+    };
+    let mut shot = swarmcam_renderer::Shot::still(plain, &cam, pose(0));
     shot.motion = swarmcam_core::motion::Motion::new(speed, turn)?;
     shot.subframes = Some(subframes);
     for i in 0..3 {
-        shot.seed = i;
+        shot.seed = i as u64;
+        shot.pose = pose(i);
         renderer.render_shot(scene, target, &shot)?;
     }
     let t0 = Instant::now();
     for i in 0..frames {
         shot.seed = i as u64;
-        shot.pose.heading_rad = start.heading_rad + i as f64 * 0.01;
+        shot.pose = pose(i);
         std::hint::black_box(renderer.render_shot(scene, target, &shot)?);
     }
     let s = t0.elapsed().as_secs_f64();

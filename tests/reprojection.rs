@@ -18,11 +18,24 @@ struct View {
     pose: Pose2,
     motion: Motion,
     subframes: Option<usize>,
+    /// Near occluders fill so much of its tiles that all its sub-frames are drawn.
+    all_drawn: bool,
 }
 
 /// The mean of the tags' worst corner errors ([`corner_errors`]).
 fn mean_worst(e: &[(glam::DVec2, f64, f64)]) -> f64 {
     e.iter().map(|t| t.2).sum::<f64>() / e.len().max(1) as f64
+}
+
+/// Six cubes in two rows just ahead of the lens.
+fn six_close() -> String {
+    let mut toml = String::new();
+    for x in [0.27, 0.36] {
+        for y in [-0.09, 0.0, 0.09] {
+            toml += &format!("[[cube]]\nposition_m = [{x}, {y}]\n");
+        }
+    }
+    toml
 }
 
 fn views() -> Vec<View> {
@@ -36,6 +49,7 @@ fn views() -> Vec<View> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::new(0.1, 90.0).unwrap(),
             subframes: None,
+            all_drawn: false,
         },
         View {
             name: "the sunlit pile turning, colour, 17 sub-frames",
@@ -44,6 +58,7 @@ fn views() -> Vec<View> {
             pose: Pose2::new_deg(0.8, -3.05, 90.0),
             motion: Motion::new(0.0, 60.0).unwrap(),
             subframes: Some(17),
+            all_drawn: false,
         },
         View {
             name: "a near cube, driving and turning, 31 sub-frames",
@@ -52,6 +67,25 @@ fn views() -> Vec<View> {
             pose: Pose2::new_deg(0.0, 0.0, 0.0),
             motion: Motion::new(0.3, -120.0).unwrap(),
             subframes: Some(31),
+            all_drawn: false,
+        },
+        View {
+            name: "a cube beside the lens, driving fast and turning",
+            scene: scene("[[cube]]\nposition_m = [0.27, 0.07]\n"),
+            cam: CameraModel::swarmie_rgb(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::new(0.5, 150.0).unwrap(),
+            subframes: Some(31),
+            all_drawn: false,
+        },
+        View {
+            name: "six cubes close ahead, driving fast and turning",
+            scene: scene(&six_close()),
+            cam: CameraModel::swarmie_rgb(),
+            pose: Pose2::new_deg(0.0, 0.0, 0.0),
+            motion: Motion::new(0.5, 150.0).unwrap(),
+            subframes: Some(31),
+            all_drawn: true,
         },
     ]
 }
@@ -82,6 +116,10 @@ fn issue_19_reprojected_subframes_match_drawn_ones() {
         let a = shoot_on(drawing_renderer(), &v.scene, &v.cam, &drawn);
         let b = shoot_on(renderer(), &v.scene, &v.cam, &drawn);
         let name = v.name;
+        if v.all_drawn {
+            assert!(a == b, "{name}: not all drawn");
+            continue;
+        }
         assert!(a.rgb != b.rgb, "{name}: not re-projected");
         assert!(
             a.range == b.range && a.ids == b.ids,
@@ -133,7 +171,8 @@ fn issue_19_drawn_blur_matches_the_analytic_length() {
 
 /// A lightly blurred exposure's few sub-frames, re-projected from the middle one at the fine
 /// pinhole (each output pixel's 2 x 2 sub-pixels found in it), against the same sub-frames
-/// supersampled (drawn): really re-projected, the same surface outputs, as bright (0.5 %), not
+/// supersampled (drawn); all drawn where near occluders would move against their background
+/// (the fine path has no rectangles drawn directly). Re-projected: really re-projected, the same surface outputs, as bright (0.5 %), not
 /// shifted (0.1 px), within 0.006 RMS and 0.02 FLIP (measured 0.0013 to 0.0042 and 0.0016 to
 /// 0.012; the drawn frame adds 21 sub-frames one half-float blend at a time, the re-projected
 /// in single precision in one pass), the same tags read with their corners as close (on
@@ -150,6 +189,7 @@ fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
             Pose2::new_deg(0.0, 0.0, 0.0),
             Motion::new(0.0, 20.0).unwrap(),
             None,
+            false,
         ),
         (
             "the pile driving and turning, colour, 5 sub-frames",
@@ -158,17 +198,28 @@ fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
             Pose2::new_deg(0.8, -3.05, 90.0),
             Motion::new(0.25, -30.0).unwrap(),
             Some(5),
+            false,
         ),
         (
-            "three cubes, 21 sub-frames (two batches)",
+            "three cubes turning, 21 sub-frames (two batches)",
+            three.clone(),
+            CameraModel::swarmie_rgb(),
+            Pose2::new_deg(0.0, 0.0, 0.0),
+            Motion::new(0.0, 25.0).unwrap(),
+            Some(21),
+            false,
+        ),
+        (
+            "three cubes driving and turning, 21 sub-frames: near cubes move against the floor",
             three,
             CameraModel::swarmie_rgb(),
             Pose2::new_deg(0.0, 0.0, 0.0),
             Motion::new(0.1, 25.0).unwrap(),
             Some(21),
+            true,
         ),
     ];
-    for (name, s, cam, pose, motion, subframes) in views {
+    for (name, s, cam, pose, motion, subframes, all_drawn) in views {
         let mut shot = clean_shot(&s, &cam, pose);
         shot.motion = motion;
         shot.subframes = subframes;
@@ -179,6 +230,10 @@ fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
         );
         let a = shoot_on(drawing_renderer(), &s, &cam, &shot);
         let b = shoot_on(renderer(), &s, &cam, &shot);
+        if all_drawn {
+            assert!(a == b, "{name}: not all drawn");
+            continue;
+        }
         let (la, lb) = (linear_green(&a), linear_green(&b));
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
         let brightness = mean(&lb) / mean(&la);

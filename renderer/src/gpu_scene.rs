@@ -248,6 +248,9 @@ pub struct GpuScene {
     /// Materials of this scene's own in place of a model's (model, primitive): its floor's
     /// and walls'.
     pub(crate) materials: Vec<((usize, usize), wgpu::BindGroup)>,
+    /// The world bounds of what can hide another surface: where a re-projected sub-frame is
+    /// drawn directly.
+    pub(crate) occluders: Vec<(DVec3, DVec3)>,
 }
 
 impl GpuScene {
@@ -262,16 +265,21 @@ impl GpuScene {
 }
 
 impl GpuScene {
-    /// Uploads `scene`.
+    /// Uploads `scene`, its occluders bounded by each model's bounds `model_bounds` (in
+    /// [`MODELS`] order).
     pub fn new(
         device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        tag_layout: &wgpu::BindGroupLayout,
-        shade_layout: &wgpu::BindGroupLayout,
+        (queue, tag_layout, shade_layout): (
+            &wgpu::Queue,
+            &wgpu::BindGroupLayout,
+            &wgpu::BindGroupLayout,
+        ),
         scene: &Scene,
         materials: Vec<((usize, usize), wgpu::BindGroup)>,
+        model_bounds: &[([f32; 3], [f32; 3])],
     ) -> Result<Self> {
         let (per_model, mut tag_ids) = build_instances(scene);
+        let occluders = crate::renderer::occluders(&per_model, model_bounds);
         let instances = per_model
             .iter()
             .zip(MODELS)
@@ -378,6 +386,7 @@ impl GpuScene {
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             scene: scene.clone(),
             instances,
+            occluders,
             tag_ids,
             tag_bind_group,
             shade_bind_group,

@@ -170,6 +170,8 @@ pub struct Renderer {
     pub(crate) queue: wgpu::Queue,
     adapter_name: String,
     pub(crate) models: Vec<Vec<GpuPrimitive>>,
+    /// Each model's bounds (in [`MODELS`] order): what a scene's occluders are made of.
+    model_bounds: Vec<([f32; 3], [f32; 3])>,
     /// Floor materials made so far, by material and seed (at most [`SURFACE_CACHE`]).
     #[allow(clippy::type_complexity)]
     surfaces: std::sync::Mutex<Vec<((GroundMaterial, u64), wgpu::BindGroup)>>,
@@ -235,6 +237,7 @@ impl Renderer {
             linear_clamp: sampler("linear clamp sampler", wgpu::FilterMode::Linear, None),
             nearest_clamp: sampler("nearest clamp sampler", wgpu::FilterMode::Nearest, None),
             models: gpu_models,
+            model_bounds: models.iter().map(Model::bounds).collect(),
             surfaces: std::sync::Mutex::new(Vec::new()),
             adapter_name: gpu.adapter_name.clone(),
             device,
@@ -264,11 +267,14 @@ impl Renderer {
         let materials = self.surface_materials(scene);
         GpuScene::new(
             &self.device,
-            &self.queue,
-            &self.scene.tag_layout,
-            &self.shade.scene_layout,
+            (
+                &self.queue,
+                &self.scene.tag_layout,
+                &self.shade.scene_layout,
+            ),
             scene,
             materials,
+            &self.model_bounds,
         )
     }
 
@@ -356,8 +362,11 @@ impl Renderer {
 }
 
 mod frame;
+mod occluders;
+pub(crate) use occluders::occluders;
 mod pinhole;
 mod shot;
+mod subframes;
 mod target;
 
 pub use frame::{Frame, Hdr};

@@ -98,9 +98,13 @@ pub fn distort() -> String {
 /// Coarse sub-frames a batch at most: the tiles of one atlas (`TILES` in coarse.wgsl).
 pub const COARSE_TILES: u32 = 20;
 
+/// Rectangles drawn directly a re-projected coarse tile at most (`DRAWN_RECTS` in coarse.wgsl).
+pub const DRAWN_RECTS: u32 = 4;
+
 /// The coarse sub-frames' resolve into the lens image.
 pub fn coarse() -> String {
-    let tiles = format!("const TILES: u32 = {COARSE_TILES}u;\n");
+    let tiles =
+        format!("const TILES: u32 = {COARSE_TILES}u;\nconst DRAWN_RECTS: u32 = {DRAWN_RECTS}u;\n");
     [
         FULLSCREEN,
         SHUTTER,

@@ -7,10 +7,12 @@
 use crate::renderer::{RenderTarget, SurfaceOutput, COARSE_SCALE};
 use crate::shaders;
 
+use super::scene::CoarseTile;
 use super::{
     attachment, bind_group_layout, clear_first, clear_photosites_first, flag, fullscreen_draw,
-    fullscreen_pipeline, sampler_entry, shader_module, subframe_uniform_entry, texture_entry,
-    ADD_SHARE, D2, FLOAT, INSTANCE_FORMAT, PHOTOSITES_FORMAT, RADIANCE_FORMAT, UNFILTERABLE,
+    fullscreen_pipeline, pipeline_layout, sampler_entry, shader_module, subframe_uniform_entry,
+    texture_entry, ADD_SHARE, D2, DEPTH_FORMAT, FLOAT, INSTANCE_FORMAT, PHOTOSITES_FORMAT,
+    RADIANCE_FORMAT, UNFILTERABLE,
 };
 
 /// A colour sensor's photosites' light, summed over the sub-frames as the radiance is: all four
@@ -39,8 +41,21 @@ pub(crate) struct CoarseBatchUniforms {
     pub(crate) photosite_g: [f32; 4],
     pub(crate) photosite_b: [f32; 4],
     pub(crate) drawn_tiles: u32,
-    pub(crate) _pad: [u32; 3],
+    pub(crate) rect_tiles: u32,
+    pub(crate) _pad: [u32; 2],
     pub(crate) tiles: [CoarseTileUniforms; shaders::COARSE_TILES as usize],
+    pub(crate) rects: [TileRectsUniforms; shaders::COARSE_TILES as usize],
+}
+
+/// A re-projected tile's rectangles drawn directly (coarse.wgsl's `TileRects`).
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct TileRectsUniforms {
+    /// The reach of the stamp's edge test, fine pixels.
+    pub(crate) edge_px: f32,
+    pub(crate) _pad: [f32; 3],
+    /// x0, y0, x1, y1, tile pixels; none where empty.
+    pub(crate) drawn: [[f32; 4]; shaders::DRAWN_RECTS as usize],
 }
 
 /// One coarse sub-frame of a batch (coarse.wgsl's `CoarseTile`).
@@ -58,11 +73,12 @@ pub(crate) struct CoarseTileUniforms {
 
 impl CoarseBatchUniforms {
     /// A batch of `tiles` (each its jitter, atlas origin and slice of time; the first `drawn`
-    /// drawn in their own tiles, the rest re-projected from the reference) of an exposure of
+    /// drawn in their own tiles, the rest re-projected from the reference, the first `rects`
+    /// of those with rectangles drawn directly) of an exposure of
     /// `exposure_s` read out over `readout_s`, in tiles of `tile` pixels, for a sensor whose
     /// colour filters' rows are `photosite_rows` ([`super::sensor::filter_rows`]).
     pub(crate) fn new(
-        (tiles, drawn): (&[CoarseTileUniforms], usize),
+        (tiles, drawn, rects): (&[(CoarseTileUniforms, TileRectsUniforms)], usize, usize),
         exposure_s: f64,
         readout_s: f64,
         tile: (u32, u32),
@@ -79,10 +95,14 @@ impl CoarseBatchUniforms {
             photosite_g,
             photosite_b,
             drawn_tiles: drawn as u32,
-            _pad: [0; 3],
+            rect_tiles: rects as u32,
+            _pad: [0; 2],
             tiles: [CoarseTileUniforms::default(); shaders::COARSE_TILES as usize],
+            rects: [TileRectsUniforms::default(); shaders::COARSE_TILES as usize],
         };
-        u.tiles[..tiles.len()].copy_from_slice(tiles);
+        for (k, (tile, rects)) in tiles.iter().enumerate() {
+            (u.tiles[k], u.rects[k]) = (*tile, *rects);
+        }
         u
     }
 }
@@ -106,8 +126,10 @@ pub(crate) struct LensPass {
     surface_pipelines: [wgpu::RenderPipeline; 2],
     /// By whether the sub-frames are coarse or fine (re-projected at the fine pinhole, each
     /// pixel's sub-pixels as the warp takes them), by whether it writes a colour sensor's
-    /// photosites.
-    coarse_resolve: [[wgpu::RenderPipeline; 2]; 2],
+    /// photosites, by whether re-projected tiles have rectangles drawn directly.
+    coarse_resolve: [[[wgpu::RenderPipeline; 2]; 2]; 2],
+    /// The stamp, in re-projected tiles' rectangles drawn directly, of the texels drawn.
+    stamp: wgpu::RenderPipeline,
 }
 
 impl LensPass {
@@ -210,30 +232,57 @@ impl LensPass {
         let coarse = shader_module(device, "coarse.wgsl", shaders::coarse());
         let coarse_resolve = ["fs_resolve_coarse", "fs_resolve_fine"].map(|entry| {
             [false, true].map(|photosites| {
-                fullscreen_pipeline(
-                    device,
-                    "coarse resolve pipeline",
-                    &coarse,
-                    entry,
-                    &coarse_layout,
-                    &[
-                        Some(wgpu::ColorTargetState {
-                            format: RADIANCE_FORMAT,
-                            blend: Some(ADD_SHARE),
-                            write_mask: wgpu::ColorWrites::ALL,
-                        }),
-                        photosites.then_some(ADD_PHOTOSITES),
-                    ],
-                    &[("PHOTOSITES", flag(photosites))],
-                )
+                [false, true].map(|rects| {
+                    fullscreen_pipeline(
+                        device,
+                        "coarse resolve pipeline",
+                        &coarse,
+                        entry,
+                        &coarse_layout,
+                        &[
+                            Some(wgpu::ColorTargetState {
+                                format: RADIANCE_FORMAT,
+                                blend: Some(ADD_SHARE),
+                                write_mask: wgpu::ColorWrites::ALL,
+                            }),
+                            photosites.then_some(ADD_PHOTOSITES),
+                        ],
+                        &[("PHOTOSITES", flag(photosites)), ("RECTS", flag(rects))],
+                    )
+                })
             })
         });
+        let stamp = stamp_pipeline(device, &coarse, &coarse_layout);
         LensPass {
             layout,
             coarse_layout,
             pipelines,
             surface_pipelines,
             coarse_resolve,
+            stamp,
+        }
+    }
+
+    /// Opens the atlas's depth, in `tiles`' rectangles (of the batch whose uniforms are at byte
+    /// `at`), where their samples are drawn directly, and shuts it everywhere else: what
+    /// [`super::scene::ScenePasses::record_coarse`] then draws `masked`.
+    pub(crate) fn record_stamp(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        tiles: &[CoarseTile],
+        at: u32,
+    ) {
+        let mut pass =
+            super::depth_only_pass(enc, "coarse stamp pass", &target.coarse_depth_view, 0.0);
+        pass.set_pipeline(&self.stamp);
+        pass.set_bind_group(0, &target.coarse_bind_group, &[at]);
+        let (tw, th) = target.coarse_tile;
+        for tile in tiles {
+            let ((ox, oy), (x, y, w, h)) = (tile.origin, tile.scissor);
+            pass.set_viewport(ox as f32, oy as f32, tw as f32, th as f32, 0.0, 1.0);
+            pass.set_scissor_rect(ox + x, oy + y, w, h);
+            pass.draw(0..3, tile.index..tile.index + 1);
         }
     }
 
@@ -291,12 +340,13 @@ impl LensPass {
 
     /// Adds a batch of coarse sub-frames' shares (its uniforms at byte `at`; `fine`: the
     /// sub-frames re-projected at the fine pinhole; with `photosites`, to a colour sensor's
-    /// photosites too); `first` starts the sum.
+    /// photosites too; `rects`: re-projected tiles have rectangles drawn directly); `first`
+    /// starts the sum.
     pub(crate) fn record_coarse_resolve(
         &self,
         enc: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
-        [first, fine, photosites]: [bool; 3],
+        [first, fine, photosites, rects]: [bool; 4],
         at: u32,
     ) {
         fullscreen_draw(
@@ -308,9 +358,46 @@ impl LensPass {
                     .then(|| attachment(&target.photosites_view, clear_photosites_first(first)))
                     .flatten(),
             ],
-            &self.coarse_resolve[usize::from(fine)][usize::from(photosites)],
+            &self.coarse_resolve[usize::from(fine)][usize::from(photosites)][usize::from(rects)],
             &target.coarse_bind_group,
             &[at],
         );
     }
+}
+
+/// The stamp's pipeline: a tile's rectangle at a time (its viewport and scissor, its index
+/// the instance), depth alone, written everywhere it covers.
+fn stamp_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::BindGroupLayout,
+) -> wgpu::RenderPipeline {
+    let layout = pipeline_layout(device, "coarse stamp pipeline", &[Some(layout)]);
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("coarse stamp pipeline"),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_stamp"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Always),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs_stamp"),
+            compilation_options: Default::default(),
+            targets: &[],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
 }

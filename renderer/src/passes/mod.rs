@@ -304,6 +304,28 @@ pub(crate) fn clear_first(first: bool) -> wgpu::LoadOp<wgpu::Color> {
     }
 }
 
+/// A pass that writes depth alone into `view`, cleared to `clear` first, and keeps it.
+pub(crate) fn depth_only_pass<'e>(
+    enc: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    view: &wgpu::TextureView,
+    clear: f32,
+) -> wgpu::RenderPass<'e> {
+    enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(clear),
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        ..Default::default()
+    })
+}
+
 /// The photosites' target's load op: cleared to zero in all four channels (the blue photosite
 /// is the fourth) by the first sub-frame, loaded by the others.
 pub(crate) fn clear_photosites_first(first: bool) -> wgpu::LoadOp<wgpu::Color> {
@@ -362,7 +384,7 @@ pub(crate) fn draw_model(
 mod uniform_layout_tests {
     //! Every uniform struct's WGSL layout, as naga lays it out, against its Rust twin: the same
     //! members in the same order, at the same offsets, of the same sizes, and the same total size.
-    use super::lens::{CoarseBatchUniforms, CoarseTileUniforms};
+    use super::lens::{CoarseBatchUniforms, CoarseTileUniforms, TileRectsUniforms};
     use super::scene::MaterialUniforms;
     use super::sensor::SensorUniforms;
     use super::FrameUniforms;
@@ -523,8 +545,10 @@ mod uniform_layout_tests {
                 photosite_g,
                 photosite_b,
                 drawn_tiles,
+                rect_tiles,
                 _pad,
                 tiles,
+                rects,
             }),
         );
         check(
@@ -537,6 +561,16 @@ mod uniform_layout_tests {
                 slice_s,
                 _pad,
                 from_reference,
+            }),
+        );
+        check(
+            "coarse",
+            &coarse,
+            "TileRects",
+            rust_fields!(TileRectsUniforms {
+                edge_px,
+                _pad,
+                drawn,
             }),
         );
     }

@@ -269,11 +269,14 @@ pub(crate) struct ScenePasses {
     pipelines: ScenePipelines,
 }
 
-/// Where one coarse sub-frame goes: its uniform slot's offset and its tile's origin in the
-/// atlas.
+/// Where one coarse sub-frame goes: its uniform slot's offset, its tile's origin in the atlas
+/// and its index in its batch, and the part of the tile drawn (x, y, width, height, tile
+/// pixels): all of it, or, re-projected, one of its rectangles drawn directly.
 pub(crate) struct CoarseTile {
     pub(crate) offset: u32,
     pub(crate) origin: (u32, u32),
+    pub(crate) index: u32,
+    pub(crate) scissor: (u32, u32, u32, u32),
 }
 
 impl ScenePasses {
@@ -494,31 +497,50 @@ impl ScenePasses {
         Self::draw(&mut render, pipelines, at, offset);
     }
 
-    /// A batch of coarse sub-frames' radiance, each into its tile of the atlas, in one pass.
+    /// A batch of coarse sub-frames' radiance, each into its tile of the atlas (the part
+    /// [`CoarseTile::scissor`] says), in one pass; `masked`: only where the stamp
+    /// (`LensPass::record_stamp`) opened the depth, the rest left at alpha 0.
     pub(crate) fn record_coarse(
         &self,
         enc: &mut wgpu::CommandEncoder,
         at: &SceneDraw<'_>,
         tiles: &[CoarseTile],
-        background: wgpu::Color,
+        (background, masked): (wgpu::Color, bool),
     ) {
         let target = at.target;
+        let (clear, depth_load) = match masked {
+            true => (
+                wgpu::Color {
+                    a: 0.0,
+                    ..background
+                },
+                wgpu::LoadOp::Load,
+            ),
+            false => (background, wgpu::LoadOp::Clear(1.0)),
+        };
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("coarse scene pass"),
             color_attachments: &[
-                attachment(&target.coarse_view, wgpu::LoadOp::Clear(background)),
+                attachment(&target.coarse_view, wgpu::LoadOp::Clear(clear)),
                 None,
                 None,
             ],
-            depth_stencil_attachment: depth(&target.coarse_depth_view, false),
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.coarse_depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: depth_load,
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
             ..Default::default()
         });
         let (tw, th) = target.coarse_tile;
         let pipelines = self.pipelines.get(ScenePass::Coarse, at.lighting);
         for tile in tiles {
-            let (x, y) = tile.origin;
-            pass.set_viewport(x as f32, y as f32, tw as f32, th as f32, 0.0, 1.0);
-            pass.set_scissor_rect(x, y, tw, th);
+            let ((ox, oy), (x, y, w, h)) = (tile.origin, tile.scissor);
+            pass.set_viewport(ox as f32, oy as f32, tw as f32, th as f32, 0.0, 1.0);
+            pass.set_scissor_rect(ox + x, oy + y, w, h);
             Self::draw(&mut pass, pipelines, at, tile.offset);
         }
     }

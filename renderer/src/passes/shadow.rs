@@ -67,19 +67,7 @@ impl ShadowPass {
         if key.is_none() || target.shadow_key.get() == key {
             return;
         }
-        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("shadow pass"),
-            color_attachments: &[],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &target.shadow_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            ..Default::default()
-        });
+        let mut pass = super::depth_only_pass(enc, "shadow pass", &target.shadow_view, 1.0);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &target.shadow_bind_group, &[offset]);
         for (m, name) in MODELS.iter().enumerate() {

@@ -1,7 +1,7 @@
 //! One exposure: its sub-frames' uniforms, the passes that draw them in one submission (a
 //! frame is the list of them), and the readback.
 
-use glam::{DMat4, DVec2, DVec3, DVec4};
+use glam::{DMat4, DVec3, DVec4};
 
 use swarmcam_core::colour::{light_rgb, luminance};
 use swarmcam_core::frames::{world_from_camera, Pose2};
@@ -11,18 +11,17 @@ use swarmcam_core::scene::GroundMaterial;
 
 use crate::error::{RenderError, Result};
 use crate::gpu_scene::GpuScene;
-use crate::passes::lens::{CoarseBatchUniforms, CoarseTileUniforms, COARSE_BATCH_STRIDE};
+use crate::passes::lens::COARSE_BATCH_STRIDE;
 use crate::passes::scene::{CoarseTile, Lighting, SceneDraw};
 use crate::passes::sensor::filter_rows;
 use crate::passes::shade::ShadeAt;
 use crate::passes::{readback, subframe_offset, FrameUniforms, FRAME_UNIFORM_STRIDE};
-use crate::shaders;
 
 use super::pinhole::Pinhole;
 use super::shot::subframe_jitter;
 use super::{
-    RenderTarget, Renderer, Shading, Shot, SubFrames, COARSE_ATLAS_COLUMNS, GROUND_ALBEDO,
-    SHADOW_AHEAD_M, SHADOW_DEPTH_M, SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT, VIEWS_A_SUBMISSION,
+    RenderTarget, Renderer, Shading, Shot, GROUND_ALBEDO, SHADOW_AHEAD_M, SHADOW_DEPTH_M,
+    SHADOW_HALF_M, SHADOW_SNAP_M, SKY_TINT, VIEWS_A_SUBMISSION,
 };
 
 /// A rendered frame, on the host.
@@ -340,14 +339,26 @@ impl Renderer {
             }
         }
         // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass
-        // (re-projected, none), then one pass that adds all their shares.
+        // (re-projected, only the rectangles drawn directly, near occluders), then one pass
+        // that adds all their shares.
         for (b, tiles) in plan.coarse_batches.iter().enumerate() {
-            if !tiles.is_empty() {
-                self.scene.record_coarse(enc, &draw, tiles, plan.background);
-            }
             let at = RenderTarget::coarse_base(view) + b as u32 * COARSE_BATCH_STRIDE;
+            let masked = plan.reprojection.is_some();
+            if !tiles.is_empty() {
+                if masked {
+                    self.lens.record_stamp(enc, target, tiles, at);
+                }
+                self.scene
+                    .record_coarse(enc, &draw, tiles, (plan.background, masked));
+            }
             let first = b == 0 && plan.reprojection.is_none();
-            let variant = [first, plan.reprojection == Some(true), plan.photosites];
+            let rects = masked && !tiles.is_empty();
+            let variant = [
+                first,
+                plan.reprojection == Some(true),
+                plan.photosites,
+                rects,
+            ];
             self.lens.record_coarse_resolve(enc, target, variant, at);
         }
         if shot.sensor.veiling_glare > 0.0 {
@@ -381,6 +392,7 @@ impl Renderer {
         // Each sub-frame's clip from world (a coarse one's through its jittered coarse pinhole),
         // and the reference's through the fine pinhole: re-projected sub-frames are found there.
         let mut clips = Vec::with_capacity(n);
+        let mut lenses = Vec::with_capacity(n);
         let mut reference_clip = DMat4::IDENTITY;
         let mut put = |slot: usize, u: &FrameUniforms| {
             let at = slot * FRAME_UNIFORM_STRIDE as usize;
@@ -395,6 +407,7 @@ impl Renderer {
                 false => target.pinhole,
             };
             clips.push(clip_from_world(target, &pose, &pinhole));
+            lenses.push(world_from_camera(&pose, &target.camera.mount).translation);
             if k == reference {
                 reference_clip = clip_from_world(target, &pose, &target.pinhole);
             }
@@ -429,8 +442,11 @@ impl Renderer {
         }
         let base = RenderTarget::frame_base(view) as u64;
         self.queue.write_buffer(&target.frame_uniforms, base, &data);
-        let reprojection = self.reprojection(target, (n, coarse), reference_clip);
-        let resolved = resolved_subframes((n, coarse, reference), reprojection, &clips);
+        let (reprojection, resolved) = self.resolved(
+            (scene, target),
+            (n, coarse, reference),
+            (reference_clip, &clips, &lenses),
+        );
         let coarse_batches = self.coarse_batches(
             (target, view),
             shot,
@@ -461,154 +477,6 @@ impl Renderer {
             coarse_batches,
             photosites: shot.sensor.colour.is_some(),
         }
-    }
-
-    /// How an exposure of `n` sub-frames (`coarse` or not, its middle one's clip from world
-    /// through the fine pinhole `reference_clip`) re-projects its sub-frames but the middle
-    /// one: coarse ones, or a lightly blurred exposure's fine ones (supersampled when drawn;
-    /// shaded forward: deferred shading draws its own), or none.
-    fn reprojection(
-        &self,
-        target: &RenderTarget,
-        (n, coarse): (usize, bool),
-        reference_clip: DMat4,
-    ) -> Option<Reprojection> {
-        if self.subframes != SubFrames::Reprojected || n < 2 {
-            return None;
-        }
-        let fine = !coarse;
-        if fine && self.shading == Shading::Deferred {
-            return None;
-        }
-        let size = if fine {
-            (target.pinhole.width, target.pinhole.height)
-        } else {
-            target.coarse_tile
-        };
-        Some(Reprojection {
-            fine,
-            reference_clip,
-            size,
-        })
-    }
-
-    /// The coarse sub-frames' batches, for their resolve (written to the target's buffer):
-    /// each sub-frame's tile, slice and jitter; and the tiles drawn, a batch at a time: all of
-    /// them, or, where they are re-projected from the reference at the fine pinhole, none.
-    fn coarse_batches(
-        &self,
-        (target, view): (&RenderTarget, usize),
-        shot: &Shot,
-        (subframes, reprojection): (&[CoarseSubframe], Option<Reprojection>),
-        times: &[f64],
-        slice: f64,
-    ) -> Vec<Vec<CoarseTile>> {
-        let (tw, th) = target.coarse_tile;
-        let per_batch = shaders::COARSE_TILES as usize;
-        let mut bytes =
-            vec![0u8; subframes.len().div_ceil(per_batch) * COARSE_BATCH_STRIDE as usize];
-        let origin = |t: usize| {
-            let c = COARSE_ATLAS_COLUMNS as usize;
-            ((t % c) as u32 * tw, (t / c) as u32 * th)
-        };
-        // A re-projected sub-frame's pixel from the fine reference's pixel and depth.
-        let fine = pixel_from_clip((target.pinhole.width, target.pinhole.height));
-        let from_reference = |c: &CoarseSubframe| match reprojection {
-            Some(r) => {
-                let reference = r.reference_clip.inverse() * fine.inverse();
-                (pixel_from_clip(r.size) * c.clip_from_world * reference).as_mat4()
-            }
-            None => glam::Mat4::IDENTITY,
-        };
-        let reprojected = reprojection.is_some();
-        let mut batches = Vec::new();
-        for (b, batch) in subframes.chunks(per_batch).enumerate() {
-            let drawn = if reprojected { 0 } else { batch.len() };
-            let uniforms: Vec<CoarseTileUniforms> = batch
-                .iter()
-                .enumerate()
-                .map(|(t, c)| {
-                    let (x, y) = origin(t);
-                    let (t0, t1) = (times[c.k] - slice / 2.0, times[c.k] + slice / 2.0);
-                    CoarseTileUniforms {
-                        jitter_px: [c.jitter.x as f32, c.jitter.y as f32],
-                        origin_px: [x as f32, y as f32],
-                        slice_s: [t0 as f32, t1 as f32],
-                        _pad: [0.0; 2],
-                        from_reference: from_reference(c).to_cols_array_2d(),
-                    }
-                })
-                .collect();
-            let u = CoarseBatchUniforms::new(
-                (&uniforms, drawn),
-                shot.exposure.exposure_s,
-                shot.rolling_shutter_s,
-                (tw, th),
-                filter_rows(&shot.sensor),
-            );
-            let at = b * COARSE_BATCH_STRIDE as usize;
-            bytes[at..at + std::mem::size_of::<CoarseBatchUniforms>()]
-                .copy_from_slice(bytemuck::bytes_of(&u));
-            batches.push(
-                batch[..drawn]
-                    .iter()
-                    .enumerate()
-                    .map(|(t, c)| CoarseTile {
-                        offset: RenderTarget::frame_base(view) + subframe_offset(c.k),
-                        origin: origin(t),
-                    })
-                    .collect(),
-            );
-        }
-        if !bytes.is_empty() {
-            let at = RenderTarget::coarse_base(view) as u64;
-            self.queue.write_buffer(&target.coarse_uniforms, at, &bytes);
-        }
-        batches
-    }
-}
-
-/// One sub-frame the resolve adds: its index, its pinhole's jitter (coarse) and its clip from
-/// world.
-struct CoarseSubframe {
-    k: usize,
-    jitter: DVec2,
-    clip_from_world: DMat4,
-}
-
-/// How an exposure's sub-frames are re-projected from the reference (see
-/// [`Renderer::reprojection`]).
-#[derive(Clone, Copy)]
-struct Reprojection {
-    /// The sub-frames are fine (a lightly blurred exposure's), not coarse.
-    fine: bool,
-    /// The reference's clip from world through the fine pinhole.
-    reference_clip: DMat4,
-    /// The re-projected sub-frames' views, pixels: the coarse tile or the fine pinhole.
-    size: (u32, u32),
-}
-
-/// The sub-frames the resolve adds, of an exposure of `n` (`coarse` or not, the middle one
-/// `reference`, each's clip from world in `clips`): drawn coarse, all; re-projected, all but
-/// the reference (coarse ones with their jitter); else none.
-fn resolved_subframes(
-    (n, coarse, reference): (usize, bool, usize),
-    reprojection: Option<Reprojection>,
-    clips: &[DMat4],
-) -> Vec<CoarseSubframe> {
-    let subframe = |k: usize| CoarseSubframe {
-        k,
-        jitter: if coarse {
-            subframe_jitter(k, n)
-        } else {
-            DVec2::ZERO
-        },
-        clip_from_world: clips[k],
-    };
-    match (coarse, reprojection) {
-        (_, Some(_)) => (0..n).filter(|&k| k != reference).map(subframe).collect(),
-        (true, None) => (0..n).map(subframe).collect(),
-        (false, None) => Vec::new(),
     }
 }
 
@@ -655,7 +523,7 @@ fn clip_from_world(target: &RenderTarget, pose: &Pose2, pinhole: &Pinhole) -> DM
 
 /// A pixel (homogeneous: x w, y w, depth, w) from clip coordinates: the viewport's map for a
 /// view of `size` pixels (a coarse tile, or the fine pinhole).
-fn pixel_from_clip((w, h): (u32, u32)) -> DMat4 {
+pub(super) fn pixel_from_clip((w, h): (u32, u32)) -> DMat4 {
     let (w, h) = (w as f64, h as f64);
     DMat4::from_cols(
         DVec4::new(w / 2.0, 0.0, 0.0, 0.0),
