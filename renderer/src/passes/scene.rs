@@ -525,14 +525,7 @@ impl ScenePasses {
                 None,
                 None,
             ],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &target.coarse_depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: depth_load,
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
+            depth_stencil_attachment: depth_with(&target.coarse_depth_view, depth_load, false),
             ..Default::default()
         });
         let (tw, th) = target.coarse_tile;
@@ -560,10 +553,19 @@ fn depth(
     view: &wgpu::TextureView,
     keep: bool,
 ) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
+    depth_with(view, wgpu::LoadOp::Clear(1.0), keep)
+}
+
+/// A depth attachment, loaded as `load` says, and discarded unless `keep`.
+fn depth_with(
+    view: &wgpu::TextureView,
+    load: wgpu::LoadOp<f32>,
+    keep: bool,
+) -> Option<wgpu::RenderPassDepthStencilAttachment<'_>> {
     Some(wgpu::RenderPassDepthStencilAttachment {
         view,
         depth_ops: Some(wgpu::Operations {
-            load: wgpu::LoadOp::Clear(1.0),
+            load,
             store: if keep {
                 wgpu::StoreOp::Store
             } else {
