@@ -694,19 +694,11 @@ fn bridge8_case(args: &BenchArgs) -> Result<Case> {
 /// search on the clustered layout; "frames" are simulated seconds, so frames/s is simulated
 /// seconds a wall second.
 fn trial_case() -> Result<Case> {
-    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    use swarmcam_sim_bridge::trial::{self, TrialConfig};
     let model = swarmcam_app::trial::visibility_model()?;
     let config = TrialConfig {
         robots: 6,
-        minutes: 30.0,
-        search: Search::Weighted,
-        distribution: swarmcam_core::layout::Distribution::Clustered,
-        seed: 0,
-        arena_m: 15.0,
-        magnetometer: Magnetometer::Ideal,
-        behaviour: Behaviour::BaseCode,
-        slow_on_blob: false,
-        slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
+        ..TrialConfig::default()
     };
     let t = Instant::now();
     std::hint::black_box(trial::run(&config, &mut model.clone(), &model)?);
@@ -721,19 +713,12 @@ fn trial_case() -> Result<Case> {
 /// same trial). "Frames" are simulated seconds.
 fn trial_camera_case(name: &'static str, alone: bool, args: &BenchArgs) -> Result<Case> {
     use swarmcam_app::trial::{CameraOptions, RenderedCamera};
-    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    use swarmcam_sim_bridge::trial::{self, TrialConfig};
     let model = swarmcam_app::trial::visibility_model()?;
     let config = TrialConfig {
-        robots: 3,
         minutes: 2.0,
-        search: Search::Weighted,
-        distribution: swarmcam_core::layout::Distribution::Clustered,
         seed: 1,
-        arena_m: 15.0,
-        magnetometer: Magnetometer::Ideal,
-        behaviour: Behaviour::BaseCode,
-        slow_on_blob: false,
-        slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
+        ..TrialConfig::default()
     };
     let options = CameraOptions {
         alone,

@@ -267,3 +267,63 @@ fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
         );
     }
 }
+
+/// Linear green of a blurred view `shot` of `s`: (every sub-frame supersampled, drawn,
+/// re-projected).
+fn three_ways(s: &Scene, cam: &CameraModel, shot: &swarmcam_renderer::Shot) -> [Vec<f64>; 3] {
+    let mut fine = shot.clone();
+    fine.fine_subframes = true;
+    [
+        shoot_on(drawing_renderer(), s, cam, &fine),
+        shoot_on(drawing_renderer(), s, cam, shot),
+        shoot_on(renderer(), s, cam, shot),
+    ]
+    .map(|f| linear_green(&f))
+}
+
+/// What re-projection leaves out, measured (issue 19, item 3). The glossy layer's change of
+/// view over the exposure: with the glossiest laminate the issue allows (roughness 0.05) on
+/// tags 0.6 and 0.8 m away, driving 0.5 m/s over an indoor exposure (10 ms), the re-projected
+/// frame is as close to every sub-frame supersampled as the drawn one (within a twentieth), and
+/// its gap to the drawn one's error grows by under 0.0005 RMS from matte tags (roughness 1;
+/// measured 0.00025). Samples a fast turn carries past the middle sub-frame's edge (its 2 px
+/// margin) take its edge texel: at 300 deg/s, in the 12 output columns along each side, the
+/// re-projected frame's RMS is within a twentieth of the drawn one's (measured 0.00261 against
+/// 0.00258; the worst pixel 0.015 against 0.005).
+#[test]
+fn issue_19_what_reprojection_leaves_out_is_small() {
+    let cam = CameraModel::swarmie_rgb();
+    let pose = Pose2::new_deg(0.0, 0.0, 0.0);
+    let mut gap = Vec::new();
+    for rough in [0.05, 1.0] {
+        let s = scene(&format!("[[cube]]\nposition_m = [0.6, -0.03]\nyaw_deg = 20.0\n[[cube]]\nposition_m = [0.8, 0.15]\nyaw_deg = -30.0\n[tags]\nroughness = [{rough}, {rough}]\n"));
+        let mut shot = clean_shot(&s, &cam, pose);
+        shot.motion = Motion::new(0.5, 0.0).unwrap();
+        shot.subframes = Some(31);
+        let [t, a, b] = three_ways(&s, &cam, &shot);
+        let (ra, rb) = (rms(&a, &t), rms(&b, &t));
+        assert!(rb <= 1.05 * ra, "roughness {rough}: {rb} RMS, drawn {ra}");
+        gap.push(rb - ra);
+    }
+    assert!(
+        gap[0] - gap[1] < 0.0005,
+        "the glossy layer's change of view: {gap:?}"
+    );
+    let s = scene("[[cube]]\nposition_m = [0.445, -0.03]\n[[cube]]\nposition_m = [0.5, 0.32]\n[[cube]]\nposition_m = [0.5, -0.35]\n");
+    for turn in [300.0, -300.0] {
+        let mut shot = clean_shot(&s, &cam, pose);
+        shot.motion = Motion::new(0.0, turn).unwrap();
+        shot.subframes = Some(31);
+        let w = cam.resolution.width as usize;
+        let band = |v: &[f64]| -> Vec<f64> {
+            let side = |i: &usize| i % w < 12 || i % w >= w - 12;
+            (0..v.len()).filter(side).map(|i| v[i]).collect()
+        };
+        let [t, a, b] = three_ways(&s, &cam, &shot).map(|v| band(&v));
+        let (ra, rb) = (rms(&a, &t), rms(&b, &t));
+        assert!(
+            rb <= 1.05 * ra,
+            "{turn} deg/s: {rb} RMS at the sides, drawn {ra}"
+        );
+    }
+}

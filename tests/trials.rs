@@ -478,18 +478,12 @@ fn issue_6_the_visibility_model_agrees_with_the_camera() {
 #[test]
 fn issue_19_a_camera_ticks_frames_in_one_submission_change_nothing() {
     use swarmcam_app::trial::{visibility_model, CameraOptions, RenderedCamera};
-    use swarmcam_sim_bridge::trial::{self, Behaviour, Magnetometer, Search, TrialConfig};
+    use swarmcam_sim_bridge::trial::{self, TrialConfig};
     let config = TrialConfig {
-        robots: 3,
         minutes: 1.0,
-        search: Search::Weighted,
-        distribution: swarmcam_core::layout::Distribution::Clustered,
         seed: 1,
-        arena_m: 15.0,
-        magnetometer: Magnetometer::Ideal,
-        behaviour: Behaviour::BaseCode,
         slow_on_blob: true,
-        slow_cooldown_s: trial::DEFAULT_SLOW_COOLDOWN_S,
+        ..TrialConfig::default()
     };
     let model = visibility_model().expect("model");
     let run = |alone: bool| {

@@ -671,16 +671,12 @@ fn report_row(
     let (mut attempts, mut pickups, mut collisions) = (0.0, 0.0, 0.0);
     for k in 0..REPORT_SEEDS {
         let config = TrialConfig {
-            robots: 3,
-            minutes: 30.0,
             search,
             distribution,
             seed: seed.wrapping_add(k),
-            arena_m: 15.0,
             magnetometer,
             behaviour,
-            slow_on_blob: false,
-            slow_cooldown_s: swarmcam_sim_bridge::trial::DEFAULT_SLOW_COOLDOWN_S,
+            ..TrialConfig::default()
         };
         let r = trial::run(&config, &mut model.clone(), model)?;
         retrieved.push(r.tags_retrieved as f64);

@@ -10,7 +10,9 @@
 //! Beside today's structures it builds two that issue 19 proposes, to put a floor under them
 //! before they are built: 16 stills as tiles of shared targets (one pass a stage for all of
 //! them) against 16 stills each in targets of its own, and a blur16 frame whose sub-frames
-//! re-project the reference sub-frame's radiance instead of being shaded.
+//! re-project the reference sub-frame's radiance instead of being shaded; and, since it was
+//! built, the re-projected blur16 with near occluders drawn directly (a stamp and a masked
+//! scene pass over rectangles of the tiles).
 //!
 //! ```text
 //! cargo run --release -p swarmcam-renderer --example pass_floor [-- FRAMES]
@@ -56,8 +58,19 @@ struct Pass {
     group: wgpu::BindGroup,
     colour: Vec<Option<usize>>,
     depth: Option<usize>,
+    /// The depth attachment is loaded (it holds an earlier pass's), not cleared; it is kept
+    /// (a later pass loads it), not discarded.
+    depth_load: bool,
+    depth_store: bool,
     viewports: Vec<[u32; 4]>,
 }
+
+/// How a pass uses its depth: whether it loads the attachment (else clears it), whether it
+/// keeps it for a later pass (else discards it), and its compare function.
+type DepthUse = (bool, bool, wgpu::CompareFunction);
+
+/// The scene pass's depth: cleared, nearer wins, discarded.
+const DEPTH_CLEARED: DepthUse = (false, false, wgpu::CompareFunction::Less);
 
 impl Probe {
     fn tex(&self, (w, h): (u32, u32), format: wgpu::TextureFormat) -> Tex {
@@ -89,9 +102,23 @@ impl Probe {
         &self,
         texs: &[Tex],
         entry: &str,
-        (read, scale, taps): (usize, f32, u32),
+        read: (usize, f32, u32),
         colour: &[Option<usize>],
         depth: Option<usize>,
+        viewports: Vec<[u32; 4]>,
+    ) -> Pass {
+        let depth = depth.map(|d| (d, DEPTH_CLEARED));
+        self.depth_pass(texs, entry, read, colour, depth, viewports)
+    }
+
+    /// [`Self::pass`], its depth attachment used as `depth` says.
+    fn depth_pass(
+        &self,
+        texs: &[Tex],
+        entry: &str,
+        (read, scale, taps): (usize, f32, u32),
+        colour: &[Option<usize>],
+        depth: Option<(usize, DepthUse)>,
         viewports: Vec<[u32; 4]>,
     ) -> Pass {
         let targets: Vec<_> = colour
@@ -119,10 +146,10 @@ impl Probe {
                     targets: &targets,
                 }),
                 primitive: Default::default(),
-                depth_stencil: depth.map(|_| wgpu::DepthStencilState {
+                depth_stencil: depth.map(|(_, (_, _, compare))| wgpu::DepthStencilState {
                     format: DEPTH,
                     depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    depth_compare: Some(compare),
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
@@ -142,7 +169,9 @@ impl Probe {
             pipeline,
             group,
             colour: colour.to_vec(),
-            depth,
+            depth: depth.map(|(d, _)| d),
+            depth_load: depth.is_some_and(|(_, (load, _, _))| load),
+            depth_store: depth.is_some_and(|(_, (_, store, _))| store),
             viewports,
         }
     }
@@ -188,8 +217,14 @@ impl Probe {
                         wgpu::RenderPassDepthStencilAttachment {
                             view: &texs[i].view,
                             depth_ops: Some(wgpu::Operations {
-                                load: wgpu::LoadOp::Clear(1.0),
-                                store: wgpu::StoreOp::Discard,
+                                load: match p.depth_load {
+                                    true => wgpu::LoadOp::Load,
+                                    false => wgpu::LoadOp::Clear(1.0),
+                                },
+                                store: match p.depth_store {
+                                    true => wgpu::StoreOp::Store,
+                                    false => wgpu::StoreOp::Discard,
+                                },
                             }),
                             stencil_ops: None,
                         }
@@ -647,23 +682,22 @@ impl Floor<'_> {
         self.time_with_tail(&texs, passes, t)
     }
 
-    /// blur16 as the renderer draws it since issue 19's item 3: the reference sub-frame shaded
-    /// at 2x (as a still's) and through the lens, then one resolve pass in which each output
-    /// pixel finds each of the 16 other sub-frames' samples in the reference (two depth reads
-    /// and a bilinear tap each: 48 fetches), and the same tail.
-    fn blur16_searched_in_resolve(&self) -> f64 {
+    /// The reference sub-frame's targets at 2x: radiance, range, instance ids, depth.
+    fn reference_textures(&self) -> Vec<Tex> {
         let ph = (self.pinhole.width, self.pinhole.height);
-        // 0-3 the 2x radiance, surface outputs and depth, then the tail.
-        let mut texs = vec![
-            self.probe.tex(ph, F16),
-            self.probe.tex(ph, R32F),
-            self.probe.tex(ph, R32U),
-            self.probe.tex(ph, DEPTH),
-        ];
-        let t = self.tail(&mut texs);
-        let passes = vec![
+        [F16, R32F, R32U, DEPTH]
+            .into_iter()
+            .map(|f| self.probe.tex(ph, f))
+            .collect()
+    }
+
+    /// The reference sub-frame shaded at 2x (textures 0-3: radiance, range, instance ids,
+    /// depth) and through the lens into the tail's outputs (from texture `t`).
+    fn reference_shaded(&self, texs: &[Tex], t: usize) -> [Pass; 2] {
+        let ph = (self.pinhole.width, self.pinhole.height);
+        [
             self.probe.pass(
-                &texs,
+                texs,
                 "fs_scene",
                 (t, 1.0, 1),
                 &[Some(0), Some(1), Some(2)],
@@ -671,17 +705,84 @@ impl Floor<'_> {
                 full(ph),
             ),
             self.probe.pass(
-                &texs,
+                texs,
                 "fs_lens",
                 (0, 2.0, 1),
                 &[Some(t), Some(t + 1), Some(t + 2)],
                 None,
                 full(self.out),
             ),
+        ]
+    }
+
+    /// blur16 as the renderer draws it since issue 19's item 3: the reference sub-frame shaded
+    /// at 2x (as a still's) and through the lens, then one resolve pass in which each output
+    /// pixel finds each of the 16 other sub-frames' samples in the reference (two depth reads
+    /// and a bilinear tap each: 48 fetches), and the same tail.
+    fn blur16_searched_in_resolve(&self) -> f64 {
+        // 0-3 the 2x radiance, surface outputs and depth, then the tail.
+        let mut texs = self.reference_textures();
+        let t = self.tail(&mut texs);
+        let [scene, lens] = self.reference_shaded(&texs, t);
+        let passes = vec![
+            scene,
+            lens,
             self.probe.pass(
                 &texs,
                 "fs_reproject",
                 (0, 2.0, 48),
+                &[Some(t)],
+                None,
+                full(self.out),
+            ),
+        ];
+        self.time_with_tail(&texs, passes, t)
+    }
+
+    /// [`Self::blur16_searched_in_resolve`] with near occluders drawn directly, their
+    /// rectangles `share` of each of the 16 other sub-frames' coarse tiles (the renderer draws
+    /// the whole exposure above 0.3): the stamp over the rectangles (the search and its edge
+    /// test, 11 depth reads a texel, writing the atlas's depth), the scene through it into the
+    /// rectangles (the depth loaded), and the resolve taking an atlas texel more a tile where
+    /// the rectangles cover the sample (`share` of 16 taps).
+    fn blur16_near_drawn(&self, share: f64) -> f64 {
+        let (tile, atlas) = self.coarse_atlas();
+        // 0-3 the 2x radiance, surface outputs and depth, 4-5 the atlas and its depth, then the
+        // tail.
+        let mut texs = self.reference_textures();
+        texs.extend([self.probe.tex(atlas, F16), self.probe.tex(atlas, DEPTH)]);
+        let w = ((tile.0 as f64 * share).round() as u32).max(1);
+        let rects: Vec<_> = Self::coarse_tiles(tile, 0..16)
+            .into_iter()
+            .map(|[x, y, _, h]| [x, y, w, h])
+            .collect();
+        let t = self.tail(&mut texs);
+        let always = (false, true, wgpu::CompareFunction::Always);
+        let through = (true, false, wgpu::CompareFunction::Less);
+        let [scene, lens] = self.reference_shaded(&texs, t);
+        let passes = vec![
+            scene,
+            lens,
+            self.probe.depth_pass(
+                &texs,
+                "fs_stamp",
+                (0, 2.0, 11),
+                &[],
+                Some((5, always)),
+                rects.clone(),
+            ),
+            self.probe.depth_pass(
+                &texs,
+                "fs_scene_radiance",
+                (t, 1.0, 1),
+                &[Some(4)],
+                Some((5, through)),
+                rects,
+            ),
+            self.probe.pass(
+                &texs,
+                "fs_reproject",
+                (0, 2.0, 48 + (16.0 * share).ceil() as u32),
                 &[Some(t)],
                 None,
                 full(self.out),
@@ -753,6 +854,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         (
             "blur16 searched in the resolve (built)",
             floor.blur16_searched_in_resolve(),
+        ),
+        (
+            "blur16 near, rectangles 0.1 of tiles",
+            floor.blur16_near_drawn(0.1),
+        ),
+        (
+            "blur16 near, rectangles 0.3 of tiles",
+            floor.blur16_near_drawn(0.3),
         ),
         (
             "16 stills, own targets, a view",

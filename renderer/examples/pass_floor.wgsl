@@ -70,6 +70,19 @@ struct Visibility {
     }
     return sum;
 }
+// The stamp of re-projected tiles' rectangles drawn directly (issue 19, item 3): TAPS texels of
+// the reference (the search's and its edge test's depth reads), the verdict its depth.
+@fragment fn fs_stamp(@builtin(position) p: vec4<f32>) -> @builtin(frag_depth) f32 {
+    var sum = 0.0;
+    for (var t = 0u; t < TAPS; t++) {
+        sum += at(p.xy + vec2<f32>(f32(t % 3u), f32(t / 3u))).r;
+    }
+    return select(0.0, 1.0, sum > 0.5);
+}
+// The scene's radiance alone (the coarse scene pass through the stamp).
+@fragment fn fs_scene_radiance(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    return vec4<f32>(p.x * 1e-3, p.y * 1e-3, 0.5, 1.0);
+}
 // Depth alone (a depth pre-pass, or the depth and stencil test of a pass that shades almost
 // nothing).
 @fragment fn fs_depth() {}

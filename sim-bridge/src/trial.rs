@@ -122,6 +122,25 @@ pub struct TrialConfig {
 /// The default of [`TrialConfig::slow_cooldown_s`] (`trial --slow-cooldown-s`).
 pub const DEFAULT_SLOW_COOLDOWN_S: f64 = 2.0;
 
+impl Default for TrialConfig {
+    /// `swarmcam trial`'s defaults: 3 base-code rovers for 30 minutes in a 15 m arena, the
+    /// weighted search on the clustered layout, seed 0, an ideal magnetometer, no slow-down.
+    fn default() -> Self {
+        TrialConfig {
+            robots: 3,
+            minutes: 30.0,
+            search: Search::Weighted,
+            distribution: Distribution::Clustered,
+            seed: 0,
+            arena_m: 15.0,
+            magnetometer: Magnetometer::Ideal,
+            behaviour: Behaviour::BaseCode,
+            slow_on_blob: false,
+            slow_cooldown_s: DEFAULT_SLOW_COOLDOWN_S,
+        }
+    }
+}
+
 /// What a trial did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialResult {
@@ -311,16 +330,12 @@ mod tests {
 
     fn config(search: Search, magnetometer: Magnetometer) -> TrialConfig {
         TrialConfig {
-            robots: 3,
             minutes: 5.0,
             search,
-            distribution: Distribution::Clustered,
             seed: 1,
-            arena_m: 15.0,
             magnetometer,
             behaviour: Behaviour::Ideal,
-            slow_on_blob: false,
-            slow_cooldown_s: DEFAULT_SLOW_COOLDOWN_S,
+            ..TrialConfig::default()
         }
     }
 

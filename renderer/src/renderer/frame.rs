@@ -303,7 +303,7 @@ impl Renderer {
         // The supersampled sub-frames (none when they are coarse, the reference alone when the
         // others are re-projected from it, its depth kept): the first starts the sum, every one
         // adds its share, and only the reference writes the surface outputs.
-        let keep_depth = plan.reprojection == Some(true);
+        let keep_depth = plan.reprojection == Reprojected::Fine;
         for k in plan.supersampled() {
             let offset = base + subframe_offset(k);
             let (first, writes_surface) = (k == plan.supersampled().start, k == plan.reference);
@@ -328,7 +328,7 @@ impl Renderer {
         // or, re-projected, shaded (its depth kept), adding its share as a still does.
         if plan.coarse {
             let offset = base + subframe_offset(plan.surface_slot);
-            if plan.reprojection.is_some() {
+            if plan.reprojection != Reprojected::No {
                 self.scene
                     .record_pinhole(enc, &draw, offset, (Some(plan.background), true));
                 let variant = [true, true, plan.photosites];
@@ -341,9 +341,9 @@ impl Renderer {
         // The coarse sub-frames a batch at a time: each into its tile of the atlas in one pass
         // (re-projected, only the rectangles drawn directly, near occluders), then one pass
         // that adds all their shares.
-        for (b, tiles) in plan.coarse_batches.iter().enumerate() {
+        for (b, tiles) in plan.resolve_batches.iter().enumerate() {
             let at = RenderTarget::coarse_base(view) + b as u32 * COARSE_BATCH_STRIDE;
-            let masked = plan.reprojection.is_some();
+            let masked = plan.reprojection != Reprojected::No;
             if !tiles.is_empty() {
                 if masked {
                     self.lens.record_stamp(enc, target, tiles, at);
@@ -351,11 +351,11 @@ impl Renderer {
                 self.scene
                     .record_coarse(enc, &draw, tiles, (plan.background, masked));
             }
-            let first = b == 0 && plan.reprojection.is_none();
+            let first = b == 0 && plan.reprojection == Reprojected::No;
             let rects = masked && !tiles.is_empty();
             let variant = [
                 first,
-                plan.reprojection == Some(true),
+                plan.reprojection == Reprojected::Fine,
                 plan.photosites,
                 rects,
             ];
@@ -447,7 +447,7 @@ impl Renderer {
             (n, coarse, reference),
             (reference_clip, &clips, &lenses),
         );
-        let coarse_batches = self.coarse_batches(
+        let resolve_batches = self.resolve_batches(
             (target, view),
             shot,
             (&resolved, reprojection),
@@ -457,7 +457,11 @@ impl Renderer {
         Plan {
             n,
             coarse,
-            reprojection: reprojection.map(|r| r.fine),
+            reprojection: match reprojection {
+                None => Reprojected::No,
+                Some(r) if r.fine => Reprojected::Fine,
+                Some(_) => Reprojected::Coarse,
+            },
             reference,
             surface_slot,
             // The pipelines' constants for what every sub-frame shares: the sun (the shader's
@@ -474,7 +478,7 @@ impl Renderer {
                 b: bg[2] as f64,
                 a: 1.0,
             },
-            coarse_batches,
+            resolve_batches,
             photosites: shot.sensor.colour.is_some(),
         }
     }
@@ -486,9 +490,8 @@ struct Plan {
     n: usize,
     /// Drawn coarse.
     coarse: bool,
-    /// The sub-frames but the reference re-projected from it: `Some(fine)`, fine ones (a
-    /// lightly blurred exposure's) or coarse ones.
-    reprojection: Option<bool>,
+    /// Which sub-frames but the reference are re-projected from it.
+    reprojection: Reprojected,
     /// The sub-frame at the frame's time.
     reference: usize,
     /// The uniform slot of the surface outputs of an exposure drawn coarse.
@@ -497,8 +500,8 @@ struct Plan {
     shadow_key: Option<(u64, i64, i64)>,
     /// Where no surface is hit.
     background: wgpu::Color,
-    /// The coarse sub-frames, a batch at a time.
-    coarse_batches: Vec<Vec<CoarseTile>>,
+    /// The sub-frames the resolve adds, a batch at a time, with the coarse tiles drawn.
+    resolve_batches: Vec<Vec<CoarseTile>>,
     /// The sensor has a colour filter: the lens passes write its photosites' light.
     photosites: bool,
 }
@@ -509,10 +512,21 @@ impl Plan {
     fn supersampled(&self) -> std::ops::Range<usize> {
         match (self.coarse, self.reprojection) {
             (true, _) => 0..0,
-            (false, Some(true)) => self.reference..self.reference + 1,
+            (false, Reprojected::Fine) => self.reference..self.reference + 1,
             (false, _) => 0..self.n,
         }
     }
+}
+
+/// Which of an exposure's sub-frames but the middle one are re-projected from it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reprojected {
+    /// None: all drawn.
+    No,
+    /// Its coarse sub-frames (a blurred exposure's).
+    Coarse,
+    /// Its fine sub-frames (a lightly blurred exposure's, supersampled when drawn).
+    Fine,
 }
 
 /// Clip from world for `target`'s camera on the rover at `pose`, through `pinhole`.

@@ -32,7 +32,7 @@ impl Renderer {
         (scene, target): (&GpuScene, &RenderTarget),
         (n, coarse, reference): (usize, bool, usize),
         (reference_clip, clips, lenses): (DMat4, &[DMat4], &[DVec3]),
-    ) -> (Option<Reprojection>, Vec<CoarseSubframe>) {
+    ) -> (Option<Reprojection>, Vec<ResolvedSubframe>) {
         let mut reprojection = self.reprojection(target, (n, coarse), reference_clip);
         let mut resolved = resolved_subframes((n, coarse, reference), reprojection, clips);
         if let Some(r) = reprojection {
@@ -81,15 +81,16 @@ impl Renderer {
         })
     }
 
-    /// The coarse sub-frames' batches, for their resolve (written to the target's buffer):
-    /// each sub-frame's tile, slice and jitter; and the tiles drawn, a batch at a time: all of
-    /// them, or, where they are re-projected from the reference at the fine pinhole, their
+    /// The batches of the sub-frames the resolve adds (coarse ones, or a lightly blurred
+    /// exposure's fine ones re-projected), their uniforms written to the target's buffer: each
+    /// sub-frame's tile, slice and jitter; and the coarse tiles drawn, a batch at a time: all
+    /// of them, or, where they are re-projected from the reference at the fine pinhole, their
     /// rectangles drawn directly.
-    pub(super) fn coarse_batches(
+    pub(super) fn resolve_batches(
         &self,
         (target, view): (&RenderTarget, usize),
         shot: &Shot,
-        (subframes, reprojection): (&[CoarseSubframe], Option<Reprojection>),
+        (subframes, reprojection): (&[ResolvedSubframe], Option<Reprojection>),
         times: &[f64],
         slice: f64,
     ) -> Vec<Vec<CoarseTile>> {
@@ -103,7 +104,7 @@ impl Renderer {
         };
         // A re-projected sub-frame's pixel from the fine reference's pixel and depth.
         let fine = pixel_from_clip((target.pinhole.width, target.pinhole.height));
-        let from_reference = |c: &CoarseSubframe| match reprojection {
+        let from_reference = |c: &ResolvedSubframe| match reprojection {
             Some(r) => {
                 let reference = r.reference_clip.inverse() * fine.inverse();
                 (pixel_from_clip(r.size) * c.clip_from_world * reference).as_mat4()
@@ -173,7 +174,7 @@ impl Renderer {
 
 /// One sub-frame the resolve adds: its index, its pinhole's jitter (coarse) and its clip from
 /// world.
-pub(super) struct CoarseSubframe {
+pub(super) struct ResolvedSubframe {
     k: usize,
     jitter: DVec2,
     clip_from_world: DMat4,
@@ -187,7 +188,7 @@ pub(super) struct CoarseSubframe {
 
 /// A sub-frame's rectangles drawn directly as the resolve's uniforms take them, the rest
 /// empty.
-fn tile_rects(c: &CoarseSubframe) -> TileRectsUniforms {
+fn tile_rects(c: &ResolvedSubframe) -> TileRectsUniforms {
     let mut u = TileRectsUniforms {
         edge_px: c.edge_px as f32,
         ..Default::default()
@@ -202,7 +203,7 @@ fn tile_rects(c: &CoarseSubframe) -> TileRectsUniforms {
 /// `lenses`, the middle one `reference`) with the rectangles of its tile drawn directly; their
 /// area, a fraction of the tiles'.
 fn drawn_directly(
-    subframes: &mut [CoarseSubframe],
+    subframes: &mut [ResolvedSubframe],
     scene: &GpuScene,
     target: &RenderTarget,
     (lenses, reference): (&[DVec3], usize),
@@ -256,8 +257,8 @@ fn resolved_subframes(
     (n, coarse, reference): (usize, bool, usize),
     reprojection: Option<Reprojection>,
     clips: &[DMat4],
-) -> Vec<CoarseSubframe> {
-    let subframe = |k: usize| CoarseSubframe {
+) -> Vec<ResolvedSubframe> {
+    let subframe = |k: usize| ResolvedSubframe {
         k,
         jitter: if coarse {
             subframe_jitter(k, n)

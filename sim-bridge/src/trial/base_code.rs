@@ -577,22 +577,16 @@ fn move_rover(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::trial::Behaviour;
     use swarmcam_core::fov::REPORT;
-    use swarmcam_core::layout::Distribution;
 
     pub(super) fn config(robots: usize, minutes: f64, arena_m: f64) -> TrialConfig {
         TrialConfig {
             robots,
             minutes,
             search: Search::Random,
-            distribution: Distribution::Clustered,
             seed: 4,
             arena_m,
-            magnetometer: Magnetometer::Ideal,
-            behaviour: Behaviour::BaseCode,
-            slow_on_blob: false,
-            slow_cooldown_s: crate::trial::DEFAULT_SLOW_COOLDOWN_S,
+            ..TrialConfig::default()
         }
     }
 
