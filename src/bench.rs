@@ -70,7 +70,7 @@ struct Report {
 }
 
 /// The cases, in the order they run.
-const CASES: [&str; 26] = [
+const CASES: [&str; 28] = [
     "still",
     "still_rgb",
     "still_start",
@@ -83,6 +83,8 @@ const CASES: [&str; 26] = [
     "blur16_near_drawn",
     "blur5",
     "blur5_drawn",
+    "blur5_near",
+    "blur5_near_drawn",
     "detect",
     "detect_noisy",
     "blobs",
@@ -490,14 +492,21 @@ fn blur_cases(
     // before issue 19's item 3).
     // blur16_near: blur16's motion over the views of `still` (cubes near), indoors (a 10 ms
     // exposure, so the lens travels a few millimetres): re-projected sub-frames draw the near
-    // cubes' parts of their tiles directly.
+    // cubes' parts of their tiles directly. blur5_near: blur5's over the same: a re-projected
+    // fine sub-frame whose near cubes move against their background is drawn.
     let indoor = Scene {
         sun: None,
         ambient_lux: swarmcam_core::scene::INDOOR_ILLUMINANCE_LUX,
         ..scene.clone()
     };
     let near_views = still_views(&indoor, STILL_VIEWS, 0);
-    let indoor_gpu = if wanted("blur16_near") || wanted("blur16_near_drawn") {
+    let near_cases = [
+        "blur16_near",
+        "blur16_near_drawn",
+        "blur5_near",
+        "blur5_near_drawn",
+    ];
+    let indoor_gpu = if near_cases.iter().any(|c| wanted(c)) {
         Some(renderer.upload_scene(&indoor)?)
     } else {
         None
@@ -509,6 +518,8 @@ fn blur_cases(
         ("blur16_near_drawn", SubFrames::Drawn, BLUR16, true),
         ("blur5", renderer.subframes(), BLUR5, false),
         ("blur5_drawn", SubFrames::Drawn, BLUR5, false),
+        ("blur5_near", renderer.subframes(), BLUR5, true),
+        ("blur5_near_drawn", SubFrames::Drawn, BLUR5, true),
     ] {
         if wanted(name) {
             let before = renderer.subframes();

@@ -171,10 +171,12 @@ fn issue_19_drawn_blur_matches_the_analytic_length() {
 
 /// A lightly blurred exposure's few sub-frames, re-projected from the middle one at the fine
 /// pinhole (each output pixel's 2 x 2 sub-pixels found in it), against the same sub-frames
-/// supersampled (drawn); all drawn where near occluders would move against their background
-/// (the fine path has no rectangles drawn directly). Re-projected: really re-projected, the same surface outputs, as bright (0.5 %), not
-/// shifted (0.1 px), within 0.006 RMS and 0.02 FLIP (measured 0.0013 to 0.0042 and 0.0016 to
-/// 0.012; the drawn frame adds 21 sub-frames one half-float blend at a time, the re-projected
+/// supersampled (drawn). A sub-frame in which near occluders would move against their
+/// background is drawn instead (the fine path has no rectangles drawn directly): driving 0.1
+/// m/s, the 10 outer ones of 21; where that is all of them (six cubes close ahead at 0.5 m/s
+/// over 5), the drawn path's bytes. Re-projected: really re-projected, the same surface
+/// outputs, as bright (0.5 %), not shifted (0.1 px), within 0.006 RMS and 0.02 FLIP (measured
+/// 0.0013 to 0.0042 and 0.0016 to 0.012; the drawn frame adds 21 sub-frames one half-float blend at a time, the re-projected
 /// in single precision in one pass), the same tags read with their corners as close (on
 /// average within 0.05 px).
 #[test]
@@ -210,12 +212,21 @@ fn issue_19_reprojected_fine_subframes_match_supersampled_ones() {
             false,
         ),
         (
-            "three cubes driving and turning, 21 sub-frames: near cubes move against the floor",
+            "three cubes driving and turning, 21 sub-frames: the outer ones, whose near cubes move against the floor, drawn",
             three,
             CameraModel::swarmie_rgb(),
             Pose2::new_deg(0.0, 0.0, 0.0),
             Motion::new(0.1, 25.0).unwrap(),
             Some(21),
+            false,
+        ),
+        (
+            "six cubes close ahead, driving fast, 5 sub-frames: all drawn",
+            scene(&six_close()),
+            CameraModel::swarmie_rgb(),
+            Pose2::new_deg(0.0, 0.0, 0.0),
+            Motion::new(0.5, 0.0).unwrap(),
+            Some(5),
             true,
         ),
     ];

@@ -361,6 +361,15 @@ impl Renderer {
             ];
             self.lens.record_coarse_resolve(enc, target, variant, at);
         }
+        // A lightly blurred exposure's sub-frames that are not re-projected: drawn as the
+        // drawn path draws them, once the resolve has read the reference they draw over.
+        for &k in &plan.drawn_after {
+            let offset = base + subframe_offset(k);
+            self.scene
+                .record_pinhole(enc, &draw, offset, (Some(plan.background), false));
+            let variant = [false, false, plan.photosites];
+            self.lens.record_subframe(enc, target, offset, variant);
+        }
         if shot.sensor.veiling_glare > 0.0 {
             self.glare.record(enc, target);
         }
@@ -442,7 +451,7 @@ impl Renderer {
         }
         let base = RenderTarget::frame_base(view) as u64;
         self.queue.write_buffer(&target.frame_uniforms, base, &data);
-        let (reprojection, resolved) = self.resolved(
+        let (reprojection, resolved, drawn_after) = self.resolved(
             (scene, target),
             (n, coarse, reference),
             (reference_clip, &clips, &lenses),
@@ -479,6 +488,7 @@ impl Renderer {
                 a: 1.0,
             },
             resolve_batches,
+            drawn_after,
             photosites: shot.sensor.colour.is_some(),
         }
     }
@@ -502,6 +512,10 @@ struct Plan {
     background: wgpu::Color,
     /// The sub-frames the resolve adds, a batch at a time, with the coarse tiles drawn.
     resolve_batches: Vec<Vec<CoarseTile>>,
+    /// A lightly blurred exposure's sub-frames drawn (supersampled) after the resolve, where
+    /// the others are re-projected: those with near occluders that move against their
+    /// background.
+    drawn_after: Vec<usize>,
     /// The sensor has a colour filter: the lens passes write its photosites' light.
     photosites: bool,
 }

@@ -25,31 +25,37 @@ impl Renderer {
     /// `reference_clip`, each sub-frame's clip from world in `clips`, its lens in `lenses`).
     /// Re-projected coarse ones are marked with their rectangles drawn directly (those first);
     /// where those fill over [`occluders::DRAW_ALL_FROM`] of the tiles, every sub-frame is
-    /// drawn instead, which then costs less. Fine ones have no such rectangles: where one would
-    /// have any (bounded at the coarse scale, half an output pixel), they are all drawn.
+    /// drawn instead, which then costs less. Fine ones have no such rectangles: one that would
+    /// have any (bounded at the coarse scale, half an output pixel) is drawn whole instead,
+    /// after the resolve (the third list); where that is all of them, the exposure is drawn.
     pub(super) fn resolved(
         &self,
         (scene, target): (&GpuScene, &RenderTarget),
         (n, coarse, reference): (usize, bool, usize),
         (reference_clip, clips, lenses): (DMat4, &[DMat4], &[DVec3]),
-    ) -> (Option<Reprojection>, Vec<ResolvedSubframe>) {
+    ) -> (Option<Reprojection>, Vec<ResolvedSubframe>, Vec<usize>) {
         let mut reprojection = self.reprojection(target, (n, coarse), reference_clip);
         let mut resolved = resolved_subframes((n, coarse, reference), reprojection, clips);
+        let mut drawn_after = Vec::new();
         if let Some(r) = reprojection {
             let area = drawn_directly(&mut resolved, scene, target, (lenses, reference));
-            let most = if r.fine {
-                0.0
-            } else {
-                occluders::DRAW_ALL_FROM
-            };
-            if area > most {
+            if r.fine {
+                drawn_after = resolved
+                    .iter()
+                    .filter(|c| !c.drawn.is_empty())
+                    .map(|c| c.k)
+                    .collect();
+                resolved.retain(|c| c.drawn.is_empty());
+            }
+            if resolved.is_empty() || (!r.fine && area > occluders::DRAW_ALL_FROM) {
                 reprojection = None;
                 resolved = resolved_subframes((n, coarse, reference), None, clips);
+                drawn_after.clear();
             }
             // Those with rectangles drawn first: the resolve tests only theirs.
             resolved.sort_by_key(|c| c.drawn.is_empty());
         }
-        (reprojection, resolved)
+        (reprojection, resolved, drawn_after)
     }
 
     /// How an exposure of `n` sub-frames (`coarse` or not, its middle one's clip from world

@@ -1,4 +1,4 @@
-// The floor probe's do-nothing shaders (pass_floor.rs): each writes a constant or reads the
+// The floor probe's do-nothing shaders (probe.rs): each writes a constant or reads the
 // texels its pass would, nothing more.
 @group(0) @binding(0) var src: texture_2d<f32>;
 // Source pixels a target pixel, and how many texels the resolve reads.
