@@ -318,10 +318,8 @@ impl Renderer {
                 };
                 self.shade.record(enc, &at, offset, first, writes_surface);
             } else {
-                self.scene
-                    .record_pinhole(enc, &draw, offset, (Some(plan.background), keep_depth));
                 let variant = [first, writes_surface, plan.photosites];
-                self.lens.record_subframe(enc, target, offset, variant);
+                self.record_shaded(enc, &draw, offset, (plan.background, keep_depth), variant);
             }
         }
         // An exposure drawn coarse takes its surface outputs from the reference at 2x: unshaded,
@@ -329,10 +327,8 @@ impl Renderer {
         if plan.coarse {
             let offset = base + subframe_offset(plan.surface_slot);
             if plan.reprojection != Reprojected::No {
-                self.scene
-                    .record_pinhole(enc, &draw, offset, (Some(plan.background), true));
                 let variant = [true, true, plan.photosites];
-                self.lens.record_subframe(enc, target, offset, variant);
+                self.record_shaded(enc, &draw, offset, (plan.background, true), variant);
             } else {
                 self.scene.record_pinhole(enc, &draw, offset, (None, false));
                 self.lens.record_surface(enc, target, offset);
@@ -365,16 +361,30 @@ impl Renderer {
         // drawn path draws them, once the resolve has read the reference they draw over.
         for &k in &plan.drawn_after {
             let offset = base + subframe_offset(k);
-            self.scene
-                .record_pinhole(enc, &draw, offset, (Some(plan.background), false));
             let variant = [false, false, plan.photosites];
-            self.lens.record_subframe(enc, target, offset, variant);
+            self.record_shaded(enc, &draw, offset, (plan.background, false), variant);
         }
         if shot.sensor.veiling_glare > 0.0 {
             self.glare.record(enc, target);
         }
         self.sensor.record(enc, target, view, shot);
         readback::record(enc, target, (readback, view), wanted(shot));
+    }
+
+    /// One sub-frame shaded forward at the fine pinhole (its uniforms at `offset`; its depth
+    /// kept if `keep_depth`) and added through the lens as `variant` says (first, writes the
+    /// surface outputs, photosites).
+    fn record_shaded(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        draw: &SceneDraw,
+        offset: u32,
+        (background, keep_depth): (wgpu::Color, bool),
+        variant: [bool; 3],
+    ) {
+        self.scene
+            .record_pinhole(enc, draw, offset, (Some(background), keep_depth));
+        self.lens.record_subframe(enc, draw.target, offset, variant);
     }
 
     /// How `shot` is drawn as view `view`: its sub-frames, their uniforms and the coarse
