@@ -22,6 +22,8 @@
 @group(1) @binding(0) var tag_textures: texture_2d_array<f32>;
 @group(1) @binding(1) var tag_sampler: sampler;
 @group(1) @binding(2) var instances: texture_2d<u32>;
+// The tag images' level of a texel a cell: each texel a cell's albedo, exactly 0 or 1.
+@group(1) @binding(3) var tag_cells: texture_2d_array<f32>;
 
 // The models' primitives' materials, a column a slot: row 0 the base colour; row 1 the GGX
 // roughness, the reflectance at normal incidence, flags (1: a tag material, its albedo from the
@@ -138,13 +140,45 @@ fn surface_at_texel(k: vec2<u32>, p: vec2<f32>) -> Surface {
     return s;
 }
 
+// A tag's albedo (0 black, 1 white) over the footprint gx, gy around uv (the texture
+// coordinates' change across the output pixel and down it), box-filtered exactly over the
+// footprint's bounding box widened by half: the output pixel's box convolved with the
+// half-pixel one that each of the scene pass's four supersampled fragments filters over spans
+// 1.5 pixels. Where that box is at most a cell across it covers at most 2 x 2 cells, whose
+// values (one gather of the cells' level) weighted by their overlaps give its mean. A wider
+// one (a tag too small to read) is filtered trilinearly over the pixel's footprint, as the
+// scene pass's fragments filter it together (widening that one blurred the small tags of the
+// `gazebo_cluster` golden to twice its FLIP mean).
+fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
+    let cells = vec2<f32>(textureDimensions(tag_cells).xy);
+    let reach = max(0.75 * (abs(gx) + abs(gy)) * cells, vec2<f32>(1e-4));
+    if any(reach > vec2<f32>(0.5)) {
+        return textureSampleGrad(tag_textures, tag_sampler, uv, layer, gx, gy).r;
+    }
+    let c = uv * cells;
+    // The cell corner nearest the centre: the box lies within the cells on either side of it.
+    let corner = floor(c + 0.5);
+    let lo = c - reach;
+    let hi = c + reach;
+    let split = clamp(corner, lo, hi);
+    let before = split - lo;
+    let after = hi - split;
+    // x: (left, lower row), y: (right, lower), z: (right, upper), w: (left, upper); lower is
+    // the larger v.
+    let g = textureGather(0, tag_cells, tag_sampler, corner / cells, layer);
+    let upper = g.w * before.x + g.z * after.x;
+    let lower = g.x * before.x + g.y * after.x;
+    return (upper * before.y + lower * after.y) / (4.0 * reach.x * reach.y);
+}
+
 // Surface s's albedo at pinhole position `at` (texture coordinates uv_texel at its texel's
 // centre, changing by du and dv per pinhole pixel across and down), filtered over a footprint
 // of gx, gy (the texture coordinates' change across it, across and down).
 fn albedo_at(s: Surface, at: vec2<f32>, uv_texel: vec2<f32>, du: vec2<f32>, dv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>) -> vec3<f32> {
     let d = at - s.centre;
     var uv = uv_texel + du * d.x + dv * d.y;
-    let tag = textureSampleGrad(tag_textures, tag_sampler, uv, bitcast<i32>(s.inst.y), gx, gy).r;
+    let layer = bitcast<i32>(s.inst.y);
+    let tag = tag_albedo(uv, gx, gy, layer);
     // One sampler, repeating: a clamped texture's coordinates stay half a texel inside.
     let edge = 0.5 / f32(textureDimensions(base_textures).x);
     uv = select(clamp(uv, vec2<f32>(edge), vec2<f32>(1.0 - edge)), uv, (s.flags & 2u) != 0u);
@@ -239,8 +273,9 @@ fn pixel(px: vec2<i32>) -> Pixel {
 }
 
 // The first sub-pixel's texture coordinates and their change per pinhole pixel (du, dv), from
-// the sub-pixels across and below it (half an output pixel away: in other texels) where they
-// see the same surface; none (the finest level) where they do not.
+// the sub-pixels across and below it (half an output pixel away, usually in other texels)
+// where they see the same surface in texels that span both directions; else from the
+// neighbouring texels (as the edge pass takes them).
 struct Coords {
     uv: vec2<f32>,
     du: vec2<f32>,
@@ -262,8 +297,14 @@ fn first_coords(s: Pixel) -> Coords {
     let valid = det != 0.0 && same(s.k1, s.k0) && same(s.k2, s.k0);
     let inv = mat2x2<f32>(vec2<f32>(e2.y, -e1.y), vec2<f32>(-e2.x, e1.x)) * (1.0 / select(1.0, det, valid));
     let j = mat2x2<f32>(d1, d2) * inv;
-    out.du = select(vec2<f32>(0.0), j[0], valid);
-    out.dv = select(vec2<f32>(0.0), j[1], valid);
+    out.du = j[0];
+    out.dv = j[1];
+    if !valid {
+        // The sub-pixels fall in one texel row or column (the lens packs them closer than a
+        // texel there), or see other surfaces: the neighbouring texels instead.
+        out.du = uv_step(s.k0, out.uv, t0, vec2<i32>(1, 0));
+        out.dv = uv_step(s.k0, out.uv, t0, vec2<i32>(0, 1));
+    }
     return out;
 }
 

@@ -64,18 +64,16 @@ fn issue_21_rgb_detections_match_labels() {
 }
 
 /// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
-/// default): the issue's 0.5 px for resolved tags, but 1.0 px for the small ones, whose one
-/// filtered texture sample a pixel moves their corners further than the scene pass's four
-/// supersampled ones (measured worst on these views, resolved and small, through the colour
-/// webcam: forward 0.37 and 0.30 px, deferred 0.34 and 0.76 px; on the monochrome frames of
-/// before, forward 0.29 and 0.76, deferred 0.36 and 0.89: BENCHMARKS.md, "Shading once per
-/// output pixel").
+/// default), within the same 0.5 and 0.8 px (measured worst on these views, resolved and
+/// small, through the colour webcam: forward 0.37 and 0.30 px, deferred 0.37 and 0.32 px; 0.34
+/// and 0.75 px with the tags filtered trilinearly, before their cells were box-filtered
+/// exactly: BENCHMARKS.md, "Shading once per output pixel").
 #[test]
 fn issue_19_deferred_detections_match_labels() {
     let r = crate::common::deferred_renderer();
     detections_match_labels(
         &|s, c, p| crate::common::render_clean_on(r, s, c, p),
-        [0.5, 1.0],
+        [0.5, 0.8],
         &CameraModel::swarmie(),
     );
 }

@@ -294,14 +294,14 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
 /// FLIP mean allowed for a golden view shaded once per output pixel (issue 19's deferred
 /// shading, not the default) against the golden, which the scene pass shaded fragment by
 /// fragment. Deferred shading does not meet [`MAX_FLIP_MEAN`]: its worst view, `cluster`
-/// (tag and geometry edges everywhere), scores mean 0.074 and p99 0.35 through the colour
-/// webcam (0.049 and 0.32 through `swarmie-rgb`, before the goldens were in colour: the
-/// demosaic's fringes at every edge double what differs there; BENCHMARKS.md, "Shading once
-/// per output pixel"). This bound is that worst case with a margin, so that the mode cannot
-/// get worse unnoticed.
-const DEFERRED_MAX_FLIP_MEAN: f32 = 0.09;
+/// (tag and geometry edges everywhere), scores mean 0.067 and p99 0.32 through the colour
+/// webcam (0.071 and 0.34 with the tags filtered trilinearly, before their cells were
+/// box-filtered exactly; the rest is how the two paths filter the cells' edges, the scene
+/// pass's trilinear samples isotropic: BENCHMARKS.md, "Shading once per output pixel"). This
+/// bound is that worst case with a margin, so that the mode cannot get worse unnoticed.
+const DEFERRED_MAX_FLIP_MEAN: f32 = 0.08;
 /// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
-const DEFERRED_MAX_FLIP_P99: f32 = 0.4;
+const DEFERRED_MAX_FLIP_P99: f32 = 0.36;
 
 /// Every golden view of the default floor and walls shaded once per output pixel (the others
 /// are refused in one line): the same range and instance ids as the

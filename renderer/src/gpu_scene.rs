@@ -368,6 +368,15 @@ impl GpuScene {
             })
             .collect();
         let table_view = upload_instance_table(device, queue, &table);
+        // The level whose texels are the tags' cells: each the mean of one cell's texels, so
+        // exactly 0 or 1 (the box filter halves an even side each level).
+        let cells_view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("tag cells view"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            base_mip_level: TAG_CELL_TEXELS.trailing_zeros(),
+            mip_level_count: Some(1),
+            ..Default::default()
+        });
         let [tag_view, tag_sampler] = tag_entries;
         let shade_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("shade scene bind group"),
@@ -378,6 +387,10 @@ impl GpuScene {
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: wgpu::BindingResource::TextureView(&table_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&cells_view),
                 },
             ],
         });
@@ -496,5 +509,17 @@ mod tests {
         let sides: Vec<usize> = levels.iter().map(|l| l.0).collect();
         assert_eq!(sides, vec![160, 80, 40, 20, 10, 5, 2, 1]);
         assert!(levels.iter().all(|(_, d)| d.iter().all(|&v| v == 255)));
+    }
+
+    /// The level the shading passes read as the tags' cells is the tag's cells, bit for bit.
+    #[test]
+    fn cell_level_is_the_cells() {
+        let side = tag36h11::TOTAL_WIDTH * TAG_CELL_TEXELS;
+        for id in [0, 7, 586] {
+            let levels = mip_chain_r8(tag36h11::image(id, TAG_CELL_TEXELS).unwrap(), side);
+            let (s, cells) = &levels[TAG_CELL_TEXELS.trailing_zeros() as usize];
+            assert_eq!(*s, tag36h11::TOTAL_WIDTH);
+            assert_eq!(cells[..], tag36h11::cells(id).unwrap()[..], "tag {id}");
+        }
     }
 }

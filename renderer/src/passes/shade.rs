@@ -115,7 +115,8 @@ fn square(tex: &TextureData, side: u32) -> TextureData {
 
 /// The shading passes' layouts and pipelines.
 pub(crate) struct ShadePass {
-    /// Group 1: the scene's tag images, their sampler, its instance table.
+    /// Group 1: the scene's tag images, their sampler, its instance table, the tag images' cells
+    /// (a texel a cell).
     pub(crate) scene_layout: wgpu::BindGroupLayout,
     /// Group 2: the materials' table, the base textures and their sampler.
     materials_layout: wgpu::BindGroupLayout,
@@ -167,6 +168,7 @@ impl ShadePass {
                 texture_entry(0, FLOAT, array),
                 sampler_entry(1, filtering),
                 texture_entry(2, wgpu::TextureSampleType::Uint, D2),
+                texture_entry(3, FLOAT, array),
             ],
         );
         let materials_layout = bind_group_layout(
