@@ -296,9 +296,10 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
 /// fragment. Deferred shading does not meet [`MAX_FLIP_MEAN`]: its worst view, `cluster`
 /// (tag and geometry edges everywhere), scores mean 0.067 and p99 0.32 through the colour
 /// webcam (0.071 and 0.34 with the tags filtered trilinearly, before their cells were
-/// box-filtered exactly; the rest is how the two paths filter the cells' edges, the scene
-/// pass's trilinear samples isotropic: BENCHMARKS.md, "Shading once per output pixel"). This
-/// bound is that worst case with a margin, so that the mode cannot get worse unnoticed.
+/// box-filtered exactly; the rest is at the cells' edges, where it is further than the scene
+/// pass from the cells' exact coverage, `tag_filter`: BENCHMARKS.md, "Shading once per output
+/// pixel"). This bound is that worst case with a margin, so that the mode cannot get worse
+/// unnoticed.
 const DEFERRED_MAX_FLIP_MEAN: f32 = 0.08;
 /// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
 const DEFERRED_MAX_FLIP_P99: f32 = 0.36;

@@ -33,6 +33,8 @@ mod rovers;
 mod slurm;
 /// The arena's floors and walls (issue 21).
 mod surfaces;
+/// How the renderer filters a tag's cells, against their exact coverage of each pixel (issue 19).
+mod tag_filter;
 /// Swarm trials, the visibility model against the camera, the smear curve refitted (issues 6,
 /// 22).
 mod trials;
