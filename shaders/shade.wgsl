@@ -140,23 +140,11 @@ fn surface_at_texel(k: vec2<u32>, p: vec2<f32>) -> Surface {
     return s;
 }
 
-// A tag's albedo (0 black, 1 white) over the footprint gx, gy around uv (the texture
-// coordinates' change across the output pixel and down it), box-filtered exactly over the
-// footprint's bounding box widened by half: the output pixel's box convolved with the
-// half-pixel one that each of the scene pass's four supersampled fragments filters over spans
-// 1.5 pixels. Where that box is at most a cell across it covers at most 2 x 2 cells, whose
-// values (one gather of the cells' level) weighted by their overlaps give its mean. A wider
-// one (a tag too small to read) is filtered trilinearly over the pixel's footprint, as the
-// scene pass's fragments filter it together (widening that one blurred the small tags of the
-// `gazebo_cluster` golden to twice its FLIP mean).
-fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
+// The mean of a tag's cells (layer `layer`) over the box of half-widths `reach` (at most half
+// a cell) around c, in cells: the box covers at most the 2 x 2 cells around the cell corner
+// nearest c, whose values (one gather of the cells' level) weighted by their overlaps give it.
+fn cells_mean(c: vec2<f32>, reach: vec2<f32>, layer: i32) -> f32 {
     let cells = vec2<f32>(textureDimensions(tag_cells).xy);
-    let reach = max(0.75 * (abs(gx) + abs(gy)) * cells, vec2<f32>(1e-4));
-    if any(reach > vec2<f32>(0.5)) {
-        return textureSampleGrad(tag_textures, tag_sampler, uv, layer, gx, gy).r;
-    }
-    let c = uv * cells;
-    // The cell corner nearest the centre: the box lies within the cells on either side of it.
     let corner = floor(c + 0.5);
     let lo = c - reach;
     let hi = c + reach;
@@ -169,6 +157,37 @@ fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
     let upper = g.w * before.x + g.z * after.x;
     let lower = g.x * before.x + g.y * after.x;
     return (upper * before.y + lower * after.y) / (4.0 * reach.x * reach.y);
+}
+
+// Sub-boxes a side at most, and in all, for a footprint wider than a cell.
+const MAX_SPLIT: f32 = 8.0;
+const MAX_BOXES: f32 = 8.0;
+
+// A tag's albedo (0 black, 1 white) over the footprint gx, gy around uv (the texture
+// coordinates' change across the output pixel and down it), box-filtered exactly over the
+// footprint's bounding box widened by a quarter: 1.25 pixels, the box that the scene pass's
+// frames fit best against the cells' exact coverage (its four taps each bilinear between the
+// supersampled image's texels; tests/tag_filter.rs). A box wider than a cell (a foreshortened or distant tag) is split into equal
+// boxes of at most a cell, whose means' mean is its mean, so that a tag foreshortened along
+// one axis keeps its detail along the other. One too wide for that (a tag too small to read)
+// is filtered trilinearly over the pixel's footprint, as the scene pass's fragments filter it
+// together.
+fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
+    let cells = vec2<f32>(textureDimensions(tag_cells).xy);
+    let reach = max(0.625 * (abs(gx) + abs(gy)) * cells, vec2<f32>(1e-4));
+    let split = ceil(2.0 * reach);
+    if any(split > vec2<f32>(MAX_SPLIT)) || split.x * split.y > MAX_BOXES {
+        return textureSampleGrad(tag_textures, tag_sampler, uv, layer, gx, gy).r;
+    }
+    let sub = reach / split;
+    let first = uv * cells - reach + sub;
+    var sum = 0.0;
+    for (var j = 0.0; j < split.y; j += 1.0) {
+        for (var i = 0.0; i < split.x; i += 1.0) {
+            sum += cells_mean(first + 2.0 * sub * vec2<f32>(i, j), sub, layer);
+        }
+    }
+    return sum / (split.x * split.y);
 }
 
 // Surface s's albedo at pinhole position `at` (texture coordinates uv_texel at its texel's

@@ -65,7 +65,7 @@ fn issue_21_rgb_detections_match_labels() {
 
 /// The same on frames shaded once per output pixel (issue 19's deferred shading, not the
 /// default), within the same 0.5 and 0.8 px (measured worst on these views, resolved and
-/// small, through the colour webcam: forward 0.37 and 0.30 px, deferred 0.37 and 0.32 px; 0.34
+/// small, through the colour webcam: forward 0.37 and 0.30 px, deferred 0.34 and 0.30 px; 0.34
 /// and 0.75 px with the tags filtered trilinearly, before their cells were box-filtered
 /// exactly: BENCHMARKS.md, "Shading once per output pixel").
 #[test]

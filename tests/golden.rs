@@ -294,15 +294,15 @@ fn issue_2_golden_tolerance_catches_broken_effects() {
 /// FLIP mean allowed for a golden view shaded once per output pixel (issue 19's deferred
 /// shading, not the default) against the golden, which the scene pass shaded fragment by
 /// fragment. Deferred shading does not meet [`MAX_FLIP_MEAN`]: its worst view, `cluster`
-/// (tag and geometry edges everywhere), scores mean 0.067 and p99 0.32 through the colour
+/// (tag and geometry edges everywhere), scores mean 0.075 and p99 0.35 through the colour
 /// webcam (0.071 and 0.34 with the tags filtered trilinearly, before their cells were
-/// box-filtered exactly; the rest is at the cells' edges, where it is further than the scene
-/// pass from the cells' exact coverage, `tag_filter`: BENCHMARKS.md, "Shading once per output
-/// pixel"). This bound is that worst case with a margin, so that the mode cannot get worse
-/// unnoticed.
-const DEFERRED_MAX_FLIP_MEAN: f32 = 0.08;
+/// box-filtered exactly; both paths are as close to the cells' exact coverage, `tag_filter`,
+/// so what remains is how the two differ from it and the colour webcam's demosaic: BENCHMARKS.md,
+/// "Shading once per output pixel"). This bound is that worst case with a margin, so that the
+/// mode cannot get worse unnoticed.
+const DEFERRED_MAX_FLIP_MEAN: f32 = 0.09;
 /// FLIP 99th percentile allowed (as [`DEFERRED_MAX_FLIP_MEAN`]).
-const DEFERRED_MAX_FLIP_P99: f32 = 0.36;
+const DEFERRED_MAX_FLIP_P99: f32 = 0.4;
 
 /// Every golden view of the default floor and walls shaded once per output pixel (the others
 /// are refused in one line): the same range and instance ids as the

@@ -145,12 +145,11 @@ fn residual(cov: &[(usize, usize, f64)], rad: &[f64]) -> (f64, usize) {
 /// Both shading paths' tag faces against the cells' exact coverage, on the label tests' indoor
 /// view of five cubes through the monochrome webcam. The scene pass (forward) fits a box of
 /// 1.25 pixels best: RMS 0.031 of white less black (0.040 at 1 and 1.5 pixels, 0.072 at 2; a
-/// quarter-pixel shift of the boxes doubles it). Deferred shading fits worse, 0.072 at its own
-/// 1.5 pixels (0.084 at 1.25), and with its box at 1 pixel it was 0.089 against the exact
-/// pixel's box, where it should be nearly exact (its texture coordinates are right: with the
-/// box shrunk to a point it is 0.042 from the cells' exact value at the pixels' centres;
-/// BENCHMARKS.md, "Shading once per output pixel"). The bounds are those with a margin, so
-/// that neither gets worse unnoticed.
+/// quarter-pixel shift of the boxes doubles it). Deferred shading, which box-filters the cells
+/// over 1.25 pixels, fits it to 0.032 (0.030 against 1 pixel with its box at 1 pixel: it does
+/// what it says). Before its boxes wider than a cell were split, a foreshortened tag fell to
+/// the trilinear filter and it fitted 0.072 at best (BENCHMARKS.md, "Shading once per output
+/// pixel"). The bounds are those with a margin, so that neither gets worse unnoticed.
 #[test]
 fn issue_19_tag_cells_against_their_exact_coverage() {
     let scene = data_scene("cube_cluster.toml");
@@ -158,7 +157,7 @@ fn issue_19_tag_cells_against_their_exact_coverage() {
     let pose = Pose2::new_deg(0.0, 0.0, 0.0);
     let paths = [
         ("forward", crate::common::renderer(), 1.25, 0.04),
-        ("deferred", crate::common::deferred_renderer(), 1.5, 0.085),
+        ("deferred", crate::common::deferred_renderer(), 1.25, 0.04),
     ];
     for (name, r, width, bound) in paths {
         let rad = radiance(r, &scene, &cam, &pose);
