@@ -159,24 +159,23 @@ fn cells_mean(c: vec2<f32>, reach: vec2<f32>, layer: i32) -> f32 {
     return (upper * before.y + lower * after.y) / (4.0 * reach.x * reach.y);
 }
 
-// Sub-boxes a side at most, and in all, for a footprint wider than a cell.
-const MAX_SPLIT: f32 = 8.0;
+// Boxes at most that a footprint wider than a cell is split into.
 const MAX_BOXES: f32 = 8.0;
 
 // A tag's albedo (0 black, 1 white) over the footprint gx, gy around uv (the texture
 // coordinates' change across the output pixel and down it), box-filtered exactly over the
 // footprint's bounding box widened by a quarter: 1.25 pixels, the box that the scene pass's
 // frames fit best against the cells' exact coverage (its four taps each bilinear between the
-// supersampled image's texels; tests/tag_filter.rs). A box wider than a cell (a foreshortened or distant tag) is split into equal
-// boxes of at most a cell, whose means' mean is its mean, so that a tag foreshortened along
-// one axis keeps its detail along the other. One too wide for that (a tag too small to read)
+// supersampled image's texels; tests/tag_filter.rs). A box wider than a cell (a foreshortened
+// or distant tag) is split into equal boxes of at most a cell, whose means' mean is its mean,
+// so that a tag foreshortened along one axis keeps its detail along the other. One too wide for that (a tag too small to read)
 // is filtered trilinearly over the pixel's footprint, as the scene pass's fragments filter it
 // together.
 fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
     let cells = vec2<f32>(textureDimensions(tag_cells).xy);
     let reach = max(0.625 * (abs(gx) + abs(gy)) * cells, vec2<f32>(1e-4));
     let split = ceil(2.0 * reach);
-    if any(split > vec2<f32>(MAX_SPLIT)) || split.x * split.y > MAX_BOXES {
+    if split.x * split.y > MAX_BOXES {
         return textureSampleGrad(tag_textures, tag_sampler, uv, layer, gx, gy).r;
     }
     let sub = reach / split;
