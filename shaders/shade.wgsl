@@ -143,8 +143,8 @@ fn surface_at_texel(k: vec2<u32>, p: vec2<f32>) -> Surface {
 // The mean of a tag's cells (layer `layer`) over the box of half-widths `reach` (at most half
 // a cell) around c, in cells: the box covers at most the 2 x 2 cells around the cell corner
 // nearest c, whose values (one gather of the cells' level) weighted by their overlaps give it.
-fn cells_mean(c: vec2<f32>, reach: vec2<f32>, layer: i32) -> f32 {
-    let cells = vec2<f32>(textureDimensions(tag_cells).xy);
+// (`cells`: the tag's cells a side.)
+fn cells_mean(c: vec2<f32>, reach: vec2<f32>, layer: i32, cells: vec2<f32>) -> f32 {
     let corner = floor(c + 0.5);
     let lo = c - reach;
     let hi = c + reach;
@@ -183,7 +183,7 @@ fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
     var sum = 0.0;
     for (var j = 0.0; j < split.y; j += 1.0) {
         for (var i = 0.0; i < split.x; i += 1.0) {
-            sum += cells_mean(first + 2.0 * sub * vec2<f32>(i, j), sub, layer);
+            sum += cells_mean(first + 2.0 * sub * vec2<f32>(i, j), sub, layer, cells);
         }
     }
     return sum / (split.x * split.y);

@@ -50,14 +50,16 @@ fn first_face(faces: &[(TagFace, [f64; 100])], lens: DVec3, dir: DVec3) -> Optio
     best.map(|(_, i, uv)| (i, uv))
 }
 
-/// The cell's albedo at tag coordinates uv, or None off the tag's 10 x 10 cells.
+/// The cell's albedo at tag coordinates uv, or None off the tag's cells.
 fn cell_at(cells: &[f64; 100], uv: DVec2) -> Option<f64> {
-    let c = (uv + 1.25) / 0.25;
+    // uv is 1 at the black square's edge, WIDTH_AT_BORDER cells from the centre over 2.
+    let side = tag36h11::TOTAL_WIDTH as f64;
+    let c = (uv * tag36h11::WIDTH_AT_BORDER as f64 + side) / 2.0;
     let (col, row) = (c.x.floor(), c.y.floor());
-    if !(0.0..10.0).contains(&col) || !(0.0..10.0).contains(&row) {
+    if !(0.0..side).contains(&col) || !(0.0..side).contains(&row) {
         return None;
     }
-    Some(cells[row as usize * 10 + col as usize])
+    Some(cells[row as usize * tag36h11::TOTAL_WIDTH + col as usize])
 }
 
 /// Each pixel wholly on one tag's cells over a box `width` pixels wide around its centre: its
