@@ -15,15 +15,23 @@
 @group(0) @binding(1) var shadow_map: texture_depth_2d;
 @group(0) @binding(2) var shadow_sampler: sampler_comparison;
 
-// The scene: its tag images, and what the shading needs of its instances, a texel each (in
+// The scene: what the shading needs of its instances, a texel each (in
 // rows of INSTANCE_ROW): the instance id of the labels ((model + 1) << 24 | object index) and
 // the tag layer (or -1). Tables are textures, not storage buffers: llvmpipe loads a texel for
 // each pixel far faster than a storage buffer's struct (6 ms a still).
-@group(1) @binding(0) var tag_textures: texture_2d_array<f32>;
-@group(1) @binding(1) var tag_sampler: sampler;
 @group(1) @binding(2) var instances: texture_2d<u32>;
-// The tag images' level of a texel a cell: each texel a cell's albedo, exactly 0 or 1.
-@group(1) @binding(3) var tag_cells: texture_2d_array<f32>;
+// Each tag's black cells counted from its top-left corner, a texel a cell: the counts at the
+// cell's four corners (top left, top right, bottom left, bottom right), a byte each, first
+// lowest (gpu_scene.rs, `black_sums`). Within a cell the black area above and left of a point is
+// bilinear between them, so the texels of a box's four corners give its black area exactly, at
+// any size.
+@group(1) @binding(3) var tag_black_sums: texture_2d_array<u32>;
+
+// The black sums of the cell at `cell` of tag layer `layer`.
+fn black_sums_at(cell: vec2<f32>, layer: i32) -> vec4<f32> {
+    let v = textureLoad(tag_black_sums, vec2<i32>(cell), layer, 0).x;
+    return vec4<f32>((vec4<u32>(v) >> vec4<u32>(0u, 8u, 16u, 24u)) & vec4<u32>(255u));
+}
 
 // The models' primitives' materials, a column a slot: row 0 the base colour; row 1 the GGX
 // roughness, the reflectance at normal incidence, flags (1: a tag material, its albedo from the
@@ -140,53 +148,50 @@ fn surface_at_texel(k: vec2<u32>, p: vec2<f32>) -> Surface {
     return s;
 }
 
-// The mean of a tag's cells (layer `layer`) over the box of half-widths `reach` (at most half
-// a cell) around c, in cells: the box covers at most the 2 x 2 cells around the cell corner
-// nearest c, whose values (one gather of the cells' level) weighted by their overlaps give it.
-// (`cells`: the tag's cells a side.)
-fn cells_mean(c: vec2<f32>, reach: vec2<f32>, layer: i32, cells: vec2<f32>) -> f32 {
-    let corner = floor(c + 0.5);
-    let lo = c - reach;
-    let hi = c + reach;
-    let split = clamp(corner, lo, hi);
-    let before = split - lo;
-    let after = hi - split;
-    // x: (left, lower row), y: (right, lower), z: (right, upper), w: (left, upper); lower is
-    // the larger v.
-    let g = textureGather(0, tag_cells, tag_sampler, corner / cells, layer);
-    let upper = g.w * before.x + g.z * after.x;
-    let lower = g.x * before.x + g.y * after.x;
-    return (upper * before.y + lower * after.y) / (4.0 * reach.x * reach.y);
+// A count's change along x (A), along y (B) and its black cell (C), from texel t of the black
+// sums: within the cell, the count at (fx, fy) is t.x + A fx + B fy + C fx fy.
+fn along_x(t: vec4<f32>) -> f32 {
+    return t.y - t.x;
 }
-
-// Boxes at most that a footprint wider than a cell is split into.
-const MAX_BOXES: f32 = 8.0;
+fn along_y(t: vec4<f32>) -> f32 {
+    return t.z - t.x;
+}
+fn black_cell(t: vec4<f32>) -> f32 {
+    return t.w - t.z - t.y + t.x;
+}
 
 // A tag's albedo (0 black, 1 white) over the footprint gx, gy around uv (the texture
 // coordinates' change across the output pixel and down it), box-filtered exactly over the
 // footprint's bounding box widened by a quarter: 1.25 pixels, the box that the scene pass's
 // frames fit best against the cells' exact coverage (its four taps each bilinear between the
-// supersampled image's texels; tests/tag_filter.rs). A box wider than a cell (a foreshortened
-// or distant tag) is split into equal boxes of at most a cell, whose means' mean is its mean,
-// so that a tag foreshortened along one axis keeps its detail along the other. One too wide for that (a tag too small to read)
-// is filtered trilinearly over the pixel's footprint, as the scene pass's fragments filter it
-// together.
+// supersampled image's texels; tests/tag_filter.rs). Per axis, so a tag foreshortened along one
+// keeps its detail along the other; at any size, so a distant tag is its cells' mean. The black
+// area is the four corners' counts, added with their signs (d - c - b + a) term by term: the
+// counts' differences are whole numbers, exact, so a box within a cell, where the counts
+// cancel, keeps its precision. Outside the tag the albedo is its white ring's: no black is
+// counted there (as the scene pass's sampler clamps to the ring).
 fn tag_albedo(uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>, layer: i32) -> f32 {
-    let cells = vec2<f32>(textureDimensions(tag_cells).xy);
+    let cells = vec2<f32>(TAG_CELLS);
     let reach = max(0.625 * (abs(gx) + abs(gy)) * cells, vec2<f32>(1e-4));
-    let split = ceil(2.0 * reach);
-    if split.x * split.y > MAX_BOXES {
-        return textureSampleGrad(tag_textures, tag_sampler, uv, layer, gx, gy).r;
-    }
-    let sub = reach / split;
-    let first = uv * cells - reach + sub;
-    var sum = 0.0;
-    for (var j = 0.0; j < split.y; j += 1.0) {
-        for (var i = 0.0; i < split.x; i += 1.0) {
-            sum += cells_mean(first + 2.0 * sub * vec2<f32>(i, j), sub, layer, cells);
-        }
-    }
-    return sum / (split.x * split.y);
+    let box_lo = uv * cells - reach;
+    let box_hi = uv * cells + reach;
+    let lo = clamp(box_lo, vec2<f32>(0.0), cells);
+    let hi = clamp(box_hi, vec2<f32>(0.0), cells);
+    let cell_lo = min(floor(lo), cells - 1.0);
+    let cell_hi = min(floor(hi), cells - 1.0);
+    let a = black_sums_at(cell_lo, layer);
+    let b = black_sums_at(vec2<f32>(cell_hi.x, cell_lo.y), layer);
+    let c = black_sums_at(vec2<f32>(cell_lo.x, cell_hi.y), layer);
+    let d = black_sums_at(cell_hi, layer);
+    let fl = lo - cell_lo;
+    let fh = hi - cell_hi;
+    let black = (d.x - c.x - b.x + a.x)
+        + fh.x * (along_x(d) - along_x(b)) - fl.x * (along_x(c) - along_x(a))
+        + fh.y * (along_y(d) - along_y(c)) - fl.y * (along_y(b) - along_y(a))
+        + fh.y * (black_cell(d) * fh.x - black_cell(c) * fl.x)
+        - fl.y * (black_cell(b) * fh.x - black_cell(a) * fl.x);
+    let area = (box_hi.x - box_lo.x) * (box_hi.y - box_lo.y);
+    return clamp(1.0 - black / area, 0.0, 1.0);
 }
 
 // Surface s's albedo at pinhole position `at` (texture coordinates uv_texel at its texel's

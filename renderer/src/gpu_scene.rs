@@ -231,6 +231,74 @@ pub fn mip_chain_r8(base: Vec<u8>, side: usize) -> Vec<(usize, Vec<u8>)> {
     levels
 }
 
+/// A tag's black cells counted from its top-left corner, four corners a cell: the entry of the
+/// cell in column `i` and row `j` holds the number of black cells above and left of its corners
+/// (i, j), (i + 1, j), (i, j + 1) and (i + 1, j + 1), in that order (`cells`: 0 black, 255 white,
+/// rows of [`tag36h11::TOTAL_WIDTH`]; at most 100 cells, so a count is a byte). Within a cell the
+/// black area above and left of a point is bilinear between its corners' counts, so one entry
+/// gives it exactly anywhere in the cell, and four give a box's black area exactly, whatever
+/// its size (the shading passes' tag filter, `tag_albedo` in shade.wgsl).
+pub fn black_sums(cells: &[u8]) -> Vec<[u8; 4]> {
+    let n = tag36h11::TOTAL_WIDTH;
+    // sums[j][i]: black cells in rows < j and columns < i.
+    let mut sums = vec![vec![0u8; n + 1]; n + 1];
+    for j in 0..n {
+        for i in 0..n {
+            let black = u8::from(cells[j * n + i] < 128);
+            sums[j + 1][i + 1] = sums[j][i + 1] + sums[j + 1][i] - sums[j][i] + black;
+        }
+    }
+    let mut out = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            out.push([
+                sums[j][i],
+                sums[j][i + 1],
+                sums[j + 1][i],
+                sums[j + 1][i + 1],
+            ]);
+        }
+    }
+    out
+}
+
+/// The tags' [`black_sums`], a layer a tag (in `tag_ids`' order), as a texture array of
+/// `R32Uint`, the four counts of a cell its bytes, first lowest (llvmpipe loads it faster than
+/// four floats).
+fn upload_black_sums(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    tag_ids: &[u32],
+) -> Result<wgpu::TextureView> {
+    let n = tag36h11::TOTAL_WIDTH as u32;
+    let mut texels = Vec::with_capacity(tag_ids.len() * (n * n) as usize);
+    for &id in tag_ids {
+        texels.extend(
+            black_sums(&tag36h11::cells(id)?)
+                .into_iter()
+                .map(u32::from_le_bytes),
+        );
+    }
+    let mut desc = crate::passes::texture_2d(
+        "tag black sums",
+        (n, n),
+        wgpu::TextureFormat::R32Uint,
+        wgpu::TextureUsages::TEXTURE_BINDING,
+    );
+    desc.size.depth_or_array_layers = tag_ids.len() as u32;
+    let texture = device.create_texture_with_data(
+        queue,
+        &desc,
+        wgpu::util::TextureDataOrder::LayerMajor,
+        bytemuck::cast_slice(&texels),
+    );
+    Ok(texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("tag black sums view"),
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    }))
+}
+
 /// A scene uploaded for drawing.
 pub struct GpuScene {
     /// Unique in this process: what cached per-scene GPU state (shadow maps) is keyed by.
@@ -368,29 +436,18 @@ impl GpuScene {
             })
             .collect();
         let table_view = upload_instance_table(device, queue, &table);
-        // The level whose texels are the tags' cells: each the mean of one cell's texels, so
-        // exactly 0 or 1 (the box filter halves an even side each level).
-        let cells_view = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("tag cells view"),
-            dimension: Some(wgpu::TextureViewDimension::D2Array),
-            base_mip_level: TAG_CELL_TEXELS.trailing_zeros(),
-            mip_level_count: Some(1),
-            ..Default::default()
-        });
-        let [tag_view, tag_sampler] = tag_entries;
+        let black_sums_view = upload_black_sums(device, queue, &tag_ids)?;
         let shade_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("shade scene bind group"),
             layout: shade_layout,
             entries: &[
-                tag_view,
-                tag_sampler,
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: wgpu::BindingResource::TextureView(&table_view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 3,
-                    resource: wgpu::BindingResource::TextureView(&cells_view),
+                    resource: wgpu::BindingResource::TextureView(&black_sums_view),
                 },
             ],
         });
@@ -511,15 +568,80 @@ mod tests {
         assert!(levels.iter().all(|(_, d)| d.iter().all(|&v| v == 255)));
     }
 
-    /// The level the shading passes read as the tags' cells is the tag's cells, bit for bit.
+    /// The shading passes' tag filter (shade.wgsl's `tag_albedo`, its arithmetic in f32) gives
+    /// the mean albedo of a box as the cells counted one by one do: boxes within a cell (down
+    /// to the smallest, where the counts cancel), across many, and past the tag's edge.
     #[test]
-    fn cell_level_is_the_cells() {
-        let side = tag36h11::TOTAL_WIDTH * TAG_CELL_TEXELS;
-        for id in [0, 7, 586] {
-            let levels = mip_chain_r8(tag36h11::image(id, TAG_CELL_TEXELS).unwrap(), side);
-            let (s, cells) = &levels[TAG_CELL_TEXELS.trailing_zeros() as usize];
-            assert_eq!(*s, tag36h11::TOTAL_WIDTH);
-            assert_eq!(cells[..], tag36h11::cells(id).unwrap()[..], "tag {id}");
+    fn black_sums_give_any_box_its_mean() {
+        let n = tag36h11::TOTAL_WIDTH;
+        let cells = tag36h11::cells(7).unwrap();
+        let table = black_sums(&cells);
+        let shader = |c: [f32; 2], reach: [f32; 2]| {
+            let side = n as f32;
+            let (mut box_lo, mut box_hi) = ([0.0f32; 2], [0.0f32; 2]);
+            let (mut lo, mut hi, mut cell_lo, mut cell_hi) =
+                ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+            for k in 0..2 {
+                box_lo[k] = c[k] - reach[k];
+                box_hi[k] = c[k] + reach[k];
+                lo[k] = box_lo[k].clamp(0.0, side);
+                hi[k] = box_hi[k].clamp(0.0, side);
+                cell_lo[k] = lo[k].floor().min(side - 1.0);
+                cell_hi[k] = hi[k].floor().min(side - 1.0);
+            }
+            let t = |x: f32, y: f32| table[y as usize * n + x as usize].map(f32::from);
+            let (a, b) = (t(cell_lo[0], cell_lo[1]), t(cell_hi[0], cell_lo[1]));
+            let (c, d) = (t(cell_lo[0], cell_hi[1]), t(cell_hi[0], cell_hi[1]));
+            let along_x = |t: [f32; 4]| t[1] - t[0];
+            let along_y = |t: [f32; 4]| t[2] - t[0];
+            let black_cell = |t: [f32; 4]| t[3] - t[2] - t[1] + t[0];
+            let fl = [lo[0] - cell_lo[0], lo[1] - cell_lo[1]];
+            let fh = [hi[0] - cell_hi[0], hi[1] - cell_hi[1]];
+            let black = (d[0] - c[0] - b[0] + a[0]) + fh[0] * (along_x(d) - along_x(b))
+                - fl[0] * (along_x(c) - along_x(a))
+                + fh[1] * (along_y(d) - along_y(c))
+                - fl[1] * (along_y(b) - along_y(a))
+                + fh[1] * (black_cell(d) * fh[0] - black_cell(c) * fl[0])
+                - fl[1] * (black_cell(b) * fh[0] - black_cell(a) * fl[0]);
+            let area = (box_hi[0] - box_lo[0]) * (box_hi[1] - box_lo[1]);
+            (1.0 - black / area).clamp(0.0, 1.0)
+        };
+        // The same mean by cells: each black cell's overlap with the box; white outside.
+        let direct = |c: [f64; 2], reach: [f64; 2]| {
+            let (lo, hi) = (
+                [c[0] - reach[0], c[1] - reach[1]],
+                [c[0] + reach[0], c[1] + reach[1]],
+            );
+            let mut black = 0.0;
+            for j in 0..n {
+                for i in 0..n {
+                    let w = (hi[0].min(i as f64 + 1.0) - lo[0].max(i as f64)).max(0.0);
+                    let h = (hi[1].min(j as f64 + 1.0) - lo[1].max(j as f64)).max(0.0);
+                    black += if cells[j * n + i] < 128 { w * h } else { 0.0 };
+                }
+            }
+            1.0 - black / (4.0 * reach[0] * reach[1])
+        };
+        let boxes = [
+            ([3.25, 4.125], [0.05, 0.025]),
+            ([3.0, 3.0], [0.1, 0.1]),
+            ([3.00005, 2.99995], [1e-4, 1e-4]),
+            ([5.37, 6.81], [1e-4, 1e-4]),
+            ([3.875, 2.125], [3.375, 0.625]),
+            ([1.75, 5.25], [2.75, 5.75]),
+            ([5.0, 5.0], [4.0, 4.0]),
+            ([9.35, 5.1], [0.65, 4.9]),
+            ([0.1, 9.9], [0.3, 0.3]),
+        ];
+        for (c, reach) in boxes {
+            let got = shader(c.map(|v| v as f32), reach.map(|v| v as f32));
+            let want = direct(c, reach);
+            assert!(
+                (f64::from(got) - want).abs() < 2e-4,
+                "{c:?} +- {reach:?}: {got} against {want}"
+            );
         }
+        // The black square's ring and data bits: the mean over the whole tag.
+        assert!((direct([5.0, 5.0], [5.0, 5.0]) - shader([5.0; 2], [5.0; 2]) as f64).abs() < 1e-6);
     }
 }

@@ -66,6 +66,10 @@ pub fn shade() -> String {
         PHOTOSITES,
         &normal_bits(),
         &format!("const INSTANCE_ROW: u32 = {INSTANCE_ROW}u;\n"),
+        &format!(
+            "const TAG_CELLS: f32 = {}.0;\n",
+            swarmcam_core::tag36h11::TOTAL_WIDTH
+        ),
         include_str!("../../shaders/shade.wgsl"),
     ]
     .concat()

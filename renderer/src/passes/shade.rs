@@ -115,8 +115,8 @@ fn square(tex: &TextureData, side: u32) -> TextureData {
 
 /// The shading passes' layouts and pipelines.
 pub(crate) struct ShadePass {
-    /// Group 1: the scene's tag images, their sampler, its instance table, the tag images' cells
-    /// (a texel a cell).
+    /// Group 1: the scene's instance table (binding 2) and its tags' black sums (binding 3, a
+    /// texel a cell: `gpu_scene::black_sums`).
     pub(crate) scene_layout: wgpu::BindGroupLayout,
     /// Group 2: the materials' table, the base textures and their sampler.
     materials_layout: wgpu::BindGroupLayout,
@@ -165,10 +165,8 @@ impl ShadePass {
             device,
             "shade scene layout",
             &[
-                texture_entry(0, FLOAT, array),
-                sampler_entry(1, filtering),
                 texture_entry(2, wgpu::TextureSampleType::Uint, D2),
-                texture_entry(3, FLOAT, array),
+                texture_entry(3, wgpu::TextureSampleType::Uint, array),
             ],
         );
         let materials_layout = bind_group_layout(
