@@ -177,7 +177,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     for (name, own_targets) in [("batch16", false), ("batch16_targets", true)] {
         if wanted(name) {
-            let case = batch16_case(&renderer, &gpu_scene, &scene, args.frames, own_targets);
+            let case = batch16_case(
+                (&renderer, &gpu_scene, &target),
+                &scene,
+                args.frames,
+                own_targets,
+            );
             cases.push(case?);
         }
     }
@@ -319,20 +324,23 @@ fn still_case(
 /// Views in a `batch16` submission.
 const BATCH: usize = 16;
 
-/// `batch16`: [`still_views`] 16 at a time, each batch one submission through one target
-/// ([`Renderer::render_many`]), after one warm-up batch; `frames` counts views. With
-/// `own_targets` (`batch16_targets`), each view of a batch into its own target
-/// ([`Renderer::render_shots`], 16 targets' memory).
+/// `batch16`: [`still_views`] 16 at a time, each batch one submission through `target` (the
+/// webcam's, as `still`'s: [`Renderer::render_many`]), after one warm-up batch; `frames` counts
+/// views. With `own_targets` (`batch16_targets`), each view of a batch into a target of its
+/// own ([`Renderer::render_shots`], 16 more targets' memory).
 fn batch16_case(
-    renderer: &Renderer,
-    gpu_scene: &swarmcam_renderer::gpu_scene::GpuScene,
+    (renderer, gpu_scene, target): (
+        &Renderer,
+        &swarmcam_renderer::gpu_scene::GpuScene,
+        &swarmcam_renderer::RenderTarget,
+    ),
     scene: &Scene,
     frames: u32,
     own_targets: bool,
 ) -> Result<Case> {
     let cam = CameraModel::swarmie();
     let views = still_views(scene, STILL_VIEWS, 0);
-    let count = if own_targets { BATCH } else { 1 };
+    let count = if own_targets { BATCH } else { 0 };
     let targets = (0..count)
         .map(|_| renderer.target(&cam))
         .collect::<Result<Vec<_>, _>>()?;
@@ -345,7 +353,7 @@ fn batch16_case(
             std::hint::black_box(renderer.render_shots(gpu_scene, &jobs)?);
         } else {
             let jobs: Vec<_> = shots.iter().map(|s| (gpu_scene, s)).collect();
-            std::hint::black_box(renderer.render_many(&targets[0], &jobs)?);
+            std::hint::black_box(renderer.render_many(target, &jobs)?);
         }
         Ok(())
     };
