@@ -311,7 +311,7 @@ pub struct GpuScene {
     pub tag_ids: Vec<u32>,
     /// Tag texture array and sampler (group 1 of the scene pass).
     pub tag_bind_group: wgpu::BindGroup,
-    /// The shading pass's scene group: the tag images, their sampler and the instance table.
+    /// The shading passes' scene group: the instance table and the tags' [`black_sums`].
     pub(crate) shade_bind_group: wgpu::BindGroup,
     /// Materials of this scene's own in place of a model's (model, primitive): its floor's
     /// and walls'.
