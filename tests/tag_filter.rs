@@ -148,10 +148,11 @@ fn residual(cov: &[(usize, usize, f64)], rad: &[f64]) -> (f64, usize) {
 /// view of five cubes through the monochrome webcam. The scene pass (forward) fits a box of
 /// 1.25 pixels best: RMS 0.031 of white less black (0.040 at 1 and 1.5 pixels, 0.072 at 2; a
 /// quarter-pixel shift of the boxes doubles it). Deferred shading, which box-filters the cells
-/// over 1.25 pixels, fits it to 0.032 (0.030 against 1 pixel with its box at 1 pixel: it does
-/// what it says). Before its boxes wider than a cell were split, a foreshortened tag fell to
-/// the trilinear filter and it fitted 0.072 at best (BENCHMARKS.md, "Shading once per output
-/// pixel"). The bounds are those with a margin, so that neither gets worse unnoticed.
+/// over 1.25 pixels (exactly at any box size, from each tag's black sums), fits it to 0.032
+/// (0.030 against 1 pixel with its box at 1 pixel: it does what it says). When its boxes wider
+/// than a cell fell to the trilinear filter, it fitted 0.072 at best (BENCHMARKS.md, "Shading
+/// once per output pixel"). The bounds are those with a margin, so that neither gets worse
+/// unnoticed.
 #[test]
 fn issue_19_tag_cells_against_their_exact_coverage() {
     let scene = data_scene("cube_cluster.toml");
