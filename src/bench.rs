@@ -606,6 +606,7 @@ fn dataset_case(args: &BenchArgs) -> Result<Case> {
         shard: None,
         resume: false,
         adapter: args.gpu.adapter.clone(),
+        preview: true,
     };
     let result = swarmcam_app::dataset::make(&run, &mut |_, _| {});
     let _ = std::fs::remove_dir_all(&out);

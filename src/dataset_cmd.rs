@@ -67,6 +67,9 @@ pub struct DatasetArgs {
     #[arg(long, value_name = "FILE.mcap", num_args = 0..=1)]
     #[allow(clippy::option_option)]
     mcap: Option<Option<PathBuf>>,
+    /// Do not write `preview.png` (a mosaic of 16 frames spread over the run, labels drawn).
+    #[arg(long)]
+    no_preview: bool,
     /// No progress and no summary.
     #[arg(long)]
     quiet: bool,
@@ -97,6 +100,9 @@ pub struct MergeArgs {
     /// The merged folder (created; must be empty).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// Do not write `preview.png`.
+    #[arg(long)]
+    no_preview: bool,
     /// No summary.
     #[arg(long)]
     quiet: bool,
@@ -222,6 +228,7 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
             shard,
             resume: args.resume,
             adapter: args.gpu.adapter.clone(),
+            preview: !args.no_preview,
         },
         &mut |done, total| progress.tick(done, total),
     );
@@ -241,6 +248,10 @@ pub fn run(args: &DatasetArgs) -> Result<()> {
             summary.made as f64 / summary.seconds.max(1e-9),
             out.display()
         );
+        crate::say!("{}", summary.table.to_text());
+        if !args.no_preview {
+            crate::say!("preview: {}", out.join("preview.png").display());
+        }
     }
     Ok(())
 }
@@ -340,7 +351,7 @@ impl Progress {
 
 /// `swarmcam dataset merge`.
 fn merge_cmd(args: &MergeArgs) -> Result<()> {
-    let summary = dataset::merge(&args.shards, &args.out)?;
+    let summary = dataset::merge(&args.shards, &args.out, !args.no_preview)?;
     if !args.quiet {
         crate::say!(
             "dataset merge: {} frames from {} folders, {} tags, {:.1} s -> {}",
@@ -350,6 +361,7 @@ fn merge_cmd(args: &MergeArgs) -> Result<()> {
             summary.seconds,
             args.out.display()
         );
+        crate::say!("{}", summary.table.to_text());
     }
     Ok(())
 }

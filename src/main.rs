@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 
-use swarmcam_app::{files, frame, load_scene};
+use swarmcam_app::{files, frame, load_scene, overlay};
 use swarmcam_core::CameraModel;
 use swarmcam_renderer::{assets, Gpu, Renderer};
 
@@ -16,6 +16,7 @@ mod bench;
 mod bridge_cmd;
 mod dataset_cmd;
 mod fit_smear_cmd;
+mod overlay_cmd;
 mod replay_cmd;
 mod ros_cmd;
 mod sweep_cmd;
@@ -51,6 +52,14 @@ enum Command {
     },
     /// Detect every tag36h11 tag in an image.
     Detect(vision_cmd::DetectArgs),
+    /// Draw a frame's labels on its image: each tag's quad (read or not by the detection
+    /// core), first corner, hidden corners, id and visible fraction; other rovers' boxes and
+    /// masks; a legend.
+    Overlay(overlay_cmd::OverlayArgs),
+    /// The quick start's contact sheet: one pile of cubes indoors, overcast, at midday sun,
+    /// through a polariser, turning and driving, and the three start views in sun and indoors,
+    /// each with its labels drawn and how many tags the detection core read.
+    ContactSheet(overlay_cmd::ContactSheetArgs),
     /// Map a pixel to the ground in the robot frame and the world.
     Map(vision_cmd::MapArgs),
     /// The visible ground trapezoid, measured from a render, beside the report's values.
@@ -101,6 +110,11 @@ struct RenderArgs {
     /// Also write linear radiance (R, G, B), depth (Z) and instance ids (id) as OpenEXR.
     #[arg(long, value_name = "FILE.exr")]
     exr: Option<PathBuf>,
+    /// Also write the frame with its labels drawn on it (as `swarmcam overlay` draws them).
+    #[arg(long, value_name = "FILE.png")]
+    overlay: Option<PathBuf>,
+    #[command(flatten)]
+    overlay_style: overlay_cmd::StyleArgs,
     #[command(flatten)]
     light: LightArgs,
     #[command(flatten)]
@@ -121,6 +135,9 @@ fn render(args: &RenderArgs) -> Result<()> {
     if let Some(e) = &args.exr {
         check_extension(e, "exr", "--exr")?;
     }
+    if let Some(o) = &args.overlay {
+        check_extension(o, "png", "--overlay")?;
+    }
     let gpu = Gpu::new(args.gpu.adapter.as_deref())?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let gpu_scene = renderer.upload_scene(&scene)?;
@@ -133,9 +150,16 @@ fn render(args: &RenderArgs) -> Result<()> {
     if let (Some(path), Some(exr)) = (&args.exr, frame::exr(&camera.pixel_rays(), &frame)?) {
         out.push((path.clone(), exr));
     }
-    if let Some(path) = &args.labels {
-        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame);
-        out.push((path.clone(), frame::labels_json(&labels)?));
+    if args.labels.is_some() || args.overlay.is_some() {
+        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &frame)?;
+        if let Some(path) = &args.labels {
+            out.push((path.clone(), frame::labels_json(&labels)?));
+        }
+        if let Some(path) = &args.overlay {
+            let style = args.overlay_style.style();
+            let img = overlay::overlay(frame.width, frame.height, &frame.rgb, &labels, style)?;
+            out.push((path.clone(), files::encode_png(&img)?));
+        }
     }
     Ok(files::write_all_or_nothing(&out)?)
 }
@@ -156,6 +180,8 @@ fn run(cli: Cli) -> Result<()> {
                 .context("writing to standard output")
         }
         Command::Detect(args) => vision_cmd::detect(&args),
+        Command::Overlay(args) => overlay_cmd::run(&args),
+        Command::ContactSheet(args) => overlay_cmd::contact_sheet(&args),
         Command::Map(args) => vision_cmd::map_pixel(&args),
         Command::Fov(args) => vision_cmd::fov(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
@@ -171,6 +197,8 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    // Before any thread starts: Vulkan's loader complains once per instance without it.
+    swarmcam_renderer::device::ensure_runtime_dir();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

@@ -96,7 +96,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         let shot = Shot::from_spec(&scene, &camera, s.pose, &spec)
             .with_context(|| format!("{} at t = {:.3} s", args.trajectory.display(), s.t_s))?;
         let rendered = renderer.render_shot(&gpu_scene, &target, &shot)?;
-        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &rendered);
+        let labels = frame::labels(renderer.adapter_name(), &scene, &camera, &shot, &rendered)?;
         let labels_json = frame::labels_json(&labels)?;
         if let Some(rec) = recording.as_mut() {
             let stamp = convert::time_from_secs(s.t_s);

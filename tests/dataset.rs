@@ -37,7 +37,8 @@ fn issue_5_same_bytes_whatever_the_jobs_and_shards() {
     run_ok(&mut dataset(&s0, COUNT, &["--shard", "0/2"]));
     run_ok(&mut dataset(&s1, COUNT, &["--shard", "1/2", "--jobs", "1"]));
     let a = files(&one);
-    assert_eq!(a.len(), 2 * COUNT as usize + 2, "{:?}", a.keys());
+    // Images, labels, coco.json, manifest.json, preview.png.
+    assert_eq!(a.len(), 2 * COUNT as usize + 3, "{:?}", a.keys());
     assert_eq!(a, files(&two), "--jobs 2 differs from --jobs 1");
     // Each shard holds its contiguous half, identical to the unsharded frames.
     let (f0, f1) = (files(&s0), files(&s1));

@@ -17,6 +17,9 @@ mod dataset;
 mod detect_map;
 /// Fiducial-grade ground truth: tag poses through OpenCV, corner visibility (issue 20).
 mod fiducial;
+/// What a newcomer sees first: overlays, `read`, the dataset's table and preview, the contact
+/// sheet (issue 40).
+mod front_door;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
 /// The house (issue 16): typed choices, the sensor in the camera file, errors that never hide.

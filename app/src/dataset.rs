@@ -23,6 +23,8 @@ use crate::files;
 mod files_on_disk;
 mod maker;
 mod merge;
+mod preview;
+mod table;
 
 use files_on_disk::{
     canonical_config, finish, frame_name, identity, remove_temporaries, sha256_hex, verify_frame,
@@ -31,6 +33,8 @@ use files_on_disk::{
 pub use files_on_disk::{DatasetLabels, FileRecord, FrameRecord};
 pub use maker::{DatasetFrame, FrameMaker};
 pub use merge::merge;
+pub use preview::{preview_image, preview_indices, PreviewFrame, PREVIEW_FRAMES};
+pub use table::{lighting_name, BlurCounts, DatasetTable, TableRow};
 
 /// The most frames a job takes from the queue at a time (consecutive, so that a random-walk
 /// path's scene is uploaded once for several of its frames), rendered in one submission.
@@ -56,10 +60,12 @@ pub struct Run {
     pub resume: bool,
     /// Adapter name filter.
     pub adapter: Option<String>,
+    /// Write `preview.png` (a mosaic of frames with their labels drawn).
+    pub preview: bool,
 }
 
 /// What a run did.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Summary {
     /// Frames in the folder's range.
     pub frames: u64,
@@ -69,6 +75,8 @@ pub struct Summary {
     pub kept: u64,
     /// Labelled tag faces over all frames (the COCO annotations).
     pub tags: u64,
+    /// Frames by lighting and blur, tags labelled and read by lighting (as in the manifest).
+    pub table: DatasetTable,
     /// Wall time.
     pub seconds: f64,
 }
@@ -264,12 +272,13 @@ pub fn make(run: &Run, progress: &mut dyn FnMut(u64, u64)) -> Result<Summary> {
     if !todo.is_empty() {
         render_frames(run, &config_json, &todo, progress)?;
     }
-    let tags = finish(out, run, &config_json, range.clone())?;
+    let (tags, table) = finish(out, run, &config_json, range.clone())?;
     Ok(Summary {
         frames: range.end - range.start,
         made,
         kept,
         tags,
+        table,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -1,25 +1,51 @@
 //! What a rendered frame becomes on disk: its labels (the same for `swarmcam render --labels`
 //! and every dataset frame) and its OpenEXR file.
 
+use std::cell::RefCell;
 use swarmcam_core::camera::PixelRays;
+
+use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{
-    rover_labels, set_blur, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel,
+    rover_labels, set_blur, set_read, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel,
 };
+use swarmcam_core::motion::image_motion_px;
 use swarmcam_core::{CameraModel, Scene};
 use swarmcam_renderer::{Frame, Shot};
 
 use crate::error::Result;
 use crate::files;
 
+thread_local! {
+    /// Each thread's detection core at its defaults, made on first use (the same detector
+    /// `swarmcam detect` runs; its output is sorted, so its worker threads change nothing).
+    static DETECTOR: RefCell<Option<Detector>> = const { RefCell::new(None) };
+}
+
+/// The detection core's detections in `frame`'s 8-bit image (what its PNG holds), at its
+/// defaults.
+pub fn detections(frame: &Frame) -> Result<Vec<swarmcam_core::detect::Detection>> {
+    let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+    DETECTOR.with(|cell| {
+        let mut cell = cell.borrow_mut();
+        if cell.is_none() {
+            *cell = Some(Detector::new(&DetectorConfig::default())?);
+        }
+        let detector = cell.as_mut().expect("made above");
+        Ok(detector.detect(&gray))
+    })
+}
+
 /// The labels of a frame rendered from `shot`: pose, camera, shot, every tag face in view
-/// with its blur, and the other rovers it shows (from its instance ids).
+/// with its blur and whether the detection core reads it in the frame, and the other rovers it
+/// shows (from its instance ids).
 pub fn labels(
     adapter: &str,
     scene: &Scene,
     camera: &CameraModel,
     shot: &Shot,
     frame: &Frame,
-) -> FrameLabels {
+) -> Result<FrameLabels> {
     let pose = shot.pose;
     let mut tags = tag_labels(scene, camera, &pose, &frame.range);
     set_blur(
@@ -30,7 +56,8 @@ pub fn labels(
         &shot.motion,
         shot.exposure.exposure_s,
     );
-    FrameLabels {
+    set_read(&mut tags, &detections(frame)?);
+    Ok(FrameLabels {
         swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
         adapter: adapter.to_string(),
         pose: PoseLabel {
@@ -48,6 +75,7 @@ pub fn labels(
             speed_mps: shot.motion.speed_mps,
             turn_degps: shot.motion.turn_radps.to_degrees(),
             seed: shot.seed,
+            blur_px: image_motion_px(camera, &shot.motion, shot.exposure.exposure_s),
         },
         tags,
         rovers: rover_labels(
@@ -57,7 +85,7 @@ pub fn labels(
             frame.ids.as_deref().unwrap_or_default(),
             swarmcam_renderer::rover_instance_id,
         ),
-    }
+    })
 }
 
 /// The labels as the JSON file `render --labels` and `replay` write: pretty, one newline at

@@ -11,11 +11,14 @@
 #![deny(missing_docs)]
 
 pub mod bridge;
+pub mod contact_sheet;
 pub mod dataset;
 pub mod error;
 pub mod files;
 pub mod frame;
+pub mod overlay;
 pub mod plot;
+pub mod sheet;
 pub mod sighting;
 pub mod sweep;
 pub mod trial;

@@ -18,7 +18,7 @@ use crate::sweep::{Param, Point};
 /// The font every plot's text is set in.
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// The family name plots ask for.
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 /// Plot colours: the measured (rendered) data, the report's, the fitted or derived.
 const RENDERED: RGBColor = RGBColor(30, 90, 220);
 const REPORT: RGBColor = RGBColor(220, 30, 30);
@@ -26,7 +26,7 @@ const MEASURED: RGBColor = RGBColor(20, 160, 60);
 const GRID: RGBColor = RGBColor(225, 225, 225);
 
 /// Registers the shipped font once.
-fn font() -> Result<()> {
+pub(crate) fn font() -> Result<()> {
     static REGISTER: Once = Once::new();
     let mut result = Ok(());
     REGISTER.call_once(|| {
@@ -37,7 +37,7 @@ fn font() -> Result<()> {
 }
 
 /// A plotters error as this crate's.
-fn plot_error(e: impl std::fmt::Display) -> Error {
+pub(crate) fn plot_error(e: impl std::fmt::Display) -> Error {
     Error::Plot(e.to_string())
 }
 

@@ -11,8 +11,8 @@ use swarmcam_renderer::{Renderer, SurfaceOutput};
 
 use crate::error::{Error, Result};
 
-/// Reads an image file as grayscale.
-pub fn read_gray(path: &Path) -> Result<GrayImage> {
+/// Reads an image file (PNG or JPEG, by its contents) as 8-bit RGB.
+pub fn read_rgb(path: &Path) -> Result<image::RgbImage> {
     let img = image::ImageReader::open(path)
         .map_err(Error::io("open", path))?
         .with_guessed_format()
@@ -22,7 +22,12 @@ pub fn read_gray(path: &Path) -> Result<GrayImage> {
             path: path.to_path_buf(),
             message: format!("not a readable image ({e}); give a PNG or JPEG file"),
         })?;
-    let rgb = img.to_rgb8();
+    Ok(img.to_rgb8())
+}
+
+/// Reads an image file as grayscale.
+pub fn read_gray(path: &Path) -> Result<GrayImage> {
+    let rgb = read_rgb(path)?;
     Ok(GrayImage::from_rgb(
         rgb.width(),
         rgb.height(),

@@ -77,7 +77,21 @@ pub struct TagLabel {
     pub corners_visible: [bool; 4],
     /// x, y, width, height of the black square clipped to the image, pixels: the COCO box.
     pub bbox_px: [f64; 4],
+    /// Whether the detection core ([`crate::detect::Detector`] at its defaults, as `swarmcam
+    /// detect` runs it) decodes this tag in this very frame: a detection of its id with every
+    /// corner within [`READ_CORNER_TOLERANCE_PX`] of the label's ([`read_by`]). False in
+    /// label files written before swarmcam recorded it.
+    #[serde(default)]
+    pub read: bool,
+    /// That detection's decision margin (the library's confidence: the mean contrast of the
+    /// decoded bits); `None` when the tag is not read.
+    #[serde(default)]
+    pub decision_margin: Option<f64>,
 }
+
+/// How far each corner of a detection may lie from the label's for the tag to count as read
+/// ([`TagLabel::read`]), pixels.
+pub const READ_CORNER_TOLERANCE_PX: f64 = 2.0;
 
 /// A tag's pose in the OpenCV camera frame (x right, y down, z forward from the lens), of the
 /// tag frame AprilTag's pose estimate uses: origin at the tag's centre, x along the tag
@@ -137,6 +151,8 @@ impl TagLabel {
             },
             corners_visible: visible,
             bbox_px: [0.0; 4],
+            read: false,
+            decision_margin: None,
         }
     }
 }
@@ -222,6 +238,53 @@ pub struct ShotLabel {
     pub turn_degps: f64,
     /// Seed of the sensor noise.
     pub seed: u64,
+    /// How far the image moved while the shutter was open: the longest image path of the
+    /// motion probe points ([`crate::motion::image_motion_px`]), pixels; 0 for a still rover.
+    /// Datasets bin their frames by it (none, light, heavy: [`BlurClass`]).
+    #[serde(default)]
+    pub blur_px: f64,
+}
+
+/// A frame's motion blur as datasets tally it, from [`ShotLabel::blur_px`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BlurClass {
+    /// Under [`BlurClass::LIGHT_PX`]: sharp.
+    None,
+    /// From [`BlurClass::LIGHT_PX`] to [`BlurClass::HEAVY_PX`]: about a tag cell at most at
+    /// the distances the rover reads tags from.
+    Light,
+    /// [`BlurClass::HEAVY_PX`] and over: more than the cells of most tags in view.
+    Heavy,
+}
+
+impl BlurClass {
+    /// Where light blur starts, pixels of image motion.
+    pub const LIGHT_PX: f64 = 0.5;
+    /// Where heavy blur starts, pixels of image motion.
+    pub const HEAVY_PX: f64 = 4.0;
+    /// Every class, lightest first.
+    pub const ALL: [BlurClass; 3] = [BlurClass::None, BlurClass::Light, BlurClass::Heavy];
+
+    /// The class of an image motion of `blur_px` pixels.
+    pub fn of(blur_px: f64) -> Self {
+        if blur_px >= Self::HEAVY_PX {
+            BlurClass::Heavy
+        } else if blur_px >= Self::LIGHT_PX {
+            BlurClass::Light
+        } else {
+            BlurClass::None
+        }
+    }
+
+    /// Its name: `none`, `light`, `heavy`.
+    pub fn name(self) -> &'static str {
+        match self {
+            BlurClass::None => "none",
+            BlurClass::Light => "light",
+            BlurClass::Heavy => "heavy",
+        }
+    }
 }
 
 /// A frame's label file.
@@ -301,6 +364,8 @@ pub fn tag_labels(
                 .corners()
                 .map(|c| seen(cam, &cam_from_world, lens, c, range)),
             bbox_px: clipped_box(&corners_px, size.x, size.y).unwrap_or([0.0; 4]),
+            read: false,
+            decision_margin: None,
         });
     }
     out
@@ -329,6 +394,37 @@ pub fn detection_of<'a>(
     found.iter().find(|d| {
         d.id == label.id && DVec2::from(d.center_px).distance(DVec2::from(label.center_px)) < radius
     })
+}
+
+/// The detection of `found` that reads `label`'s tag in the sense of [`TagLabel::read`]: the
+/// same id, every corner within [`READ_CORNER_TOLERANCE_PX`] of the label's (the nearest such,
+/// by its worst corner, where there are several).
+pub fn read_by<'a>(
+    label: &TagLabel,
+    found: &'a [crate::detect::Detection],
+) -> Option<&'a crate::detect::Detection> {
+    let worst = |d: &crate::detect::Detection| {
+        (0..4)
+            .map(|k| DVec2::from(d.corners_px[k]).distance(DVec2::from(label.corners_px[k])))
+            .fold(0.0, f64::max)
+    };
+    found
+        .iter()
+        .filter(|d| d.id == label.id)
+        .map(|d| (worst(d), d))
+        .filter(|(w, _)| *w <= READ_CORNER_TOLERANCE_PX)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, d)| d)
+}
+
+/// Fills in [`TagLabel::read`] and [`TagLabel::decision_margin`] from the detections of the
+/// frame the labels describe.
+pub fn set_read(labels: &mut [TagLabel], found: &[crate::detect::Detection]) {
+    for l in labels.iter_mut() {
+        let d = read_by(l, found);
+        l.read = d.is_some();
+        l.decision_margin = d.map(|d| d.decision_margin as f64);
+    }
 }
 
 /// Fills in [`TagLabel::blur_px`]: the image path of each tag's centre while the shutter, of

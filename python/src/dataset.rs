@@ -156,6 +156,38 @@ impl Dataset {
         Ok(out)
     }
 
+    /// The dataset's preview, the mosaic `swarmcam dataset` writes as `preview.png` (the same
+    /// pixels): 16 frames spread evenly over the dataset, each with its labels drawn and a
+    /// caption (index, lighting, exposure, blur, tags read), the legend below. A (rows,
+    /// columns, 3) uint8 array.
+    fn preview<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        let picks = swarmcam_app::dataset::preview_indices(0..self.count);
+        let made = py
+            .detach(|| self.with_maker(|m| m.labelled_frames(&self.config, self.seed, &picks)))
+            .map_err(py_err)?;
+        let mut parsed = Vec::with_capacity(made.len());
+        for (frame, bytes) in &made {
+            // As the command line does: from the label file's bytes.
+            let labels: swarmcam_app::dataset::DatasetLabels =
+                serde_json::from_slice(bytes).map_err(|e| py_err(Error::from(e)))?;
+            parsed.push((labels, frame.frame.to_image()));
+        }
+        let frames: Vec<_> = parsed
+            .iter()
+            .map(|(l, image)| swarmcam_app::dataset::PreviewFrame {
+                index: l.frame.index,
+                lighting: l.scenario.lighting,
+                labels: &l.labels,
+                image,
+            })
+            .collect();
+        let count = self.count;
+        let img = py
+            .detach(|| swarmcam_app::dataset::preview_image(&frames, count))
+            .map_err(py_err)?;
+        crate::rgb_array(py, img)
+    }
+
     /// Pickles as its arguments: a copy makes its own renderer.
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();

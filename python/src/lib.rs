@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use numpy::ndarray::{Array2, Array3};
-use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -160,10 +162,46 @@ impl Frame {
         Ok(self.labels_dict.get_or_init(|| v).clone_ref(py))
     }
 
+    /// The frame with its labels drawn on it, as `swarmcam render --overlay` draws them: each
+    /// tag's quad green where the detection core read it and red where not, its first corner
+    /// dotted, hidden corners crossed, id and visible fraction; other rovers' boxes and masks;
+    /// the legend in a band below. A (rows * scale + band, columns * scale, 3) uint8 array.
+    ///
+    /// Args:
+    ///     scale: output pixels per image pixel (1 to 8); a label at image point p is drawn
+    ///         at p * scale.
+    ///     legend: whether the legend band goes below the image.
+    #[pyo3(signature = (scale=2, legend=true))]
+    fn overlay<'py>(
+        &self,
+        py: Python<'py>,
+        scale: u32,
+        legend: bool,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let labels: swarmcam_core::labels::FrameLabels =
+            serde_json::from_slice(&self.labels_json).map_err(|e| py_err(Error::from(e)))?;
+        let image = self.image.bind(py).readonly();
+        let (h, w) = (image.shape()[0] as u32, image.shape()[1] as u32);
+        let rgb = image.as_slice()?.to_vec();
+        let style = swarmcam_app::overlay::OverlayStyle { scale, legend };
+        let drawn = py
+            .detach(|| swarmcam_app::overlay::overlay(w, h, &rgb, &labels, style))
+            .map_err(py_err)?;
+        rgb_array(py, drawn)
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         let shape = self.image.bind(py).shape().to_vec();
         format!("<swarmcam.Frame {}x{}>", shape[1], shape[0])
     }
+}
+
+/// An RGB image as a (rows, columns, 3) uint8 array.
+pub(crate) fn rgb_array(py: Python<'_>, img: image::RgbImage) -> PyResult<Bound<'_, PyArray3<u8>>> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let a = Array3::from_shape_vec((h, w, 3), img.into_raw())
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(a.into_pyarray(py))
 }
 
 /// What a rendered shot gives Python: the frame (with radiance when asked) and its labels' JSON.
@@ -259,7 +297,7 @@ impl State {
             .zip(&shots)
             .map(|(f, shot)| {
                 let labels =
-                    frame::labels(self.renderer.adapter_name(), scene, &self.camera, shot, &f);
+                    frame::labels(self.renderer.adapter_name(), scene, &self.camera, shot, &f)?;
                 Ok(Rendered {
                     frame: f,
                     labels_json: frame::labels_json(&labels)?,
@@ -669,6 +707,8 @@ fn glam_pixel(row: f64, col: f64) -> glam::DVec2 {
 /// The extension module; `swarmcam/__init__.py` re-exports it.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Before the first renderer: Vulkan's loader complains once per instance without it.
+    swarmcam_renderer::device::ensure_runtime_dir();
     m.add_class::<PyRenderer>()?;
     m.add_class::<Frame>()?;
     m.add_class::<dataset::Dataset>()?;

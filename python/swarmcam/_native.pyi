@@ -22,7 +22,10 @@ class Frame:
     radiance: Optional[npt.NDArray[np.float32]]
     """(rows, cols, 3) linear radiance before the sensor, cd/m^2; None unless exr=True."""
     labels: dict
-    """Exactly the JSON of `swarmcam render --labels`."""
+    """Exactly the JSON of `swarmcam render --labels`; each tag's `read` says whether the
+    detection core decodes it in this frame."""
+    def overlay(self, scale: int = 2, legend: bool = True) -> npt.NDArray[np.uint8]:
+        """The frame with its labels drawn, as `swarmcam render --overlay` draws them."""
 
 class Renderer:
     """Renders what the Swarmie's camera sees.
@@ -79,6 +82,8 @@ class Dataset:
     ) -> None: ...
     def __len__(self) -> int: ...
     def __getitem__(self, index: int) -> Tuple[npt.NDArray[np.uint8], dict]: ...
+    def preview(self) -> npt.NDArray[np.uint8]:
+        """The mosaic `swarmcam dataset` writes as preview.png: 16 frames with labels drawn."""
 
 def detect(image: npt.NDArray[np.uint8]) -> list[dict[str, Any]]:
     """Every tag36h11 tag in a (rows, cols, 3) RGB or (rows, cols) grey image."""

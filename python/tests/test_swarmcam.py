@@ -299,3 +299,29 @@ def test_issue_21_the_colour_camera_equals_the_cli(tmp_path):
     assert np.array_equal(old_name.image, f.image)
     rgb = swarmcam.Renderer(camera="swarmie-rgb").render(pose=PILE, lighting="indoor")
     assert not np.array_equal(f.image, rgb.image)
+
+
+def test_issue_40_overlay_equals_the_cli(renderer, tmp_path):
+    out, drawn = tmp_path / "a.png", tmp_path / "o.png"
+    cli("render", "--pose", pose_arg(PILE), "--lighting", "indoor", "--out", out, "--overlay", drawn)
+    f = renderer.render(pose=PILE, lighting="indoor")
+    a = f.overlay()
+    assert a.dtype == np.uint8 and a.shape[1] == 640 and a.shape[0] > 480
+    assert np.array_equal(a, png(drawn))
+    assert f.overlay(scale=1, legend=False).shape == (240, 320, 3)
+    # Every tag says whether the detection core read it, and some near ones are.
+    tags = f.labels["tags"]
+    assert all(isinstance(t["read"], bool) for t in tags)
+    assert any(t["read"] for t in tags)
+    assert all((t["decision_margin"] is not None) == t["read"] for t in tags)
+    with pytest.raises(ValueError, match="scale"):
+        f.overlay(scale=0)
+
+
+def test_issue_40_dataset_preview_equals_the_cli(cli_dataset):
+    ds = swarmcam.Dataset(seed=5, count=8)
+    p = ds.preview()
+    assert p.dtype == np.uint8 and p.ndim == 3
+    assert np.array_equal(p, png(cli_dataset / "preview.png"))
+    _, labels = ds[0]
+    assert all("read" in t for t in labels["tags"])

@@ -52,6 +52,67 @@ fn describe(info: &wgpu::AdapterInfo) -> String {
     }
 }
 
+/// The environment variable Vulkan's window-system code reads as it loads, saying "error:
+/// XDG_RUNTIME_DIR is invalid or not set in the environment." once per instance when it is
+/// not an absolute path (root shells, containers, CI).
+pub const RUNTIME_DIR_ENV: &str = "XDG_RUNTIME_DIR";
+
+/// Points `XDG_RUNTIME_DIR` at a private folder (`swarmcam-xdg-UID` in the temporary folder,
+/// mode 0700) when it is unset or names no directory, so that a clean run prints nothing that
+/// says "error". Done once per process, before the first Vulkan instance; a program that
+/// starts threads which read the environment calls it first ([`Gpu::new`] calls it too).
+/// Returns the folder it set, if it set one.
+pub fn ensure_runtime_dir() -> Option<std::path::PathBuf> {
+    static DONE: std::sync::OnceLock<Option<std::path::PathBuf>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        let usable = std::env::var_os(RUNTIME_DIR_ENV)
+            .map(std::path::PathBuf::from)
+            .is_some_and(|p| p.is_absolute() && p.is_dir());
+        if usable {
+            return None;
+        }
+        let dir = private_runtime_dir()?;
+        std::env::set_var(RUNTIME_DIR_ENV, &dir);
+        Some(dir)
+    })
+    .clone()
+}
+
+/// A 0700 folder of this user's in the temporary folder: `swarmcam-xdg-UID`, or, where that
+/// name is taken by a folder another user owns or others may enter, one named by the process.
+#[cfg(unix)]
+fn private_runtime_dir() -> Option<std::path::PathBuf> {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+    let uid = std::fs::metadata("/proc/self").map(|m| m.uid()).ok();
+    let tmp = std::env::temp_dir();
+    let mine = |p: &std::path::Path| {
+        std::fs::symlink_metadata(p).is_ok_and(|m| {
+            m.is_dir() && Some(m.uid()) == uid && m.permissions().mode() & 0o077 == 0
+        })
+    };
+    let names = [
+        uid.map(|u| format!("swarmcam-xdg-{u}")),
+        Some(format!(
+            "swarmcam-xdg-{}-{}",
+            uid.unwrap_or(0),
+            std::process::id()
+        )),
+    ];
+    for name in names.into_iter().flatten() {
+        let dir = tmp.join(name);
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        if mine(&dir) {
+            return Some(dir);
+        }
+    }
+    None
+}
+
+#[cfg(not(unix))]
+fn private_runtime_dir() -> Option<std::path::PathBuf> {
+    None
+}
+
 impl Gpu {
     /// Opens a Vulkan adapter: the one whose name contains `wanted` (case-insensitive) when
     /// given, else the one in `SWARMCAM_ADAPTER`, else a hardware GPU, else lavapipe.
@@ -60,6 +121,7 @@ impl Gpu {
     }
 
     async fn new_async(wanted: Option<&str>) -> Result<Self> {
+        ensure_runtime_dir();
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = wgpu::Backends::VULKAN;
         let instance = wgpu::Instance::new(desc);

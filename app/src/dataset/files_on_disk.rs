@@ -12,6 +12,8 @@ use swarmcam_core::dataset::coco::{self, Coco, Image};
 use swarmcam_core::dataset::{DatasetConfig, DatasetFile, Format, Scenario};
 use swarmcam_core::labels::FrameLabels;
 
+use super::preview::{preview, preview_indices};
+use super::table::{DatasetTable, Tally};
 use super::Run;
 use crate::error::{Error, Result};
 use crate::files::write_all_or_nothing;
@@ -101,9 +103,13 @@ pub(super) struct Manifest {
     pub(super) shard: Option<Shard>,
     pub(super) config_sha256: String,
     pub(super) config: DatasetFile,
-    /// The dataset's own export files (`coco.json`, `yolo/data.yaml`, `bop/*.json`, ...).
+    /// The dataset's own export files (`coco.json`, `yolo/data.yaml`, `bop/*.json`, ...) and
+    /// `preview.png`.
     #[serde(default)]
     pub(super) files: Vec<FileRecord>,
+    /// Its frames by lighting and blur, its tags labelled and read by lighting.
+    #[serde(default)]
+    pub(super) table: DatasetTable,
     pub(super) frames: Vec<ManifestFrame>,
 }
 
@@ -115,11 +121,16 @@ pub(super) fn canonical_config(config: &DatasetConfig) -> Result<String> {
     Ok(serde_json::to_string(config.file())?)
 }
 
-/// The identity of frame `index`: what it is made from.
+/// The version of what a frame's files hold, beside swarmcam's: raised when label files gain
+/// what a resume must not keep frames without (2: each tag's `read`, the shot's `blur_px`).
+pub(super) const FRAME_FORMAT: u32 = 2;
+
+/// The identity of frame `index`: what it is made from (swarmcam's version, [`FRAME_FORMAT`],
+/// the config, the seed and the index).
 pub(super) fn identity(config_json: &str, seed: u64, index: u64) -> String {
     sha256_hex(
         format!(
-            "swarmcam {} dataset frame\nconfig {config_json}\nseed {seed}\nindex {index}\n",
+            "swarmcam {} dataset frame\nformat {FRAME_FORMAT}\nconfig {config_json}\nseed {seed}\nindex {index}\n",
             env!("CARGO_PKG_VERSION")
         )
         .as_bytes(),
@@ -550,19 +561,24 @@ impl Streams {
 
 /// Writes the dataset's own files from the label files of `range` on disk (every frame
 /// verified): `coco.json` when COCO is among the formats, the YOLO and BOP files when they
-/// are, then `manifest.json` last, marking the dataset complete. Returns the number of
-/// labelled tags that show in their images (the COCO annotations).
+/// are, `preview.png` unless the run says not to, then `manifest.json` last, marking the
+/// dataset complete. Returns the number of labelled tags that show in their images (the COCO
+/// annotations) and the dataset's table.
 pub(super) fn finish(
     out: &Path,
     run: &Run,
     config_json: &str,
     range: std::ops::Range<u64>,
-) -> Result<u64> {
+) -> Result<(u64, DatasetTable)> {
     let output = &run.config.file().output;
     let mut streams = Streams::create(out, output)?;
     let mut frames = Vec::new();
     let mut adapters = BTreeSet::new();
     let (mut tags, mut annotation_ids) = (0, 0);
+    let mut tally = Tally::default();
+    let picks = preview_indices(range.clone());
+    let mut picked = Vec::new();
+    let total = range.end - range.start;
     let read = (|| -> Result<()> {
         for i in range {
             // Every frame here was just written with these hashes, verified by the resume, or
@@ -584,6 +600,7 @@ pub(super) fn finish(
             let tag_annotations = coco::annotations(&image, &l.tags, annotation_ids + 1);
             tags += tag_annotations.len() as u64;
             annotation_ids += tag_annotations.len() as u64;
+            tally.add(&labels, &tag_annotations);
             let rovers = coco::rover_annotations(&image, &l.rovers, annotation_ids + 1);
             annotation_ids += rovers.len() as u64;
             let annotations = FrameAnnotations {
@@ -591,6 +608,9 @@ pub(super) fn finish(
                 rovers,
             };
             streams.add(out, i, (image, &annotations), &labels)?;
+            if run.preview && picks.binary_search(&i).is_ok() {
+                picked.push(labels.clone());
+            }
             let f = labels.frame;
             frames.push(ManifestFrame {
                 index: i,
@@ -617,6 +637,15 @@ pub(super) fn finish(
     if output.has(Format::Yolo) {
         files.extend(write_yolo(out)?);
     }
+    if run.preview {
+        let png = preview(out, &picked, total)?;
+        files.push(FileRecord {
+            path: "preview.png".into(),
+            sha256: sha256_hex(&png),
+        });
+        write_all_or_nothing(&[(out.join("preview.png"), png)])?;
+    }
+    let table = tally.table();
     let manifest = Manifest {
         swarmcam_version: env!("CARGO_PKG_VERSION").to_string(),
         adapter: adapters.into_iter().collect::<Vec<_>>().join(", "),
@@ -626,10 +655,11 @@ pub(super) fn finish(
         config_sha256: sha256_hex(config_json.as_bytes()),
         config: run.config.file().clone(),
         files,
+        table: table.clone(),
         frames,
     };
     let mut manifest_json = serde_json::to_vec_pretty(&manifest)?;
     manifest_json.push(b'\n');
     write_all_or_nothing(&[(out.join("manifest.json"), manifest_json)])?;
-    Ok(tags)
+    Ok((tags, table))
 }

@@ -197,7 +197,7 @@ impl FrameMaker {
         let scene = r.own.as_ref().map_or(&worlds[r.world].1.scene, |(s, _)| s);
         let (camera, shot, index) = (&r.camera, &r.shot, r.index);
         let rays = &self.targets[r.target].2;
-        let labels = frame::labels(self.renderer.adapter_name(), scene, camera, shot, &frame);
+        let labels = frame::labels(self.renderer.adapter_name(), scene, camera, shot, &frame)?;
         let png = files::encode_png(&frame.to_image())?;
         let exr = match config.file().output.exr {
             true => frame::exr(rays, &frame)?,

@@ -33,8 +33,9 @@ fn read_manifest(dir: &Path) -> Result<Manifest> {
     })
 }
 
-/// Merges `shards` (folders made by `dataset --shard I/N`) into the new or empty folder `out`.
-pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Summary> {
+/// Merges `shards` (folders made by `dataset --shard I/N`) into the new or empty folder `out`,
+/// with its `preview.png` when `preview` holds.
+pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
     let start = Instant::now();
     if non_empty(out)? {
         return Err(folder(out, "the merged folder must be new or empty"));
@@ -133,14 +134,16 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Summary> {
         shard: None,
         resume: true,
         adapter: None,
+        preview,
     };
     let config_json = canonical_config(&run.config)?;
-    let tags = finish(out, &run, &config_json, 0..count)?;
+    let (tags, table) = finish(out, &run, &config_json, 0..count)?;
     Ok(Summary {
         frames: count,
         made: 0,
         kept: count,
         tags,
+        table,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -73,6 +73,13 @@ pub struct Annotation {
     pub visible_fraction: f64,
     /// Image motion of its centre during the exposure, pixels.
     pub blur_px: f64,
+    /// Whether the detection core reads the tag in this frame ([`TagLabel::read`]): the hard
+    /// examples are the annotations with `read` false.
+    #[serde(default)]
+    pub read: bool,
+    /// The reading detection's decision margin; null when not read.
+    #[serde(default)]
+    pub decision_margin: Option<f64>,
 }
 
 /// One category.
@@ -246,6 +253,8 @@ pub fn annotations(image: &Image, tags: &[TagLabel], first_id: u64) -> Vec<Annot
             iscrowd: 0,
             visible_fraction: t.visible_fraction,
             blur_px: t.blur_px,
+            read: t.read,
+            decision_margin: t.decision_margin,
         });
     }
     out
