@@ -7,7 +7,7 @@ use std::path::Path;
 use glam::DVec2;
 use serde_json::Value;
 
-use swarmcam_app::overlay::{legend_height, NOT_READ, READ};
+use swarmcam_app::overlay::{legend_height, MASK_TINT, NOT_READ, READ, ROVER};
 
 use crate::cli::fails_cleanly;
 use crate::common::{files, run_ok, swarmcam, temp_dir};
@@ -160,6 +160,82 @@ fn issue_40_overlay_quads_lie_on_the_labelled_corners() {
         }
     }
     assert_eq!(seen, [true, true], "tags read and not: both colours tested");
+    let _ = std::fs::remove_dir_all(d);
+}
+
+/// Another rover's mask is tinted towards the rover colour, pixel by pixel (its run-length
+/// mask decoded here), and its box drawn in that colour.
+#[test]
+fn issue_40_overlay_draws_the_other_rovers() {
+    let d = dir("rover");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/rover_in_view.toml");
+    let (png, labels, drawn) = (d.join("r.png"), d.join("r.json"), d.join("r-o.png"));
+    run_ok(
+        swarmcam()
+            .args(["render", "--pose", "0,0,0", "--scene"])
+            .arg(&scene)
+            .arg("--out")
+            .arg(&png)
+            .arg("--labels")
+            .arg(&labels)
+            .arg("--overlay")
+            .arg(&drawn)
+            .args(["--overlay-scale", "1", "--no-legend"]),
+    );
+    let frame = image::open(&png).unwrap().to_rgb8();
+    let over = image::open(&drawn).unwrap().to_rgb8();
+    assert_eq!(over.dimensions(), frame.dimensions());
+    let l = json(&labels);
+    let rover = &l["rovers"][0];
+    let (w, h) = (320usize, 240usize);
+    let mut mask = vec![false; w * h];
+    let mut at = 0usize;
+    for (k, run) in rover["mask"]["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let run = run.as_u64().unwrap() as usize;
+        for j in at..at + run {
+            // Column by column.
+            mask[(j % h) * w + j / h] = k % 2 == 1;
+        }
+        at += run;
+    }
+    let b = rover["bbox_px"].as_array().unwrap();
+    let b: Vec<f64> = b.iter().map(|v| v.as_f64().unwrap()).collect();
+    let tint = |a: u8, c: u8| (a as f64 + (c as f64 - a as f64) * MASK_TINT).round() as u8;
+    let (mut tinted, mut inner) = (0, 0);
+    for y in (b[1] as usize + 3)..((b[1] + b[3]) as usize - 3) {
+        for x in (b[0] as usize + 3)..((b[0] + b[2]) as usize - 3) {
+            let (f, o) = (
+                frame.get_pixel(x as u32, y as u32),
+                over.get_pixel(x as u32, y as u32),
+            );
+            if mask[y * w + x] {
+                inner += 1;
+                let want = [
+                    tint(f[0], ROVER.0),
+                    tint(f[1], ROVER.1),
+                    tint(f[2], ROVER.2),
+                ];
+                if o.0 == want {
+                    tinted += 1;
+                }
+            }
+        }
+    }
+    assert!(inner > 500, "the rover shows: {inner} pixels");
+    assert!(
+        tinted * 10 >= inner * 9,
+        "{tinted} of the mask's {inner} pixels inside its box tinted"
+    );
+    // The box's left edge, below its caption.
+    let (x0, y_mid) = (b[0] as u32, (b[1] + b[3] * 0.75) as u32);
+    let edge = (x0.saturating_sub(1)..=x0 + 1)
+        .any(|x| over.get_pixel(x, y_mid).0 == [ROVER.0, ROVER.1, ROVER.2]);
+    assert!(edge, "no box edge at x {x0}");
     let _ = std::fs::remove_dir_all(d);
 }
 

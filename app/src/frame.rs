@@ -17,21 +17,33 @@ use crate::error::Result;
 use crate::files;
 
 thread_local! {
-    /// Each thread's detection core at its defaults, made on first use (the same detector
-    /// `swarmcam detect` runs; its output is sorted, so its worker threads change nothing).
-    static DETECTOR: RefCell<Option<Detector>> = const { RefCell::new(None) };
+    /// Each thread's detection core, made on first use with the process id it was made in.
+    static DETECTOR: RefCell<Option<(u32, Detector)>> = const { RefCell::new(None) };
 }
 
-/// The detection core's detections in `frame`'s 8-bit image (what its PNG holds), at its
-/// defaults.
+/// The detection core's detections in `frame`'s 8-bit image (what its PNG holds): the
+/// detector `swarmcam detect` runs, at its defaults but one worker thread (its output is
+/// sorted, so the thread count changes nothing; the frames' callers already run one a core,
+/// and a detector without worker threads survives a fork: Python's `multiprocessing`).
 pub fn detections(frame: &Frame) -> Result<Vec<swarmcam_core::detect::Detection>> {
     let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+    let pid = std::process::id();
     DETECTOR.with(|cell| {
         let mut cell = cell.borrow_mut();
-        if cell.is_none() {
-            *cell = Some(Detector::new(&DetectorConfig::default())?);
+        match cell.take() {
+            Some((p, d)) if p == pid => *cell = Some((p, d)),
+            // Made before a fork: its library state is the parent's; let it go unfreed.
+            Some(old) => std::mem::forget(old),
+            None => {}
         }
-        let detector = cell.as_mut().expect("made above");
+        if cell.is_none() {
+            let config = DetectorConfig {
+                threads: 1,
+                ..DetectorConfig::default()
+            };
+            *cell = Some((pid, Detector::new(&config)?));
+        }
+        let (_, detector) = cell.as_mut().expect("made above");
         Ok(detector.detect(&gray))
     })
 }

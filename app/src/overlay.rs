@@ -22,7 +22,7 @@ pub const ROVER: RGBColor = RGBColor(60, 150, 255);
 /// The legend band's background.
 const BAND: RGBColor = RGBColor(30, 30, 30);
 /// How much of a rover's colour a pixel of its mask takes.
-const MASK_TINT: f64 = 0.35;
+pub const MASK_TINT: f64 = 0.35;
 
 /// How an overlay is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +51,8 @@ pub fn legend_height(scale: u32) -> u32 {
 
 /// The most output pixels per image pixel an overlay takes.
 pub const MAX_SCALE: u32 = 8;
+/// The most pixels an overlay may have (a 1080p frame at scale 4 is 33 million).
+pub const MAX_OVERLAY_PX: u64 = 64 << 20;
 
 /// `rgb` (`width` x `height`, row-major RGB8) with `labels` drawn on it: the image scaled by
 /// `style.scale`, then the legend band below it if asked for. The labels must be of an image
@@ -80,7 +82,19 @@ pub fn overlay(
             format!("use 1 to {MAX_SCALE}"),
         ));
     }
-    if rgb.len() != (width * height * 3) as usize {
+    let pixels = (width as u64 * style.scale as u64) * (height as u64 * style.scale as u64);
+    if pixels > MAX_OVERLAY_PX {
+        return Err(Error::invalid(
+            "scale",
+            style.scale,
+            format!(
+                "a {width} x {height} image drawn {}x would be {pixels} pixels, over the \
+                 {MAX_OVERLAY_PX} an overlay may have; use a smaller scale",
+                style.scale
+            ),
+        ));
+    }
+    if rgb.len() as u64 != width as u64 * height as u64 * 3 {
         return Err(Error::Plot(
             "the image's pixels do not fill its size".into(),
         ));
