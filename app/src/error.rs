@@ -55,6 +55,9 @@ pub enum Error {
     /// Drawing a plot.
     #[error("drawing the plot: {0}")]
     Plot(String),
+    /// The detection core that reads the labels' tags.
+    #[error("the labels' detection core: {0}")]
+    Detector(String),
     /// Encoding or decoding a PNG.
     #[error("PNG: {0}")]
     Png(#[from] image::ImageError),

@@ -1,10 +1,11 @@
 //! What a rendered frame becomes on disk: its labels (the same for `swarmcam render --labels`
 //! and every dataset frame) and its OpenEXR file.
 
-use std::cell::RefCell;
+use std::sync::{mpsc, Mutex};
+
 use swarmcam_core::camera::PixelRays;
 
-use swarmcam_core::detect::{Detector, DetectorConfig};
+use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{
     rover_labels, set_blur, set_read, tag_labels, CameraLabel, FrameLabels, PoseLabel, ShotLabel,
@@ -13,39 +14,68 @@ use swarmcam_core::motion::image_motion_px;
 use swarmcam_core::{CameraModel, Scene};
 use swarmcam_renderer::{Frame, Shot};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::files;
 
-thread_local! {
-    /// Each thread's detection core, made on first use with the process id it was made in.
-    static DETECTOR: RefCell<Option<(u32, Detector)>> = const { RefCell::new(None) };
-}
+/// A request to the labels' detection core: a frame's grey image and where to send what it
+/// found.
+type Request = (
+    GrayImage,
+    mpsc::Sender<std::result::Result<Vec<Detection>, String>>,
+);
 
-/// The detection core's detections in `frame`'s 8-bit image (what its PNG holds): the
-/// detector `swarmcam detect` runs, at its defaults but one worker thread (its output is
-/// sorted, so the thread count changes nothing; the frames' callers already run one a core,
-/// and a detector without worker threads survives a fork: Python's `multiprocessing`).
-pub fn detections(frame: &Frame) -> Result<Vec<swarmcam_core::detect::Detection>> {
-    let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+/// The process's detection core for labels: a thread of its own holding the detector (the C
+/// library's tag36h11 decode table costs about 37 MB a detector: one a process, not one a
+/// dataset job), with the process id it was started in.
+static SERVICE: Mutex<Option<(u32, mpsc::Sender<Request>)>> = Mutex::new(None);
+
+/// The detection core's thread, started on first use, and again in a forked child (which has
+/// the parent's memory but none of its threads: Python's `multiprocessing`).
+fn service() -> Result<mpsc::Sender<Request>> {
+    let mut held = SERVICE.lock().unwrap_or_else(|p| p.into_inner());
     let pid = std::process::id();
-    DETECTOR.with(|cell| {
-        let mut cell = cell.borrow_mut();
-        match cell.take() {
-            Some((p, d)) if p == pid => *cell = Some((p, d)),
-            // Made before a fork: its library state is the parent's; let it go unfreed.
-            Some(old) => std::mem::forget(old),
-            None => {}
-        }
-        if cell.is_none() {
+    if let Some((_, tx)) = held.as_ref().filter(|(p, _)| *p == pid) {
+        return Ok(tx.clone());
+    }
+    if let Some(old) = held.take() {
+        // The parent's: its thread is not in this process.
+        std::mem::forget(old);
+    }
+    let (tx, rx) = mpsc::channel::<Request>();
+    std::thread::Builder::new()
+        .name("swarmcam-labels-detector".into())
+        .spawn(move || {
+            // One worker thread: the output is sorted, so the thread count changes nothing.
             let config = DetectorConfig {
                 threads: 1,
                 ..DetectorConfig::default()
             };
-            *cell = Some((pid, Detector::new(&config)?));
-        }
-        let (_, detector) = cell.as_mut().expect("made above");
-        Ok(detector.detect(&gray))
-    })
+            let mut detector = Detector::new(&config).map_err(|e| e.to_string());
+            for (gray, reply) in rx {
+                let found = match detector.as_mut() {
+                    Ok(d) => Ok(d.detect(&gray)),
+                    Err(e) => Err(e.clone()),
+                };
+                let _ = reply.send(found);
+            }
+        })
+        .map_err(|e| Error::Detector(format!("cannot start its thread ({e})")))?;
+    *held = Some((pid, tx.clone()));
+    Ok(tx)
+}
+
+/// The detection core's detections in `frame`'s 8-bit image (what its PNG holds): the
+/// detector `swarmcam detect` runs, at its defaults.
+pub fn detections(frame: &Frame) -> Result<Vec<Detection>> {
+    let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
+    let (reply, answer) = mpsc::channel();
+    service()?
+        .send((gray, reply))
+        .map_err(|_| Error::Detector("its thread has stopped".into()))?;
+    answer
+        .recv()
+        .map_err(|_| Error::Detector("its thread has stopped".into()))?
+        .map_err(Error::Detector)
 }
 
 /// The labels of a frame rendered from `shot`: pose, camera, shot, every tag face in view
