@@ -73,6 +73,22 @@ fn check_read(image: &Path, labels: &Value) -> (usize, usize) {
     (tags(labels).len(), read)
 }
 
+/// `render` of `scene` from the origin into (image, labels, overlay), with `extra` flags.
+fn render_overlaid(scene: &Path, (png, labels, drawn): (&Path, &Path, &Path), extra: &[&str]) {
+    run_ok(
+        swarmcam()
+            .args(["render", "--pose", "0,0,0", "--scene"])
+            .arg(scene)
+            .arg("--out")
+            .arg(png)
+            .arg("--labels")
+            .arg(labels)
+            .arg("--overlay")
+            .arg(drawn)
+            .args(extra),
+    );
+}
+
 /// The overlay's quads lie on the labelled corners: at each corner inside the image and at the
 /// middle of each side, the pixel (or a neighbour, for the line's rounding) has the colour of
 /// the tag's `read`; far from every tag the overlay is the frame, scaled. `overlay` on the
@@ -90,24 +106,10 @@ fn issue_40_overlay_quads_lie_on_the_labelled_corners() {
             png.with_extension("json"),
             d.join(format!("{lighting}-o.png")),
         );
-        run_ok(
-            swarmcam()
-                .args([
-                    "render",
-                    "--pose",
-                    "0,0,0",
-                    "--lighting",
-                    lighting,
-                    "--scene",
-                ])
-                .arg(&scene)
-                .arg("--out")
-                .arg(&png)
-                .arg("--labels")
-                .arg(&labels)
-                .arg("--overlay")
-                .arg(&drawn)
-                .args(["--overlay-scale", "3"]),
+        render_overlaid(
+            &scene,
+            (&png, &labels, &drawn),
+            &["--lighting", lighting, "--overlay-scale", "3"],
         );
         let again = d.join("again.png");
         run_ok(
@@ -170,17 +172,10 @@ fn issue_40_overlay_draws_the_other_rovers() {
     let d = dir("rover");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/rover_in_view.toml");
     let (png, labels, drawn) = (d.join("r.png"), d.join("r.json"), d.join("r-o.png"));
-    run_ok(
-        swarmcam()
-            .args(["render", "--pose", "0,0,0", "--scene"])
-            .arg(&scene)
-            .arg("--out")
-            .arg(&png)
-            .arg("--labels")
-            .arg(&labels)
-            .arg("--overlay")
-            .arg(&drawn)
-            .args(["--overlay-scale", "1", "--no-legend"]),
+    render_overlaid(
+        &scene,
+        (&png, &labels, &drawn),
+        &["--overlay-scale", "1", "--no-legend"],
     );
     let frame = image::open(&png).unwrap().to_rgb8();
     let over = image::open(&drawn).unwrap().to_rgb8();

@@ -253,6 +253,9 @@ pub fn contact_sheet(out: &Path, adapter: Option<&str>) -> Result<SheetIndex> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "contact-sheet".into());
     let parent = out.parent().map(Path::to_path_buf).unwrap_or_default();
+    // The panels' folder first: an unwritable place fails before twelve renders.
+    let dir = parent.join(&stem);
+    std::fs::create_dir_all(&dir).map_err(crate::Error::io("create", &dir))?;
     let mut files_out: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let mut panels = Vec::new();
     let mut entries = Vec::new();
@@ -275,8 +278,6 @@ pub fn contact_sheet(out: &Path, adapter: Option<&str>) -> Result<SheetIndex> {
         columns: COLUMNS,
         panels: entries,
     };
-    let dir = parent.join(&stem);
-    std::fs::create_dir_all(&dir).map_err(crate::Error::io("create", &dir))?;
     let mut json = serde_json::to_vec_pretty(&index)?;
     json.push(b'\n');
     files_out.push((out.with_extension("json"), json));
