@@ -325,3 +325,13 @@ def test_issue_40_dataset_preview_equals_the_cli(cli_dataset):
     assert np.array_equal(p, png(cli_dataset / "preview.png"))
     _, labels = ds[0]
     assert all("read" in t for t in labels["tags"])
+
+
+def test_issue_40_no_false_alarm_without_xdg_runtime_dir():
+    # A root shell or a container without XDG_RUNTIME_DIR: the package sets a private one
+    # before its first Vulkan instance, so nothing on stderr says "error".
+    env = {k: v for k, v in os.environ.items() if k != "XDG_RUNTIME_DIR"}
+    code = "import swarmcam; swarmcam.Renderer().render(pose=(0.8, -3.05, 90.0))"
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "error" not in p.stderr.lower(), p.stderr
