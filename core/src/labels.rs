@@ -263,9 +263,6 @@ impl BlurClass {
     pub const LIGHT_PX: f64 = 0.5;
     /// Where heavy blur starts, pixels of image motion.
     pub const HEAVY_PX: f64 = 4.0;
-    /// Every class, lightest first.
-    pub const ALL: [BlurClass; 3] = [BlurClass::None, BlurClass::Light, BlurClass::Heavy];
-
     /// The class of an image motion of `blur_px` pixels.
     pub fn of(blur_px: f64) -> Self {
         if blur_px >= Self::HEAVY_PX {
@@ -555,6 +552,45 @@ pub fn clip_to_rect(poly: &[DVec2], w: f64, h: f64) -> Vec<DVec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A detection of tag `id` at `label`'s corners moved `dx` px right.
+    fn detection_at(label: &TagLabel, id: u32, dx: f64) -> crate::detect::Detection {
+        crate::detect::Detection {
+            id,
+            hamming: 0,
+            decision_margin: 50.0 + dx as f32,
+            center_px: [20.0 + dx, 20.0],
+            corners_px: label.corners_px.map(|c| [c[0] + dx, c[1]]),
+            homography: [[0.0; 3]; 3],
+        }
+    }
+
+    #[test]
+    fn read_needs_the_id_and_every_corner_within_two_px() {
+        let square = [[10.0, 30.0], [30.0, 30.0], [30.0, 10.0], [10.0, 10.0]];
+        let label = TagLabel::with_corners(0, square, [true; 4]);
+        assert!(read_by(&label, &[detection_at(&label, 0, 1.99)]).is_some());
+        assert!(read_by(&label, &[detection_at(&label, 0, 2.01)]).is_none());
+        assert!(read_by(&label, &[detection_at(&label, 1, 0.0)]).is_none());
+        // Of two, the nearer: its margin is the label's.
+        let found = [detection_at(&label, 0, 1.5), detection_at(&label, 0, 0.25)];
+        let mut labels = [label.clone()];
+        set_read(&mut labels, &found);
+        assert!(labels[0].read);
+        assert_eq!(labels[0].decision_margin, Some(50.25));
+        set_read(&mut labels, &[]);
+        assert!(!labels[0].read && labels[0].decision_margin.is_none());
+    }
+
+    #[test]
+    fn blur_classes_start_where_they_say() {
+        assert_eq!(BlurClass::of(0.0), BlurClass::None);
+        assert_eq!(BlurClass::of(0.4999), BlurClass::None);
+        assert_eq!(BlurClass::of(BlurClass::LIGHT_PX), BlurClass::Light);
+        assert_eq!(BlurClass::of(3.99), BlurClass::Light);
+        assert_eq!(BlurClass::of(BlurClass::HEAVY_PX), BlurClass::Heavy);
+        assert_eq!(BlurClass::of(f64::INFINITY), BlurClass::Heavy);
+    }
     use crate::scene::{CubeFile, SceneFile};
 
     fn one_cube(x: f64) -> Scene {
