@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use clap::{Args, ValueEnum};
+use clap::Args;
 
 use swarmcam_app::sweep::{Param, Sweep, SweepResult};
 use swarmcam_app::{files, plot};
@@ -103,13 +103,6 @@ pub struct SweepArgs {
     gpu: GpuArgs,
 }
 
-/// The name `--lighting` takes.
-fn lighting_name(l: Lighting) -> String {
-    l.to_possible_value()
-        .map(|v| v.get_name().to_string())
-        .unwrap_or_default()
-}
-
 /// Runs a sweep.
 pub fn run(args: &SweepArgs) -> Result<()> {
     let values = parse_numbers("--values", &args.values)?;
@@ -148,7 +141,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         "adapter": result.adapter,
         "seed": args.seed,
         "base": {"speed_mps": args.speed, "turn_degps": args.turn, "exposure_ms": args.exposure_ms,
-            "min_exposure_ms": args.min_exposure_ms, "lighting": lighting_name(args.lighting), "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
+            "min_exposure_ms": args.min_exposure_ms, "lighting": args.lighting.name(), "sun_elevation_deg": args.sun_elevation, "polarizer": args.polarizer},
     });
     let mut out = Vec::new();
     if let Some(p) = &args.plot {

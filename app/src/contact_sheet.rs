@@ -12,12 +12,12 @@ use serde::{Deserialize, Serialize};
 
 use swarmcam_core::scene::{rover_start_poses, Lighting};
 use swarmcam_core::{CameraModel, Pose2, Scene};
-use swarmcam_renderer::{assets, Gpu, Renderer, Shot, ShotSpec};
+use swarmcam_renderer::{assets, Gpu, GpuScene, RenderTarget, Renderer, Shot, ShotSpec};
 
-use crate::dataset::lighting_name;
 use crate::error::Result;
 use crate::overlay::{self, OverlayStyle};
 use crate::sheet::{self, Panel};
+use crate::sweep::{labelled, MIN_LABELLED_SIDE_PX};
 use crate::{files, frame};
 
 /// The pile every story panel looks at: the default arena's third pile, from 0.8, -3.05
@@ -53,19 +53,10 @@ pub struct SheetPanel {
     pub tags: usize,
     /// Of those, the ones the detection core read (`read` in the labels).
     pub read: usize,
-    /// Of those, the ones wholly visible with both sides at least [`READABLE_SIDE_PX`] long
-    /// (what `sweep` counts as labelled): the tags a detector could be asked to read.
+    /// Of those, the ones wholly visible with both sides at least
+    /// [`MIN_LABELLED_SIDE_PX`] long (what `sweep` counts as labelled): the tags a detector
+    /// could be asked to read.
     pub readable_size: usize,
-}
-
-/// The shortest side of a tag `sweep` counts as readable in size, pixels.
-pub const READABLE_SIDE_PX: u32 = 10;
-
-/// Whether a tag is wholly visible with both sides at least [`READABLE_SIDE_PX`] long.
-fn readable_size(t: &swarmcam_core::labels::TagLabel) -> bool {
-    let c = t.corners_px.map(glam::DVec2::from);
-    let short = (c[1] - c[0]).length().min((c[0] - c[3]).length());
-    t.visible_fraction == 1.0 && short >= READABLE_SIDE_PX as f64
 }
 
 /// `contact-sheet.json`: the sheet's panels in their order (left to right, top to bottom).
@@ -175,20 +166,42 @@ struct Made {
     panel: Panel,
 }
 
-/// Renders one view and draws its panel.
-fn make_view(renderer: &Renderer, camera: &CameraModel, view: &View, dir: &str) -> Result<Made> {
-    let mut scene = Scene::default_arena();
-    if let Some(l) = view.lighting {
-        scene.set_lighting(l);
+/// What the views render with: the renderer, the camera and its target, and the default
+/// arena under each light asked for so far, uploaded once.
+struct Rig {
+    renderer: Renderer,
+    camera: CameraModel,
+    target: RenderTarget,
+    scenes: Vec<(Option<Lighting>, Scene, GpuScene)>,
+}
+
+impl Rig {
+    /// The default arena under `lighting` (its own light for `None`), uploaded on first use.
+    fn scene(&mut self, lighting: Option<Lighting>) -> Result<usize> {
+        if let Some(i) = self.scenes.iter().position(|(l, ..)| *l == lighting) {
+            return Ok(i);
+        }
+        let mut scene = Scene::default_arena();
+        if let Some(l) = lighting {
+            scene.set_lighting(l);
+        }
+        let gpu_scene = self.renderer.upload_scene(&scene)?;
+        self.scenes.push((lighting, scene, gpu_scene));
+        Ok(self.scenes.len() - 1)
     }
-    let gpu_scene = renderer.upload_scene(&scene)?;
-    let target = renderer.target(camera)?;
-    let shot = Shot::from_spec(&scene, camera, view.pose, &view.spec)?;
-    let rendered = renderer.render_shot(&gpu_scene, &target, &shot)?;
-    let labels = frame::labels(renderer.adapter_name(), &scene, camera, &shot, &rendered)?;
-    let shown: Vec<_> = labels.tags.iter().filter(|t| t.bbox_px[2] > 0.0).collect();
+}
+
+/// Renders one view and draws its panel.
+fn make_view(rig: &mut Rig, view: &View, dir: &str) -> Result<Made> {
+    let k = rig.scene(view.lighting)?;
+    let (_, scene, gpu_scene) = &rig.scenes[k];
+    let (renderer, camera) = (&rig.renderer, &rig.camera);
+    let shot = Shot::from_spec(scene, camera, view.pose, &view.spec)?;
+    let rendered = renderer.render_shot(gpu_scene, &rig.target, &shot)?;
+    let labels = frame::labels(renderer.adapter_name(), scene, camera, &shot, &rendered)?;
+    let shown: Vec<_> = labels.tags.iter().filter(|t| t.shows_in_image()).collect();
     let read = shown.iter().filter(|t| t.read).count();
-    let big = shown.iter().filter(|t| readable_size(t)).count();
+    let big = shown.iter().filter(|t| labelled(t)).count();
     let exposure_ms = shot.exposure.exposure_s * 1e3;
     let style = OverlayStyle {
         scale: 1,
@@ -208,7 +221,7 @@ fn make_view(renderer: &Renderer, camera: &CameraModel, view: &View, dir: &str) 
             labels.shot.blur_px
         ),
         format!(
-            "{read} of {} tags read ({big} whole and {READABLE_SIDE_PX} px or more)",
+            "{read} of {} tags read ({big} whole and {MIN_LABELLED_SIDE_PX} px or more)",
             shown.len()
         ),
     ];
@@ -218,9 +231,7 @@ fn make_view(renderer: &Renderer, camera: &CameraModel, view: &View, dir: &str) 
         title: view.title.clone(),
         image: format!("{dir}/{}.png", view.name),
         labels: format!("{dir}/{}.json", view.name),
-        lighting: view
-            .lighting
-            .map_or("arena".into(), |l| lighting_name(l).into()),
+        lighting: view.lighting.map_or("arena".into(), |l| l.name().into()),
         polarizer: view.spec.polarizer,
         pose: [p.x_m, p.y_m, p.heading_rad.to_degrees()],
         speed_mps: view.spec.speed_mps,
@@ -248,6 +259,13 @@ pub fn contact_sheet(out: &Path, adapter: Option<&str>) -> Result<SheetIndex> {
     let gpu = Gpu::new(adapter)?;
     let renderer = Renderer::new(&gpu, &assets::default_dir())?;
     let camera = CameraModel::swarmie();
+    let target = renderer.target(&camera)?;
+    let mut rig = Rig {
+        renderer,
+        camera,
+        target,
+        scenes: Vec::new(),
+    };
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -260,7 +278,7 @@ pub fn contact_sheet(out: &Path, adapter: Option<&str>) -> Result<SheetIndex> {
     let mut panels = Vec::new();
     let mut entries = Vec::new();
     for view in views() {
-        let made = make_view(&renderer, &camera, &view, &stem)?;
+        let made = make_view(&mut rig, &view, &stem)?;
         files_out.push((parent.join(&made.entry.image), made.png));
         files_out.push((parent.join(&made.entry.labels), made.labels_json));
         panels.push(made.panel);

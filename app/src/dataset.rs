@@ -34,7 +34,7 @@ pub use files_on_disk::{DatasetLabels, FileRecord, FrameRecord};
 pub use maker::{DatasetFrame, FrameMaker};
 pub use merge::merge;
 pub use preview::{preview_image, preview_indices, PreviewFrame, PREVIEW_FRAMES};
-pub use table::{lighting_name, BlurCounts, DatasetTable, TableRow};
+pub use table::{BlurCounts, DatasetTable, TableRow};
 
 /// The most frames a job takes from the queue at a time (consecutive, so that a random-walk
 /// path's scene is uploaded once for several of its frames), rendered in one submission.

@@ -241,7 +241,7 @@ fn draw_tag(area: &Area<'_>, t: &TagLabel, s: u32) -> Result<()> {
         segment(area, (exact[k], exact[(k + 1) % 4]), s, colour)?;
     }
     let corners = exact.map(|c| at(c, s));
-    if short_side_px(t) < MARKED_SIDE_PX {
+    if t.short_side_px() < MARKED_SIDE_PX {
         return Ok(()); // too small for its marks and caption to show more than clutter
     }
     let r = (2 + s as i32).min(6);
@@ -257,7 +257,7 @@ fn draw_tag(area: &Area<'_>, t: &TagLabel, s: u32) -> Result<()> {
             }
         }
     }
-    if short_side_px(t) < CAPTIONED_SIDE_PX && !t.read {
+    if t.short_side_px() < CAPTIONED_SIDE_PX && !t.read {
         return Ok(());
     }
     let caption = format!("{} {:.0}%", t.id, t.visible_fraction * 100.0);
@@ -273,12 +273,6 @@ pub const MARKED_SIDE_PX: f64 = 8.0;
 /// Tags the detection core did not read get their id and visible fraction written only from
 /// this shorter side on, image pixels (read tags always do).
 pub const CAPTIONED_SIDE_PX: f64 = 16.0;
-
-/// The shorter of a tag's first two sides in the image, pixels.
-fn short_side_px(t: &TagLabel) -> f64 {
-    let c = t.corners_px.map(DVec2::from);
-    (c[1] - c[0]).length().min((c[0] - c[3]).length())
-}
 
 /// Text with a dark box behind it, its bottom-left at `pos` (kept inside the area).
 fn label(area: &Area<'_>, text: &str, pos: (i32, i32), colour: RGBColor, s: u32) -> Result<()> {

@@ -28,7 +28,7 @@ use crate::files;
 const CUBES_A_FRAME: usize = 6;
 /// A tag counts as labelled (readable in principle) when it is wholly in view and its image is
 /// at least this many pixels on its shorter side.
-const MIN_LABELLED_SIDE_PX: f64 = 10.0;
+pub const MIN_LABELLED_SIDE_PX: f64 = 10.0;
 /// The most frames a value.
 pub const MAX_FRAMES: u32 = 10_000;
 /// The range of the cubes' distance ahead of the lens, metres, where it is not swept.
@@ -422,10 +422,10 @@ fn scenario(
     (pose, cubes)
 }
 
-fn labelled(l: &TagLabel) -> bool {
-    let c = l.corners_px.map(DVec2::from);
-    let short = (c[1] - c[0]).length().min((c[0] - c[3]).length());
-    l.visible_fraction == 1.0 && short >= MIN_LABELLED_SIDE_PX
+/// Whether a sweep counts `l` as labelled: wholly visible, its shorter side at least
+/// [`MIN_LABELLED_SIDE_PX`] (a tag a detector could be asked to read).
+pub fn labelled(l: &TagLabel) -> bool {
+    l.visible_fraction == 1.0 && l.short_side_px() >= MIN_LABELLED_SIDE_PX
 }
 
 impl Sweep {

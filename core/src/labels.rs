@@ -127,6 +127,18 @@ impl TagPose {
 }
 
 impl TagLabel {
+    /// The shorter of the black square's first two sides in the image, pixels.
+    pub fn short_side_px(&self) -> f64 {
+        let c = self.corners_px.map(DVec2::from);
+        (c[1] - c[0]).length().min((c[0] - c[3]).length())
+    }
+
+    /// Whether any of the black square shows inside the image (its clipped box is not empty):
+    /// the tags COCO annotates and datasets count.
+    pub fn shows_in_image(&self) -> bool {
+        self.bbox_px[2] > 0.0
+    }
+
     /// A label of a cube's tag `id` with only its corners and their visibility known (the
     /// rest made up): for tests of what is made from corners.
     #[cfg(test)]

@@ -6,7 +6,6 @@ use std::path::Path;
 
 use swarmcam_core::labels::BlurClass;
 
-use super::table::lighting_name;
 use super::DatasetLabels;
 use crate::error::{Error, Result};
 use crate::overlay::{self, OverlayStyle};
@@ -52,7 +51,7 @@ pub fn preview_image(frames: &[PreviewFrame<'_>], total: u64) -> Result<image::R
     for f in frames {
         let (w, h) = f.image.dimensions();
         let drawn = overlay::overlay(w, h, f.image.as_raw(), f.labels, style)?;
-        let shown = f.labels.tags.iter().filter(|t| t.bbox_px[2] > 0.0);
+        let shown = f.labels.tags.iter().filter(|t| t.shows_in_image());
         let (tags, read) = shown.fold((0, 0), |(n, r), t| (n + 1, r + usize::from(t.read)));
         let shot = &f.labels.shot;
         panels.push(Panel {
@@ -61,7 +60,7 @@ pub fn preview_image(frames: &[PreviewFrame<'_>], total: u64) -> Result<image::R
                 format!(
                     "frame {}: {}, {:.2} ms",
                     f.index,
-                    lighting_name(f.lighting),
+                    f.lighting.name(),
                     shot.exposure_s * 1e3
                 ),
                 format!(

@@ -73,18 +73,6 @@ pub struct DatasetTable {
     pub blur_classes_px: [f64; 2],
 }
 
-/// A lighting preset's name as scenarios and configs write it.
-pub fn lighting_name(l: Lighting) -> &'static str {
-    match l {
-        Lighting::Indoor => "indoor",
-        Lighting::Overcast => "overcast",
-        Lighting::MiddaySun => "midday-sun",
-    }
-}
-
-/// The presets in the table's order.
-const ORDER: [Lighting; 3] = [Lighting::Indoor, Lighting::Overcast, Lighting::MiddaySun];
-
 /// Adds frames one label file at a time.
 #[derive(Default)]
 pub(super) struct Tally {
@@ -96,7 +84,7 @@ impl Tally {
     pub(super) fn add(&mut self, labels: &DatasetLabels, annotated: &[coco::Annotation]) {
         let row = self
             .rows
-            .entry(lighting_name(labels.scenario.lighting))
+            .entry(labels.scenario.lighting.name())
             .or_default();
         row.frames += 1;
         row.blur.add(BlurClass::of(labels.labels.shot.blur_px));
@@ -136,9 +124,9 @@ impl DatasetTable {
                 r.frames, r.blur.none, r.blur.light, r.blur.heavy, r.tags, r.read
             )
         };
-        for l in ORDER {
-            if let Some(r) = self.by_lighting.get(lighting_name(l)) {
-                out += &line(lighting_name(l), r);
+        for l in Lighting::ALL {
+            if let Some(r) = self.by_lighting.get(l.name()) {
+                out += &line(l.name(), r);
             }
         }
         out += &line("all", &self.all);

@@ -22,6 +22,19 @@ pub enum Lighting {
 }
 
 impl Lighting {
+    /// Every preset, in the order tables list them.
+    pub const ALL: [Lighting; 3] = [Lighting::Indoor, Lighting::Overcast, Lighting::MiddaySun];
+
+    /// Its name, as `--lighting`, configs and scenarios write it: the inverse of
+    /// [`Lighting::from_name`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Lighting::Indoor => "indoor",
+            Lighting::Overcast => "overcast",
+            Lighting::MiddaySun => "midday-sun",
+        }
+    }
+
     /// The preset a name gives: `indoor`, `overcast`, `midday-sun`.
     pub fn from_name(name: &str) -> Result<Self> {
         match name {
