@@ -19,6 +19,7 @@ mod fit_smear_cmd;
 mod overlay_cmd;
 mod replay_cmd;
 mod ros_cmd;
+mod sim_cmd;
 mod sweep_cmd;
 mod trial_cmd;
 mod validate_cmd;
@@ -85,6 +86,9 @@ enum Command {
     /// A ROS 1 node: each rover's camera rendered from its odometry, published as Gazebo's
     /// camera plugin does, with its tags.
     Ros(ros_cmd::RosArgs),
+    /// The Swarmathon simulator without Gazebo: a ROS 1 node that owns the world (drive,
+    /// sonars, grippers, cubes, time) and the rovers' cameras; the base code drives it.
+    Sim(sim_cmd::SimArgs),
     /// Measure frame rates (a benchmark, not a test).
     Bench(bench::BenchArgs),
 }
@@ -192,6 +196,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Trial(args) => trial_cmd::run(&args),
         Command::Replay(args) => replay_cmd::run(&args),
         Command::Ros(args) => ros_cmd::run(&args),
+        Command::Sim(args) => sim_cmd::run(&args),
         Command::Bench(args) => bench::run(&args),
     }
 }

@@ -73,9 +73,7 @@ pub struct RosArgs {
 
 /// Runs `swarmcam ros` until Ctrl-C (or SIGTERM).
 pub fn run(args: &RosArgs) -> Result<()> {
-    if let Some(bad) = args.remaps.iter().find(|r| !r.contains(":=")) {
-        bail!("`{bad}`: not an option or a ROS remapping (from:=to); see `swarmcam ros --help`");
-    }
+    check_remaps(&args.remaps, "ros")?;
     let mut scene = load_scene(args.scene.as_deref())?;
     args.light.apply(&mut scene)?;
     let camera = CameraModel::from_name_or_file(&args.camera)?;
@@ -90,27 +88,8 @@ pub fn run(args: &RosArgs) -> Result<()> {
         spec: args.sensor.spec(0.0, 0.0),
         adapter: args.gpu.adapter.clone(),
     };
-    // Before any thread starts, the environment the client library reads: the master (its own
-    // default would be localhost), and, with a master on this machine's loopback and neither
-    // ROS_IP nor ROS_HOSTNAME set, the loopback address for this node too (ROS would advertise
-    // the host name, which a container often cannot resolve).
-    if std::env::var_os("ROS_MASTER_URI").is_none() {
-        std::env::set_var("ROS_MASTER_URI", node::DEFAULT_MASTER_URI);
-    }
-    let uri = node::master_uri();
-    let loopback = ["http://127.0.0.1:", "http://localhost:"]
-        .iter()
-        .any(|p| uri.starts_with(p));
-    if loopback
-        && std::env::var_os("ROS_IP").is_none()
-        && std::env::var_os("ROS_HOSTNAME").is_none()
-    {
-        std::env::set_var("ROS_IP", "127.0.0.1");
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-        .context("cannot catch Ctrl-C")?;
+    set_ros_env();
+    let stop = stop_on_ctrl_c()?;
     let served = node::run(&cfg, &stop)?;
     let per_rover: Vec<String> = cfg
         .rovers
@@ -126,4 +105,43 @@ pub fn run(args: &RosArgs) -> Result<()> {
         served.sessions
     );
     Ok(())
+}
+
+/// Before any thread starts, the environment the client library reads: the master (its own
+/// default would be localhost), and, with a master on this machine's loopback and neither
+/// ROS_IP nor ROS_HOSTNAME set, the loopback address for this node too (ROS would advertise
+/// the host name, which a container often cannot resolve).
+pub fn set_ros_env() {
+    if std::env::var_os("ROS_MASTER_URI").is_none() {
+        std::env::set_var("ROS_MASTER_URI", node::DEFAULT_MASTER_URI);
+    }
+    let uri = node::master_uri();
+    let loopback = ["http://127.0.0.1:", "http://localhost:"]
+        .iter()
+        .any(|p| uri.starts_with(p));
+    if loopback
+        && std::env::var_os("ROS_IP").is_none()
+        && std::env::var_os("ROS_HOSTNAME").is_none()
+    {
+        std::env::set_var("ROS_IP", "127.0.0.1");
+    }
+}
+
+/// Refuses a trailing argument of `swarmcam COMMAND` that is not a ROS remapping.
+pub fn check_remaps(remaps: &[String], command: &str) -> Result<()> {
+    if let Some(bad) = remaps.iter().find(|r| !r.contains(":=")) {
+        bail!(
+            "`{bad}`: not an option or a ROS remapping (from:=to); see `swarmcam {command} --help`"
+        );
+    }
+    Ok(())
+}
+
+/// A flag Ctrl-C (or SIGTERM) sets.
+pub fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .context("cannot catch Ctrl-C")?;
+    Ok(stop)
 }

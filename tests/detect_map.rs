@@ -424,3 +424,39 @@ fn issue_22_deblurring_reads_what_a_known_turn_smeared() {
     let img = image::open(&sharp).unwrap();
     assert_eq!((img.width(), img.height()), (320, 240));
 }
+
+/// Issue 41: rovers on the plate looking out over an edge, and one outside looking in, indoors.
+/// The default ring of 28 tags never shows the base code the more than 8 id-256 tags its
+/// drop-off takes for being inside the collection zone; the official simulator's collection
+/// disk (192 tags) shows it more than 8 from the same poses, each detection on a labelled tag.
+#[test]
+fn issue_41_the_collection_disk_shows_the_drop_off_more_than_8_home_tags() {
+    let cam = CameraModel::swarmie();
+    let plate = |tags: &str| {
+        crate::common::scene(&format!(
+            "[arena]\nsize_m = 6.0\n[home]\ncenter_m = [0.0, 0.0]\ntags = \"{tags}\"\n[ambient]\nilluminance_lux = 300\n"
+        ))
+    };
+    let (ring, disk) = (plate("ring"), plate("collection-disk"));
+    assert_eq!(disk.tag_faces().len(), 192);
+    let home = |scene: &Scene, pose: &Pose2| {
+        let found = detect(&render(scene, &cam, pose));
+        let labels = tag_labels(scene, &cam, pose, &render(scene, &cam, pose).range);
+        for d in &found {
+            nearest_label(&labels, d);
+        }
+        found.iter().filter(|d| d.id == 256).count()
+    };
+    let mut most = (0, 0);
+    for pose in [
+        Pose2::new_deg(0.0, 0.1, -90.0),
+        Pose2::new_deg(0.15, 0.05, -80.0),
+        Pose2::new_deg(0.0, -0.75, 90.0),
+    ] {
+        let (r, d) = (home(&ring, &pose), home(&disk, &pose));
+        assert!(r <= 8, "ring: {r} tags at {pose:?}");
+        most = (most.0.max(r), most.1.max(d));
+    }
+    assert!(most.1 > 8, "the disk showed at most {} tags", most.1);
+    assert!(most.1 > 2 * most.0.max(1), "{most:?}");
+}

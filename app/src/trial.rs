@@ -291,6 +291,7 @@ fn near_scene(
             wall_height_m: swarmcam_core::scene::WALL_HEIGHT_M,
         }),
         home: Some(HomeFile {
+            tags: None,
             center_m: [0.0, 0.0],
         }),
         sun: None,

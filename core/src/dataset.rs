@@ -268,6 +268,7 @@ impl DatasetConfig {
                 wall_height_m: WALL_HEIGHT_M,
             }),
             home: Some(HomeFile {
+                tags: None,
                 center_m: [0.0, 0.0],
             }),
             sun: None,

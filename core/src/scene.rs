@@ -102,7 +102,30 @@ fn is_default_wall_height(v: &f64) -> bool {
 pub struct HomeFile {
     /// Centre of the plate on the ground.
     pub center_m: [f64; 2],
+    /// The plate's tags: `ring` (default) or `collection-disk`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tags: Option<HomeTags>,
 }
+
+/// How the home plate's id-256 tags are laid out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum HomeTags {
+    /// One ring of [`HOME_TAGS_PER_SIDE`] a side (28), inset from the edge.
+    #[default]
+    Ring,
+    /// The official simulator's collection disk (`simulation/models/collection_disk`): a
+    /// [`DISK_GRID`] x [`DISK_GRID`] grid over the plate, its border [`DISK_BORDER`] tags deep
+    /// (192 tags), which the base code's drop-off thresholds were tuned on.
+    CollectionDisk,
+}
+
+/// The collection disk's grid: 19 x 19 cells over the plate's 1.016 m (0.0535 m a cell, each
+/// holding one 0.0475 m tag image).
+pub const DISK_GRID: usize = 19;
+/// The collection disk's border of tags, cells deep.
+pub const DISK_BORDER: usize = 3;
 
 /// One `[[cube]]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -265,6 +288,8 @@ pub struct Scene {
     pub arena: Option<Arena>,
     /// Home plate centre, if any.
     pub home_m: Option<DVec2>,
+    /// How its tags are laid out.
+    pub home_tags: HomeTags,
     /// Resource cubes.
     pub cubes: Vec<Cube>,
     /// Other rovers.
@@ -518,6 +543,7 @@ impl SceneFile {
         Ok(Scene {
             arena,
             home_m,
+            home_tags: self.home.as_ref().and_then(|h| h.tags).unwrap_or_default(),
             cubes,
             rovers,
             ground: self
@@ -615,6 +641,7 @@ pub fn default_scene_file() -> SceneFile {
             wall_height_m: WALL_HEIGHT_M,
         }),
         home: Some(HomeFile {
+            tags: None,
             center_m: [0.0, 0.0],
         }),
         sun: Some(SunFile {
@@ -724,7 +751,8 @@ pub use surfaces::{
     GROUND_TEXELS, TAG_INK_ALBEDO, TAG_LAMINATE_ROUGHNESS, TAG_PAPER_ALBEDO, WALL_MATERIALS,
 };
 pub use tags::{
-    face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS, CUBE_FACES,
+    collection_disk_layout, face_axes, home_tag_layout, Face, TagFace, TagObject, APRILTAG_CORNERS,
+    CUBE_FACES,
 };
 
 #[cfg(test)]
@@ -882,5 +910,36 @@ mod tests {
                 assert!(a.center.distance(b.center) > TAG_TOTAL_M * 1.2);
             }
         }
+    }
+
+    /// The collection disk: 192 tags, each whole on the plate, none touching another, each
+    /// read from inside the plate (its top towards the centre), and a scene file names it.
+    #[test]
+    fn the_collection_disk_fits_on_the_plate() {
+        let tags = collection_disk_layout();
+        assert_eq!(tags.len(), 192);
+        for (i, a) in tags.iter().enumerate() {
+            let c = a.center.truncate();
+            assert!(c.abs().max_element() + TAG_TOTAL_M / 2.0 < HOME_SIZE_M / 2.0);
+            // "down" in the tag image points away from the centre.
+            assert!(a.down.truncate().dot(c) > 0.0, "{a:?}");
+            for b in &tags[i + 1..] {
+                let d = (a.center - b.center).truncate().abs().max_element();
+                assert!(d >= TAG_TOTAL_M + 0.005, "{a:?} {b:?}");
+            }
+        }
+        let toml = "[home]\ncenter_m = [0.0, 0.0]\ntags = \"collection-disk\"\n";
+        let s = SceneFile::from_toml(toml, std::path::Path::new("t.toml"))
+            .and_then(|f| f.validate("t.toml"))
+            .unwrap();
+        assert_eq!(s.home_tags, HomeTags::CollectionDisk);
+        assert_eq!(s.tag_faces().len(), 192);
+        let bad = SceneFile::from_toml(
+            "[home]\ncenter_m = [0.0, 0.0]\ntags = \"disc\"\n",
+            std::path::Path::new("t.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(bad.contains("t.toml") && bad.contains("tags"), "{bad}");
     }
 }

@@ -17,5 +17,6 @@ mod error;
 pub mod msgs;
 pub mod node;
 pub mod record;
+pub mod sim;
 
 pub use error::{Error, Result};

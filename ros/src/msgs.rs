@@ -12,5 +12,11 @@ rosrust::rosmsg_include!(
     geometry_msgs / TransformStamped,
     tf2_msgs / TFMessage,
     apriltags_ros / AprilTagDetectionArray,
-    rosgraph_msgs / Clock
+    rosgraph_msgs / Clock,
+    swarmie_msgs / Skid,
+    std_msgs / Float32,
+    std_msgs / UInt8,
+    std_msgs / String,
+    sensor_msgs / Range,
+    sensor_msgs / Imu
 );

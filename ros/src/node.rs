@@ -78,16 +78,7 @@ impl NodeConfig {
                 "--rovers: name at least one rover, e.g. --rovers achilles,aeneas,ajax".into(),
             ));
         }
-        for (i, r) in self.rovers.iter().enumerate() {
-            if !convert::is_ros_name(r) {
-                return Err(Error::BadInput(format!(
-                    "--rovers: `{r}` is not a ROS name; use letters, digits and _, starting with a letter"
-                )));
-            }
-            if self.rovers[..i].contains(r) {
-                return Err(Error::BadInput(format!("--rovers: `{r}` is named twice")));
-            }
-        }
+        check_rover_names(&self.rovers)?;
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= MAX_RATE_HZ) {
             return Err(Error::BadInput(format!(
                 "--rate-hz {}: use more than 0 and at most {MAX_RATE_HZ}",
@@ -108,20 +99,40 @@ impl NodeConfig {
         }
         // The shot's own options (exposure, JPEG quality, rolling shutter) once, before any
         // odometry comes.
-        Shot::from_spec(
-            &self.scene,
-            &self.camera,
-            Pose2::new_deg(0.0, 0.0, 0.0),
-            &self.spec,
-        )
-        .map_err(|e| Error::BadInput(e.to_string()))?;
-        Ok(())
+        check_shot_options(&self.scene, &self.camera, &self.spec)
     }
 
     /// Rover `rover`'s odometry topic.
     pub fn pose_topic_of(&self, rover: &str) -> String {
         self.pose_topic.replace("{rover}", rover)
     }
+}
+
+/// Refuses a shot's own options (exposure, JPEG quality, rolling shutter) that `spec` gives
+/// every frame in `scene` through `camera`, before any frame is asked for.
+pub(crate) fn check_shot_options(
+    scene: &Scene,
+    camera: &CameraModel,
+    spec: &ShotSpec,
+) -> Result<()> {
+    Shot::from_spec(scene, camera, Pose2::new_deg(0.0, 0.0, 0.0), spec)
+        .map_err(|e| Error::BadInput(e.to_string()))?;
+    Ok(())
+}
+
+/// Refuses `--rovers` names ROS would not take, and a name given twice.
+pub(crate) fn check_rover_names(rovers: &[String]) -> Result<()> {
+    for (i, r) in rovers.iter().enumerate() {
+        if !convert::is_ros_name(r) {
+            return Err(Error::BadInput(format!(
+                "--rovers: `{r}` is not a ROS name; use letters, digits and _, starting with a letter"
+            )));
+        }
+        if rovers[..i].contains(r) {
+            return Err(Error::BadInput(format!("--rovers: `{r}` is named twice")));
+        }
+    }
+    Ok(())
 }
 
 /// The sensor-noise seed of frame `seq` of rover `index` of `rovers`.
@@ -260,17 +271,23 @@ impl Session {
     /// `Err(why)` when the master does not answer, or answers without knowing this node (it
     /// was restarted).
     fn master_ok(&self) -> std::result::Result<(), String> {
-        let state = self.ros.state().map_err(|e| e.to_string())?;
-        let me = self.ros.name();
-        if state
-            .publishers
-            .iter()
-            .any(|t| t.connections.iter().any(|c| c == me))
-        {
-            Ok(())
-        } else {
-            Err("it was restarted and no longer knows this node".into())
-        }
+        master_knows(&self.ros)
+    }
+}
+
+/// `Err(why)` when the master of `ros` does not answer, or answers without knowing the node (it
+/// was restarted and knows none of its topics).
+pub(crate) fn master_knows(ros: &Ros) -> std::result::Result<(), String> {
+    let state = ros.state().map_err(|e| e.to_string())?;
+    let me = ros.name();
+    if state
+        .publishers
+        .iter()
+        .any(|t| t.connections.iter().any(|c| c == me))
+    {
+        Ok(())
+    } else {
+        Err("it was restarted and no longer knows this node".into())
     }
 }
 
@@ -367,7 +384,8 @@ pub fn run(cfg: &NodeConfig, stop: &AtomicBool) -> Result<Served> {
     Ok(served)
 }
 
-fn sleep_unless_stopped(d: Duration, stop: &AtomicBool) {
+/// Sleeps `d`, or less where `stop` is set meanwhile.
+pub(crate) fn sleep_unless_stopped(d: Duration, stop: &AtomicBool) {
     let until = Instant::now() + d;
     while !stop.load(Ordering::SeqCst) {
         let now = Instant::now();

@@ -1,7 +1,8 @@
 //! `swarmcam-sim-bridge`: connects swarmcam's camera to the rovers that carry it.
 //!
 //! It owns the differential-drive kinematics of a Swarmie ([`kinematics`]), the replay of
-//! recorded trajectories ([`trajectory`]), and the live bridge ([`bridge`]): a JSON-lines
+//! recorded trajectories ([`trajectory`]), the world trials and `swarmcam sim` share
+//! ([`world`]: walls, cubes, bodies, sonars), and the live bridge ([`bridge`]): a JSON-lines
 //! protocol over TCP or standard input and output through which an external simulator sends
 //! poses and gets back camera frames, detections and each robot's tag map. It does not render:
 //! the frames come from a [`bridge::Backend`] the caller supplies (the `swarmcam bridge`
@@ -12,6 +13,7 @@ pub mod bridge;
 pub mod kinematics;
 pub mod trajectory;
 pub mod trial;
+pub mod world;
 
 /// Errors of this crate.
 #[derive(Debug, thiserror::Error)]

@@ -41,8 +41,7 @@ pub const TURN_RADPS: f64 = 1.05;
 /// A cube is picked up when the gripper (0.214 m ahead of the base link, `shared/REFERENCE.md`)
 /// is this close to it.
 pub const PICKUP_RADIUS_M: f64 = 0.08;
-/// Where the gripper is.
-pub const GRIPPER_AHEAD_M: f64 = 0.214;
+pub use crate::world::GRIPPER_AHEAD_M;
 /// A waypoint is reached within this: the base code's 0.15 m.
 pub const WAYPOINT_RADIUS_M: f64 = 0.15;
 /// The random walk's step and heading spread (base code).

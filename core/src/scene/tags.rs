@@ -4,8 +4,8 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Scene, CUBE_SIZE_M, HOME_SIZE_M, HOME_TAGS_PER_SIDE, HOME_TAG_ID, HOME_TAG_INSET_M,
-    HOME_TAG_SPACING_M, HOME_THICKNESS_M, TAG_SIZE_M,
+    HomeTags, Scene, CUBE_SIZE_M, DISK_BORDER, DISK_GRID, HOME_SIZE_M, HOME_TAGS_PER_SIDE,
+    HOME_TAG_ID, HOME_TAG_INSET_M, HOME_TAG_SPACING_M, HOME_THICKNESS_M, TAG_SIZE_M,
 };
 
 /// What a tag face is on.
@@ -132,6 +132,10 @@ impl Scene {
     /// Every printed tag in the scene: six faces per cube, then the home plate's ring.
     pub fn tag_faces(&self) -> Vec<TagFace> {
         let mut out = Vec::with_capacity(self.cubes.len() * 6 + 4 * HOME_TAGS_PER_SIDE);
+        let home_tags = match self.home_tags {
+            HomeTags::Ring => home_tag_layout(),
+            HomeTags::CollectionDisk => collection_disk_layout(),
+        };
         for (index, c) in self.cubes.iter().enumerate() {
             let rot = glam::DQuat::from_rotation_z(c.yaw_rad);
             let centre = DVec3::new(c.position_m.x, c.position_m.y, CUBE_SIZE_M / 2.0);
@@ -150,7 +154,7 @@ impl Scene {
             }
         }
         if let Some(home) = self.home_m {
-            for (index, t) in home_tag_layout().into_iter().enumerate() {
+            for (index, t) in home_tags.into_iter().enumerate() {
                 out.push(TagFace {
                     id: HOME_TAG_ID,
                     object: TagObject::Home { index },
@@ -162,6 +166,40 @@ impl Scene {
         }
         out
     }
+}
+
+/// The official simulator's collection disk relative to the plate's centre: a [`DISK_GRID`]
+/// grid of cells over the plate, a tag in each cell of the border [`DISK_BORDER`] deep, flat,
+/// each with its top towards the plate's centre as the ring's are.
+pub fn collection_disk_layout() -> Vec<TagFace> {
+    let pitch = HOME_SIZE_M / DISK_GRID as f64;
+    let at = |k: usize| -HOME_SIZE_M / 2.0 + (k as f64 + 0.5) * pitch;
+    let mut out = Vec::new();
+    for j in 0..DISK_GRID {
+        for i in 0..DISK_GRID {
+            let edge = i.min(j).min(DISK_GRID - 1 - i).min(DISK_GRID - 1 - j);
+            if edge >= DISK_BORDER {
+                continue;
+            }
+            let p = DVec3::new(at(i), at(j), HOME_THICKNESS_M + 0.0005);
+            // Outward: towards the nearest side (the ring's rule, cell by cell).
+            let out_dir = if p.x.abs() >= p.y.abs() {
+                DVec3::X * p.x.signum()
+            } else {
+                DVec3::Y * p.y.signum()
+            };
+            let (right, down) = face_axes(DVec3::Z, out_dir);
+            out.push(TagFace {
+                id: HOME_TAG_ID,
+                object: TagObject::Home { index: out.len() },
+                face: Face::PlusZ,
+                center: p,
+                right,
+                down,
+            });
+        }
+    }
+    out
 }
 
 /// The home plate's ring of tags relative to its centre: [`HOME_TAGS_PER_SIDE`] on each side,

@@ -24,7 +24,7 @@ use swarmcam_core::scene::{CUBE_SIZE_M, HOME_SIZE_M};
 use swarmcam_core::Pose2;
 
 use controllers::{Command, DropOff, DropOffEvent, Obstacle, Pickup, SearchAttempts, TagSighting};
-use gripper::{free_spot, handle_gripper, place};
+use gripper::handle_gripper;
 use sensors::Sonars;
 
 use super::{
@@ -32,6 +32,9 @@ use super::{
     TrialConfig, TrialResult, VisibilityModel, GRIPPER_AHEAD_M, STEP_S,
 };
 use crate::kinematics::{DiffDrive, WHEEL_TRACK_M};
+use crate::world::body::drive_body;
+use crate::world::cubes::Cubes;
+use crate::world::sonar::{self, Solid};
 use crate::{Error, Result};
 
 /// The logic controller's process (LogicController.h `ProcessState`).
@@ -158,8 +161,7 @@ struct Tally {
 
 /// The world the rovers share.
 struct World {
-    cubes: Vec<DVec2>,
-    alive: Vec<bool>,
+    cubes: Cubes,
     detected: Vec<bool>,
     nodes: Nodes,
     model: VisibilityModel,
@@ -171,9 +173,6 @@ struct World {
     slow_cooldown_s: f64,
 }
 
-/// Where a cube is kept while in a gripper (out of every camera's and gripper's reach).
-const AWAY: DVec2 = DVec2::splat(1e6);
-
 /// Runs a trial with base-code rovers; `model` gives the home tags' sightings (and the
 /// camera's geometry), `camera` the cubes read.
 pub(super) fn run(
@@ -184,9 +183,8 @@ pub(super) fn run(
 ) -> Result<TrialResult> {
     let total = cubes.len();
     let mut world = World {
-        alive: vec![true; total],
         detected: vec![false; total],
-        cubes,
+        cubes: Cubes::new(cubes, config.arena_m),
         nodes: Nodes::new(config.arena_m),
         model,
         disk: sensors::disk_tags(),
@@ -305,7 +303,7 @@ fn look_ahead(
             speed_mps: rovers[ri].last_command.0,
             turn_radps: rovers[ri].last_command.1,
             around: Around {
-                cubes: &world.cubes,
+                cubes: &world.cubes.at,
                 rovers: others,
             },
         })
@@ -350,11 +348,12 @@ fn sense(
 ) -> Result<()> {
     let (v, w) = r.last_command;
     if sonar_tick {
-        s.sonars = sensors::sonars(&r.pose, others, world_wall(world), &mut r.rng);
+        let mut solids: Vec<Solid> = others.iter().map(Solid::rover).collect();
         if s.pickup.raised && s.grasped.is_some() {
             // The held cube, raised, in front of the centre sonar.
-            s.sonars[1] = s.sonars[1].min(0.08);
+            solids.push(Solid::raised_cube(&r.pose));
         }
+        s.sonars = sonar::sonars(&r.pose, &solids, world_wall(world), &mut r.rng);
         s.obstacle.set_sonars(t, s.sonars);
         if s.process == Process::Searching && s.pickup.held(s.sonars[1]) {
             take_hold(s, world, tally);
@@ -374,23 +373,23 @@ fn sense(
     let mut sightings = Vec::new();
     if s.process == Process::Searching {
         let around = Around {
-            cubes: &world.cubes,
+            cubes: &world.cubes.at,
             rovers: others,
         };
         let seen = camera
             .see(ri, &r.pose, v, w, around, &mut r.rng)
             .map_err(|cause| Error::Camera { robot: ri, cause })?;
         for (i, local) in seen {
-            if !world.alive[i] {
+            if !world.cubes.alive[i] {
                 continue;
             }
             world.detected[i] = true;
             let mapped = r.believed + DVec2::from_angle(heading).rotate(local);
-            tally.map_err.push(mapped.distance(world.cubes[i]));
+            tally.map_err.push(mapped.distance(world.cubes.at[i]));
             if world.search == Search::Weighted {
                 world.nodes.raise(mapped, world.arena_m);
             }
-            sightings.push(tag_sighting(&world.model, &r.pose, world.cubes[i], i));
+            sightings.push(tag_sighting(&world.model, &r.pose, world.cubes.at[i], i));
         }
         if world.slow_on_blob && sightings.is_empty() && camera.candidates().unwrap_or(0) > 0 {
             tally.slow.candidate_frames += 1;
@@ -436,8 +435,7 @@ fn take_hold(s: &mut State, world: &mut World, tally: &mut Tally) {
     match s.grasped {
         Some(i) => {
             tally.pickups += 1;
-            world.alive[i] = false;
-            world.cubes[i] = AWAY;
+            world.cubes.take(i);
         }
         None => tally.false_holds += 1,
     }
@@ -527,10 +525,9 @@ fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
         r.believed = r.pose.position();
     } else {
         tally.dropped_outside += 1;
-        world.alive[i] = true;
-        if !place(world, i, at, DVec2::from_angle(r.pose.heading_rad)) {
-            world.cubes[i] = free_spot(world, at);
-        }
+        world
+            .cubes
+            .put_down(i, at, DVec2::from_angle(r.pose.heading_rad));
     }
 }
 
@@ -547,31 +544,21 @@ fn move_rover(
     others: &[Pose2],
     tally: &mut Tally,
 ) {
-    let (pose, v, w) = DiffDrive::default().step(&r.pose, v, w, STEP_S);
-    let wall = config.arena_m / 2.0 - BODY_RADIUS_M;
-    let mut p = pose
-        .position()
-        .clamp(DVec2::splat(-wall), DVec2::splat(wall));
-    let before = r.pose.position();
-    let blocked = others.iter().any(|o| {
-        let d = o.position();
-        p.distance(d) < 2.0 * BODY_RADIUS_M && p.distance(d) < before.distance(d)
-    });
-    if blocked {
-        p = before;
-        if !s.in_contact {
-            tally.collisions += 1;
-        }
+    let d = drive_body(
+        &r.pose,
+        (v, w),
+        STEP_S,
+        &DiffDrive::default(),
+        config.arena_m,
+        others,
+    );
+    if d.hit_rover && !s.in_contact {
+        tally.collisions += 1;
     }
-    s.in_contact = blocked;
-    let moved = (p - before).length() * v.signum();
-    r.believed += DVec2::from_angle(heading + w * STEP_S / 2.0) * moved;
-    r.pose = Pose2 {
-        x_m: p.x,
-        y_m: p.y,
-        heading_rad: pose.heading_rad,
-    };
-    r.last_command = (if blocked { 0.0 } else { v }, w);
+    s.in_contact = d.hit_rover;
+    r.believed += DVec2::from_angle(heading + d.turn_radps * STEP_S / 2.0) * d.moved_m;
+    r.pose = d.pose;
+    r.last_command = (d.speed_mps, d.turn_radps);
 }
 
 #[cfg(test)]
@@ -598,8 +585,7 @@ mod tests {
     pub(super) fn gripper_world(cubes: Vec<DVec2>) -> (World, Rover) {
         let n = cubes.len();
         let world = World {
-            cubes,
-            alive: vec![true; n],
+            cubes: Cubes::new(cubes, 15.0),
             detected: vec![false; n],
             nodes: Nodes::new(15.0),
             model: model(),

@@ -41,26 +41,12 @@ pub const AVOID_WAYPOINT_M: f64 = 0.5;
 /// `camera_offset_correction`: a tag is on the right when its camera x plus this is positive.
 pub const OBSTACLE_CAMERA_OFFSET_M: f64 = 0.020;
 
-// simulation/models/swarmie/model.sdf.erb
-/// `us_x`: the sonars stand this far ahead of the base link.
-pub const SONAR_X_M: f64 = 0.15;
-/// `us_y`: the side sonars this far left and right.
-pub const SONAR_Y_M: f64 = 0.07;
-/// `us_yaw`: the side sonars look this far out.
-pub const SONAR_YAW_RAD: f64 = 0.43633;
-/// `min_angle` / `max_angle`: each sonar is three rays, at 0 and +- this.
-pub const SONAR_SPREAD_RAD: f64 = 0.478;
-/// `range max`.
-pub const SONAR_MAX_M: f64 = 3.0;
-/// `range min`.
-pub const SONAR_MIN_M: f64 = 0.01;
-/// `gaussianNoise` of the hector sonar plugin, m.
-pub const SONAR_NOISE_M: f64 = 0.005;
-/// `update_rate`: sonar readings a second.
-pub const SONAR_HZ: f64 = 5.0;
-/// The sonars are 0.053 m above the base link, itself 0.107 m up: 0.16 m above the ground, over
-/// the 0.05 m cubes. Only rovers and walls reflect them.
-pub const SONAR_HEIGHT_M: f64 = 0.16;
+// simulation/models/swarmie/model.sdf.erb: the world's (`crate::world`), named here too.
+pub use crate::world::sonar::{
+    SONAR_HEIGHT_M, SONAR_HZ, SONAR_MAX_M, SONAR_MIN_M, SONAR_NOISE_M, SONAR_SPREAD_RAD, SONAR_X_M,
+    SONAR_YAW_RAD, SONAR_Y_M,
+};
+pub use crate::world::{BODY_HALF_M, BODY_RADIUS_M, MOUTH_DEPTH_M, MOUTH_HALF_WIDTH_M};
 
 // PickUpController.cpp (all local constants of DoWork / SetTagData / SetSonarData)
 /// `targetDistance`: nearer than this (ground distance from the camera to the tag) the rover
@@ -132,27 +118,15 @@ pub const DROPOFF_CAMERA_OFFSET_M: f64 = 0.020;
 // simulation/models/collection_disk/materials/textures/collection_disk.png
 /// The official simulator's home plate carries id-256 tags on a 19 x 19 grid over its
 /// 1.016 m, a border three tags deep (192 tags); the base code's thresholds above count them.
-/// swarmcam's rendered plate has one ring of 7 a side (`scene::home_tag_layout`): the trial's
-/// rovers count the official plate's, as the base code was tuned on it.
-pub const DISK_GRID: usize = 19;
-/// See [`DISK_GRID`].
-pub const DISK_BORDER: usize = 3;
+/// swarmcam renders it with `[home] tags = "collection-disk"` (`scene::HomeTags`; `swarmcam
+/// sim` does by default); its default plate has one ring of 7 a side. The trial's rovers count
+/// the disk's, as the base code was tuned on it.
+pub use swarmcam_core::scene::{DISK_BORDER, DISK_GRID};
 
-// Not fixed by the base code (Gazebo's physics decides them there): the trial's own.
-/// A cube is between the open fingers (pushed ahead by the gripper, held when they close) when
-/// its centre is within this of the gripper's centre line.
-pub const MOUTH_HALF_WIDTH_M: f64 = 0.025;
-/// ... and within this of the fingers' line ahead of the base link (`finger_pose_x`, 0.214 m,
-/// model.sdf.erb) when they close.
-pub const MOUTH_DEPTH_M: f64 = 0.03;
-/// The rover's body, for collisions: a disc of half the collision box's length (0.26 m,
-/// model.sdf.erb).
-pub const BODY_RADIUS_M: f64 = 0.13;
+// The trial's own.
 /// With `--slow-on-blob` (the report proposes the idea, not its numbers): after a frame with
 /// a tag candidate and no tag read, the search drives this long slowed (two camera frames)...
 pub const SLOW_FOR_S: f64 = 0.4;
 /// ... at most this fast (the base code's slowest pick-up approach, [`APPROACH_MPS`]) and
 /// not turning.
 pub const SLOW_MPS: f64 = 0.1;
-/// The collision box's half length and half width (0.26 x 0.205 m), for the sonars.
-pub const BODY_HALF_M: [f64; 2] = [0.13, 0.1025];
