@@ -158,7 +158,42 @@ fn a_rospy_client_drives_a_rover_through_the_world() {
     assert_eq!(rover["delivered"], 1, "{s}");
     assert_eq!(s["score"], 1, "{s}");
     assert!(rover["frames"].as_u64().unwrap() > 10, "{s}");
+    check_track(rover, 2.0, f64w(&s, "simulated_s"));
     check_recording(&dir.join("run.mcap"), &s);
+}
+
+/// A rover's track in the summary: a point every 10 simulated seconds from its start pose to its
+/// final one, every point inside the walls `half_m` from the centre, and its chords no longer in
+/// all than the distance the world says it drove.
+fn check_track(r: &Value, half_m: f64, simulated_s: f64) {
+    let track: Vec<[f64; 3]> = serde_json::from_value(r["track"].clone()).expect("track");
+    let at = |p: &Value| [f64w(p, "x_m"), f64w(p, "y_m")];
+    let near = |a: [f64; 3], b: [f64; 2]| (a[1] - b[0]).hypot(a[2] - b[1]) < 0.01;
+    let (first, last) = (track[0], track[track.len() - 1]);
+    assert!(first[0] == 0.0 && near(first, at(&r["start_pose"])), "{r}");
+    assert!(near(last, at(&r["final_pose"])), "{r}");
+    assert!((last[0] - simulated_s).abs() < 0.01, "{r}");
+    let mut chords = 0.0;
+    for w in track.windows(2) {
+        let dt = w[1][0] - w[0][0];
+        assert!(dt > 0.0 && dt <= 10.0 + 1e-9, "{r}");
+        chords += (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2]);
+    }
+    assert_eq!(
+        track.len() as f64,
+        ((simulated_s - 1e-6) / 10.0).ceil() + 1.0,
+        "{r}"
+    );
+    assert!(
+        track
+            .iter()
+            .all(|p| p[1].abs() < half_m && p[2].abs() < half_m),
+        "{r}"
+    );
+    assert!(
+        chords <= f64w(r, "distance_m") + 0.01 * track.len() as f64,
+        "{r}"
+    );
 }
 
 /// The recording, read by Python's MCAP readers: every topic at its rate over the simulated
@@ -438,7 +473,62 @@ fn the_base_codes_rovers_search_through_swarmcams_camera() {
             f64w(p, "x_m").abs() < 2.5 && f64w(p, "y_m").abs() < 2.5,
             "{r}"
         );
+        check_track(r, 2.5, f64w(&s, "simulated_s"));
     }
     assert!(tried >= 1, "{s}");
     assert!(s["score"].as_u64().unwrap() >= 1, "{s}");
+}
+
+/// `scripts/sim-figures table` on three runs written as `run` writes them: each group's mean and
+/// sample standard deviation, worked by hand; a summary without its inputs is refused in one
+/// line naming the file.
+#[test]
+fn the_figure_table_gives_each_groups_mean_and_sd() {
+    let dir = temp_dir("sim-figures");
+    let write = |name: &str, seed: u64, delivered: [u64; 3], score: u64| {
+        let rovers: Vec<Value> = delivered
+            .iter()
+            .map(
+                |&d| serde_json::json!({"delivered": d, "pickups_tried": 2 * d, "cubes_lifted": d}),
+            )
+            .collect();
+        let s = serde_json::json!({
+            "rovers": rovers, "score": score, "real_time_factor": 1.25,
+            "inputs": {"layout": "clustered", "lighting": "indoor", "seed": seed,
+                       "targets": "camera", "odometry": "drift", "minutes": 30.0},
+        });
+        std::fs::write(dir.join(format!("{name}.json")), s.to_string()).expect("write");
+    };
+    // Delivered 6, 9, 12: mean 9, sd 3. Scores 10, 20, 30: mean 20, sd 10.
+    write("clustered-indoor-seed0", 0, [1, 2, 3], 10);
+    write("clustered-indoor-seed1", 1, [3, 3, 3], 20);
+    write("clustered-indoor-seed2", 2, [4, 4, 4], 30);
+    let table = |dir: &Path| {
+        Command::new(root().join("scripts/sim-figures"))
+            .args(["table", "--no-trial", "--runs"])
+            .arg(dir)
+            .output()
+            .expect("run scripts/sim-figures")
+    };
+    let out = table(&dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("| clustered"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        row.contains("| 3 (0,1,2) | 9.0 ± 3.0 | 20.0 ± 10.0 | 18.0 ± 6.0 | 9.0 ± 3.0 | 1.25 |"),
+        "{row}"
+    );
+    assert!(row.ends_with("| 7.2 |"), "{row}");
+    std::fs::write(dir.join("stray.json"), "{}").expect("write");
+    let out = table(&dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("stray.json") && err.contains("inputs"),
+        "{err}"
+    );
 }

@@ -39,7 +39,7 @@ use swarmcam_sim_bridge::world::swarm::{Swarm, SwarmConfig};
 pub use camera::NEAR_M;
 pub use config::{Pace, SimConfig, Targets, MAX_ROVERS};
 pub use session::{SIM_NODE_NAME, SONAR_TOPICS};
-pub use summary::{RoverSummary, SimSummary};
+pub use summary::{RoverSummary, SimSummary, TrackPoint};
 
 use crate::convert::{self, time_from_secs};
 use crate::msgs::tf2_msgs;
@@ -54,6 +54,8 @@ use summary::Counts;
 pub const STEP_S: f64 = 0.01;
 /// Odometry and IMU messages a second (the skid-steer plugin's and the filters' rate).
 pub const ODOMETRY_HZ: f64 = 10.0;
+/// Simulated seconds between two points of a rover's track in the summary.
+pub const TRACK_S: f64 = 10.0;
 /// The state of a run, across the sessions with masters.
 struct Run {
     swarm: Swarm,
@@ -67,6 +69,7 @@ struct Run {
     next_camera: Vec<f64>,
     frame_seq: u32,
     score_over_time: Vec<(f64, usize)>,
+    tracks: Vec<Vec<TrackPoint>>,
     last_accel: Vec<(f64, f64)>,
     sessions: u64,
     /// With `max`: when every rover had sent a first command (wall, simulated s).
@@ -108,6 +111,7 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary> {
         next_camera: vec![0.0; n],
         frame_seq: 0,
         score_over_time: Vec::new(),
+        tracks: vec![Vec::new(); n],
         last_accel: vec![(0.0, 0.0); n],
         sessions: 0,
         free_since: None,
@@ -162,8 +166,12 @@ pub fn run(cfg: &SimConfig, stop: &AtomicBool) -> Result<SimSummary> {
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
+    run.keep_track();
     let mut summary = SimSummary::of(&run.swarm, &cfg.rovers, &starts, &run.counts);
     summary.score_over_time = run.score_over_time;
+    for (rover, track) in summary.rovers.iter_mut().zip(run.tracks) {
+        rover.track = track;
+    }
     summary.wall_s = wall_s;
     summary.real_time_factor = run.swarm.t_s / wall_s.max(1e-9);
     summary.sessions = run.sessions;
@@ -222,6 +230,9 @@ impl Run {
                 paced_from = (Instant::now(), self.swarm.t_s);
                 self.free_since
                     .get_or_insert((Instant::now(), self.swarm.t_s));
+            }
+            if step % every(1.0 / TRACK_S) == 0 {
+                self.keep_track();
             }
             self.take_commands(cfg);
             self.swarm.step(STEP_S);
@@ -507,6 +518,18 @@ impl Run {
             }
         }
         Ok(())
+    }
+
+    /// Each rover's true position now, to the centimetre, on its track (once a moment: a
+    /// session that resumes after a lost master does not repeat it).
+    fn keep_track(&mut self) {
+        let cm = |v: f64| (v * 100.0).round() / 100.0;
+        let t = cm(self.swarm.t_s);
+        for (track, r) in self.tracks.iter_mut().zip(&self.swarm.rovers) {
+            if track.last().is_none_or(|p| p.0 < t) {
+                track.push((t, cm(r.pose.x_m), cm(r.pose.y_m)));
+            }
+        }
     }
 
     fn publish_score(

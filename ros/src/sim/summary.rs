@@ -20,7 +20,13 @@ pub struct RoverSummary {
     /// What the node counted for it: frames, targets, commands.
     #[serde(flatten)]
     pub counts: Counts,
+    /// Where it was every [`TRACK_S`](super::TRACK_S) simulated seconds from the start, to the
+    /// centimetre: `[simulated s, x m, y m]`.
+    pub track: Vec<TrackPoint>,
 }
+
+/// A point of a rover's track: simulated seconds, and its true x and y in metres.
+pub type TrackPoint = (f64, f64, f64);
 
 /// The whole run.
 #[derive(Clone, Debug, Serialize)]
@@ -91,6 +97,7 @@ impl SimSummary {
                 },
                 tally: r.tally,
                 counts: *c,
+                track: Vec::new(),
             })
             .collect();
         SimSummary {
