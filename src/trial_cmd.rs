@@ -146,12 +146,19 @@ pub fn run(args: &TrialArgs) -> Result<()> {
         );
         if config.behaviour == Behaviour::BaseCode {
             crate::say!(
-                "pick-ups: {} attempts, {} cubes picked up, {} taken for held that were not; {} dropped off the plate; {} collisions between rovers",
+                "pick-ups: {} attempts, {} cubes picked up, {} taken for held that were not; {} dropped off the plate; {} collisions between rovers; {:.0} rover-s against cubes that would not move",
                 result.pickup_attempts,
                 result.pickups,
                 result.false_holds,
                 result.dropped_outside_home,
-                result.collisions
+                result.collisions,
+                result.blocked_by_cubes_s
+            );
+            crate::say!(
+                "score: {} cubes on the home plate at the end ({} dropped there, {} pushed on by the rovers' bodies)",
+                result.score,
+                result.tags_retrieved,
+                result.score.saturating_sub(result.tags_retrieved)
             );
             let a = &result.activity_s;
             let all = (a.waiting + a.searching + a.picking_up + a.avoiding + a.homing + a.dropping)

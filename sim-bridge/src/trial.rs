@@ -172,6 +172,15 @@ pub struct TrialResult {
     /// Cubes carried home but dropped off the plate (back in the arena).
     #[serde(default)]
     pub dropped_outside_home: usize,
+    /// Cubes on the home plate at the end, as the official simulator's score counts them: those
+    /// dropped there ([`TrialResult::tags_retrieved`]) and those the rovers' bodies pushed on
+    /// (base code; the ideal rovers push nothing).
+    #[serde(default)]
+    pub score: usize,
+    /// Rover-seconds a rover's body stood against cubes that could not be pushed (jammed
+    /// against a wall or each other; base code).
+    #[serde(default)]
+    pub blocked_by_cubes_s: f64,
     /// Rover-seconds spent on each activity (base code; summed over the rovers).
     #[serde(default)]
     pub activity_s: Activity,

@@ -8,8 +8,8 @@
 //!
 //! What the trial decides itself, where Gazebo's physics decided in the report's runs: whether
 //! a cube is between the fingers when they close ([`MOUTH_HALF_WIDTH_M`], [`MOUTH_DEPTH_M`];
-//! the open gripper pushes a cube in its mouth ahead of it: `gripper.rs`), and that rovers are
-//! discs that stop rather than push each other.
+//! the open gripper pushes a cube in its mouth ahead of it: `gripper.rs`, and a rover's body
+//! pushes the cubes in its way), and that rovers stop rather than push each other.
 
 mod constants;
 mod controllers;
@@ -150,6 +150,7 @@ struct Tally {
     false_holds: usize,
     collisions: usize,
     dropped_outside: usize,
+    blocked_by_cubes_s: f64,
     pos_err_sum: f64,
     pos_err_n: u64,
     heading_err2: f64,
@@ -242,7 +243,7 @@ pub(super) fn run(
                     (v, w) = (v.clamp(-SLOW_MPS, SLOW_MPS), 0.0);
                     tally.slow.slowed_s += STEP_S;
                 }
-                move_rover(r, s, v, w, heading, config, &now, &mut tally);
+                move_rover(r, s, (v, w), heading, config, &now, &mut world, &mut tally);
                 handle_gripper(r, s, &mut world);
                 poses[ri] = r.pose;
             }
@@ -250,6 +251,9 @@ pub(super) fn run(
             tally.pos_err_n += 1;
         }
     }
+    let pushed_on = (0..total)
+        .filter(|&i| world.cubes.alive[i] && on_plate(world.cubes.at[i]))
+        .count();
     let map_n = tally.map_err.len();
     Ok(TrialResult {
         tags_retrieved: tally.retrieved,
@@ -269,6 +273,8 @@ pub(super) fn run(
         false_holds: tally.false_holds,
         collisions: tally.collisions,
         dropped_outside_home: tally.dropped_outside,
+        score: tally.retrieved + pushed_on,
+        blocked_by_cubes_s: tally.blocked_by_cubes_s,
         activity_s: tally.activity,
         slow_down: config.slow_on_blob.then_some(tally.slow),
     })
@@ -513,6 +519,11 @@ fn decide(
     }
 }
 
+/// Whether a cube centred at `c` is on the home plate (the collection zone).
+fn on_plate(c: DVec2) -> bool {
+    c.abs().max_element() < HOME_SIZE_M / 2.0
+}
+
 /// The fingers open at home: the cube drops where the gripper is; on the plate it is retrieved
 /// (and the home tags put the rover's estimate right), elsewhere it is back in the arena.
 fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
@@ -520,7 +531,7 @@ fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
         return;
     };
     let at = r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * GRIPPER_AHEAD_M;
-    if at.abs().max_element() < HOME_SIZE_M / 2.0 {
+    if on_plate(at) {
         tally.retrieved += 1;
         r.believed = r.pose.position();
     } else {
@@ -532,26 +543,36 @@ fn release(r: &mut Rover, s: &mut State, world: &mut World, tally: &mut Tally) {
 }
 
 /// Drives the rover one step: the wheels' limits, the walls, and the other rovers (`others`,
-/// where they stand now), which stop it; odometry counts the distance actually moved.
+/// where they stand now), which stop it; its body pushes the cubes in its way, and stays where
+/// it was where one cannot move (as the simulator's rovers do: `world::swarm`); odometry counts
+/// the distance actually moved.
 #[allow(clippy::too_many_arguments)]
 fn move_rover(
     r: &mut Rover,
     s: &mut State,
-    v: f64,
-    w: f64,
+    (v, w): (f64, f64),
     heading: f64,
     config: &TrialConfig,
     others: &[Pose2],
+    world: &mut World,
     tally: &mut Tally,
 ) {
-    let d = drive_body(
-        &r.pose,
+    let from = r.pose;
+    let mut d = drive_body(
+        &from,
         (v, w),
         STEP_S,
         &DiffDrive::default(),
         config.arena_m,
         others,
     );
+    if !world.cubes.push_out_of_body(&from, &d.pose) {
+        d.pose = from;
+        d.speed_mps = 0.0;
+        d.turn_radps = 0.0;
+        d.moved_m = 0.0;
+        tally.blocked_by_cubes_s += STEP_S;
+    }
     if d.hit_rover && !s.in_contact {
         tally.collisions += 1;
     }
@@ -562,129 +583,4 @@ fn move_rover(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use swarmcam_core::fov::REPORT;
-
-    pub(super) fn config(robots: usize, minutes: f64, arena_m: f64) -> TrialConfig {
-        TrialConfig {
-            robots,
-            minutes,
-            search: Search::Random,
-            seed: 4,
-            arena_m,
-            ..TrialConfig::default()
-        }
-    }
-
-    pub(super) fn model() -> VisibilityModel {
-        VisibilityModel::new(REPORT)
-    }
-
-    /// A 15 m arena holding only `cubes`, and a rover in it, for the gripper's tests.
-    pub(super) fn gripper_world(cubes: Vec<DVec2>) -> (World, Rover) {
-        let n = cubes.len();
-        let world = World {
-            cubes: Cubes::new(cubes, 15.0),
-            detected: vec![false; n],
-            nodes: Nodes::new(15.0),
-            model: model(),
-            disk: Vec::new(),
-            inside: 7.2,
-            arena_m: 15.0,
-            search: Search::Random,
-            slow_on_blob: false,
-            slow_cooldown_s: 0.0,
-        };
-        let rovers = super::super::start_rovers(&config(1, 1.0, 15.0));
-        (world, rovers.into_iter().next().unwrap())
-    }
-
-    /// One rover, one cube where its first waypoint (0.5 m behind it, away from home) turns it
-    /// to: it waits out the start delay, sees the cube, locks on, grasps and holds it, carries
-    /// it home, finds the home tags, drops it on the plate and backs out, once each.
-    #[test]
-    fn a_rover_fetches_a_cube_the_base_codes_way() {
-        let c = config(1, 3.0, 15.0);
-        // Rover 0 starts at (1.308, 0) facing home.
-        let cubes = vec![DVec2::new(2.6, 0.05)];
-        let r = run(&c, &mut model(), model(), cubes).unwrap();
-        assert_eq!(r.tags_detected, 1, "{r:?}");
-        assert_eq!(
-            (r.pickup_attempts, r.pickups, r.tags_retrieved),
-            (1, 1, 1),
-            "{r:?}"
-        );
-        assert_eq!(
-            (r.false_holds, r.collisions, r.dropped_outside_home),
-            (0, 0, 0)
-        );
-        let a = r.activity_s;
-        assert!((a.waiting - START_DELAY_S).abs() < 0.05, "{a:?}");
-        assert!(
-            a.picking_up > GRASP_S && a.homing > 1.0 && a.dropping > DROP_DONE_S,
-            "{a:?}"
-        );
-        let all = a.waiting + a.searching + a.picking_up + a.avoiding + a.homing + a.dropping;
-        assert!((all - 180.0).abs() < 0.05, "{a:?}");
-    }
-
-    /// Crowded: rovers meet, the sonars turn them away, and where they still touch (a pick-up
-    /// or a drop-off, which do not avoid) they stop rather than pass through each other. In a
-    /// 4 m arena every heading has a wall or a rover within the sonars' 0.8 m: the base code
-    /// turns on the spot for good.
-    #[test]
-    fn crowded_rovers_avoid_and_collide() {
-        let c = config(8, 5.0, 6.0);
-        let r = super::super::run(&c, &mut model(), &model()).unwrap();
-        let driving = 8.0 * (300.0 - START_DELAY_S);
-        assert!(r.activity_s.avoiding > 0.2 * driving, "{r:?}");
-        assert!(r.collisions > 0 && r.tags_retrieved > 0, "{r:?}");
-        assert_eq!(r, super::super::run(&c, &mut model(), &model()).unwrap());
-        let r = super::super::run(&config(8, 5.0, 4.0), &mut model(), &model()).unwrap();
-        assert!(r.activity_s.avoiding > 0.9 * driving, "{r:?}");
-        assert_eq!(r.pickup_attempts, 0, "{r:?}");
-    }
-
-    /// `--slow-on-blob`: with no cooldown a candidate that is never read keeps the search
-    /// slowed throughout; a cooldown slows it for [`SLOW_FOR_S`] in every `SLOW_FOR_S +
-    /// cooldown`, one slow-down per cycle, every candidate frame counted.
-    #[test]
-    fn an_unread_candidate_slows_once_per_cooldown() {
-        let slowed = |cooldown_s: f64| {
-            let c = TrialConfig {
-                slow_on_blob: true,
-                slow_cooldown_s: cooldown_s,
-                ..config(1, 3.0, 15.0)
-            };
-            let mut camera = crate::trial::tests::Scripted {
-                frames_left: usize::MAX,
-                candidates: Some(1),
-            };
-            let r = run(&c, &mut camera, model(), Vec::new()).unwrap();
-            (r.slow_down.unwrap(), r.activity_s.searching)
-        };
-        let (s, searching) = slowed(0.0);
-        assert!(s.slowed_s > 0.95 * searching, "{s:?} of {searching} s");
-        let frames = s.candidate_frames as f64;
-        assert!(
-            (frames - searching * super::super::CAMERA_HZ).abs() < 3.0,
-            "{s:?}"
-        );
-        assert!((s.triggers as f64 - frames / 2.0).abs() < 2.0, "{s:?}");
-        for cooldown_s in [1.6, 4.6] {
-            let (s, searching) = slowed(cooldown_s);
-            let share = SLOW_FOR_S / (SLOW_FOR_S + cooldown_s);
-            let cycles = searching / (SLOW_FOR_S + cooldown_s);
-            assert!((s.slowed_s / searching - share).abs() < 0.03, "{s:?}");
-            assert!((s.triggers as f64 - cycles).abs() < 2.0, "{s:?}");
-        }
-    }
-
-    /// The base code's turn rates: its yaw PIDs' gains through the PWM scale.
-    #[test]
-    fn yaw_gains_follow_the_pids() {
-        assert!((yaw_gain(FAST_YAW_KP) - 1.389).abs() < 1e-3);
-        assert!((yaw_gain(SLOW_YAW_KP) - 1.620).abs() < 1e-3);
-    }
-}
+mod tests;

@@ -186,6 +186,8 @@ pub(super) fn run_ideal(
         false_holds: 0,
         collisions: 0,
         dropped_outside_home: 0,
+        score: retrieved,
+        blocked_by_cubes_s: 0.0,
         activity_s: Activity::default(),
         slow_down: None,
     })
