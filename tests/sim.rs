@@ -159,7 +159,41 @@ fn a_rospy_client_drives_a_rover_through_the_world() {
     assert_eq!(s["score"], 1, "{s}");
     assert!(rover["frames"].as_u64().unwrap() > 10, "{s}");
     check_track(rover, 2.0, f64w(&s, "simulated_s"));
+    check_releases(rover, 2.0, f64w(&s, "simulated_s"));
+    let release = &rover["releases"][0];
+    assert!(release["on_zone"].as_bool().unwrap(), "{s}");
+    // The zone: the home plate's 1 m square at the centre.
+    assert!(
+        f64w(release, "x_m").abs() < 0.5 && f64w(release, "y_m").abs() < 0.5,
+        "{s}"
+    );
     check_recording(&dir.join("run.mcap"), &s);
+}
+
+/// A rover's releases in the summary: one for each cube it let go (never more than the pick-ups
+/// it tried), in time order within the run, each held a while and at rest inside the walls
+/// `half_m` from the centre; as many on the zone as it delivered.
+fn check_releases(r: &Value, half_m: f64, simulated_s: f64) {
+    let releases = r["releases"].as_array().expect("releases");
+    assert!(
+        releases.len() as u64 <= r["pickups_tried"].as_u64().unwrap(),
+        "{r}"
+    );
+    let mut last = 0.0;
+    for e in releases {
+        let (t, held) = (f64w(e, "t_s"), f64w(e, "held_s"));
+        assert!(
+            t >= last && t <= simulated_s && held > 0.0 && held <= t,
+            "{r}"
+        );
+        assert!(
+            f64w(e, "x_m").abs() < half_m && f64w(e, "y_m").abs() < half_m,
+            "{r}"
+        );
+        last = t;
+    }
+    let on_zone = releases.iter().filter(|e| e["on_zone"] == true).count();
+    assert_eq!(on_zone as u64, r["delivered"].as_u64().unwrap(), "{r}");
 }
 
 /// A rover's track in the summary: a point every 10 simulated seconds from its start pose to its
@@ -474,6 +508,7 @@ fn the_base_codes_rovers_search_through_swarmcams_camera() {
             "{r}"
         );
         check_track(r, 2.5, f64w(&s, "simulated_s"));
+        check_releases(r, 2.5, f64w(&s, "simulated_s"));
     }
     assert!(tried >= 1, "{s}");
     assert!(s["score"].as_u64().unwrap() >= 1, "{s}");
@@ -485,24 +520,29 @@ fn the_base_codes_rovers_search_through_swarmcams_camera() {
 #[test]
 fn the_figure_table_gives_each_groups_mean_and_sd() {
     let dir = temp_dir("sim-figures");
-    let write = |name: &str, seed: u64, delivered: [u64; 3], score: u64| {
+    let write = |name: &str, seed: u64, delivered: [u64; 3], score: u64, pace: &str| {
         let rovers: Vec<Value> = delivered
             .iter()
-            .map(
-                |&d| serde_json::json!({"delivered": d, "pickups_tried": 2 * d, "cubes_lifted": d}),
-            )
+            .map(|&d| {
+                serde_json::json!({"delivered": d, "pickups_tried": 2 * d, "cubes_lifted": d,
+                                   "drive_commands": 17100})
+            })
             .collect();
+        // 17,100 commands in the 1,800 s after the start delay: 9.5 a second.
         let s = serde_json::json!({
-            "rovers": rovers, "score": score, "real_time_factor": 1.25,
+            "rovers": rovers, "score": score, "real_time_factor": 1.25, "simulated_s": 1830.0,
             "inputs": {"layout": "clustered", "lighting": "indoor", "seed": seed,
-                       "targets": "camera", "odometry": "drift", "minutes": 30.0},
+                       "targets": "camera", "odometry": "drift", "minutes": 30.0,
+                       "real_time_factor": pace},
         });
         std::fs::write(dir.join(format!("{name}.json")), s.to_string()).expect("write");
     };
     // Delivered 6, 9, 12: mean 9, sd 3. Scores 10, 20, 30: mean 20, sd 10.
-    write("clustered-indoor-seed0", 0, [1, 2, 3], 10);
-    write("clustered-indoor-seed1", 1, [3, 3, 3], 20);
-    write("clustered-indoor-seed2", 2, [4, 4, 4], 30);
+    write("clustered-indoor-seed0", 0, [1, 2, 3], 10, "max");
+    write("clustered-indoor-seed1", 1, [3, 3, 3], 20, "max");
+    write("clustered-indoor-seed2", 2, [4, 4, 4], 30, "max");
+    // Another pace is another row.
+    write("clustered-indoor-seed3-x1", 3, [1, 1, 1], 5, "1");
     let table = |dir: &Path| {
         Command::new(root().join("scripts/sim-figures"))
             .args(["table", "--no-trial", "--runs"])
@@ -513,12 +553,23 @@ fn the_figure_table_gives_each_groups_mean_and_sd() {
     let out = table(&dir);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
-    let row = text
+    let rows: Vec<&str> = text
         .lines()
-        .find(|l| l.starts_with("| clustered"))
+        .filter(|l| l.starts_with("| clustered"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    assert!(
+        rows.iter().any(|r| r.contains("| 1 | 1 (3) | 3.0 | 5.0 |")),
+        "{text}"
+    );
+    let row = rows
+        .iter()
+        .find(|l| l.contains("| max |"))
         .unwrap_or_else(|| panic!("{text}"));
     assert!(
-        row.contains("| 3 (0,1,2) | 9.0 ± 3.0 | 20.0 ± 10.0 | 18.0 ± 6.0 | 9.0 ± 3.0 | 1.25 |"),
+        row.contains(
+            "| max | 3 (0,1,2) | 9.0 ± 3.0 | 20.0 ± 10.0 | 18.0 ± 6.0 | 9.0 ± 3.0 | 1.25 | 9.50 |"
+        ),
         "{row}"
     );
     assert!(row.ends_with("| 7.2 |"), "{row}");

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 use swarmcam_core::Pose2;
-use swarmcam_sim_bridge::world::swarm::{RoverTally, Swarm};
+use swarmcam_sim_bridge::world::swarm::{Release, RoverTally, Swarm};
 
 /// One rover's part.
 #[derive(Clone, Debug, Serialize)]
@@ -23,6 +23,9 @@ pub struct RoverSummary {
     /// Where it was every [`TRACK_S`](super::TRACK_S) simulated seconds from the start, to the
     /// centimetre: `[simulated s, x m, y m]`.
     pub track: Vec<TrackPoint>,
+    /// Every cube it let go: when, where the cube came to rest, how long it was held, whether
+    /// on the zone.
+    pub releases: Vec<Release>,
 }
 
 /// A point of a rover's track: simulated seconds, and its true x and y in metres.
@@ -98,6 +101,7 @@ impl SimSummary {
                 tally: r.tally,
                 counts: *c,
                 track: Vec::new(),
+                releases: r.releases.clone(),
             })
             .collect();
         SimSummary {

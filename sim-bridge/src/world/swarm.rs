@@ -77,6 +77,8 @@ pub struct Gripper {
     pub wrist_cmd_rad: f64,
     /// The cube between the closed fingers.
     pub holding: Option<usize>,
+    /// When it took the cube it holds, simulated s.
+    pub taken_at_s: f64,
 }
 
 impl Gripper {
@@ -104,6 +106,22 @@ pub struct GripperSeconds {
     pub closed_up: f64,
     /// Holding a cube.
     pub holding: f64,
+}
+
+/// A cube a rover let go: when, where it came to rest, and for how long the rover had held it
+/// (a pick-up that let go of its cube at once, or a carry that ended off the zone).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Release {
+    /// When, simulated s.
+    pub t_s: f64,
+    /// Where the cube came to rest, world x, m.
+    pub x_m: f64,
+    /// Where the cube came to rest, world y, m.
+    pub y_m: f64,
+    /// Seconds it was held.
+    pub held_s: f64,
+    /// Whether it came to rest on the collection zone (delivered).
+    pub on_zone: bool,
 }
 
 /// What one rover did.
@@ -145,6 +163,8 @@ pub struct SimRover {
     pub odometry: Odometry,
     /// What it did.
     pub tally: RoverTally,
+    /// Every cube it let go, in order.
+    pub releases: Vec<Release>,
     contact: Contacts,
     rng: ChaCha8Rng,
 }
@@ -221,9 +241,11 @@ impl Swarm {
                         finger_cmd_rad: 0.0,
                         wrist_cmd_rad: 0.0,
                         holding: None,
+                        taken_at_s: 0.0,
                     },
                     odometry: Odometry::new(cfg.odometry, start, &mut rng),
                     tally: RoverTally::default(),
+                    releases: Vec::new(),
                     contact: Contacts::default(),
                     rng,
                 }
@@ -379,6 +401,7 @@ impl Swarm {
             if let Some(c) = self.cubes.between_fingers(&r.pose) {
                 self.cubes.take(c);
                 g.holding = Some(c);
+                g.taken_at_s = self.t_s;
             }
         }
         if let Some(c) = g.holding {
@@ -389,7 +412,16 @@ impl Swarm {
                 let at = r.pose.position() + ahead * GRIPPER_AHEAD_M;
                 self.cubes.put_down(c, at, ahead);
                 g.holding = None;
-                r.tally.delivered += u64::from(in_zone(self.cubes.at[c]));
+                let rest = self.cubes.at[c];
+                let on_zone = in_zone(rest);
+                r.tally.delivered += u64::from(on_zone);
+                r.releases.push(Release {
+                    t_s: self.t_s,
+                    x_m: rest.x,
+                    y_m: rest.y,
+                    held_s: self.t_s - g.taken_at_s,
+                    on_zone,
+                });
             }
         } else if g.down() {
             self.cubes.push_in_mouth(&r.pose);
