@@ -141,7 +141,7 @@ impl Default for TrialConfig {
 }
 
 /// What a trial did.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrialResult {
     /// Cubes dropped on the home plate.
     pub tags_retrieved: usize,

@@ -183,12 +183,8 @@ pub(super) fn run_ideal(
         heading_error_rms_deg: (heading_err2 / heading_n.max(1) as f64).sqrt().to_degrees(),
         pickup_attempts: picked,
         pickups: picked,
-        false_holds: 0,
-        collisions: 0,
-        dropped_outside_home: 0,
         score: retrieved,
-        blocked_by_cubes_s: 0.0,
-        activity_s: Activity::default(),
-        slow_down: None,
+        // No gripper of theirs fails, no body of theirs collides or pushes.
+        ..TrialResult::default()
     })
 }
