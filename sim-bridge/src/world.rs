@@ -26,3 +26,9 @@ pub const MOUTH_DEPTH_M: f64 = 0.03;
 pub const BODY_RADIUS_M: f64 = 0.13;
 /// The collision box's half length and half width (0.26 x 0.205 m), for the sonars and cubes.
 pub const BODY_HALF_M: [f64; 2] = [0.13, 0.1025];
+
+/// Whether a cube centred at `c` is on the collection zone: the home plate's square centred at
+/// `home`.
+pub fn on_zone(c: glam::DVec2, home: glam::DVec2) -> bool {
+    (c - home).abs().max_element() < swarmcam_core::scene::HOME_SIZE_M / 2.0
+}

@@ -20,7 +20,7 @@ pub use constants::*;
 
 use glam::DVec2;
 use swarmcam_core::frames::wrap_angle;
-use swarmcam_core::scene::{CUBE_SIZE_M, HOME_SIZE_M};
+use swarmcam_core::scene::CUBE_SIZE_M;
 use swarmcam_core::Pose2;
 
 use controllers::{Command, DropOff, DropOffEvent, Obstacle, Pickup, SearchAttempts, TagSighting};
@@ -519,9 +519,9 @@ fn decide(
     }
 }
 
-/// Whether a cube centred at `c` is on the home plate (the collection zone).
+/// Whether a cube centred at `c` is on the home plate (the collection zone, at the centre).
 fn on_plate(c: DVec2) -> bool {
-    c.abs().max_element() < HOME_SIZE_M / 2.0
+    crate::world::on_zone(c, DVec2::ZERO)
 }
 
 /// The fingers open at home: the cube drops where the gripper is; on the plate it is retrieved

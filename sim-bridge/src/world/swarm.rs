@@ -8,7 +8,6 @@ use glam::DVec2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use swarmcam_core::scene::HOME_SIZE_M;
 use swarmcam_core::Pose2;
 
 use super::body::drive_body;
@@ -381,14 +380,12 @@ impl Swarm {
 
     /// Whether a cube centred at `c` is on the collection zone (the home plate's square).
     pub fn in_zone(&self, c: DVec2) -> bool {
-        self.home_m
-            .is_some_and(|h| (c - h).abs().max_element() < HOME_SIZE_M / 2.0)
+        self.home_m.is_some_and(|h| super::on_zone(c, h))
     }
 
     fn work_gripper(&mut self, i: usize, dt_s: f64) {
         let home = self.home_m;
-        let in_zone =
-            |c: DVec2| home.is_some_and(|h| (c - h).abs().max_element() < HOME_SIZE_M / 2.0);
+        let in_zone = |c: DVec2| home.is_some_and(|h| super::on_zone(c, h));
         let r = &mut self.rovers[i];
         let g = &mut r.gripper;
         let (was_closed, was_down) = (g.closed(), g.down());
