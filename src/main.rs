@@ -19,6 +19,7 @@ mod fit_smear_cmd;
 mod overlay_cmd;
 mod replay_cmd;
 mod ros_cmd;
+mod score_cmd;
 mod sim_cmd;
 mod sweep_cmd;
 mod trial_cmd;
@@ -70,6 +71,10 @@ enum Command {
     ValidateProjection(validate_cmd::ValidateArgs),
     /// How detection degrades as one condition changes, over many rendered frames.
     Sweep(sweep_cmd::SweepArgs),
+    /// Score any tag detector's output (JSON lines) against a dataset's or a sweep's labels:
+    /// recall, false detections, wrong ids, corner and pose error, binned by blur, distance,
+    /// size, visibility, light and exposure; requirements gate CI.
+    Score(score_cmd::ScoreArgs),
     /// Fit the trial's visibility model's smear curve to the side tags a camera read in sweeps
     /// (`sweep --by-smear --smear-tags`), beside the curve the model uses.
     FitSmear(fit_smear_cmd::FitSmearArgs),
@@ -190,6 +195,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fov(args) => vision_cmd::fov(&args),
         Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Sweep(args) => sweep_cmd::run(&args),
+        Command::Score(args) => score_cmd::run(&args),
         Command::FitSmear(args) => fit_smear_cmd::run(&args),
         Command::Dataset(args) => dataset_cmd::run(&args),
         Command::Bridge(args) => bridge_cmd::run(&args),

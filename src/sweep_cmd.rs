@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
+use swarmcam_app::detector::{DetectorCommand, ExternalDetector};
 use swarmcam_app::sweep::{Param, Sweep, SweepResult};
 use swarmcam_app::{files, plot};
 use swarmcam_core::scene::Lighting;
@@ -96,9 +97,33 @@ pub struct SweepArgs {
     /// Plot the fraction of labelled tags read against the value.
     #[arg(long, value_name = "FILE.png")]
     plot: Option<PathBuf>,
-    /// Also write every rendered frame as DIR/VALUE_FRAME.png (the folder is created).
+    /// Also write every rendered frame as DIR/VALUE_FRAME.png with its labels beside it as
+    /// DIR/VALUE_FRAME.json (the folder is created; `swarmcam score --labels DIR` reads them).
     #[arg(long, value_name = "DIR")]
     frames_out: Option<PathBuf>,
+    /// Also run another tag detector on every frame and show its share read beside the
+    /// detection core's. With `{image}` in it, the command runs once a frame with the PNG's
+    /// path there and prints a detection a line; without, it is started once and gets a
+    /// request a line on its standard input, replying with a line (docs/detectors.md).
+    #[arg(long, value_name = "CMD")]
+    detector_cmd: Option<String>,
+    /// With `--detector-cmd`: its name in the table and the plot.
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "command",
+        requires = "detector_cmd"
+    )]
+    detector_name: String,
+    /// With `--detector-cmd`: where its corners put pixel centres, 0.5 (AprilTag's, the
+    /// labels') or 0 (OpenCV's).
+    #[arg(
+        long,
+        value_name = "0|0.5",
+        default_value_t = 0.5,
+        requires = "detector_cmd"
+    )]
+    detector_pixel_centre: f64,
     #[command(flatten)]
     gpu: GpuArgs,
 }
@@ -134,7 +159,19 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         frames_out: args.frames_out.clone(),
     };
     let cam = &sweep.camera;
-    let result = sweep.run(args.gpu.adapter.as_deref())?;
+    if args.detector_pixel_centre != 0.0 && args.detector_pixel_centre != 0.5 {
+        anyhow::bail!(
+            "--detector-pixel-centre {}: use 0.5 (AprilTag's convention, the labels') or 0 (OpenCV's)",
+            args.detector_pixel_centre
+        );
+    }
+    let mut command = args
+        .detector_cmd
+        .as_deref()
+        .map(|c| DetectorCommand::start(c, &args.detector_name, args.detector_pixel_centre))
+        .transpose()?;
+    let external = command.as_mut().map(|c| c as &mut dyn ExternalDetector);
+    let result = sweep.run_with(args.gpu.adapter.as_deref(), external)?;
     let head = serde_json::json!({
         "param": args.param.name(),
         "camera": cam.name,
@@ -249,6 +286,48 @@ fn print_tables(args: &SweepArgs, result: &SweepResult) {
                 d.gained,
                 d.lost
             );
+        }
+    }
+    if let Some(name) = result
+        .points
+        .iter()
+        .find_map(|p| Some(&p.external.as_ref()?.name))
+    {
+        crate::say!(
+            "\n{:>10} {:>16} {:>9} {:>9} {:>9} {:>12} {:>12}",
+            args.param.name(),
+            "detector",
+            "labelled",
+            "read",
+            "fraction",
+            "false/frame",
+            "corner_rmse"
+        );
+        for p in &result.points {
+            crate::say!(
+                "{:>10} {:>16} {:>9} {:>9} {:>9.3} {:>12} {:>12}",
+                p.value,
+                "detection core",
+                p.labelled,
+                p.detected,
+                p.fraction_read,
+                "-",
+                "-"
+            );
+            if let Some(e) = &p.external {
+                crate::say!(
+                    "{:>10} {:>16} {:>9} {:>9} {:>9.3} {:>12.2} {:>12}",
+                    p.value,
+                    name,
+                    p.labelled,
+                    e.detected,
+                    e.fraction_read,
+                    e.false_per_frame,
+                    e.corner_rmse_px
+                        .map(|c| format!("{c:.3} px"))
+                        .unwrap_or_else(|| "-".into())
+                );
+            }
         }
     }
     if let Some(rows) = &result.by_smear {

@@ -1,7 +1,7 @@
 //! `swarmcam detect`, `map` and `fov`: the detection core on an image, the mapping models on
 //! a pixel, and the visible ground measured from a render.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
@@ -25,11 +25,17 @@ use crate::args::{check_extension, parse_pose, GpuArgs};
 /// Arguments of `swarmcam detect`.
 #[derive(Args)]
 pub struct DetectArgs {
-    /// PNG or JPEG image.
-    image: PathBuf,
+    /// PNG or JPEG image (several with `--jsonl`).
+    #[arg(required = true, num_args = 1..)]
+    images: Vec<PathBuf>,
     /// Print JSON (`{"detections": [...]}`, and `"blobs": [...]` with `--blobs`).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "jsonl")]
     json: bool,
+    /// Print one JSON line a detection, in the detections format `swarmcam score` reads
+    /// (docs/detectors.md): `image`, `id`, `corners_px`, `family`, `score` (the decision
+    /// margin), `hamming`; one image or many.
+    #[arg(long, conflicts_with = "blobs")]
+    jsonl: bool,
     /// Also list the tag candidates of the cheap blob detector (dark square blobs inside a
     /// light margin; `swarmcam_core::blob`), each with its box, centre, fill and margin.
     #[arg(long)]
@@ -76,7 +82,7 @@ pub struct DetectArgs {
 }
 
 /// The image deblurred as `detect --deblur` asks, written where `--deblur-out` says.
-fn deblurred(args: &DetectArgs, gray: GrayImage) -> Result<GrayImage> {
+fn deblurred(args: &DetectArgs, image: &Path, gray: GrayImage) -> Result<GrayImage> {
     if !args.deblur {
         return Ok(gray);
     }
@@ -91,7 +97,7 @@ fn deblurred(args: &DetectArgs, gray: GrayImage) -> Result<GrayImage> {
     };
     let sharp = Deblurrer::new(&camera)
         .deblur(&gray, &settings)
-        .map_err(|e| anyhow!("{}: {e}", args.image.display()))?;
+        .map_err(|e| anyhow!("{}: {e}", image.display()))?;
     if let Some(p) = &args.deblur_out {
         let img = image::GrayImage::from_raw(sharp.width(), sharp.height(), sharp.data().to_vec())
             .ok_or_else(|| anyhow!("deblurred image of the wrong size"))?;
@@ -104,8 +110,17 @@ fn deblurred(args: &DetectArgs, gray: GrayImage) -> Result<GrayImage> {
 
 /// Every tag in an image.
 pub fn detect(args: &DetectArgs) -> Result<()> {
-    let gray = deblurred(args, read_gray(&args.image)?)?;
     let mut det = Detector::new(&DetectorConfig::default())?;
+    if args.jsonl {
+        return detect_lines(args, &mut det);
+    }
+    let [image] = args.images.as_slice() else {
+        bail!(
+            "detect: {} images given: give one, or --jsonl for several",
+            args.images.len()
+        );
+    };
+    let gray = deblurred(args, image, read_gray(image)?)?;
     let found: Vec<Detection> = det.detect(&gray);
     let blobs = if args.blobs {
         Some(find_blobs(&gray, &BlobConfig::default())?)
@@ -119,7 +134,7 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
         }
         crate::say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        crate::say!("{} tags in {}", found.len(), args.image.display());
+        crate::say!("{} tags in {}", found.len(), image.display());
         for d in &found {
             crate::say!(
                 "id {:>3}  centre ({:7.2}, {:7.2})  hamming {}  margin {:6.1}",
@@ -139,6 +154,28 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
                 b.fill,
                 b.margin_ratio
             );
+        }
+    }
+    Ok(())
+}
+
+/// `detect --jsonl`: a line a detection of every image, in `score`'s detections format.
+fn detect_lines(args: &DetectArgs, det: &mut Detector) -> Result<()> {
+    if args.images.len() > 1 && args.deblur_out.is_some() {
+        bail!("--deblur-out: give one image to write one deblurred image");
+    }
+    for image in &args.images {
+        let gray = deblurred(args, image, read_gray(image)?)?;
+        for d in det.detect(&gray) {
+            let line = json!({
+                "image": image.display().to_string(),
+                "id": d.id,
+                "corners_px": d.corners_px,
+                "family": swarmcam_core::labels::TAG_FAMILY,
+                "score": d.decision_margin,
+                "hamming": d.hamming,
+            });
+            crate::say!("{line}");
         }
     }
     Ok(())

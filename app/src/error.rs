@@ -58,6 +58,9 @@ pub enum Error {
     /// The detection core that reads the labels' tags.
     #[error("the labels' detection core: {0}")]
     Detector(String),
+    /// Another detector, run by `--detector-cmd` or given as a callable.
+    #[error("{0}")]
+    ExternalDetector(String),
     /// Encoding or decoding a PNG.
     #[error("PNG: {0}")]
     Png(#[from] image::ImageError),

@@ -13,11 +13,13 @@
 pub mod bridge;
 pub mod contact_sheet;
 pub mod dataset;
+pub mod detector;
 pub mod error;
 pub mod files;
 pub mod frame;
 pub mod overlay;
 pub mod plot;
+pub mod score;
 pub mod sheet;
 pub mod sighting;
 pub mod sweep;

@@ -23,7 +23,7 @@ pub(crate) const FAMILY: &str = "sans-serif";
 const RENDERED: RGBColor = RGBColor(30, 90, 220);
 const REPORT: RGBColor = RGBColor(220, 30, 30);
 const MEASURED: RGBColor = RGBColor(20, 160, 60);
-const GRID: RGBColor = RGBColor(225, 225, 225);
+pub(crate) const GRID: RGBColor = RGBColor(225, 225, 225);
 
 /// Registers the shipped font once.
 pub(crate) fn font() -> Result<()> {
@@ -42,7 +42,7 @@ pub(crate) fn plot_error(e: impl std::fmt::Display) -> Error {
 }
 
 /// Draws `draw` onto a white `w` x `h` canvas and encodes it as PNG.
-fn canvas(
+pub(crate) fn canvas(
     w: u32,
     h: u32,
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
@@ -105,11 +105,35 @@ pub fn sweep(param: Param, points: &[Point]) -> Result<Vec<u8>> {
         chart
             .draw_series(LineSeries::new(xy.clone(), RENDERED.stroke_width(2)))
             .map_err(plot_error)?
-            .label(format!("rendered frames ({labelled} labelled tags)"))
+            .label(if points.iter().any(|p| p.external.is_some()) {
+                format!("the detection core ({labelled} labelled tags)")
+            } else {
+                format!("rendered frames ({labelled} labelled tags)")
+            })
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RENDERED.stroke_width(2)));
         chart
             .draw_series(xy.iter().map(|&p| Circle::new(p, 4, RENDERED.filled())))
             .map_err(plot_error)?;
+        let other: Vec<(f64, f64)> = points
+            .iter()
+            .filter_map(|p| Some((p.value, p.external.as_ref()?.fraction_read)))
+            .collect();
+        if let Some(name) = points.iter().find_map(|p| Some(&p.external.as_ref()?.name)) {
+            chart
+                .draw_series(LineSeries::new(other.clone(), MEASURED.stroke_width(2)))
+                .map_err(plot_error)?
+                .label(format!("{name}, the same frames"))
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], MEASURED.stroke_width(2))
+                });
+            chart
+                .draw_series(
+                    other
+                        .iter()
+                        .map(|&p| TriangleMarker::new(p, 5, MEASURED.filled())),
+                )
+                .map_err(plot_error)?;
+        }
         legend(&mut chart)
     })
 }
@@ -310,6 +334,7 @@ mod tests {
             mean_exposure_ms: 10.0,
             blobs: None,
             deblurred: None,
+            external: None,
         }
     }
 

@@ -9,26 +9,35 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use swarmcam_core::blob::{find_blobs, Blob, BlobConfig};
+use swarmcam_core::blob::{find_blobs, BlobConfig};
 use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
-use swarmcam_core::detect::{Detection, Detector, DetectorConfig};
+use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::{detection_of, set_blur, tag_labels, TagLabel};
 use swarmcam_core::map::{self, CameraMapper, GroundMapper, Observation, CUBE_TAG_CENTRE_HEIGHT_M};
 use swarmcam_core::motion::Motion;
-use swarmcam_core::scene::{CubeFile, Face, Lighting, SceneFile, TagObject, CUBE_SIZE_M};
+use swarmcam_core::scene::{CubeFile, Face, Lighting, SceneFile};
 use swarmcam_core::{CameraModel, Pose2, Scene};
 use swarmcam_renderer::{assets, Gpu, RenderTarget, Renderer, Shot, ShotSpec};
-use swarmcam_sim_bridge::trial::{smear_bin, SmearCurve, VisibilityModel, SMEAR_BINS_CELLS};
+use swarmcam_sim_bridge::trial::VisibilityModel;
 
+use crate::detector::{ExternalDetector, FrameImage};
 use crate::error::{Error, Result};
 use crate::files;
 
+mod blobs;
+mod external;
+mod smear;
+pub use blobs::BlobPoint;
+use blobs::{tally_blobs, BlobSums};
+pub use external::ExternalPoint;
+use external::{ExternalSums, Scratch};
+use smear::{tally_smear, FrameSeen, SmearTally};
+pub use smear::{SmearBin, SmearTagRow};
+
 /// Cubes a sweep frame.
 const CUBES_A_FRAME: usize = 6;
-/// A tag counts as labelled (readable in principle) when it is wholly in view and its image is
-/// at least this many pixels on its shorter side.
-pub const MIN_LABELLED_SIDE_PX: f64 = 10.0;
+pub use swarmcam_core::labels::MIN_LABELLED_SIDE_PX;
 /// The most frames a value.
 pub const MAX_FRAMES: u32 = 10_000;
 /// The range of the cubes' distance ahead of the lens, metres, where it is not swept.
@@ -69,6 +78,28 @@ impl Param {
             Param::SunBearing => "sun-bearing",
             Param::Distance => "distance",
         }
+    }
+
+    /// Every parameter.
+    pub const ALL: [Param; 7] = [
+        Param::Speed,
+        Param::Turn,
+        Param::Exposure,
+        Param::MinExposure,
+        Param::SunElevation,
+        Param::SunBearing,
+        Param::Distance,
+    ];
+
+    /// The parameter of a name ([`Param::name`]).
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+                Error::invalid("param", name, format!("use {}", names.join(", ")))
+            })
     }
 }
 
@@ -144,6 +175,9 @@ pub struct Point {
     /// With [`Sweep::deblur`]: what the detector read on the deblurred frames.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub deblurred: Option<DeblurPoint>,
+    /// With another detector ([`Sweep::run_with`]): what it read on the same frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub external: Option<ExternalPoint>,
 }
 
 /// What the detector read on the same frames deblurred from their known motion.
@@ -157,25 +191,6 @@ pub struct DeblurPoint {
     pub gained: usize,
     /// Labelled tags read on the frame as it was and not on the deblurred one.
     pub lost: usize,
-}
-
-/// What the tag-candidate blob detector found at one value: a labelled tag counts as found
-/// when a candidate's box holds its centre; a candidate is false when its box holds no tag's
-/// centre (of any tag in view, labelled or not).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BlobPoint {
-    /// Labelled tags with a candidate on them.
-    pub labelled_found: usize,
-    /// Their share of the labelled tags.
-    pub fraction_labelled_found: f64,
-    /// Tags the detector read with a candidate on them.
-    pub read_found: usize,
-    /// Their share of the tags read.
-    pub fraction_read_found: f64,
-    /// Candidates a frame.
-    pub candidates_per_frame: f64,
-    /// Candidates on no tag, a frame.
-    pub false_per_frame: f64,
 }
 
 /// What a sweep found.
@@ -205,181 +220,19 @@ struct PointSums {
     deblur_detected: usize,
     deblur_gained: usize,
     deblur_lost: usize,
-}
-
-/// The blob detector's running sums.
-#[derive(Default)]
-struct BlobSums {
-    labelled_found: usize,
-    read: usize,
-    read_found: usize,
-    candidates: usize,
-    false_candidates: usize,
-}
-
-impl BlobSums {
-    fn point(&self, labelled: usize, frames: u32) -> BlobPoint {
-        let share = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 0.0 };
-        BlobPoint {
-            labelled_found: self.labelled_found,
-            fraction_labelled_found: share(self.labelled_found, labelled),
-            read_found: self.read_found,
-            fraction_read_found: share(self.read_found, self.read),
-            candidates_per_frame: self.candidates as f64 / f64::from(frames.max(1)),
-            false_per_frame: self.false_candidates as f64 / f64::from(frames.max(1)),
-        }
-    }
-}
-
-/// Tallies one frame's candidates against its labels and the tags read.
-fn tally_blobs(sums: &mut BlobSums, blobs: &[Blob], labels: &[TagLabel], found: &[Detection]) {
-    let on = |p: [f64; 2]| blobs.iter().any(|b| b.contains(p));
-    for l in labels.iter().filter(|l| labelled(l)) {
-        let hit = on(l.center_px);
-        sums.labelled_found += usize::from(hit);
-        if detection_of(l, found).is_some() {
-            sums.read += 1;
-            sums.read_found += usize::from(hit);
-        }
-    }
-    sums.candidates += blobs.len();
-    sums.false_candidates += blobs
-        .iter()
-        .filter(|b| !labels.iter().any(|l| b.contains(l.center_px)))
-        .count();
+    external: ExternalSums,
 }
 
 /// What one sweep frame needs and keeps: the renderer, target, detector and mapper.
-struct Rig {
+struct Rig<'a> {
     renderer: Renderer,
     target: RenderTarget,
     detector: Detector,
     mapper: CameraMapper,
     model: VisibilityModel,
     deblurrer: Option<Deblurrer>,
-}
-
-/// One `--by-smear` bin.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SmearBin {
-    /// Smear from, to (cells; `None`: open).
-    pub cells: [Option<f64>; 2],
-    /// Side tags labelled in the bin.
-    pub labelled: usize,
-    /// Of them, read.
-    pub read: usize,
-    /// Their share.
-    pub fraction_read: f64,
-    /// The visibility model's mean chance for the bin's tags, from each tag's smear and cell
-    /// size in its label (the smear and the image's own blur in quadrature).
-    pub model: f64,
-    /// The tags' mean smear, cells, from their labels (`blur_px` over a cell's side).
-    pub mean_cells: f64,
-    /// Their mean smear as the visibility model reckons it (turn x exposure x smear arm).
-    pub mean_model_cells: f64,
-    /// The side of their cells in the image, pixels, mean, from their labels.
-    pub mean_cell_px: f64,
-    /// The same as the visibility model reckons it ([`VisibilityModel::cell_px`]).
-    pub mean_model_cell_px: f64,
-}
-
-/// One bin's sums.
-#[derive(Clone, Copy, Default)]
-struct SmearSums {
-    tags: usize,
-    read: usize,
-    cells: f64,
-    model_cells: f64,
-    chance: f64,
-    cell_px: f64,
-    model_cell_px: f64,
-}
-
-/// `--by-smear`'s tallies, a bin each, and the tags.
-#[derive(Clone, Default)]
-struct SmearTally {
-    bins: [SmearSums; SMEAR_BINS_CELLS.len()],
-    tags: Vec<SmearTagRow>,
-}
-
-/// One side tag as `--by-smear` counts it: from its label, and as the visibility model sees it
-/// (a row of `--smear-tags`; `fit-smear` reads `smear_cells`, `cell_px` and `read`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct SmearTagRow {
-    /// The sweep's value of the frame.
-    pub value: f64,
-    /// How far the exposure smeared it, in its cells (its label's `blur_px` over a cell's side).
-    pub smear_cells: f64,
-    /// The side of its cells in the image, px, from its label.
-    pub cell_px: f64,
-    /// The smear as the visibility model reckons it (turn x exposure x smear arm), cells.
-    pub model_smear_cells: f64,
-    /// The cell size as the visibility model reckons it, px.
-    pub model_cell_px: f64,
-    /// Whether the detector read it.
-    pub read: bool,
-}
-
-impl SmearTally {
-    fn add(&mut self, t: SmearTagRow) {
-        let b = &mut self.bins[smear_bin(t.smear_cells)];
-        b.tags += 1;
-        b.read += t.read as usize;
-        b.cells += t.smear_cells;
-        b.model_cells += t.model_smear_cells;
-        b.chance += SmearCurve::MODEL.chance(t.smear_cells, t.cell_px);
-        b.cell_px += t.cell_px;
-        b.model_cell_px += t.model_cell_px;
-        self.tags.push(t);
-    }
-
-    fn rows(&self) -> Vec<SmearBin> {
-        let mut rows = Vec::new();
-        for (i, b) in self.bins.iter().enumerate() {
-            if b.tags == 0 {
-                continue;
-            }
-            let n = b.tags as f64;
-            rows.push(SmearBin {
-                cells: [
-                    Some(SMEAR_BINS_CELLS[i]),
-                    SMEAR_BINS_CELLS.get(i + 1).copied(),
-                ],
-                labelled: b.tags,
-                read: b.read,
-                fraction_read: b.read as f64 / n,
-                model: b.chance / n,
-                mean_cells: b.cells / n,
-                mean_model_cells: b.model_cells / n,
-                mean_cell_px: b.cell_px / n,
-                mean_model_cell_px: b.model_cell_px / n,
-            });
-        }
-        rows
-    }
-}
-
-/// The tag's image area, px^2 (its corners' polygon).
-fn quad_area(c: &[[f64; 2]; 4]) -> f64 {
-    (0..4)
-        .map(|i| {
-            let (a, b) = (c[i], c[(i + 1) % 4]);
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum::<f64>()
-        .abs()
-        / 2.0
-}
-
-/// How far the exposure smears a tag in units of its cells: its centre's motion over the side
-/// of a cell (an eighth of the black square's, from its image area).
-fn smear_cells(l: &TagLabel) -> f64 {
-    l.blur_px / cell_px(l).max(1e-9)
-}
-
-/// The side of a tag's cell in the image, pixels: an eighth of its black square's, from its area.
-fn cell_px(l: &TagLabel) -> f64 {
-    quad_area(&l.corners_px).sqrt() / 8.0
+    /// Another detector, and where its frames go when the sweep keeps none.
+    external: Option<(&'a mut dyn ExternalDetector, Option<Scratch>)>,
 }
 
 /// One frame's scenario: a rover pose and cubes scattered in its view, `ahead_m` (a range) in
@@ -422,10 +275,9 @@ fn scenario(
     (pose, cubes)
 }
 
-/// Whether a sweep counts `l` as labelled: wholly visible, its shorter side at least
-/// [`MIN_LABELLED_SIDE_PX`] (a tag a detector could be asked to read).
+/// Whether a sweep counts `l` as labelled: [`TagLabel::is_labelled`].
 pub fn labelled(l: &TagLabel) -> bool {
-    l.visible_fraction == 1.0 && l.short_side_px() >= MIN_LABELLED_SIDE_PX
+    l.is_labelled()
 }
 
 impl Sweep {
@@ -486,7 +338,19 @@ impl Sweep {
     /// Renders and reads every frame of every value, on the adapter whose name contains
     /// `adapter` (any, if `None`).
     pub fn run(&self, adapter: Option<&str>) -> Result<SweepResult> {
+        self.run_with(adapter, None)
+    }
+
+    /// [`Sweep::run`], with `external` reading every frame too (as a PNG file: the kept
+    /// frame, or one in a scratch folder removed afterwards), matched to the labels as
+    /// `swarmcam score` matches ([`Point::external`]).
+    pub fn run_with(
+        &self,
+        adapter: Option<&str>,
+        external: Option<&mut dyn ExternalDetector>,
+    ) -> Result<SweepResult> {
         self.check()?;
+        let external = external.map(|e| (e, None));
         if let Some(dir) = &self.frames_out {
             std::fs::create_dir_all(dir).map_err(Error::io("create", dir))?;
         }
@@ -505,6 +369,7 @@ impl Sweep {
             },
             model: VisibilityModel::of_camera(swarmcam_core::fov::REPORT, &self.camera),
             deblurrer: self.deblur.then(|| Deblurrer::new(&self.camera)),
+            external,
         };
         let mut points = Vec::new();
         let mut smear = SmearTally::default();
@@ -546,6 +411,10 @@ impl Sweep {
                     gained: sums.deblur_gained,
                     lost: sums.deblur_lost,
                 }),
+                external: rig
+                    .external
+                    .as_ref()
+                    .map(|(e, _)| sums.external.point(e.name(), n, self.frames)),
             });
         }
         Ok(SweepResult {
@@ -606,6 +475,87 @@ impl Sweep {
         Ok((scene, shot))
     }
 
+    /// Writes a frame's PNG and its labels (`swarmcam score` reads them: the labels of
+    /// `render --labels`, plus `frame` with its index and image, `lighting` and `sweep` with
+    /// the parameter and value).
+    fn write_frame(
+        &self,
+        dir: &std::path::Path,
+        rig: &Rig,
+        (scene, shot, frame): (&Scene, &Shot, &swarmcam_renderer::Frame),
+        value: f64,
+        frame_index: u32,
+    ) -> Result<()> {
+        let stem = format!("{value}_{frame_index:04}");
+        let labels = crate::frame::labels(
+            rig.renderer.adapter_name(),
+            scene,
+            &self.camera,
+            shot,
+            frame,
+        )?;
+        let mut json = serde_json::to_value(&labels)?;
+        json["frame"] = serde_json::json!({
+            "index": self.frame_number(value, frame_index),
+            "image": format!("{stem}.png"),
+        });
+        json["lighting"] = self.lighting.name().into();
+        json["sweep"] = serde_json::json!({ "param": self.param.name(), "value": value });
+        let mut text = serde_json::to_vec_pretty(&json)?;
+        text.push(b'\n');
+        files::write_all_or_nothing(&[
+            (
+                dir.join(format!("{stem}.png")),
+                files::encode_png(&frame.to_image())?,
+            ),
+            (dir.join(format!("{stem}.json")), text),
+        ])
+    }
+
+    /// A frame's place in the sweep: values in order, then frames.
+    fn frame_number(&self, value: f64, frame_index: u32) -> u64 {
+        let value_pos = self.values.iter().position(|v| *v == value).unwrap_or(0);
+        value_pos as u64 * self.frames as u64 + frame_index as u64
+    }
+
+    /// Runs the other detector on a frame, written as a PNG where the sweep keeps its frames
+    /// or in the scratch folder, and tallies it.
+    fn external(
+        &self,
+        rig: &mut Rig,
+        frame: &swarmcam_renderer::Frame,
+        (value, frame_index): (f64, u32),
+        labels: &[TagLabel],
+        sums: &mut PointSums,
+    ) -> Result<()> {
+        let Some((detector, scratch)) = rig.external.as_mut() else {
+            return Ok(());
+        };
+        let png = match &self.frames_out {
+            // write_frame has written it.
+            Some(dir) => dir.join(format!("{value}_{frame_index:04}.png")),
+            None => {
+                let dir = match scratch {
+                    Some(s) => s,
+                    None => scratch.insert(Scratch::new()?),
+                };
+                let png = dir.0.join("frame.png");
+                let bytes = files::encode_png(&frame.to_image())?;
+                files::write_all_or_nothing(&[(png.clone(), bytes)])?;
+                png
+            }
+        };
+        let found = detector.detect(&FrameImage {
+            png: &png,
+            rgb: &frame.rgb,
+            width: frame.width,
+            height: frame.height,
+            index: self.frame_number(value, frame_index),
+        })?;
+        sums.external.add(labels, &found);
+        Ok(())
+    }
+
     /// Renders, reads and tallies one frame.
     fn frame(
         &self,
@@ -632,9 +582,9 @@ impl Sweep {
             shot.exposure.exposure_s,
         );
         if let Some(dir) = &self.frames_out {
-            let path = dir.join(format!("{value}_{frame_index:04}.png"));
-            files::write_all_or_nothing(&[(path, files::encode_png(&frame.to_image())?)])?;
+            self.write_frame(dir, rig, (&scene, &shot, &frame), value, frame_index)?;
         }
+        self.external(rig, &frame, (value, frame_index), &labels, sums)?;
         // One grey image for both detectors.
         let gray = GrayImage::from_rgb(frame.width, frame.height, &frame.rgb)?;
         let found = rig.detector.detect(&gray);
@@ -705,53 +655,5 @@ impl Sweep {
             }
         }
         Ok(())
-    }
-}
-
-/// What a frame showed and what the detector read in it, at the sweep's `value`.
-struct FrameSeen<'a> {
-    value: f64,
-    scene: &'a Scene,
-    pose: &'a Pose2,
-    labels: &'a [TagLabel],
-    found: &'a [Detection],
-}
-
-/// Tallies a frame's side tags by smear: per cube, as the visibility model counts, the side
-/// tag most squarely turned to the lens (the largest image).
-fn tally_smear(
-    smear: &mut SmearTally,
-    seen: &FrameSeen<'_>,
-    model: &VisibilityModel,
-    turn_radps: f64,
-) {
-    let (scene, pose) = (seen.scene, seen.pose);
-    let faces = scene.tag_faces();
-    let sides: Vec<&TagLabel> = seen
-        .labels
-        .iter()
-        .filter(|l| labelled(l) && l.face != Face::PlusZ)
-        .collect();
-    for l in &sides {
-        let frontal = sides
-            .iter()
-            .filter(|o| o.object == l.object)
-            .all(|o| quad_area(&o.corners_px) <= quad_area(&l.corners_px));
-        let face = faces
-            .iter()
-            .find(|f| f.object == l.object && f.face == l.face);
-        if let (true, Some(f), TagObject::Cube { index }) = (frontal, face, l.object) {
-            let cube = scene.cubes[index].position_m.extend(CUBE_SIZE_M / 2.0);
-            let normal = (f.center - cube).normalize();
-            let arm = model.smear_arm_m(pose, f.center, normal);
-            smear.add(SmearTagRow {
-                value: seen.value,
-                smear_cells: smear_cells(l),
-                cell_px: cell_px(l),
-                model_smear_cells: model.blur_cells(turn_radps, arm),
-                model_cell_px: model.cell_px(pose, f.center, normal),
-                read: detection_of(l, seen.found).is_some(),
-            });
-        }
     }
 }

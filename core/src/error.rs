@@ -41,6 +41,16 @@ pub enum Error {
         /// What would be accepted.
         hint: String,
     },
+    /// A command-line value that does not parse, named by its flag.
+    #[error("{flag} `{value}`: {message}")]
+    Flag {
+        /// The flag (`--require`).
+        flag: &'static str,
+        /// The value as given.
+        value: String,
+        /// What is wrong and what would do.
+        message: String,
+    },
     /// A camera preset name that does not exist.
     #[error("unknown camera `{0}`: use `swarmie`, `gazebo`, or a ROS camera_info YAML file")]
     UnknownCamera(String),

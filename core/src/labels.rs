@@ -16,6 +16,11 @@ pub use rovers::{rover_labels, Rle, RoverLabel};
 /// The family of every tag swarmcam prints.
 pub const TAG_FAMILY: &str = "tag36h11";
 
+/// A tag counts as labelled (readable in principle) when it is wholly in view and its image is
+/// at least this many pixels on its shorter side: the tags sweeps count and detectors are
+/// scored on.
+pub const MIN_LABELLED_SIDE_PX: f64 = 10.0;
+
 /// Samples across each side of a tag's black square for [`TagLabel::visible_fraction`].
 pub const VISIBILITY_SAMPLES: usize = 8;
 /// A sample is hidden when the rendered surface is nearer than it by more than this...
@@ -131,6 +136,12 @@ impl TagLabel {
     pub fn short_side_px(&self) -> f64 {
         let c = self.corners_px.map(DVec2::from);
         (c[1] - c[0]).length().min((c[0] - c[3]).length())
+    }
+
+    /// Whether the tag counts as labelled: wholly visible, its shorter side at least
+    /// [`MIN_LABELLED_SIDE_PX`] (a tag a detector could be asked to read).
+    pub fn is_labelled(&self) -> bool {
+        self.visible_fraction == 1.0 && self.short_side_px() >= MIN_LABELLED_SIDE_PX
     }
 
     /// Whether any of the black square shows inside the image (its clipped box is not empty):

@@ -25,6 +25,7 @@ pub mod map;
 pub mod motion;
 pub mod optimize;
 pub mod scene;
+pub mod score;
 pub mod sensor;
 pub mod tag36h11;
 pub mod validate;

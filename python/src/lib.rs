@@ -20,6 +20,7 @@ use swarmcam_core::map::{self, MapModel, Observation};
 use swarmcam_core::scene::Lighting;
 use swarmcam_core::{CameraModel, Pose2, Scene, SceneFile};
 mod dataset;
+mod detectors;
 mod frame_py;
 
 use frame_py::{rgb_array, Frame, Rendered};
@@ -602,6 +603,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(deblur, m)?)?;
     m.add_function(wrap_pyfunction!(camera_info, m)?)?;
     m.add_function(wrap_pyfunction!(map_pixel, m)?)?;
+    m.add_function(wrap_pyfunction!(detectors::sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(detectors::score, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

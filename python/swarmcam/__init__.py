@@ -27,6 +27,19 @@ from ._native import (  # noqa: E402
     deblur,
     detect,
     map_pixel,
+    score,
+    sweep,
 )
 
-__all__ = ["Dataset", "Frame", "Renderer", "camera_info", "deblur", "detect", "map_pixel", "__version__"]
+__all__ = [
+    "Dataset",
+    "Frame",
+    "Renderer",
+    "camera_info",
+    "deblur",
+    "detect",
+    "map_pixel",
+    "score",
+    "sweep",
+    "__version__",
+]

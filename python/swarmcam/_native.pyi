@@ -1,6 +1,7 @@
 """Type stubs of swarmcam's extension module (re-exported by the `swarmcam` package)."""
 
-from typing import Any, Optional, Sequence, Tuple
+import os
+from typing import Any, Callable, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -110,3 +111,32 @@ def map_pixel(
     height_m: float = 0.0,
 ) -> dict[str, Any]:
     """A pixel to the ground, as `swarmcam map --json`."""
+
+def sweep(
+    param: str,
+    values: list[float],
+    *,
+    frames: int = 20,
+    seed: int = 0,
+    speed_mps: float = 0.0,
+    turn_degps: float = 0.0,
+    exposure_ms: float | None = None,
+    lighting: str = "indoor",
+    camera: str = "swarmie",
+    detector: Callable[[npt.NDArray[np.uint8]], list[dict[str, Any]]] | None = None,
+    detector_name: str = "callable",
+    pixel_centre: float = 0.5,
+    frames_out: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """A sweep as `swarmcam sweep --json`, with `detector` read beside the detection core."""
+
+def score(
+    labels: str | os.PathLike[str],
+    detections: str | os.PathLike[str] | list[dict[str, Any]] | dict[str, Any],
+    *,
+    pixel_centre: float = 0.5,
+    require: list[str] = ...,
+    min_side_px: float = 10.0,
+    min_visible_fraction: float = 1.0,
+) -> dict[str, Any]:
+    """Any detector's output against the labels, as `swarmcam score --json`."""

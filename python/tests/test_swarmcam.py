@@ -335,3 +335,55 @@ def test_issue_40_no_false_alarm_without_xdg_runtime_dir():
     p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert "error" not in p.stderr.lower(), p.stderr
+
+
+def core_as_detector(image):
+    """swarmcam's own detection core as a callable detector, in the detections format."""
+    return [{"id": d["id"], "corners_px": d["corners_px"], "score": d["decision_margin"]}
+            for d in swarmcam.detect(image)]
+
+
+def test_issue_42_a_callable_detector_reads_as_the_sweeps_core(tmp_path):
+    """The detection core handed in as a callable reads what the sweep's own core reads on the
+    same frames; `score` on the kept frames says the same, from a list of dicts or a file."""
+    frames = tmp_path / "frames"
+    seen = []
+
+    def detector(image):
+        assert image.shape == (240, 320, 3) and image.dtype == np.uint8
+        seen.append(1)
+        return core_as_detector(image)
+
+    r = swarmcam.sweep("turn", [0.0, 60.0], frames=3, detector=detector, detector_name="mine",
+                       frames_out=frames)
+    assert len(seen) == 6
+    for p in r["points"]:
+        assert p["external"]["name"] == "mine"
+        assert p["external"]["detected"] == p["detected"], p
+    assert r["points"][0]["detected"] > r["points"][1]["detected"]
+    pngs = sorted(frames.glob("*.png"))
+    dets = [dict(d, image=f.name) for f in pngs for d in core_as_detector(png(f))]
+    s = swarmcam.score(frames, dets, require=["recall>=0.99"])
+    by_value = next(q for q in s["detectors"][0]["bins"] if q["quantity"] == "value")["bins"]
+    assert [b["found"] for b in by_value] == [p["detected"] for p in r["points"]]
+    assert s["requirements"][0]["met"] is False
+    (tmp_path / "d.jsonl").write_text("".join(json.dumps(d) + "\n" for d in dets))
+    cli_report = json.loads(cli("score", "--json", "--labels", frames, "--detections",
+                                f"detections={tmp_path / 'd.jsonl'}").stdout)
+    py_report = swarmcam.score(frames, {"detections": str(tmp_path / "d.jsonl")})
+    assert py_report["detectors"][0]["summary"] == cli_report["detectors"][0]["summary"]
+    assert s["detectors"][0]["summary"] == cli_report["detectors"][0]["summary"]
+
+
+def test_issue_42_a_detector_that_raises_raises_its_own_exception():
+    def broken(image):
+        raise KeyError("no model loaded")
+
+    with pytest.raises(KeyError, match="no model loaded"):
+        swarmcam.sweep("turn", [0.0], frames=1, detector=broken)
+    with pytest.raises(ValueError, match="detection 1: missing field `corners_px`"):
+        swarmcam.sweep("turn", [0.0], frames=1, detector=lambda image: [{"id": 1}])
+    with pytest.raises(ValueError, match="not a list of detection dicts"):
+        swarmcam.sweep("turn", [0.0], frames=1, detector=lambda image: {"id": 1})
+    with pytest.raises(ValueError, match="param spin"):
+        swarmcam.sweep("spin", [0.0], frames=1)
