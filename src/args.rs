@@ -200,3 +200,46 @@ pub fn parse_numbers(flag: &str, list: &str) -> Result<Vec<f64>> {
         })
         .collect()
 }
+
+/// `--detector-cmd` and its name and pixel convention, shared by `sweep` and `detector-bench`.
+#[derive(Args)]
+pub struct DetectorCmdArgs {
+    /// Another tag detector: with `{image}` in it, the command runs once a frame with the
+    /// PNG's path there and prints a detection a line; without, it is started once and gets a
+    /// request a line on its standard input, replying with a line (docs/detectors.md).
+    #[arg(long, value_name = "CMD")]
+    pub detector_cmd: Option<String>,
+    /// With `--detector-cmd`: its name in tables, plots and reports.
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "command",
+        requires = "detector_cmd"
+    )]
+    pub detector_name: String,
+    /// With `--detector-cmd`: where its corners put pixel centres, 0.5 (AprilTag's, the
+    /// labels') or 0 (OpenCV's).
+    #[arg(
+        long,
+        value_name = "0|0.5",
+        default_value_t = 0.5,
+        requires = "detector_cmd"
+    )]
+    pub detector_pixel_centre: f64,
+}
+
+impl DetectorCmdArgs {
+    /// The command, its name and its checked pixel convention, if one was given.
+    pub fn command(&self) -> anyhow::Result<Option<(String, String, f64)>> {
+        let pc = self.detector_pixel_centre;
+        if pc != 0.0 && pc != 0.5 {
+            anyhow::bail!(
+                "--detector-pixel-centre {pc}: use 0.5 (AprilTag's convention, the labels') or 0 (OpenCV's)"
+            );
+        }
+        Ok(self
+            .detector_cmd
+            .clone()
+            .map(|c| (c, self.detector_name.clone(), pc)))
+    }
+}

@@ -15,6 +15,7 @@ mod args;
 mod bench;
 mod bridge_cmd;
 mod dataset_cmd;
+mod detector_bench_cmd;
 mod fit_smear_cmd;
 mod overlay_cmd;
 mod replay_cmd;
@@ -75,6 +76,10 @@ enum Command {
     /// recall, false detections, wrong ids, corner and pose error, binned by blur, distance,
     /// size, visibility, light and exposure; requirements gate CI.
     Score(score_cmd::ScoreArgs),
+    /// A detector's report card on a fixed, versioned, seeded suite (turning, driving,
+    /// distance, the sun, exposure, the rolling shutter, the polariser, the colour filter),
+    /// rendered once and reused, beside the detection core's.
+    DetectorBench(detector_bench_cmd::DetectorBenchArgs),
     /// Fit the trial's visibility model's smear curve to the side tags a camera read in sweeps
     /// (`sweep --by-smear --smear-tags`), beside the curve the model uses.
     FitSmear(fit_smear_cmd::FitSmearArgs),
@@ -196,6 +201,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::ValidateProjection(args) => validate_cmd::run(&args),
         Command::Sweep(args) => sweep_cmd::run(&args),
         Command::Score(args) => score_cmd::run(&args),
+        Command::DetectorBench(args) => detector_bench_cmd::run(&args),
         Command::FitSmear(args) => fit_smear_cmd::run(&args),
         Command::Dataset(args) => dataset_cmd::run(&args),
         Command::Bridge(args) => bridge_cmd::run(&args),

@@ -12,7 +12,7 @@ use swarmcam_app::{files, plot};
 use swarmcam_core::scene::Lighting;
 use swarmcam_core::CameraModel;
 
-use crate::args::{check_extension, parse_numbers, GpuArgs};
+use crate::args::{check_extension, parse_numbers, DetectorCmdArgs, GpuArgs};
 
 /// Arguments of `swarmcam sweep`.
 #[derive(Args)]
@@ -20,7 +20,8 @@ pub struct SweepArgs {
     /// The condition swept: `speed` (m/s), `turn` (deg/s), `exposure` (ms), `sun-elevation`
     /// (deg; the lighting's sun, or one of 100,000 lux from azimuth 135 deg) or `sun-bearing`
     /// (deg: the sun's azimuth from the rover's heading, counter-clockwise; 0 is straight ahead)
-    /// or `distance` (m: every cube that far ahead of the lens, instead of 0.3 to 1.2 m).
+    /// or `distance` (m: every cube that far ahead of the lens, instead of 0.3 to 1.2 m) or
+    /// `rolling-shutter` (ms: the read-out from the top row to the bottom; 0 is global).
     #[arg(long, value_enum)]
     param: Param,
     /// Comma-separated values of the parameter.
@@ -102,28 +103,9 @@ pub struct SweepArgs {
     #[arg(long, value_name = "DIR")]
     frames_out: Option<PathBuf>,
     /// Also run another tag detector on every frame and show its share read beside the
-    /// detection core's. With `{image}` in it, the command runs once a frame with the PNG's
-    /// path there and prints a detection a line; without, it is started once and gets a
-    /// request a line on its standard input, replying with a line (docs/detectors.md).
-    #[arg(long, value_name = "CMD")]
-    detector_cmd: Option<String>,
-    /// With `--detector-cmd`: its name in the table and the plot.
-    #[arg(
-        long,
-        value_name = "NAME",
-        default_value = "command",
-        requires = "detector_cmd"
-    )]
-    detector_name: String,
-    /// With `--detector-cmd`: where its corners put pixel centres, 0.5 (AprilTag's, the
-    /// labels') or 0 (OpenCV's).
-    #[arg(
-        long,
-        value_name = "0|0.5",
-        default_value_t = 0.5,
-        requires = "detector_cmd"
-    )]
-    detector_pixel_centre: f64,
+    /// detection core's.
+    #[command(flatten)]
+    detector: DetectorCmdArgs,
     #[command(flatten)]
     gpu: GpuArgs,
 }
@@ -159,16 +141,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         frames_out: args.frames_out.clone(),
     };
     let cam = &sweep.camera;
-    if args.detector_pixel_centre != 0.0 && args.detector_pixel_centre != 0.5 {
-        anyhow::bail!(
-            "--detector-pixel-centre {}: use 0.5 (AprilTag's convention, the labels') or 0 (OpenCV's)",
-            args.detector_pixel_centre
-        );
-    }
     let mut command = args
-        .detector_cmd
-        .as_deref()
-        .map(|c| DetectorCommand::start(c, &args.detector_name, args.detector_pixel_centre))
+        .detector
+        .command()?
+        .map(|(c, name, pc)| DetectorCommand::start(&c, &name, pc))
         .transpose()?;
     let external = command.as_mut().map(|c| c as &mut dyn ExternalDetector);
     let result = sweep.run_with(args.gpu.adapter.as_deref(), external)?;

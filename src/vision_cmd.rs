@@ -25,8 +25,8 @@ use crate::args::{check_extension, parse_pose, GpuArgs};
 /// Arguments of `swarmcam detect`.
 #[derive(Args)]
 pub struct DetectArgs {
-    /// PNG or JPEG image (several with `--jsonl`).
-    #[arg(required = true, num_args = 1..)]
+    /// PNG or JPEG image (several with `--jsonl`; none with `--serve`).
+    #[arg(required_unless_present = "serve", num_args = 1..)]
     images: Vec<PathBuf>,
     /// Print JSON (`{"detections": [...]}`, and `"blobs": [...]` with `--blobs`).
     #[arg(long, conflicts_with = "jsonl")]
@@ -36,6 +36,11 @@ pub struct DetectArgs {
     /// margin), `hamming`; one image or many.
     #[arg(long, conflicts_with = "blobs")]
     jsonl: bool,
+    /// Serve detection as `sweep --detector-cmd` and `detector-bench --detector-cmd` ask: read
+    /// a request a line on standard input (`{"image": PATH, ...}`) and answer each with one
+    /// line, a JSON array of detections in the detections format; stop at the end of input.
+    #[arg(long, conflicts_with_all = ["images", "json", "jsonl", "blobs", "deblur"])]
+    serve: bool,
     /// Also list the tag candidates of the cheap blob detector (dark square blobs inside a
     /// light margin; `swarmcam_core::blob`), each with its box, centre, fill and margin.
     #[arg(long)]
@@ -111,6 +116,9 @@ fn deblurred(args: &DetectArgs, image: &Path, gray: GrayImage) -> Result<GrayIma
 /// Every tag in an image.
 pub fn detect(args: &DetectArgs) -> Result<()> {
     let mut det = Detector::new(&DetectorConfig::default())?;
+    if args.serve {
+        return serve(&mut det);
+    }
     if args.jsonl {
         return detect_lines(args, &mut det);
     }
@@ -159,6 +167,43 @@ pub fn detect(args: &DetectArgs) -> Result<()> {
     Ok(())
 }
 
+/// A detection as a line of the detections format (without its image).
+fn detection_line(d: &Detection) -> serde_json::Value {
+    json!({
+        "id": d.id,
+        "corners_px": d.corners_px,
+        "family": swarmcam_core::labels::TAG_FAMILY,
+        "score": d.decision_margin,
+        "hamming": d.hamming,
+    })
+}
+
+/// `detect --serve`: a reply a request, until the end of standard input.
+fn serve(det: &mut Detector) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let stdin = std::io::stdin();
+    let mut out = std::io::stdout().lock();
+    for (n, line) in stdin.lock().lines().enumerate() {
+        let line = line?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let request: serde_json::Value = serde_json::from_str(&line)
+            .map_err(|e| anyhow!("detect --serve: request {}: {e}", n + 1))?;
+        let Some(image) = request["image"].as_str() else {
+            bail!(
+                "detect --serve: request {}: no \"image\" (give {{\"image\": PATH}})",
+                n + 1
+            );
+        };
+        let found = det.detect(&read_gray(Path::new(image))?);
+        let reply: Vec<serde_json::Value> = found.iter().map(detection_line).collect();
+        writeln!(out, "{}", serde_json::Value::Array(reply))?;
+        out.flush()?;
+    }
+    Ok(())
+}
+
 /// `detect --jsonl`: a line a detection of every image, in `score`'s detections format.
 fn detect_lines(args: &DetectArgs, det: &mut Detector) -> Result<()> {
     if args.images.len() > 1 && args.deblur_out.is_some() {
@@ -167,14 +212,8 @@ fn detect_lines(args: &DetectArgs, det: &mut Detector) -> Result<()> {
     for image in &args.images {
         let gray = deblurred(args, image, read_gray(image)?)?;
         for d in det.detect(&gray) {
-            let line = json!({
-                "image": image.display().to_string(),
-                "id": d.id,
-                "corners_px": d.corners_px,
-                "family": swarmcam_core::labels::TAG_FAMILY,
-                "score": d.decision_margin,
-                "hamming": d.hamming,
-            });
+            let mut line = detection_line(&d);
+            line["image"] = image.display().to_string().into();
             crate::say!("{line}");
         }
     }

@@ -15,6 +15,8 @@ mod colour;
 mod dataset;
 /// Detection and mapping on rendered frames (issue 3).
 mod detect_map;
+/// The detector benchmark's suite and report card (issue 42).
+mod detector_bench;
 /// Any detector scored against the labels: `swarmcam score`, its requirements (issue 42).
 mod detectors;
 /// Fiducial-grade ground truth: tag poses through OpenCV, corner visibility (issue 20).

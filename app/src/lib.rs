@@ -14,6 +14,7 @@ pub mod bridge;
 pub mod contact_sheet;
 pub mod dataset;
 pub mod detector;
+pub mod detector_bench;
 pub mod error;
 pub mod files;
 pub mod frame;

@@ -70,6 +70,7 @@ fn param_axis(param: Param) -> &'static str {
         Param::SunElevation => "sun elevation (deg)",
         Param::SunBearing => "sun bearing from the heading (deg)",
         Param::Distance => "distance ahead of the lens (m)",
+        Param::RollingShutter => "rolling-shutter read-out (ms)",
     }
 }
 

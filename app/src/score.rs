@@ -155,6 +155,45 @@ fn outcomes(
     out
 }
 
+/// One detector's figures over `frames` from its detections a frame (`found`, in the labels'
+/// pixel convention), and its outcome on each requirement.
+pub fn score_detections(
+    name: &str,
+    frames: &[LabelledFrame],
+    found: &[Vec<swarmcam_core::score::ScoredDetection>],
+    positives: &Positives,
+    requirements: &[Requirement],
+) -> (DetectorScore, Vec<RequirementResult>) {
+    let o = outcomes(frames, found);
+    let bins = Quantity::ALL
+        .into_iter()
+        .filter(|q| known(*q, frames))
+        .map(|q| QuantityBins {
+            quantity: q,
+            bins: bins(&o.tags, positives, q),
+        })
+        .collect();
+    let met = requirements
+        .iter()
+        .map(|r| {
+            let value = r.measure(&o.tags, &o.frames, positives);
+            RequirementResult {
+                requirement: r.text.clone(),
+                detector: name.to_string(),
+                value,
+                met: r.met_by(value),
+            }
+        })
+        .collect();
+    let score = DetectorScore {
+        name: name.to_string(),
+        file: None,
+        summary: summary(&o.tags, &o.frames, positives, &[], |_| true),
+        bins,
+    };
+    (score, met)
+}
+
 /// Whether the labels tell `q` at all: a lighting or swept value recorded, a numeric quantity
 /// (always).
 fn known(q: Quantity, frames: &[LabelledFrame]) -> bool {
@@ -218,33 +257,19 @@ impl Score {
         let mut requirements = Vec::new();
         for d in &self.detectors {
             let found = read_detections(&d.detections, &index, frames.len(), self.pixel_centre)?;
-            let o = outcomes(&frames, &found);
-            let bins = Quantity::ALL
-                .into_iter()
-                .filter(|q| known(*q, &frames))
-                .map(|q| QuantityBins {
-                    quantity: q,
-                    bins: bins(&o.tags, &self.positives, q),
-                })
-                .collect();
-            for r in &self.requirements {
-                let value = r.measure(&o.tags, &o.frames, &self.positives);
-                requirements.push(RequirementResult {
-                    requirement: r.text.clone(),
-                    detector: d.name.clone(),
-                    value,
-                    met: r.met_by(value),
-                });
-            }
-            detectors.push(DetectorScore {
-                name: d.name.clone(),
-                file: match &d.detections {
-                    Detections::File(f) => Some(f.clone()),
-                    Detections::Values(_) => None,
-                },
-                summary: summary(&o.tags, &o.frames, &self.positives, &[], |_| true),
-                bins,
-            });
+            let (mut score, met) = score_detections(
+                &d.name,
+                &frames,
+                &found,
+                &self.positives,
+                &self.requirements,
+            );
+            score.file = match &d.detections {
+                Detections::File(f) => Some(f.clone()),
+                Detections::Values(_) => None,
+            };
+            detectors.push(score);
+            requirements.extend(met);
         }
         Ok(ScoreReport {
             labels: self.labels.clone(),

@@ -64,6 +64,8 @@ pub enum Param {
     SunBearing,
     /// Every cube this far ahead of the lens, metres (instead of 0.3 to 1.2 m).
     Distance,
+    /// The rolling shutter's read-out, top row to bottom, ms (0: global shutter).
+    RollingShutter,
 }
 
 impl Param {
@@ -77,11 +79,12 @@ impl Param {
             Param::SunElevation => "sun-elevation",
             Param::SunBearing => "sun-bearing",
             Param::Distance => "distance",
+            Param::RollingShutter => "rolling-shutter",
         }
     }
 
     /// Every parameter.
-    pub const ALL: [Param; 7] = [
+    pub const ALL: [Param; 8] = [
         Param::Speed,
         Param::Turn,
         Param::Exposure,
@@ -89,6 +92,7 @@ impl Param {
         Param::SunElevation,
         Param::SunBearing,
         Param::Distance,
+        Param::RollingShutter,
     ];
 
     /// The parameter of a name ([`Param::name`]).
@@ -281,6 +285,33 @@ pub fn labelled(l: &TagLabel) -> bool {
 }
 
 impl Sweep {
+    /// A sweep of `param` over `values` through `camera`, everything else at the command
+    /// line's defaults: 20 frames a value, seed 0, a still rover, the auto-exposure, indoors,
+    /// no extra tallies, no frames kept.
+    pub fn new(param: Param, values: Vec<f64>, camera: CameraModel) -> Self {
+        Sweep {
+            param,
+            values,
+            frames: 20,
+            seed: 0,
+            speed_mps: 0.0,
+            turn_degps: 0.0,
+            exposure_ms: None,
+            min_exposure_ms: None,
+            sun_elevation_deg: None,
+            lighting: Lighting::Indoor,
+            camera,
+            polarizer: false,
+            quad_sigma: 0.0,
+            by_smear: false,
+            blobs: false,
+            deblur: false,
+            deblur_nsr: None,
+            deblur_motion_scale: 1.0,
+            frames_out: None,
+        }
+    }
+
     /// Checks the settings a sweep adds to those its parts check.
     fn check(&self) -> Result<()> {
         if self.values.is_empty() {
@@ -469,6 +500,7 @@ impl Sweep {
             Param::Turn => spec.turn_degps = value,
             Param::Exposure => spec.exposure_ms = Some(value),
             Param::MinExposure => spec.min_exposure_ms = Some(value),
+            Param::RollingShutter => spec.rolling_shutter_ms = value,
             _ => {}
         }
         let shot = Shot::from_spec(&scene, &self.camera, pose, &spec)?;

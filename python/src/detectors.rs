@@ -127,26 +127,19 @@ pub(crate) fn sweep<'py>(
         )));
     }
     let s = Sweep {
-        param: Param::from_name(param).map_err(py_err)?,
-        values,
         frames,
         seed,
         speed_mps,
         turn_degps,
         exposure_ms,
-        min_exposure_ms: None,
-        sun_elevation_deg: None,
         lighting: crate::lighting(Some(lighting))?
             .unwrap_or(swarmcam_core::scene::Lighting::Indoor),
-        camera: crate::camera(camera)?,
-        polarizer: false,
-        quad_sigma: 0.0,
-        by_smear: false,
-        blobs: false,
-        deblur: false,
-        deblur_nsr: None,
-        deblur_motion_scale: 1.0,
         frames_out,
+        ..Sweep::new(
+            Param::from_name(param).map_err(py_err)?,
+            values,
+            crate::camera(camera)?,
+        )
     };
     let mut callable = detector.map(|f| Callable {
         f,
