@@ -21,11 +21,19 @@ pub enum Builtin {
     /// The same as `Core` on each frame deblurred from the rover's known motion and exposure
     /// (its labels' `shot`).
     CoreDeblur,
+    /// kornia-apriltag, a pure-Rust AprilTag decoder (no decimation), its corners the images
+    /// of the tag's corners under its homography.
+    Kornia,
 }
 
 impl Builtin {
     /// Every entry.
-    pub const ALL: [Builtin; 3] = [Builtin::Core, Builtin::CoreDecimate2, Builtin::CoreDeblur];
+    pub const ALL: [Builtin; 4] = [
+        Builtin::Core,
+        Builtin::CoreDecimate2,
+        Builtin::CoreDeblur,
+        Builtin::Kornia,
+    ];
 
     /// Its name, as `--builtin` takes it.
     pub fn name(self) -> &'static str {
@@ -33,6 +41,7 @@ impl Builtin {
             Builtin::Core => "core",
             Builtin::CoreDecimate2 => "core-decimate-2",
             Builtin::CoreDeblur => "core-deblur",
+            Builtin::Kornia => "kornia-apriltag",
         }
     }
 
@@ -53,6 +62,7 @@ pub struct BuiltinDetector {
     kind: Builtin,
     detector: Detector,
     deblurrer: Option<(String, Deblurrer)>,
+    kornia: Option<((usize, usize), kornia_apriltag::AprilTagDecoder)>,
 }
 
 impl BuiltinDetector {
@@ -70,6 +80,7 @@ impl BuiltinDetector {
             kind,
             detector: Detector::new(&config)?,
             deblurrer: None,
+            kornia: None,
         })
     }
 
@@ -85,6 +96,9 @@ impl BuiltinDetector {
         rgb: &image::RgbImage,
     ) -> Result<Vec<ScoredDetection>> {
         let gray = GrayImage::from_rgb(rgb.width(), rgb.height(), rgb.as_raw())?;
+        if self.kind == Builtin::Kornia {
+            return self.kornia(&gray);
+        }
         let gray = if self.kind == Builtin::CoreDeblur {
             self.deblurred(frame, &gray)?
         } else {
@@ -100,6 +114,55 @@ impl BuiltinDetector {
                 family: None,
                 pose_camera: None,
                 score: Some(d.decision_margin as f64),
+            })
+            .collect())
+    }
+
+    /// kornia-apriltag's detections on `gray`.
+    fn kornia(&mut self, gray: &GrayImage) -> Result<Vec<ScoredDetection>> {
+        use kornia_apriltag::family::TagFamilyKind;
+        use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
+        use kornia_image::{allocator::CpuAllocator, Image, ImageSize};
+        let size = ImageSize {
+            width: gray.width() as usize,
+            height: gray.height() as usize,
+        };
+        let failed =
+            |e: &dyn std::fmt::Display| Error::ExternalDetector(format!("kornia-apriltag: {e}"));
+        if self
+            .kornia
+            .as_ref()
+            .is_none_or(|(s, _)| *s != (size.width, size.height))
+        {
+            let mut config = DecodeTagsConfig::new(vec![TagFamilyKind::Tag36H11]);
+            config.downscale_factor = 1;
+            let decoder = AprilTagDecoder::new(config, size).map_err(|e| failed(&e))?;
+            self.kornia = Some(((size.width, size.height), decoder));
+        }
+        let Some((_, decoder)) = self.kornia.as_mut() else {
+            return Ok(Vec::new());
+        };
+        let img = Image::<u8, 1, _>::new(size, gray.data().to_vec(), CpuAllocator)
+            .map_err(|e| failed(&e))?;
+        let found = decoder.decode(&img).map_err(|e| failed(&e))?;
+        Ok(found
+            .iter()
+            .map(|t| {
+                let h = t.quad.homography.map(|v| v as f64);
+                let project = |[u, v]: [f64; 2]| {
+                    let z = h[6] * u + h[7] * v + h[8];
+                    [
+                        (h[0] * u + h[1] * v + h[2]) / z,
+                        (h[3] * u + h[4] * v + h[5]) / z,
+                    ]
+                };
+                ScoredDetection {
+                    id: t.id as u32,
+                    corners_px: swarmcam_core::scene::APRILTAG_CORNERS.map(project),
+                    family: None,
+                    pose_camera: None,
+                    score: Some(t.decision_margin as f64),
+                }
             })
             .collect())
     }
