@@ -143,10 +143,19 @@ pub fn sweep(param: Param, points: &[Point]) -> Result<Vec<u8>> {
 fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
 ) -> Result<()> {
+    legend_at(chart, SeriesLabelPosition::UpperRight, 13)
+}
+
+/// Draws a chart's legend at `position`, its text `size` px: on a white ground, framed.
+pub(crate) fn legend_at<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> Result<()> {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FAMILY, 13))
+        .position(position)
+        .label_font((FAMILY, size))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()

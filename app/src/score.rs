@@ -284,7 +284,7 @@ impl Score {
 }
 
 /// A figure to 3 decimals, or `-` where there is none.
-fn fig(v: Option<f64>) -> String {
+pub(crate) fn fig(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |v| format!("{v:.3}"))
 }
 

@@ -9,12 +9,8 @@ use swarmcam_core::score::Summary;
 
 use super::{param_unit, ReportCard};
 use crate::error::Result;
-use crate::plot::{canvas, plot_error, FAMILY, GRID};
-
-/// A figure to 3 decimals, or `-`.
-fn fig(v: Option<f64>) -> String {
-    v.map_or_else(|| "-".into(), |v| format!("{v:.3}"))
-}
+use crate::plot::{canvas, legend_at, plot_error, FAMILY, GRID};
+use crate::score::fig;
 
 /// A summary's row: recall, false detections a frame, wrong ids, corner error.
 fn summary_row(name: &str, s: &Summary) -> String {
@@ -160,14 +156,7 @@ pub fn plot(card: &ReportCard) -> Result<Vec<u8>> {
                     .draw_series(xy.iter().map(|&p| Circle::new(p, 3, colour.filled())))
                     .map_err(plot_error)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FAMILY, 11))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(plot_error)?;
+            legend_at(&mut chart, SeriesLabelPosition::UpperRight, 11)?;
         }
         Ok(())
     })

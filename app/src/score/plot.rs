@@ -7,7 +7,7 @@ use swarmcam_core::score::Quantity;
 
 use super::ScoreReport;
 use crate::error::Result;
-use crate::plot::{canvas, plot_error, FAMILY, GRID};
+use crate::plot::{canvas, legend_at, plot_error, FAMILY, GRID};
 
 /// One colour a detector, in the order given.
 const COLOURS: [RGBColor; 6] = [
@@ -125,12 +125,5 @@ fn panel(
         Quantity::SizePx | Quantity::VisibleFraction => SeriesLabelPosition::UpperLeft,
         _ => SeriesLabelPosition::UpperRight,
     };
-    chart
-        .configure_series_labels()
-        .position(position)
-        .label_font((FAMILY, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(plot_error)
+    legend_at(&mut chart, position, 13)
 }
