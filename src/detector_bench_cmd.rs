@@ -16,7 +16,8 @@ use crate::args::{DetectorCmdArgs, GpuArgs};
 pub struct DetectorBenchArgs {
     /// A built-in entry: `core` (the detection core at its defaults), `core-decimate-2`
     /// (pupil-apriltags' default decimation), `core-deblur` (each frame deblurred from its
-    /// known motion first) or `kornia-apriltag` (the pure-Rust decoder).
+    /// known motion first), `core-blob` (read only in the blob pre-stage's candidates) or
+    /// `kornia-apriltag` (the pure-Rust decoder).
     #[arg(long, value_name = "NAME", conflicts_with = "detector_cmd")]
     builtin: Option<String>,
     /// Or a detector command, as `sweep --detector-cmd` runs one.

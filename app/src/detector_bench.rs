@@ -16,6 +16,7 @@ use crate::score::{read_labels, score_detections, LabelledFrame};
 use crate::sweep::Param;
 use crate::vision::read_rgb;
 
+pub mod blob_stage;
 pub mod builtin;
 mod report;
 pub mod suite;

@@ -1,5 +1,6 @@
 //! The detector benchmark's built-in entries: the detection core at its defaults, at
-//! pupil-apriltags' decimation, and after deblurring each frame from its known motion.
+//! pupil-apriltags' decimation, after deblurring each frame from its known motion, and behind
+//! the blob pre-stage; and kornia-apriltag.
 
 use swarmcam_core::deblur::{DeblurSettings, Deblurrer};
 use swarmcam_core::detect::{Detector, DetectorConfig};
@@ -8,6 +9,7 @@ use swarmcam_core::motion::Motion;
 use swarmcam_core::score::ScoredDetection;
 use swarmcam_core::CameraModel;
 
+use super::blob_stage::BlobStage;
 use crate::error::{Error, Result};
 use crate::score::LabelledFrame;
 
@@ -21,6 +23,9 @@ pub enum Builtin {
     /// The same as `Core` on each frame deblurred from the rover's known motion and exposure
     /// (its labels' `shot`).
     CoreDeblur,
+    /// The same as `Core` read only in the blob pre-stage's candidates, small ones enlarged
+    /// ([`BlobStage`]).
+    CoreBlob,
     /// kornia-apriltag, a pure-Rust AprilTag decoder (no decimation), its corners the images
     /// of the tag's corners under its homography.
     Kornia,
@@ -28,10 +33,11 @@ pub enum Builtin {
 
 impl Builtin {
     /// Every entry.
-    pub const ALL: [Builtin; 4] = [
+    pub const ALL: [Builtin; 5] = [
         Builtin::Core,
         Builtin::CoreDecimate2,
         Builtin::CoreDeblur,
+        Builtin::CoreBlob,
         Builtin::Kornia,
     ];
 
@@ -41,6 +47,7 @@ impl Builtin {
             Builtin::Core => "core",
             Builtin::CoreDecimate2 => "core-decimate-2",
             Builtin::CoreDeblur => "core-deblur",
+            Builtin::CoreBlob => "core-blob",
             Builtin::Kornia => "kornia-apriltag",
         }
     }
@@ -99,14 +106,15 @@ impl BuiltinDetector {
         if self.kind == Builtin::Kornia {
             return self.kornia(&gray);
         }
-        let gray = if self.kind == Builtin::CoreDeblur {
-            self.deblurred(frame, &gray)?
-        } else {
-            gray
+        let found = match self.kind {
+            Builtin::CoreDeblur => {
+                let gray = self.deblurred(frame, &gray)?;
+                self.detector.detect(&gray)
+            }
+            Builtin::CoreBlob => BlobStage::default().detect(&mut self.detector, &gray)?,
+            _ => self.detector.detect(&gray),
         };
-        Ok(self
-            .detector
-            .detect(&gray)
+        Ok(found
             .into_iter()
             .map(|d| ScoredDetection {
                 id: d.id,
@@ -144,7 +152,12 @@ impl BuiltinDetector {
         };
         let img = Image::<u8, 1, _>::new(size, gray.data().to_vec(), CpuAllocator)
             .map_err(|e| failed(&e))?;
-        let found = decoder.decode(&img).map_err(|e| failed(&e))?;
+        let found = decoder.decode(&img).map_err(|e| failed(&e));
+        // The decoder keeps its union-find and clusters from one image to the next unless
+        // cleared: without this, every frame after the first is read through the first's
+        // components (the suite's recall was 0.042 so).
+        decoder.clear();
+        let found = found?;
         Ok(found
             .iter()
             .map(|t| {
@@ -188,5 +201,24 @@ impl BuiltinDetector {
             nsr: None,
         };
         Ok(deblurrer.deblur(gray, &settings)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::detector_bench::blob_stage::tests::frame;
+
+    #[test]
+    fn kornia_reads_each_frame_afresh() {
+        let mut entry = BuiltinDetector::new(Builtin::Kornia).unwrap();
+        let (a, b) = (frame(&[(3, 10, 10, 4)]), frame(&[(17, 100, 60, 4)]));
+        let ids = |found: &[ScoredDetection]| found.iter().map(|d| d.id).collect::<Vec<_>>();
+        let first = entry.kornia(&a).unwrap();
+        assert_eq!(ids(&first), [3]);
+        assert_eq!(ids(&entry.kornia(&b).unwrap()), [17]);
+        let again = entry.kornia(&a).unwrap();
+        assert_eq!(ids(&again), [3]);
+        assert_eq!(first[0].corners_px, again[0].corners_px);
     }
 }
