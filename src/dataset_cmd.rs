@@ -97,9 +97,13 @@ pub struct MergeArgs {
     /// Shard folders, each made by `swarmcam dataset --shard I/N`.
     #[arg(required = true, value_name = "DIR")]
     shards: Vec<PathBuf>,
-    /// The merged folder (created; must be empty).
+    /// The merged folder (created; must be empty, but with `--resume`).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// Finish a merge into `--out` that was cut off: the files already there whole are kept,
+    /// the rest copied; the result is the uninterrupted merge's, byte for byte.
+    #[arg(long)]
+    resume: bool,
     /// Do not write `preview.png`.
     #[arg(long)]
     no_preview: bool,
@@ -351,7 +355,7 @@ impl Progress {
 
 /// `swarmcam dataset merge`.
 fn merge_cmd(args: &MergeArgs) -> Result<()> {
-    let summary = dataset::merge(&args.shards, &args.out, !args.no_preview)?;
+    let summary = dataset::merge(&args.shards, &args.out, !args.no_preview, args.resume)?;
     if !args.quiet {
         crate::say!(
             "dataset merge: {} frames from {} folders, {} tags, {:.1} s -> {}",

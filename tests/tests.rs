@@ -24,10 +24,14 @@ mod fiducial;
 /// What a newcomer sees first: overlays, `read`, the dataset's table and preview, the contact
 /// sheet (issue 40).
 mod front_door;
+/// The fuzz targets' checks on every committed corpus file, crashes found included (issue 43).
+mod fuzz_corpus;
 /// Golden images of the canonical views, judged with FLIP.
 mod golden;
 /// The house (issue 16): typed choices, the sensor in the camera file, errors that never hide.
 mod house;
+/// Kills at seeded points of `dataset` and `dataset merge`, each resumed (issue 43).
+mod kills;
 /// Motion blur and sensor noise (issue 4).
 mod realism;
 /// The rendered image against the core camera model and the detector.

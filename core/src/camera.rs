@@ -809,9 +809,14 @@ mod tests {
             let cam = CameraModel::preset(name).unwrap();
             let yaml = cam.to_camera_info_yaml();
             let back = CameraModel::from_camera_info_str(&yaml, Path::new("x.yaml")).unwrap();
-            assert_eq!(back.intrinsics, cam.intrinsics);
-            assert_eq!(back.distortion, cam.distortion);
-            assert!((back.mount.pitch_rad - cam.mount.pitch_rad).abs() < 1e-12);
+            // The whole camera, but for the pitch: the file gives it in degrees, and radians to
+            // degrees and back can move it by a unit in its last place (the Gazebo preset's
+            // comes back one lower: some radians are no degree's image; fuzz target
+            // `camera_info_yaml`).
+            let mut pitched = back.clone();
+            pitched.mount.pitch_rad = cam.mount.pitch_rad;
+            assert_eq!(pitched, cam);
+            assert!((back.mount.pitch_rad - cam.mount.pitch_rad).abs() <= 2.0 * f64::EPSILON);
         }
     }
 

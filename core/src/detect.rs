@@ -3,6 +3,8 @@
 //! [`crate::labels::TagLabel::corners_px`], so a detection and its label compare corner by
 //! corner.
 
+use std::mem::ManuallyDrop;
+
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -78,7 +80,39 @@ pub struct Detection {
 
 /// The C AprilTag 3 detector for tag36h11.
 pub struct Detector {
-    inner: apriltag::Detector,
+    /// Taken apart in `Drop`, which frees what the wrapper leaks.
+    inner: ManuallyDrop<apriltag::Detector>,
+}
+
+impl Drop for Detector {
+    /// Destroys the C detector and then its tag families: the `apriltag` crate hands each
+    /// family to the C detector and never frees it, and `apriltag_detector_destroy` frees only
+    /// the families' decode tables (216 bytes lost a detector; the fuzz target `detect_image`
+    /// found it with LeakSanitizer, and `swarmcam.detect` in Python makes a detector a call).
+    fn drop(&mut self) {
+        // SAFETY: `inner` is never used again. The raw detector is the one
+        // `apriltag::DetectorBuilder::build` made; its `tag_families` is a zarray of
+        // `apriltag_family_t *`, each from `tag36h11_create` (the only family `new` adds), read
+        // before the detector (which still uses them to free their tables) is destroyed.
+        unsafe {
+            let det = ManuallyDrop::take(&mut self.inner).into_raw().as_ptr();
+            let det = det.cast::<apriltag_sys_03::apriltag_detector_t>();
+            let families = (*det).tag_families;
+            let mut owned = Vec::new();
+            if !families.is_null() && !(*families).data.is_null() {
+                let data = (*families)
+                    .data
+                    .cast::<*mut apriltag_sys_03::apriltag_family_t>();
+                for i in 0..usize::try_from((*families).size).unwrap_or(0) {
+                    owned.push(*data.add(i));
+                }
+            }
+            apriltag_sys_03::apriltag_detector_destroy(det);
+            for family in owned {
+                apriltag_sys_03::tag36h11_destroy(family);
+            }
+        }
+    }
 }
 
 impl Detector {
@@ -115,7 +149,9 @@ impl Detector {
         inner.set_refine_edges(config.refine_edges);
         inner.set_shapening(config.decode_sharpening);
         inner.set_thread_number(config.threads);
-        Ok(Detector { inner })
+        Ok(Detector {
+            inner: ManuallyDrop::new(inner),
+        })
     }
 
     /// Every tag in `image`, ordered by id, then row, then column of the centre (so that the

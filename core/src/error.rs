@@ -70,7 +70,7 @@ impl Error {
         Error::Invalid {
             context: context.into(),
             key: key.into(),
-            value: compact_numbers(&value.to_string()),
+            value: shown(&compact_numbers(&value.to_string())),
             hint: hint.into(),
         }
     }
@@ -129,6 +129,26 @@ pub fn one_line(message: &str) -> String {
         .filter(|l| !l.is_empty())
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+/// A value a user gave, as an error message quotes it: control characters (a newline, a tab, a
+/// NUL) written as escapes, so that the message stays one line and shows what was there (the
+/// fuzz target `require_expr` found a `--require` value with a newline splitting its error in
+/// two).
+pub fn shown(value: &str) -> String {
+    if !value.chars().any(char::is_control) {
+        return value.to_string();
+    }
+    value
+        .chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 /// `Result` with [`Error`].

@@ -61,10 +61,13 @@ impl Trajectory {
 
     /// Parses text; `name` names it in messages.
     pub fn parse(text: &str, name: &str) -> Result<Self> {
+        // A JSON key or value can hold an escaped newline, which the parser's message quotes
+        // decoded: escape control characters so that the error stays one line (fuzz target
+        // `trajectory`).
         let err = |line: usize, message: String| Error::Trajectory {
             path: name.to_string(),
             line,
-            message,
+            message: swarmcam_core::error::shown(&message),
         };
         // (line, t, x, y, heading, speed, turn)
         type Row = (usize, f64, f64, f64, f64, Option<f64>, Option<f64>);
@@ -232,9 +235,15 @@ mod tests {
             ("0,0,x,0\n", "`x`"),
             ("{\"t\":0,\"x\":0}\n", "line 1"),
             ("# nothing\n", "no samples"),
+            // An escaped newline in a JSON key comes out escaped (fuzz/corpus/trajectory/).
+            (
+                "{\"t\": 0, \"head\\ning\": 0}\n",
+                "unknown field `head\\ning`",
+            ),
         ] {
             let e = Trajectory::parse(text, "bad.csv").unwrap_err().to_string();
             assert!(e.contains("bad.csv") && e.contains(needle), "{text}: {e}");
+            assert!(!e.contains('\n'), "{e}");
         }
     }
 }

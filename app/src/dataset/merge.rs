@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::files_on_disk::{canonical_config, finish, sha256_hex, Manifest};
+use super::files_on_disk::{canonical_config, finish, remove_temporaries, sha256_hex, Manifest};
 use super::{Run, Summary};
 use crate::error::{Error, Result};
 use crate::files::{non_empty, write_all_or_nothing};
@@ -34,11 +34,16 @@ fn read_manifest(dir: &Path) -> Result<Manifest> {
 }
 
 /// Merges `shards` (folders made by `dataset --shard I/N`) into the new or empty folder `out`,
-/// with its `preview.png` when `preview` holds.
-pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
+/// with its `preview.png` when `preview` holds; with `resume`, finishes a merge into `out` that
+/// was cut off (its temporaries removed, the files already there with their manifest's hash
+/// kept, the rest copied), to the bytes an uninterrupted merge writes.
+pub fn merge(shards: &[PathBuf], out: &Path, preview: bool, resume: bool) -> Result<Summary> {
     let start = Instant::now();
-    if non_empty(out)? {
-        return Err(folder(out, "the merged folder must be new or empty"));
+    if !resume && non_empty(out)? {
+        return Err(folder(
+            out,
+            "not empty: the merged folder must be new or empty (--resume finishes a merge that was cut off there)",
+        ));
     }
     let Some(first_dir) = shards.first() else {
         return Err(folder(out, "give the shard folders to merge"));
@@ -92,9 +97,16 @@ pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
         ));
     }
     let config = first.config.clone().validate("merged manifest")?;
-    for d in &super::folders(out, &config) {
+    let dirs = super::folders(out, &config);
+    for d in &dirs {
         std::fs::create_dir_all(d).map_err(Error::io("create", d))?;
     }
+    if resume {
+        for d in dirs.iter().map(PathBuf::as_path).chain([out]) {
+            remove_temporaries(d)?;
+        }
+    }
+    let mut made = 0;
     for (dir, m) in &manifests {
         for f in &m.frames {
             let mut files = vec![
@@ -109,6 +121,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
             }
             let mut copies = Vec::new();
             for (rel, hash) in files {
+                let dst = out.join(rel);
+                if resume
+                    && hash.is_some_and(|h| std::fs::read(&dst).is_ok_and(|d| sha256_hex(&d) == *h))
+                {
+                    continue;
+                }
                 let src = dir.join(rel);
                 let data = std::fs::read(&src).map_err(Error::io("read", &src))?;
                 if hash.is_some_and(|h| *h != sha256_hex(&data)) {
@@ -120,8 +138,9 @@ pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
                         ),
                     });
                 }
-                copies.push((out.join(rel), data));
+                copies.push((dst, data));
             }
+            made += u64::from(!copies.is_empty());
             write_all_or_nothing(&copies)?;
         }
     }
@@ -140,8 +159,8 @@ pub fn merge(shards: &[PathBuf], out: &Path, preview: bool) -> Result<Summary> {
     let (tags, table) = finish(out, &run, &config_json, 0..count)?;
     Ok(Summary {
         frames: count,
-        made: 0,
-        kept: count,
+        made,
+        kept: count - made,
         tags,
         table,
         seconds: start.elapsed().as_secs_f64(),

@@ -197,9 +197,10 @@ fn split_name(s: &str) -> (&str, &str) {
 fn bad(text: &str, what: impl std::fmt::Display) -> Error {
     Error::Flag {
         flag: "--require",
-        value: text.to_string(),
+        value: crate::error::shown(text),
         message: format!(
-            "{what} (write METRIC[QUANTITY<VALUE,...]>=BOUND, such as recall[blur_px<2]>=0.95)"
+            "{} (write METRIC[QUANTITY<VALUE,...]>=BOUND, such as recall[blur_px<2]>=0.95)",
+            crate::error::shown(&what.to_string())
         ),
     }
 }

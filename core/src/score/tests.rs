@@ -204,4 +204,14 @@ fn bad_requirements_get_one_line_each() {
         assert!(e.contains(says), "{text}: {e}");
         assert!(!e.contains('\n'));
     }
+    // Control characters come out escaped: the message stays one line (fuzz target
+    // `require_expr`, fuzz/corpus/require_expr/newline-in-value).
+    for (text, says) in [
+        ("f\0\n1", "--require `f\\u{0}\\n1`: unknown metric `f`"),
+        ("recall[blur_px<1\n2]>=1", "`1\\n2` is not a number"),
+    ] {
+        let e = Requirement::parse(text).unwrap_err().to_string();
+        assert!(e.contains(says), "{text:?}: {e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
 }
