@@ -13,11 +13,13 @@
 //!   camera as ROS `sensor_msgs/CameraInfo` fields).
 //!
 //! A malformed or unknown request answers `{"id": ..., "ok": false, "error": "..."}` and the
-//! connection stays usable; so does a key its op does not take, by name. A line over [`Limits::max_line_bytes`] is refused (and skipped to
-//! its end); a connection silent for longer than [`Limits::read_timeout`] is closed; a request the
-//! backend cannot answer within [`Limits::request_timeout`] answers an error. A client that
-//! disconnects mid-request costs nothing but the work already started. Every connection has a
-//! thread of its own, up to [`Limits::max_clients`].
+//! connection stays usable; so does a key its op does not take, by name. A line over
+//! [`Limits::max_line_bytes`] is refused (and skipped to its end); a connection silent for
+//! longer than [`Limits::read_timeout`] is closed, and so is one that leaves its replies unread
+//! for [`Limits::write_timeout`] (one line on standard error says so); a request the backend
+//! cannot answer within [`Limits::request_timeout`] answers an error. A client that disconnects
+//! mid-request costs nothing but the work already started. Every connection has a thread of its
+//! own, up to [`Limits::max_clients`].
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Write};
@@ -105,6 +107,10 @@ pub struct Limits {
     /// How long a connection may send nothing (between requests or inside one) before it is
     /// closed.
     pub read_timeout: Duration,
+    /// How long a reply may wait for its client to read it (the socket's buffers full) before
+    /// the connection is closed: a client that never reads its replies holds one connection's
+    /// thread that long, and nothing else.
+    pub write_timeout: Duration,
     /// Connections served at once; more are answered with an error and closed.
     pub max_clients: usize,
 }
@@ -115,6 +121,7 @@ impl Default for Limits {
             max_line_bytes: 1 << 20,
             request_timeout: Duration::from_secs(30),
             read_timeout: Duration::from_secs(120),
+            write_timeout: Duration::from_secs(30),
             max_clients: 64,
         }
     }
@@ -363,9 +370,18 @@ impl<B: Backend> Bridge<B> {
                     ),
                 ),
             };
-            writer.write_all(reply.as_bytes())?;
-            writer.write_all(b"\n")?;
-            writer.flush()?;
+            let wrote = writer
+                .write_all(reply.as_bytes())
+                .and_then(|_| writer.write_all(b"\n"))
+                .and_then(|_| writer.flush());
+            if let Err(e) = wrote {
+                return Err(match e.kind() {
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => {
+                        std::io::Error::new(std::io::ErrorKind::TimedOut, UnreadReplies)
+                    }
+                    _ => e,
+                });
+            }
         }
         Ok(())
     }
@@ -389,8 +405,15 @@ impl<B: Backend> Bridge<B> {
             }
             let bridge = Arc::clone(&self);
             std::thread::spawn(move || {
-                let _ = bridge.serve_connection(stream);
+                let peer = stream.peer_addr().map(|a| a.to_string());
+                let ended = bridge.serve_connection(stream);
                 bridge.clients.fetch_sub(1, Ordering::SeqCst);
+                if let Err(why) = unread(&ended, bridge.limits.write_timeout) {
+                    eprintln!(
+                        "swarmcam bridge: closed {}: {why}",
+                        peer.unwrap_or_else(|_| "a client".into())
+                    );
+                }
             });
         }
         Ok(())
@@ -398,9 +421,28 @@ impl<B: Backend> Bridge<B> {
 
     fn serve_connection(&self, stream: TcpStream) -> std::io::Result<()> {
         stream.set_read_timeout(Some(self.limits.read_timeout))?;
+        stream.set_write_timeout(Some(self.limits.write_timeout))?;
         stream.set_nodelay(true)?;
         let reader = BufReader::new(stream.try_clone()?);
         self.serve_stream(reader, stream)
+    }
+}
+
+/// A reply the client did not read within [`Limits::write_timeout`].
+#[derive(Debug, thiserror::Error)]
+#[error("the client left its replies unread")]
+struct UnreadReplies;
+
+/// Why a connection that ended with `ended` was closed, where the cause was the client's: it left
+/// its replies unread for `timeout` (a write that timed out). Other ends (the client hung up, went
+/// silent, or the connection broke) are the client's to know and say nothing.
+fn unread(ended: &std::io::Result<()>, timeout: Duration) -> std::result::Result<(), String> {
+    match ended {
+        Err(e) if e.get_ref().is_some_and(|r| r.is::<UnreadReplies>()) => Err(format!(
+            "it left its replies unread for {} s",
+            timeout.as_secs_f64()
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -462,144 +504,4 @@ impl<R: BufRead> LimitedLines<R> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A backend that "sees" one tag 0.5 m ahead of the robot and returns a fixed image.
-    struct Fake;
-
-    impl Backend for Fake {
-        fn frame(&self, r: &FrameRequest, _: Duration) -> Result<FrameOutput> {
-            let ahead = r.pose.position() + DVec2::from_angle(r.pose.heading_rad) * 0.5;
-            Ok(FrameOutput {
-                png: vec![1, 2, 3],
-                targets: vec![Target {
-                    id: 0,
-                    center_px: [160.0, 120.0],
-                    corners_px: [
-                        [150.0, 130.0],
-                        [170.0, 130.0],
-                        [170.0, 110.0],
-                        [150.0, 110.0],
-                    ],
-                }],
-                sightings: vec![Sighting {
-                    id: 0,
-                    world_m: ahead,
-                }],
-            })
-        }
-        fn load_scene(&self, toml: &str, _: Duration) -> Result<usize> {
-            if toml.contains("bad") {
-                Err(Error::Backend("scene: bad".into()))
-            } else {
-                Ok(3)
-            }
-        }
-        fn reset_scene(&self, _: Duration) -> Result<()> {
-            Ok(())
-        }
-        fn camera(&self) -> CameraModel {
-            CameraModel::swarmie()
-        }
-    }
-
-    fn reply(b: &Bridge<Fake>, line: &str) -> Value {
-        serde_json::from_str(&b.handle_line(line.as_bytes())).unwrap()
-    }
-
-    #[test]
-    fn frames_echo_ids_and_keep_a_map_per_robot() {
-        let b = Bridge::new(Fake, Limits::default());
-        let frame = |id: u32, robot: &str, x: f64| {
-            format!(
-                "{{\"id\": {id}, \"op\": \"frame\", \"robot\": \"{robot}\", \"pose\": {{\"x_m\": {x}, \"y_m\": 0, \"heading_deg\": 0}}}}"
-            )
-        };
-        let r = reply(&b, &frame(7, "achilles", 0.0));
-        assert_eq!((r["id"].as_u64(), r["ok"].as_bool()), (Some(7), Some(true)));
-        assert_eq!(r["image_png_base64"], "AQID");
-        assert_eq!(r["targets"][0]["center_px"][0], 160.0);
-        assert_eq!(r["tags_world"][0]["x_m"], 0.5);
-        // The same tag again merges; another robot has its own map.
-        let r = reply(&b, &frame(8, "achilles", 0.01));
-        assert_eq!(r["tags_world"].as_array().unwrap().len(), 1);
-        assert_eq!(r["tags_world"][0]["sightings"], 2);
-        let r = reply(&b, &frame(9, "aeneas", 3.0));
-        assert_eq!(r["tags_world"].as_array().unwrap().len(), 1);
-        assert_eq!(r["tags_world"][0]["x_m"], 3.5);
-        // Reset one robot, then all.
-        reply(
-            &b,
-            "{\"id\": 10, \"op\": \"reset\", \"robot\": \"achilles\"}",
-        );
-        let r = reply(&b, &frame(11, "achilles", 0.0));
-        assert_eq!(r["tags_world"][0]["sightings"], 1);
-        let r = reply(&b, "{\"id\": \"s\", \"op\": \"camera_info\"}");
-        assert_eq!(r["id"], "s");
-        assert_eq!(r["camera_info"]["width"], 320);
-        assert_eq!(r["camera_info"]["D"].as_array().unwrap().len(), 5);
-    }
-
-    #[test]
-    fn bad_requests_answer_errors() {
-        let b = Bridge::new(Fake, Limits::default());
-        for (line, needle) in [
-            ("not json", "not JSON"),
-            ("[1, 2]", "JSON object"),
-            ("{\"id\": 1}", "missing \"op\""),
-            ("{\"id\": 2, \"op\": \"fly\"}", "unknown op `fly`"),
-            ("{\"id\": 3, \"op\": \"frame\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}}", "\"robot\""),
-            ("{\"id\": 4, \"op\": \"frame\", \"robot\": \"a\"}", "\"pose\""),
-            ("{\"id\": 5, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0}}", "heading_deg"),
-            ("{\"id\": 6, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 1e9, \"y_m\": 0, \"heading_deg\": 0}}", "10 km"),
-            ("{\"id\": 7, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"speed_mps\": \"fast\"}", "speed_mps"),
-            ("{\"id\": 8, \"op\": \"load_scene\"}", "\"scene\""),
-            ("{\"id\": 9, \"op\": \"load_scene\", \"scene\": \"bad\"}", "scene: bad"),
-            ("{\"id\": 10, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_deg_per_s\": 30}", "unknown key \"turn_deg_per_s\" for frame: use \"robot\""),
-            ("{\"id\": 11, \"op\": \"camera_info\", \"robot\": \"a\"}", "unknown key \"robot\": camera_info takes only"),
-            ("{\"id\": 12, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"turn_degps\": 1e9}", "frame: `turn_degps` = 1000000000: use a finite turn rate"),
-            ("{\"id\": 13, \"op\": \"frame\", \"robot\": \"a\", \"pose\": {\"x_m\": 0, \"y_m\": 0, \"heading_deg\": 0}, \"speed_mps\": -6}", "frame: `speed_mps` = -6"),
-        ] {
-            let r = reply(&b, line);
-            assert_eq!(r["ok"], false, "{line}");
-            assert!(r["error"].as_str().unwrap().contains(needle), "{line}: {r}");
-        }
-        assert_eq!(reply(&b, "{\"id\": 2, \"op\": \"fly\"}")["id"], 2);
-    }
-
-    #[test]
-    fn long_lines_are_refused_and_the_stream_goes_on() {
-        let b = Bridge::new(
-            Fake,
-            Limits {
-                max_line_bytes: 64,
-                ..Limits::default()
-            },
-        );
-        let long = format!(
-            "{{\"id\": 1, \"op\": \"camera_info\", \"pad\": \"{}\"}}",
-            "x".repeat(200)
-        );
-        let input = format!(
-            "{long}\n\n{{\"id\": 2, \"op\": \"camera_info\"}}\n{{\"id\": 3, \"op\": \"reset\"}}"
-        );
-        let mut out = Vec::new();
-        b.serve_stream(input.as_bytes(), &mut out).unwrap();
-        let replies: Vec<Value> = String::from_utf8(out)
-            .unwrap()
-            .lines()
-            .map(|l| serde_json::from_str(l).unwrap())
-            .collect();
-        assert_eq!(replies.len(), 3);
-        assert!(replies[0]["error"]
-            .as_str()
-            .unwrap()
-            .contains("over 64 bytes"));
-        assert_eq!(
-            (replies[1]["id"].as_u64(), replies[1]["ok"].as_bool()),
-            (Some(2), Some(true))
-        );
-        assert_eq!(replies[2]["id"], 3);
-    }
-}
+mod tests;
