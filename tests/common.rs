@@ -153,3 +153,14 @@ pub fn reference_python() -> std::path::PathBuf {
     );
     python
 }
+
+/// A dataset folder's frames whose label file is in place (a frame's last file: it is whole).
+pub fn frames_done(out: &std::path::Path) -> usize {
+    std::fs::read_dir(out.join("labels"))
+        .map(|r| {
+            r.filter_map(|e| e.ok())
+                .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
+                .count()
+        })
+        .unwrap_or(0)
+}

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::common::{files, reference_python, run_ok, swarmcam};
+use crate::common::{files, frames_done, reference_python, run_ok, swarmcam};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("swarmcam-ds-{name}-{}", std::process::id()));
@@ -93,16 +93,7 @@ fn issue_5_kill_and_resume() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let labels = killed.join("labels");
-    let count_labels = || {
-        std::fs::read_dir(&labels)
-            .map(|r| {
-                r.filter_map(|e| e.ok())
-                    .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
-                    .count()
-            })
-            .unwrap_or(0)
-    };
+    let count_labels = || frames_done(&killed);
     let t0 = Instant::now();
     while count_labels() < 3 && t0.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(2));

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::common::{files, run_ok, swarmcam, temp_dir};
+use crate::common::{files, frames_done, run_ok, swarmcam, temp_dir};
 
 /// Every export format: COCO, YOLO, BOP (depth, masks, models), the EXR and the MCAP file.
 fn dataset(out: &Path, count: u32, extra: &[&str]) -> Command {
@@ -20,17 +20,6 @@ fn dataset(out: &Path, count: u32, extra: &[&str]) -> Command {
         .args(["--formats", "coco,yolo,bop", "--exr", "--mcap"])
         .args(extra);
     c
-}
-
-/// Frames whose label file is in place (a frame's last file: it is whole).
-fn frames_done(out: &Path) -> usize {
-    std::fs::read_dir(out.join("labels"))
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .filter(|e| !e.file_name().to_string_lossy().starts_with('.'))
-                .count()
-        })
-        .unwrap_or(0)
 }
 
 /// Waits until `until` holds or `child` ends; then kills it with SIGKILL. Whether it had ended.

@@ -78,6 +78,15 @@ pub struct Detection {
     pub homography: [[f64; 3]; 3],
 }
 
+/// Puts detections in the detection core's order: by id, then row, then column of the centre.
+pub fn sort_detections(found: &mut [Detection]) {
+    found.sort_by(|a, b| {
+        a.id.cmp(&b.id)
+            .then(a.center_px[1].total_cmp(&b.center_px[1]))
+            .then(a.center_px[0].total_cmp(&b.center_px[0]))
+    });
+}
+
 /// The C AprilTag 3 detector for tag36h11.
 pub struct Detector {
     /// Taken apart in `Drop`, which frees what the wrapper leaks.
@@ -158,11 +167,7 @@ impl Detector {
     /// order never depends on the library's worker threads).
     pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
         let mut found = self.detect_unordered(image);
-        found.sort_by(|a, b| {
-            a.id.cmp(&b.id)
-                .then(a.center_px[1].total_cmp(&b.center_px[1]))
-                .then(a.center_px[0].total_cmp(&b.center_px[0]))
-        });
+        sort_detections(&mut found);
         found
     }
 

@@ -5,10 +5,11 @@
 //! pixels. A tag found in two overlapping cut-outs counts once, the read with the higher
 //! decision margin.
 
+use glam::{DMat3, DVec3};
 use image::imageops::{self, FilterType};
 
 use swarmcam_core::blob::{find_blobs, Blob, BlobConfig};
-use swarmcam_core::detect::{Detection, Detector, MIN_IMAGE_SIDE_PX};
+use swarmcam_core::detect::{sort_detections, Detection, Detector, MIN_IMAGE_SIDE_PX};
 use swarmcam_core::gray::GrayImage;
 
 use crate::error::Result;
@@ -87,11 +88,7 @@ impl BlobStage {
                 self.keep(&mut found, window.to_frame(read));
             }
         }
-        found.sort_by(|a, b| {
-            a.id.cmp(&b.id)
-                .then(a.center_px[1].total_cmp(&b.center_px[1]))
-                .then(a.center_px[0].total_cmp(&b.center_px[0]))
-        });
+        sort_detections(&mut found);
         Ok(found)
     }
 
@@ -175,21 +172,17 @@ impl Window {
         let point = |[x, y]: [f64; 2]| [x / s + x0, y / s + y0];
         read.corners_px = read.corners_px.map(point);
         read.center_px = point(read.center_px);
-        // Frame pixels from the cut-out's: first scale, then shift.
-        let to_frame = [[1.0 / s, 0.0, x0], [0.0, 1.0 / s, y0], [0.0, 0.0, 1.0]];
-        read.homography = mat3_mul(&to_frame, &read.homography);
+        // Frame pixels from the cut-out's: first scale, then shift (the homography is row-major,
+        // glam's matrices column-major).
+        let to_frame = DMat3::from_cols(
+            DVec3::new(1.0 / s, 0.0, 0.0),
+            DVec3::new(0.0, 1.0 / s, 0.0),
+            DVec3::new(x0, y0, 1.0),
+        );
+        let h = DMat3::from_cols_array_2d(&read.homography).transpose();
+        read.homography = (to_frame * h).transpose().to_cols_array_2d();
         read
     }
-}
-
-fn mat3_mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut out = [[0.0; 3]; 3];
-    for (r, row) in out.iter_mut().enumerate() {
-        for (c, x) in row.iter_mut().enumerate() {
-            *x = (0..3).map(|k| a[r][k] * b[k][c]).sum();
-        }
-    }
-    out
 }
 
 #[cfg(test)]
