@@ -37,7 +37,8 @@ pub struct DatasetArgs {
     /// Dataset config (TOML; see `swarmcam dataset print-config`). Default: the built-in one.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
-    /// Frames in flight at once, each job with its own device and renderer.
+    /// Jobs rendering and writing frames at once: one device and renderer for all, each job
+    /// with its own render targets.
     #[arg(long, default_value_t = 2)]
     jobs: usize,
     /// Make only shard I of N (a contiguous share of the indices), e.g. `--shard 0/4`; or

@@ -12,7 +12,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 use std::time::Instant;
 
 use swarmcam_core::dataset::{DatasetConfig, Format};
@@ -36,8 +36,11 @@ pub use merge::merge;
 pub use preview::{preview_image, preview_indices, PreviewFrame, PREVIEW_FRAMES};
 pub use table::{BlurCounts, DatasetTable, TableRow};
 
-/// The most frames a job takes from the queue at a time (consecutive, so that a random-walk
-/// path's scene is uploaded once for several of its frames), rendered in one submission.
+/// The most frames a job takes from the queue at a time on a GPU (consecutive, so that a
+/// random-walk path's scene is uploaded once for several of its frames), rendered in one
+/// submission. On lavapipe a view costs the same alone as in a batch (BENCHMARKS.md,
+/// "`render_many`") and each view in flight holds its readback region and its files' bytes,
+/// so there a job takes one frame at a time (BENCHMARKS.md, "Dataset memory").
 const CHUNK: usize = 8;
 /// The most frames one dataset may hold (six-digit file names).
 pub const MAX_COUNT: u64 = 1_000_000;
@@ -308,8 +311,12 @@ fn render_frames(
     todo: &[u64],
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<()> {
+    // One device and renderer for every job (each job its own targets): a device a job cost
+    // about 110 MB more (BENCHMARKS.md, "Dataset memory").
+    let renderer = Arc::new(FrameMaker::renderer(run.adapter.as_deref())?);
+    let most = if renderer.on_cpu() { 1 } else { CHUNK };
     // Smaller chunks where there are too few frames for every job to have a whole one.
-    let chunk = CHUNK.min(todo.len().div_ceil(run.jobs.max(1))).max(1);
+    let chunk = most.min(todo.len().div_ceil(run.jobs.max(1))).max(1);
     let chunks: Vec<&[u64]> = todo.chunks(chunk).collect();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
@@ -321,14 +328,9 @@ fn render_frames(
         for _ in 0..jobs {
             let tx = tx.clone();
             let (chunks, next, stop) = (&chunks, &next, &stop);
+            let renderer = Arc::clone(&renderer);
             s.spawn(move || {
-                let mut maker = match FrameMaker::new(run.adapter.as_deref()) {
-                    Ok(m) => m,
-                    Err(e) => {
-                        let _ = tx.send(Err(e));
-                        return;
-                    }
-                };
+                let mut maker = FrameMaker::sharing(renderer);
                 while !stop.load(Ordering::Relaxed) {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(chunk) = chunks.get(k) else { break };

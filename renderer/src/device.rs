@@ -32,6 +32,8 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     /// The adapter's name and driver, as recorded in label files.
     pub adapter_name: String,
+    /// What kind of adapter it is: [`wgpu::DeviceType::Cpu`] for lavapipe.
+    pub device_type: wgpu::DeviceType,
 }
 
 fn preference(t: wgpu::DeviceType) -> u8 {
@@ -157,6 +159,7 @@ impl Gpu {
             }
         };
         let adapter_name = describe(&adapter.get_info());
+        let device_type = adapter.get_info().device_type;
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("swarmcam device"),
@@ -180,6 +183,7 @@ impl Gpu {
             device,
             queue,
             adapter_name,
+            device_type,
         })
     }
 }

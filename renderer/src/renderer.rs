@@ -169,6 +169,7 @@ pub struct Renderer {
     pub(crate) device: wgpu::Device,
     pub(crate) queue: wgpu::Queue,
     adapter_name: String,
+    device_type: wgpu::DeviceType,
     pub(crate) models: Vec<Vec<GpuPrimitive>>,
     /// Each model's bounds (in [`MODELS`] order): what a scene's occluders are made of.
     model_bounds: Vec<([f32; 3], [f32; 3])>,
@@ -240,6 +241,7 @@ impl Renderer {
             model_bounds: models.iter().map(Model::bounds).collect(),
             surfaces: std::sync::Mutex::new(Vec::new()),
             adapter_name: gpu.adapter_name.clone(),
+            device_type: gpu.device_type,
             device,
             queue,
         };
@@ -260,6 +262,12 @@ impl Renderer {
     /// The adapter this renderer draws with.
     pub fn adapter_name(&self) -> &str {
         &self.adapter_name
+    }
+
+    /// Whether it renders on the CPU (lavapipe), where several views a submission save no
+    /// time (BENCHMARKS.md, "Batched views") and cost each view's readback memory.
+    pub fn on_cpu(&self) -> bool {
+        self.device_type == wgpu::DeviceType::Cpu
     }
 
     /// Uploads a scene.

@@ -1,5 +1,7 @@
 //! The frame maker: a dataset's frames by index, rendered a batch at a time.
 
+use std::sync::Arc;
+
 use swarmcam_core::camera::PixelRays;
 use swarmcam_core::dataset::{bop, yolo, DatasetConfig, Format, PathWorld};
 use swarmcam_core::CameraModel;
@@ -14,7 +16,8 @@ use super::files_on_disk::frame_name;
 /// the last random-walk path's world, kept on the GPU while consecutive frames share it. Each
 /// frame depends only on (config, seed, index), whatever came before.
 pub struct FrameMaker {
-    renderer: Renderer,
+    /// The renderer, which frame makers on one device may share (each has its own targets).
+    renderer: Arc<Renderer>,
     /// Each camera's render target and pixel rays, by camera name.
     targets: Vec<(String, RenderTarget, PixelRays)>,
     world: Option<(u64, PathWorld, GpuScene)>,
@@ -41,12 +44,25 @@ pub struct DatasetFrame {
 impl FrameMaker {
     /// A frame maker on the adapter whose name contains `adapter` (any, if `None`).
     pub fn new(adapter: Option<&str>) -> Result<Self> {
+        Ok(Self::sharing(Arc::new(Self::renderer(adapter)?)))
+    }
+
+    /// A renderer for frame makers to share: on the adapter whose name contains `adapter`
+    /// (any, if `None`), with the built-in assets.
+    pub fn renderer(adapter: Option<&str>) -> Result<Renderer> {
         let gpu = swarmcam_renderer::Gpu::new(adapter)?;
-        Ok(FrameMaker {
-            renderer: Renderer::new(&gpu, &assets::default_dir())?,
+        Ok(Renderer::new(&gpu, &assets::default_dir())?)
+    }
+
+    /// A frame maker rendering with `renderer`, shared with other makers: its device,
+    /// pipelines, assets and ground textures are made once, and each maker has its own render
+    /// targets and worlds, so makers on different threads render at once.
+    pub fn sharing(renderer: Arc<Renderer>) -> Self {
+        FrameMaker {
+            renderer,
             targets: Vec::new(),
             world: None,
-        })
+        }
     }
 
     /// The adapter it renders on.
