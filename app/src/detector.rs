@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use swarmcam_core::score::ScoredDetection;
 
 use crate::error::{Error, Result};
-use crate::score::parse_detection;
+use crate::score::{parse_detection, parse_detection_line};
 
 /// A rendered frame handed to a detector.
 pub struct FrameImage<'a> {
@@ -133,8 +133,7 @@ impl DetectorCommand {
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
             .map(|(n, l)| {
-                let de = &mut serde_json::Deserializer::from_str(l);
-                parse_detection(de, self.pixel_centre)
+                parse_detection_line(l, self.pixel_centre)
                     .map(|(_, _, d)| d)
                     .map_err(|m| failed(&self.command, format!("output line {}: {m}", n + 1)))
             })

@@ -17,9 +17,8 @@ use crate::error::{Error, Result};
 mod files;
 pub mod plot;
 
-pub use files::{
-    parse_detection, read_detections, read_labels, Detections, FrameIndex, LabelledFrame,
-};
+pub use files::{read_detections, read_labels, Detections, FrameIndex, LabelledFrame};
+pub use swarmcam_core::score::{parse_detection, parse_detection_line};
 
 /// A detector's output to score: its name in tables and plots, and its detections.
 #[derive(Clone, Debug, PartialEq)]

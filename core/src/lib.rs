@@ -23,6 +23,7 @@ pub mod labels;
 pub mod layout;
 pub mod map;
 pub mod motion;
+pub mod odometry;
 pub mod optimize;
 pub mod scene;
 pub mod score;

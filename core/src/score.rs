@@ -15,10 +15,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::labels::TagLabel;
 
+mod detections;
 mod matching;
 mod metrics;
 mod require;
 
+pub use detections::{parse_detection, parse_detection_line};
 pub use matching::{match_frame, DetectionOutcome, FrameMatch};
 pub use metrics::{bins, summary, Bin, ErrorStat, Summary, DEFAULT_EDGES};
 pub use require::{Cmp, Filter, FilterValue, Metric, Requirement};

@@ -8,7 +8,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use glam::DVec2;
+use glam::{DMat3, DQuat, DVec2, EulerRot};
 use serde_json::Value;
 
 use swarmcam_core::camera::CameraModel;
@@ -16,8 +16,11 @@ use swarmcam_core::dataset::DatasetFile;
 use swarmcam_core::detect::{Detector, DetectorConfig};
 use swarmcam_core::gray::GrayImage;
 use swarmcam_core::labels::FrameLabels;
+use swarmcam_core::odometry::{
+    pose_and_motion, OdometryFields, TwistAxes, MAX_POSITION_M, MAX_SPEED_MPS, MAX_TURN_DEGPS,
+};
 use swarmcam_core::scene::SceneFile;
-use swarmcam_core::score::Requirement;
+use swarmcam_core::score::{parse_detection_line, Requirement, ScoredDetection};
 use swarmcam_sim_bridge::bridge::{Backend, Bridge, FrameOutput, FrameRequest, Limits, Sighting};
 use swarmcam_sim_bridge::trajectory::Trajectory;
 use swarmcam_sim_bridge::world::odometry::OdometryModel;
@@ -28,7 +31,7 @@ use swarmcam_sim_bridge::world::BODY_RADIUS_M;
 pub type Check = fn(&[u8]);
 
 /// Every check, by the name of its fuzz target and corpus folder.
-pub const TARGETS: [(&str, Check); 9] = [
+pub const TARGETS: [(&str, Check); 11] = [
     ("scene_toml", scene_toml),
     ("camera_info_yaml", camera_info_yaml),
     ("dataset_config", dataset_config),
@@ -38,6 +41,8 @@ pub const TARGETS: [(&str, Check); 9] = [
     ("detect_image", detect_image),
     ("rover_commands", rover_commands),
     ("require_expr", require_expr),
+    ("odometry", odometry),
+    ("detections_jsonl", detections_jsonl),
 ];
 
 /// A scene file: parses or is refused; a scene that validates, written back as `scene
@@ -402,6 +407,188 @@ pub fn require_expr(data: &[u8]) {
         )
     });
     assert_eq!(again, req);
+}
+
+/// Reads a number for the odometry check: a tag byte, then either a whole `f64` (any bit
+/// pattern: NaN, infinities, subnormals, the largest values) or, more often, a small
+/// fixed-point value (thousandths, within about 33) of the kind a rover sends.
+fn take_number(data: &mut &[u8]) -> Option<f64> {
+    let (&tag, rest) = data.split_first()?;
+    if tag % 4 == 0 {
+        let (bytes, rest) = rest.split_first_chunk::<8>()?;
+        *data = rest;
+        Some(f64::from_le_bytes(*bytes))
+    } else {
+        let (bytes, rest) = rest.split_first_chunk::<2>()?;
+        *data = rest;
+        Some(f64::from(i16::from_le_bytes(*bytes)) / 1000.0)
+    }
+}
+
+/// A `nav_msgs/Odometry` as `swarmcam ros` follows it (its position, orientation and twist):
+/// the pose and motion, or a one-line refusal exactly where a field is not finite (the first
+/// such field named) or out of bounds; a pose's heading is glam's yaw of the orientation, its
+/// forward speed the twist's component along the heading for a world-frame twist.
+pub fn odometry(data: &[u8]) {
+    let Some((&axes_byte, mut rest)) = data.split_first() else {
+        return;
+    };
+    let mut v = [0.0; 10];
+    for x in &mut v {
+        match take_number(&mut rest) {
+            Some(n) => *x = n,
+            None => return,
+        }
+    }
+    let fields = OdometryFields {
+        position: [v[0], v[1], v[2]],
+        orientation: [v[3], v[4], v[5], v[6]],
+        linear: [v[7], v[8]],
+        angular_z: v[9],
+    };
+    let axes = if axes_byte % 2 == 0 {
+        TwistAxes::Body
+    } else {
+        TwistAxes::World
+    };
+    let read = pose_and_motion(&fields, axes);
+    let names = [
+        "pose.position.x",
+        "pose.position.y",
+        "pose.position.z",
+        "pose.orientation.x",
+        "pose.orientation.y",
+        "pose.orientation.z",
+        "pose.orientation.w",
+        "twist.linear.x",
+        "twist.linear.y",
+        "twist.angular.z",
+    ];
+    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        let e = read.expect_err("a non-finite field was taken");
+        return one_line(&e, names[k]);
+    }
+    let [qx, qy, qz, qw] = fields.orientation;
+    let norm = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+    let in_bounds = v[0].abs() <= MAX_POSITION_M
+        && v[1].abs() <= MAX_POSITION_M
+        && (0.5..=2.0).contains(&norm)
+        && v[9].to_degrees().abs() <= MAX_TURN_DEGPS;
+    let r = match read {
+        Ok(r) => r,
+        Err(e) => {
+            // Out of bounds, or a forward speed over the limit.
+            let slow = v[7].hypot(v[8]) <= MAX_SPEED_MPS;
+            assert!(!(in_bounds && slow), "refused within bounds: {e}");
+            return one_line(&e, "");
+        }
+    };
+    assert!(in_bounds, "taken out of bounds: {fields:?}");
+    assert_eq!((r.pose.x_m, r.pose.y_m), (v[0], v[1]));
+    assert!(r.pose.heading_rad.abs() <= std::f64::consts::PI);
+    assert!(r.speed_mps.abs() <= MAX_SPEED_MPS && r.turn_degps == v[9].to_degrees());
+    let q = DQuat::from_xyzw(qx, qy, qz, qw).normalize();
+    let (yaw, pitch, _) = q.to_euler(EulerRot::ZYX);
+    // Near a pitch of 90 degrees the yaw is not defined.
+    if pitch.abs() < 1.5 {
+        let d = (r.pose.heading_rad - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        assert!(
+            d.abs() < 1e-6,
+            "heading {} against glam's yaw {yaw}",
+            r.pose.heading_rad
+        );
+    }
+    let want = match axes {
+        TwistAxes::Body => v[7],
+        TwistAxes::World => {
+            let h = r.pose.heading_rad;
+            v[7] * h.cos() + v[8] * h.sin()
+        }
+    };
+    assert!((r.speed_mps - want).abs() <= 1e-12 * (1.0 + want.abs()));
+}
+
+/// A detector's JSON-lines detections file (as `swarmcam score --detections` and a detector
+/// command's replies give them): each line parses to a detection or is refused in one line; a
+/// detection's corners are finite and moved by exactly the pixel convention's difference, its
+/// pose a rotation, and the detection written back as a line parses to the same detection.
+pub fn detections_jsonl(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let (image, frame, det) = match parse_detection_line(line, 0.5) {
+            Ok(parsed) => parsed,
+            Err(e) => {
+                one_line(&e, "");
+                assert!(!e.is_empty(), "an empty refusal of {line:?}");
+                continue;
+            }
+        };
+        // One JSON value and nothing after it (an ignored key's number is only scanned, so
+        // `1e400` there passes: it is not read).
+        assert!(
+            serde_json::from_str::<serde::de::IgnoredAny>(line).is_ok(),
+            "a line that is not one JSON value was taken: {line:?}"
+        );
+        assert!(det.corners_px.iter().flatten().all(|c| c.is_finite()));
+        let (_, _, at_zero) = parse_detection_line(line, 0.0).expect("parsed once, parses again");
+        for (a, b) in at_zero
+            .corners_px
+            .iter()
+            .flatten()
+            .zip(det.corners_px.iter().flatten())
+        {
+            assert_eq!(
+                *a,
+                *b + 0.5,
+                "corners not moved by the convention's half pixel"
+            );
+        }
+        if let Some(p) = &det.pose_camera {
+            let off = (p.r.transpose() * p.r - DMat3::IDENTITY).to_cols_array();
+            assert!(off.iter().all(|v| v.abs() < 1e-3) && p.r.determinant() > 0.0);
+        }
+        let again = line_of(image.as_deref(), frame, &det);
+        let (image2, frame2, det2) = parse_detection_line(&again, 0.5)
+            .unwrap_or_else(|e| panic!("a detection written back is refused ({e}): {again}"));
+        assert_eq!((image2, frame2), (image, frame));
+        assert_eq!(det2.id, det.id);
+        assert_eq!(det2.corners_px, det.corners_px);
+        assert_eq!(det2.family, det.family);
+        assert_eq!(det2.score.map(f64::to_bits), det.score.map(f64::to_bits));
+        match (&det2.pose_camera, &det.pose_camera) {
+            (Some(a), Some(b)) => assert_eq!((a.r, a.t_m), (b.r, b.t_m)),
+            (a, b) => assert_eq!(a.is_some(), b.is_some()),
+        }
+    }
+}
+
+/// A detection as a detections-file line (docs/detectors.md), its pose as `R` and `t_m`.
+fn line_of(image: Option<&str>, frame: Option<u64>, d: &ScoredDetection) -> String {
+    let mut line = serde_json::json!({ "id": d.id, "corners_px": d.corners_px });
+    let o = line.as_object_mut().expect("an object");
+    if let Some(image) = image {
+        o.insert("image".into(), image.into());
+    }
+    if let Some(frame) = frame {
+        o.insert("frame".into(), frame.into());
+    }
+    if let Some(family) = &d.family {
+        o.insert("family".into(), family.clone().into());
+    }
+    if let Some(score) = d.score {
+        o.insert("score".into(), score.into());
+    }
+    if let Some(p) = &d.pose_camera {
+        let r = p.r.transpose().to_cols_array_2d();
+        o.insert(
+            "pose_camera".into(),
+            serde_json::json!({ "R": r, "t_m": p.t_m.to_array() }),
+        );
+    }
+    line.to_string()
 }
 
 /// An error's message is one line (the first thing a user sees of bad input), and names

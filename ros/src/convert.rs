@@ -10,20 +10,13 @@ use rosrust::Time;
 
 use swarmcam_core::detect::Detection;
 use swarmcam_core::map::TagPose;
+use swarmcam_core::odometry::{pose_and_motion, OdometryFields, TwistAxes};
 use swarmcam_core::scene::TAG_SIZE_M;
 use swarmcam_core::{CameraModel, Pose2};
 
 use crate::msgs::{apriltags_ros, geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
 
-/// Odometry positions farther out than this are refused (the renderer loses millimetres to
-/// single-precision arithmetic beyond it; the arena is 15 m across).
-pub const MAX_POSITION_M: f64 = 10_000.0;
-
-/// Forward speeds above this are refused as absurd (a Swarmie drives at most ~0.5 m/s).
-pub const MAX_SPEED_MPS: f64 = 20.0;
-
-/// Turn rates above this are refused as absurd (a Swarmie turns at most ~90 deg/s).
-pub const MAX_TURN_DEGPS: f64 = 3600.0;
+pub use swarmcam_core::odometry::{MAX_POSITION_M, MAX_SPEED_MPS, MAX_TURN_DEGPS};
 
 /// One odometry message as a shot needs it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,62 +49,22 @@ pub enum TwistFrame {
 pub fn odom_from_msg(m: &nav_msgs::Odometry, twist_frame: TwistFrame) -> Result<Odom, String> {
     let p = &m.pose.pose.position;
     let q = &m.pose.pose.orientation;
-    let lin = &m.twist.twist.linear;
-    let ang = &m.twist.twist.angular;
-    let values = [
-        ("pose.position.x", p.x),
-        ("pose.position.y", p.y),
-        ("pose.position.z", p.z),
-        ("pose.orientation.x", q.x),
-        ("pose.orientation.y", q.y),
-        ("pose.orientation.z", q.z),
-        ("pose.orientation.w", q.w),
-        ("twist.linear.x", lin.x),
-        ("twist.linear.y", lin.y),
-        ("twist.angular.z", ang.z),
-    ];
-    if let Some((name, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
-        return Err(format!("{name} is {v}"));
-    }
-    if p.x.abs() > MAX_POSITION_M || p.y.abs() > MAX_POSITION_M {
-        return Err(format!(
-            "position ({}, {}) is more than {MAX_POSITION_M} m from the arena centre",
-            p.x, p.y
-        ));
-    }
-    let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
-    if !(0.5..=2.0).contains(&norm) {
-        return Err(format!(
-            "orientation quaternion has length {norm}; send a unit quaternion"
-        ));
-    }
-    let (x, y, z, w) = (q.x / norm, q.y / norm, q.z / norm, q.w / norm);
-    let heading_rad = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
-    let speed_mps = match twist_frame {
-        TwistFrame::Body => lin.x,
-        TwistFrame::World => lin.x * heading_rad.cos() + lin.y * heading_rad.sin(),
+    let fields = OdometryFields {
+        position: [p.x, p.y, p.z],
+        orientation: [q.x, q.y, q.z, q.w],
+        linear: [m.twist.twist.linear.x, m.twist.twist.linear.y],
+        angular_z: m.twist.twist.angular.z,
     };
-    if speed_mps.abs() > MAX_SPEED_MPS {
-        return Err(format!(
-            "twist.linear is {speed_mps} m/s forward (at most {MAX_SPEED_MPS})"
-        ));
-    }
-    let turn_degps = ang.z.to_degrees();
-    if turn_degps.abs() > MAX_TURN_DEGPS {
-        return Err(format!(
-            "twist.angular.z is {} rad/s (at most {MAX_TURN_DEGPS} deg/s)",
-            ang.z
-        ));
-    }
+    let axes = match twist_frame {
+        TwistFrame::Body => TwistAxes::Body,
+        TwistFrame::World => TwistAxes::World,
+    };
+    let read = pose_and_motion(&fields, axes)?;
     Ok(Odom {
         stamp: m.header.stamp,
-        pose: Pose2 {
-            x_m: p.x,
-            y_m: p.y,
-            heading_rad,
-        },
-        speed_mps,
-        turn_degps,
+        pose: read.pose,
+        speed_mps: read.speed_mps,
+        turn_degps: read.turn_degps,
     })
 }
 

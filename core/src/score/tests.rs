@@ -215,3 +215,19 @@ fn bad_requirements_get_one_line_each() {
         assert!(!e.contains('\n'), "{e}");
     }
 }
+
+#[test]
+fn a_detection_line_holds_one_detection_and_nothing_after_it() {
+    let one = r#"{"image": "a.png", "id": 4, "corners_px": [[1, 2], [3, 2], [3, 0], [1, 0]]}"#;
+    let (image, frame, d) = parse_detection_line(one, 0.0).unwrap();
+    assert_eq!((image.as_deref(), frame, d.id), (Some("a.png"), None, 4));
+    assert_eq!(
+        d.corners_px[0],
+        [1.5, 2.5],
+        "OpenCV's pixel centres moved by half a pixel"
+    );
+    let two = format!("{one} {one}");
+    let e = parse_detection_line(&two, 0.5).unwrap_err();
+    assert!(e.contains("one detection a line"), "{e}");
+    assert!(parse_detection_line(&format!("{one}   "), 0.5).is_ok());
+}
