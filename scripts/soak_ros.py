@@ -257,16 +257,20 @@ def log_lines(out, name):
         return []
 
 
+def error_kind(message):
+    """An error's kind: its message up to the first quote, colon or digit."""
+    for i, c in enumerate(message):
+        if c in "`\"':0123456789(":
+            return message[:i].strip() or message[:20]
+    return message[:40]
+
+
 def warning_kinds(lines):
+    """A server's standard error lines, counted by kind (after the program's name)."""
     kinds = {}
     for line in lines:
-        text = line.split(": ", 1)[1] if ": " in line else line
-        kind = text
-        for i, c in enumerate(text):
-            if c in "`\"'0123456789(":
-                kind = text[:i].strip()
-                break
-        kinds[kind[:80]] = kinds.get(kind[:80], 0) + 1
+        kind = error_kind(line.split(": ", 1)[1] if ": " in line else line)[:80]
+        kinds[kind] = kinds.get(kind, 0) + 1
     return dict(sorted(kinds.items(), key=lambda kv: -kv[1]))
 
 
