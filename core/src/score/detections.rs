@@ -37,14 +37,16 @@ pub fn parse_detection<'de>(
     de: impl serde::Deserializer<'de>,
     pixel_centre: f64,
 ) -> std::result::Result<(Option<String>, Option<u64>, ScoredDetection), String> {
+    // The field's path and serde's message quote the line's keys and values, decoded: a key
+    // holding an escaped newline would split the one line (fuzz target `detections_jsonl`).
     let d: DetectionLine = serde_path_to_error::deserialize(de).map_err(|e| {
         let field = e.path().to_string();
         let inner = e.into_inner();
-        if field == "." {
+        crate::error::shown(&if field == "." {
             format!("{inner} (each detection is one object: {{\"image\": ..., \"id\": ..., \"corners_px\": [[x, y] x 4]}})")
         } else {
             format!("`{field}`: {inner}")
-        }
+        })
     })?;
     if d.corners_px.iter().flatten().any(|v| !v.is_finite()) {
         return Err("`corners_px`: every coordinate must be a finite number".into());

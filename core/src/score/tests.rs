@@ -231,3 +231,10 @@ fn a_detection_line_holds_one_detection_and_nothing_after_it() {
     assert!(e.contains("one detection a line"), "{e}");
     assert!(parse_detection_line(&format!("{one}   "), 0.5).is_ok());
 }
+
+#[test]
+fn a_key_with_an_escaped_newline_keeps_the_error_on_one_line() {
+    let line = r#"{"id": 1, "corners_px": [[1, 2], [3, 4], [5, 6], [7, 8]], "pose_camera": {"t_m": [0, 0, 1], "a\nb": 1}}"#;
+    let e = parse_detection_line(line, 0.5).unwrap_err();
+    assert!(!e.contains('\n') && e.contains(r"a\nb"), "{e}");
+}
